@@ -1,0 +1,47 @@
+# Entry points for people and CI. Every target installs what it needs first (scripts/install-deps.sh
+# is idempotent and needs root or sudo the first time).
+BUILD ?= build
+ASAN_BUILD ?= build-asan
+JOBS ?= 2
+DEMO_OUT ?= out/demo
+CLI = $(BUILD)/apps/stereoplanes
+
+.PHONY: all deps build demo test test-asan bench format clean
+
+all: build
+
+deps:
+	@scripts/install-deps.sh
+
+build: deps
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release
+	cmake --build $(BUILD) -j$(JOBS)
+
+# The main job on the embedded default: render the default synthetic room with its ground truth,
+# then score the ground truth against itself (planes and disparity), printing the summaries.
+demo: build
+	$(CLI) synth --scene room --out $(DEMO_OUT)/scene
+	$(CLI) eval planes --gt-planes $(DEMO_OUT)/scene/planes.json \
+	  --gt-labels $(DEMO_OUT)/scene/plane_id.png --est-planes $(DEMO_OUT)/scene/planes.json \
+	  --est-labels $(DEMO_OUT)/scene/plane_id.png --json $(DEMO_OUT)/eval_planes.json
+	@echo "demo outputs in $(DEMO_OUT)/"
+
+test: build
+	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)
+
+# The tests again under AddressSanitizer + UndefinedBehaviorSanitizer.
+test-asan: deps
+	cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSTEREOPLANES_SANITIZE=ON \
+	  -DSTEREOPLANES_BUILD_BENCH=OFF
+	cmake --build $(ASAN_BUILD) -j$(JOBS)
+	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
+	  ctest --test-dir $(ASAN_BUILD) --output-on-failure -j$(JOBS)
+
+bench: build
+	$(BUILD)/bench/bench_foundation --benchmark_min_time=0.2
+
+format:
+	clang-format -i $$(git ls-files '*.h' '*.cpp')
+
+clean:
+	rm -rf $(BUILD) $(ASAN_BUILD) out

@@ -1,0 +1,47 @@
+// Shared plumbing of the subcommands: exit codes, error reporting, output folders, calibration
+// flags. No algorithm lives here.
+#pragma once
+
+#include <functional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "stereoplanes/core/calibration.h"
+#include "stereoplanes/io/calib_io.h"
+
+namespace stereoplanes::cli {
+
+/// Exit codes (README, "Exit codes").
+enum ExitCode : int {
+  kExitOk = 0,
+  kExitRuntime = 1,   ///< the computation failed
+  kExitUsage = 2,     ///< bad command line or option value
+  kExitBadInput = 3,  ///< an input file is missing, unreadable or inconsistent
+};
+
+/// Runs a subcommand body, turning stereoplanes::Error and other exceptions into one line on
+/// stderr ("stereoplanes <cmd>: error: ...") and the matching exit code.
+int RunGuarded(const std::string& command, const std::function<void()>& body);
+
+/// Creates `dir` (and parents) when missing; Error(kBadInput) when it is a file.
+void EnsureDirectory(const std::string& dir);
+/// dir + "/" + name.
+std::string Join(const std::string& dir, const std::string& name);
+
+/// Calibration from a file (--calib) or from plain values (--fx --fy --cx --cy --baseline
+/// --doffs). Registered on a subcommand with Add().
+struct CalibFlags {
+  std::string file;
+  double fx = 0, fy = 0, cx = -1, cy = -1, baseline_m = 0, doffs_px = 0;
+  int kitti_left_camera = -1;
+  std::string translation_unit = "m";
+
+  void Add(CLI::App& app);
+  /// The calibration file's content, or one built from the plain values (a missing --cx / --cy
+  /// is the centre of `image_size`). Error(kInvalidArgument) when neither is given or a principal
+  /// point is missing without an image size; Error(kBadInput) when the values are bad.
+  io::CalibrationFile Load(cv::Size image_size = {}) const;
+};
+
+}  // namespace stereoplanes::cli

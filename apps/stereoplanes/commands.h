@@ -1,0 +1,17 @@
+// The subcommands: each registers its flags on a CLI11 subcommand and returns the body to run.
+#pragma once
+
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+namespace stereoplanes::cli {
+
+/// Registers `stereoplanes synth`; *run is set to its body.
+void AddSynthCommand(CLI::App& app, std::function<int()>* run);
+/// Registers `stereoplanes eval disparity|planes|trajectory`.
+void AddEvalCommand(CLI::App& app, std::function<int()>* run);
+/// Registers `stereoplanes calib`.
+void AddCalibCommand(CLI::App& app, std::function<int()>* run);
+
+}  // namespace stereoplanes::cli

@@ -1,0 +1,33 @@
+// stereoplanes: a table of subcommands over the library (README, "Command line").
+#include <cstdio>
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+#include "cli_common.h"
+#include "commands.h"
+
+int main(int argc, char** argv) {
+  using namespace stereoplanes::cli;
+  CLI::App app{"stereoplanes: planar scene models and dense depth from stereo pairs"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "stereoplanes 0.1.0");
+  std::function<int()> run;
+  AddSynthCommand(app, &run);
+  AddEvalCommand(app, &run);
+  AddCalibCommand(app, &run);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "stereoplanes: usage error: %s (see --help)\n", e.what());
+    return kExitUsage;
+  }
+  if (!run) return kExitUsage;
+  return run();
+}

@@ -1,0 +1,4 @@
+find_package(benchmark REQUIRED)
+add_executable(bench_foundation bench_foundation.cpp)
+target_link_libraries(bench_foundation PRIVATE stereoplanes::stereoplanes benchmark::benchmark
+                                               opencv_calib3d stereoplanes_warnings)

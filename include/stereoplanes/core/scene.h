@@ -1,0 +1,67 @@
+// The planar scene model: what `stereoplanes planes` and `patches` produce and what the synthetic
+// renderer writes as ground truth (same type, same JSON schema: docs/SCHEMA.md).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "stereoplanes/core/calibration.h"
+#include "stereoplanes/core/plane.h"
+
+namespace stereoplanes {
+
+/// Orientation class relative to gravity.
+enum class PlaneClass { kUnknown, kFloor, kCeiling, kWall, kSlanted };
+/// How two adjacent planes meet, seen from the camera.
+enum class TransitionType { kUnknown, kConcave, kConvex, kOcclusion };
+
+const char* ToString(PlaneClass c);
+const char* ToString(TransitionType t);
+/// Parses the names ToString gives; throws Error(kBadInput) on anything else.
+PlaneClass PlaneClassFromString(const std::string& s);
+TransitionType TransitionTypeFromString(const std::string& s);
+
+struct ScenePlane {
+  int id = -1;               ///< the value of this plane in PlanarScene::plane_labels
+  std::string name;          ///< optional ("floor", "wall_north", "box1.top"), may be empty
+  Plane plane_in_cam;        ///< camera-frame plane
+  DisparityPlane disparity;  ///< the same plane in disparity space
+  PlaneClass plane_class = PlaneClass::kUnknown;
+  Eigen::Vector3d centroid_in_cam = Eigen::Vector3d::Zero();  ///< of the visible patch, metres
+  double distance_m = 0;                         ///< camera centre to the patch centroid, metres
+  double area_m2 = 0;                            ///< visible area, square metres
+  int area_px = 0;                               ///< visible area, pixels
+  double confidence = 0;                         ///< in [0, 1]
+  std::vector<int> regions;                      ///< segmentation labels that make up the plane
+  std::vector<Eigen::Vector2d> boundary_px;      ///< outer boundary polygon in the image
+  std::vector<Eigen::Vector3d> boundary_in_cam;  ///< the same polygon on the plane, metres
+};
+
+struct PlaneRelation {
+  int plane_a = -1;  ///< ScenePlane::id, plane_a < plane_b
+  int plane_b = -1;
+  int shared_boundary_px = 0;  ///< length of the shared image boundary
+  double dihedral_deg = 0;     ///< angle between the surfaces: 90 for a floor-wall corner
+  TransitionType transition = TransitionType::kUnknown;
+  double step_m = 0;  ///< depth jump across the boundary (occlusion steps), metres
+  Eigen::Vector3d line_point_in_cam = Eigen::Vector3d::Zero();      ///< intersection line point
+  Eigen::Vector3d line_direction_in_cam = Eigen::Vector3d::Zero();  ///< unit, 0 when parallel
+};
+
+struct PlanarScene {
+  StereoCalibration calibration;
+  std::vector<ScenePlane> planes;
+  std::vector<PlaneRelation> relations;
+  /// ScenePlane::id per pixel, -1 = no plane. May be empty when not computed.
+  cv::Mat1i plane_labels;
+  /// Gravity "up" direction in the camera frame (unit), used for plane classes.
+  Eigen::Vector3d up_in_cam = Eigen::Vector3d(0, -1, 0);
+
+  /// The plane with this id, or nullptr.
+  const ScenePlane* FindPlane(int id) const;
+};
+
+}  // namespace stereoplanes

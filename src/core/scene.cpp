@@ -1,0 +1,60 @@
+#include "stereoplanes/core/scene.h"
+
+#include "stereoplanes/core/error.h"
+
+namespace stereoplanes {
+
+const char* ToString(PlaneClass c) {
+  switch (c) {
+    case PlaneClass::kFloor:
+      return "floor";
+    case PlaneClass::kCeiling:
+      return "ceiling";
+    case PlaneClass::kWall:
+      return "wall";
+    case PlaneClass::kSlanted:
+      return "slanted";
+    case PlaneClass::kUnknown:
+      break;
+  }
+  return "unknown";
+}
+
+const char* ToString(TransitionType t) {
+  switch (t) {
+    case TransitionType::kConcave:
+      return "concave";
+    case TransitionType::kConvex:
+      return "convex";
+    case TransitionType::kOcclusion:
+      return "occlusion";
+    case TransitionType::kUnknown:
+      break;
+  }
+  return "unknown";
+}
+
+PlaneClass PlaneClassFromString(const std::string& s) {
+  for (PlaneClass c : {PlaneClass::kUnknown, PlaneClass::kFloor, PlaneClass::kCeiling,
+                       PlaneClass::kWall, PlaneClass::kSlanted}) {
+    if (s == ToString(c)) return c;
+  }
+  ThrowBadInput("plane class '" + s + "' is not one of unknown, floor, ceiling, wall, slanted");
+}
+
+TransitionType TransitionTypeFromString(const std::string& s) {
+  for (TransitionType t : {TransitionType::kUnknown, TransitionType::kConcave,
+                           TransitionType::kConvex, TransitionType::kOcclusion}) {
+    if (s == ToString(t)) return t;
+  }
+  ThrowBadInput("transition '" + s + "' is not one of unknown, concave, convex, occlusion");
+}
+
+const ScenePlane* PlanarScene::FindPlane(int id) const {
+  for (const ScenePlane& p : planes) {
+    if (p.id == id) return &p;
+  }
+  return nullptr;
+}
+
+}  // namespace stereoplanes

@@ -1,0 +1,192 @@
+#include "stereoplanes/core/scene_geometry.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "stereoplanes/core/error.h"
+
+namespace stereoplanes {
+namespace {
+
+constexpr double kDeg = 180.0 / std::numbers::pi;
+
+struct BoundaryStats {
+  int pairs = 0;
+  std::vector<double> steps_m;   // |Z_a - Z_b| at the boundary midpoints
+  std::vector<double> jumps_px;  // |disp_a - disp_b| at the same points
+};
+
+double Median(std::vector<double>& v) {
+  if (v.empty()) return 0;
+  auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+}  // namespace
+
+void SceneGeometryOptions::Check() const {
+  CheckOption(class_tolerance_deg > 0 && class_tolerance_deg < 45,
+              "SceneGeometryOptions.class_tolerance_deg", class_tolerance_deg,
+              "must be in (0, 45)");
+  CheckOption(occlusion_min_step_m >= 0, "SceneGeometryOptions.occlusion_min_step_m",
+              occlusion_min_step_m, "must be >= 0");
+  CheckOption(occlusion_min_disparity_px >= 0, "SceneGeometryOptions.occlusion_min_disparity_px",
+              occlusion_min_disparity_px, "must be >= 0");
+  CheckOption(parallel_tolerance_deg >= 0 && parallel_tolerance_deg < 45,
+              "SceneGeometryOptions.parallel_tolerance_deg", parallel_tolerance_deg,
+              "must be in [0, 45)");
+  CheckOption(polygon_tolerance_px > 0, "SceneGeometryOptions.polygon_tolerance_px",
+              polygon_tolerance_px, "must be > 0");
+  CheckOption(min_shared_boundary_px >= 1, "SceneGeometryOptions.min_shared_boundary_px",
+              min_shared_boundary_px, "must be >= 1");
+}
+
+PlaneClass ClassifyPlane(const Plane& plane, const Eigen::Vector3d& up, double tol_deg) {
+  const double c = std::clamp(plane.normal.dot(up.normalized()), -1.0, 1.0);
+  const double angle_to_up = std::acos(c) * kDeg;
+  if (angle_to_up <= tol_deg) return PlaneClass::kFloor;
+  if (angle_to_up >= 180.0 - tol_deg) return PlaneClass::kCeiling;
+  if (std::abs(angle_to_up - 90.0) <= tol_deg) return PlaneClass::kWall;
+  return PlaneClass::kSlanted;
+}
+
+std::optional<Line3> IntersectPlanes(const Plane& a, const Plane& b) {
+  const Eigen::Vector3d dir = a.normal.cross(b.normal);
+  const double len = dir.norm();
+  if (len < 1e-9) return std::nullopt;
+  // The point on both planes closest to the origin: p = x n_a + y n_b with n_a.p = -d_a and
+  // n_b.p = -d_b.
+  const double c = a.normal.dot(b.normal);
+  const double det = 1.0 - c * c;
+  const double x = (-a.offset_m + c * b.offset_m) / det;
+  const double y = (-b.offset_m + c * a.offset_m) / det;
+  Line3 line;
+  line.point = x * a.normal + y * b.normal;
+  line.direction = dir / len;
+  return line;
+}
+
+void DescribeScene(const SceneGeometryOptions& options, PlanarScene& scene) {
+  options.Check();
+  const StereoCalibration& calib = scene.calibration;
+  const cv::Mat1i& labels = scene.plane_labels;
+  std::map<int, int> index_of;
+  for (std::size_t i = 0; i < scene.planes.size(); ++i)
+    index_of[scene.planes[i].id] = static_cast<int>(i);
+
+  const std::size_t n = scene.planes.size();
+  std::vector<Eigen::Vector3d> sum_point(n, Eigen::Vector3d::Zero());
+  std::vector<double> sum_area(n, 0.0);
+  std::vector<int> count(n, 0);
+  std::map<std::pair<int, int>, BoundaryStats> boundaries;
+
+  auto depth_of = [&](int idx, double x, double y) -> std::optional<double> {
+    return scene.planes[idx].plane_in_cam.DepthAtPixel(calib, x, y);
+  };
+  for (int y = 0; y < labels.rows; ++y) {
+    for (int x = 0; x < labels.cols; ++x) {
+      const auto it = index_of.find(labels(y, x));
+      if (it == index_of.end()) continue;
+      const int i = it->second;
+      const Plane& plane = scene.planes[i].plane_in_cam;
+      if (const auto z = depth_of(i, x, y)) {
+        const Eigen::Vector3d ray = calib.Ray(x, y);
+        sum_point[i] += ray * *z;
+        // A pixel's footprint on the plane: solid angle 1 / (fx fy |r|^3) times the squared
+        // range Z^2 |r|^2, over the cosine of the angle between the ray and the normal.
+        const double cos_angle = std::abs(plane.normal.dot(ray.normalized()));
+        if (cos_angle > 1e-6) {
+          sum_area[i] += *z * *z / (calib.fx * calib.fy * ray.norm() * cos_angle);
+        }
+      }
+      ++count[i];
+      for (const auto& [dx, dy] : {std::pair{1, 0}, std::pair{0, 1}}) {
+        if (x + dx >= labels.cols || y + dy >= labels.rows) continue;
+        const auto jt = index_of.find(labels(y + dy, x + dx));
+        if (jt == index_of.end() || jt->second == i) continue;
+        const int j = jt->second;
+        const int a = std::min(i, j), b = std::max(i, j);
+        BoundaryStats& s = boundaries[{a, b}];
+        ++s.pairs;
+        const double mx = x + 0.5 * dx, my = y + 0.5 * dy;
+        const auto za = depth_of(a, mx, my), zb = depth_of(b, mx, my);
+        if (za && zb) {
+          s.steps_m.push_back(std::abs(*za - *zb));
+          s.jumps_px.push_back(
+              std::abs(calib.DisparityFromDepth(*za) - calib.DisparityFromDepth(*zb)));
+        }
+      }
+    }
+  }
+
+  for (std::size_t i = 0; i < n; ++i) {
+    ScenePlane& p = scene.planes[i];
+    if (const auto dp = ToDisparityPlane(p.plane_in_cam, calib)) p.disparity = *dp;
+    p.plane_class = ClassifyPlane(p.plane_in_cam, scene.up_in_cam, options.class_tolerance_deg);
+    p.area_px = count[i];
+    p.area_m2 = sum_area[i];
+    p.boundary_px.clear();
+    p.boundary_in_cam.clear();
+    if (count[i] == 0) continue;
+    p.centroid_in_cam = sum_point[i] / count[i];
+    p.distance_m = p.centroid_in_cam.norm();
+    // Outer boundary of the largest connected piece, simplified.
+    cv::Mat1b mask = (labels == p.id);
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    if (contours.empty()) continue;
+    const auto largest = std::max_element(
+        contours.begin(), contours.end(),
+        [](const auto& u, const auto& v) { return cv::contourArea(u) < cv::contourArea(v); });
+    std::vector<cv::Point> poly;
+    cv::approxPolyDP(*largest, poly, options.polygon_tolerance_px, true);
+    for (const cv::Point& q : poly) {
+      p.boundary_px.emplace_back(q.x, q.y);
+      if (const auto z = p.plane_in_cam.DepthAtPixel(calib, q.x, q.y)) {
+        p.boundary_in_cam.push_back(calib.BackProject(q.x, q.y, *z));
+      }
+    }
+  }
+
+  scene.relations.clear();
+  for (auto& [key, s] : boundaries) {
+    if (s.pairs < options.min_shared_boundary_px) continue;
+    const ScenePlane& a = scene.planes[key.first];
+    const ScenePlane& b = scene.planes[key.second];
+    PlaneRelation r;
+    r.plane_a = std::min(a.id, b.id);
+    r.plane_b = std::max(a.id, b.id);
+    r.shared_boundary_px = s.pairs;
+    // Dihedral angle of the surfaces: 180 - angle between normals that both face the camera.
+    r.dihedral_deg = 180.0 - a.plane_in_cam.AngleToDeg(b.plane_in_cam);
+    if (const auto line = IntersectPlanes(a.plane_in_cam, b.plane_in_cam)) {
+      r.line_point_in_cam = line->point;
+      r.line_direction_in_cam = line->direction;
+    }
+    r.step_m = Median(s.steps_m);
+    const double jump_px = Median(s.jumps_px);
+    const bool parallel =
+        std::min(r.dihedral_deg, 180.0 - r.dihedral_deg) <= options.parallel_tolerance_deg;
+    if (s.steps_m.empty() || parallel ||
+        (jump_px > options.occlusion_min_disparity_px && r.step_m > options.occlusion_min_step_m)) {
+      r.transition = TransitionType::kOcclusion;
+    } else {
+      // Concave (inside corner) when each patch lies on the camera's side of the other plane.
+      const double sa = b.plane_in_cam.SignedDistance(a.centroid_in_cam);
+      const double sb = a.plane_in_cam.SignedDistance(b.centroid_in_cam);
+      r.transition = (sa + sb) >= 0 ? TransitionType::kConcave : TransitionType::kConvex;
+    }
+    scene.relations.push_back(r);
+  }
+  std::sort(scene.relations.begin(), scene.relations.end(), [](const auto& u, const auto& v) {
+    return std::pair(u.plane_a, u.plane_b) < std::pair(v.plane_a, v.plane_b);
+  });
+}
+
+}  // namespace stereoplanes

@@ -1,0 +1,88 @@
+#include "stereoplanes/core/segmentation.h"
+
+#include <algorithm>
+#include <map>
+#include <string>
+#include <utility>
+
+#include "stereoplanes/core/error.h"
+
+namespace stereoplanes {
+
+std::vector<int> Segmentation::Neighbours(int label) const {
+  std::vector<int> out;
+  for (const RegionAdjacency& e : adjacency) {
+    if (e.a == label) out.push_back(e.b);
+    if (e.b == label) out.push_back(e.a);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+Segmentation BuildSegmentation(const cv::Mat1i& labels, const cv::Mat& image) {
+  if (!image.empty() && (image.size() != labels.size() || image.depth() != CV_8U ||
+                         (image.channels() != 1 && image.channels() != 3))) {
+    ThrowBadInput("segmentation: image must be 8-bit with 1 or 3 channels and the label size");
+  }
+  int max_label = -1;
+  for (int y = 0; y < labels.rows; ++y) {
+    const int* row = labels[y];
+    for (int x = 0; x < labels.cols; ++x) {
+      if (row[x] < -1) {
+        ThrowBadInput("segmentation: label " + std::to_string(row[x]) + " at (" +
+                      std::to_string(x) + ", " + std::to_string(y) + ") is below -1");
+      }
+      max_label = std::max(max_label, row[x]);
+    }
+  }
+  Segmentation seg;
+  seg.labels = labels.clone();
+  const int n = max_label + 1;
+  seg.regions.resize(n);
+  std::vector<int> x0(n, labels.cols), y0(n, labels.rows), x1(n, -1), y1(n, -1);
+  std::vector<Eigen::Vector2d> sum_xy(n, Eigen::Vector2d::Zero());
+  std::vector<Eigen::Vector3d> sum_color(n, Eigen::Vector3d::Zero());
+  std::map<std::pair<int, int>, int> edges;
+  const int channels = image.empty() ? 0 : image.channels();
+  for (int y = 0; y < labels.rows; ++y) {
+    const int* row = labels[y];
+    const int* next = y + 1 < labels.rows ? labels[y + 1] : nullptr;
+    const uchar* pix = image.empty() ? nullptr : image.ptr<uchar>(y);
+    for (int x = 0; x < labels.cols; ++x) {
+      const int l = row[x];
+      if (l >= 0) {
+        RegionStats& r = seg.regions[l];
+        ++r.area_px;
+        x0[l] = std::min(x0[l], x);
+        x1[l] = std::max(x1[l], x);
+        y0[l] = std::min(y0[l], y);
+        y1[l] = std::max(y1[l], y);
+        sum_xy[l] += Eigen::Vector2d(x, y);
+        for (int c = 0; c < channels; ++c) sum_color[l][c] += pix[x * channels + c];
+        if (x == 0 || y == 0 || x == labels.cols - 1 || y == labels.rows - 1) {
+          r.touches_border = true;
+        }
+      }
+      const int right = x + 1 < labels.cols ? row[x + 1] : -1;
+      const int below = next ? next[x] : -1;
+      for (int other : {right, below}) {
+        if (l >= 0 && other >= 0 && other != l) {
+          ++edges[{std::min(l, other), std::max(l, other)}];
+        }
+      }
+    }
+  }
+  for (int l = 0; l < n; ++l) {
+    RegionStats& r = seg.regions[l];
+    r.label = l;
+    if (r.area_px == 0) continue;
+    r.bbox = cv::Rect(x0[l], y0[l], x1[l] - x0[l] + 1, y1[l] - y0[l] + 1);
+    r.centroid_px = sum_xy[l] / r.area_px;
+    r.mean_color = sum_color[l] / r.area_px;
+  }
+  seg.adjacency.reserve(edges.size());
+  for (const auto& [key, count] : edges) seg.adjacency.push_back({key.first, key.second, count});
+  return seg;
+}
+
+}  // namespace stereoplanes

@@ -1,0 +1,159 @@
+// End-to-end tests of the command-line program: outputs, determinism, exit codes and messages
+// for bad input, and no partial output files.
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "test_util.h"
+
+namespace {
+
+using stereoplanes::testing::TempDir;
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string Slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::ostringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+Result RunCli(const TempDir& dir, const std::string& args) {
+  const std::string out = dir / "stdout.txt", err = dir / "stderr.txt";
+  const std::string cmd = std::string(SP_CLI_PATH) + " " + args + " > " + out + " 2> " + err;
+  const int status = std::system(cmd.c_str());
+  Result r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = Slurp(out);
+  r.err = Slurp(err);
+  std::filesystem::remove(out);
+  std::filesystem::remove(err);
+  return r;
+}
+
+int Lines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+const char* kSmall = "--width 160 --height 120 --fx 130 --supersample 1";
+
+TEST(Cli, SynthWritesEverythingAndEvalScoresItPerfect) {
+  TempDir dir;
+  Result r = RunCli(dir, std::string("synth --out ") + (dir / "s") + " " + kSmall);
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* f :
+       {"left.png", "right.png", "disp_left.pfm", "disp_right.pfm", "depth.png", "plane_id.png",
+        "planes.json", "calib.txt", "calib.yml", "poses.txt", "poses_kitti.txt"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / ("s/" + std::string(f)))) << f;
+  }
+  const std::string s = dir / "s";
+  r = RunCli(dir, "eval disparity --gt " + s + "/disp_left.pfm --gt-right " + s +
+                      "/disp_right.pfm --est " + s + "/disp_left.pfm --json " + (dir / "d.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("nonocc"), std::string::npos);
+  EXPECT_NE(r.out.find("0.00     0.00     0.00  100.00"), std::string::npos) << r.out;
+  EXPECT_NE(Slurp(dir / "d.json").find("stereoplanes.eval.disparity"), std::string::npos);
+  r = RunCli(dir, "eval planes --gt-planes " + s + "/planes.json --gt-labels " + s +
+                      "/plane_id.png --est-planes " + s + "/planes.json --est-labels " + s +
+                      "/plane_id.png");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("normal error mean 0.000 max 0.000"), std::string::npos) << r.out;
+  r = RunCli(dir,
+             "eval trajectory --gt " + s + "/poses.txt --est " + s + "/poses_kitti.txt --max-dt 1");
+  EXPECT_EQ(r.code, 3) << "a single pose cannot be evaluated: " << r.out << r.err;
+  r = RunCli(dir, "calib --calib " + s + "/calib.yml");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("fx 130.000000"), std::string::npos) << r.out;
+}
+
+TEST(Cli, SameInputGivesByteIdenticalOutput) {
+  TempDir dir;
+  const std::string args = std::string(kSmall) + " --scene corridor --frames 2";
+  ASSERT_EQ(RunCli(dir, "synth --out " + (dir / "a") + " " + args).code, 0);
+  ASSERT_EQ(RunCli(dir, "synth --out " + (dir / "b") + " " + args).code, 0);
+  for (const char* f : {"frame_000001/left.png", "frame_000001/right.png",
+                        "frame_000001/disp_left.pfm", "frame_000001/planes.json", "poses.txt"}) {
+    EXPECT_EQ(Slurp(dir / (std::string("a/") + f)), Slurp(dir / (std::string("b/") + f))) << f;
+  }
+  const Result r = RunCli(
+      dir, "eval trajectory --gt " + (dir / "a/poses.txt") + " --est " + (dir / "b/poses.txt"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("ATE   rmse 0.0000 m"), std::string::npos) << r.out;
+}
+
+// Each bad input: one line on stderr that names the input, the documented exit code, and no
+// output file.
+TEST(Cli, BadInputGivesOneClearLineAndExitCode) {
+  TempDir dir;
+  ASSERT_EQ(RunCli(dir, std::string("synth --out ") + (dir / "s") + " " + kSmall).code, 0);
+  const std::string s = dir / "s";
+  const std::string json = dir / "r.json";
+  struct Case {
+    std::string name, args, needle;
+    int code;
+  };
+  {
+    std::ofstream(dir / "trunc.pfm", std::ios::binary) << "Pf\n160 120\n-1\n"
+                                                       << std::string(99, 'x');
+    std::ofstream(dir / "zero_f.txt")
+        << "cam0=[0 0 80; 0 0 60; 0 0 1]\ncam1=[0 0 80; 0 0 60; 0 0 1]\n"
+           "baseline=120\n";
+    std::ofstream(dir / "nan.txt") << "cam0=[nan 0 80; 0 100 60; 0 0 1]\n"
+                                      "cam1=[100 0 80; 0 100 60; 0 0 1]\nbaseline=120\n";
+    std::ofstream(dir / "huge.pgm", std::ios::binary) << "P5\n60000 60000\n255\n"
+                                                      << std::string(64, '\0');
+    std::ofstream(dir / "small.pfm", std::ios::binary) << "Pf\n2 2\n-1\n" << std::string(16, '\0');
+  }
+  const std::vector<Case> cases = {
+      {"missing file",
+       "eval disparity --gt " + (dir / "nope.pfm") + " --est " + s + "/disp_left.pfm --json " +
+           json,
+       "nope.pfm: no such file", 3},
+      {"truncated PFM",
+       "eval disparity --gt " + s + "/disp_left.pfm --est " + (dir / "trunc.pfm") + " --json " +
+           json,
+       "trunc.pfm: truncated PFM", 3},
+      {"different sizes",
+       "eval disparity --gt " + s + "/disp_left.pfm --est " + (dir / "small.pfm") + " --json " +
+           json,
+       "small.pfm: estimate is 2x2", 3},
+      {"zero focal length", "calib --calib " + (dir / "zero_f.txt") + " --out " + json,
+       "zero_f.txt: focal length fx", 3},
+      {"NaN in calibration", "calib --calib " + (dir / "nan.txt") + " --out " + json,
+       "nan.txt: cam0 has a non-finite value", 3},
+      {"negative baseline", "calib --fx 500 --cx 10 --cy 10 --baseline -0.1 --out " + json,
+       "baseline = -0.1", 3},
+      {"image too large",
+       "calib --fx 500 --baseline 0.1 --left " + (dir / "huge.pgm") + " --right " +
+           (dir / "huge.pgm") + " --out " + json,
+       "huge.pgm: image is 60000x60000", 3},
+      {"image sizes differ",
+       "calib --fx 500 --baseline 0.1 --left " + s + "/left.png --right " + (dir / "huge.pgm") +
+           " --out " + json,
+       "huge.pgm", 3},
+      {"bad option value", "synth --out " + (dir / "x") + " --width 3", "SynthOptions.width = 3",
+       2},
+      {"unknown flag", "synth --out " + (dir / "x") + " --colour red", "--colour", 2},
+      {"no calibration", "calib --out " + json, "no calibration", 2},
+  };
+  for (const Case& c : cases) {
+    const Result r = RunCli(dir, c.args);
+    EXPECT_EQ(r.code, c.code) << c.name << ": " << r.err;
+    EXPECT_EQ(Lines(r.err), 1) << c.name << ": " << r.err;
+    EXPECT_NE(r.err.find(c.needle), std::string::npos) << c.name << ": " << r.err;
+    EXPECT_FALSE(std::filesystem::exists(json)) << c.name << " left a partial output";
+    EXPECT_FALSE(std::filesystem::exists(dir / "x")) << c.name << " left an output folder";
+  }
+}
+
+}  // namespace

@@ -1,0 +1,107 @@
+#include "stereoplanes/io/json_io.h"
+
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "stereoplanes/core/error.h"
+#include "test_util.h"
+
+namespace stereoplanes::io {
+namespace {
+
+using stereoplanes::testing::TempDir;
+
+PlanarScene Example() {
+  PlanarScene s;
+  s.calibration.fx = s.calibration.fy = 500;
+  s.calibration.cx = 319.5;
+  s.calibration.cy = 239.5;
+  s.calibration.baseline_m = 0.12;
+  s.calibration.width = 640;
+  s.calibration.height = 480;
+  ScenePlane p;
+  p.id = 4;
+  p.name = "floor";
+  p.plane_class = PlaneClass::kFloor;
+  p.plane_in_cam = *Plane::FromNormalOffset({0.01, -1, 0.02}, 0.25);
+  p.disparity = *ToDisparityPlane(p.plane_in_cam, s.calibration);
+  p.centroid_in_cam = {0.1, 0.25, 2.0};
+  p.distance_m = p.centroid_in_cam.norm();
+  p.area_m2 = 3.25;
+  p.area_px = 12345;
+  p.confidence = 0.875;
+  p.regions = {1, 5, 9};
+  p.boundary_px = {{0, 0}, {10, 0}, {10, 10}};
+  p.boundary_in_cam = {{0, 0.25, 1}, {1, 0.25, 1}, {1, 0.25, 2}};
+  s.planes.push_back(p);
+  p.id = 7;
+  p.name = "wall";
+  p.plane_class = PlaneClass::kWall;
+  p.plane_in_cam = *Plane::FromNormalOffset({0, 0, -1}, 3);
+  s.planes.push_back(p);
+  PlaneRelation r;
+  r.plane_a = 4;
+  r.plane_b = 7;
+  r.shared_boundary_px = 200;
+  r.dihedral_deg = 90.5;
+  r.transition = TransitionType::kConcave;
+  r.line_point_in_cam = {0, 0.25, 3};
+  r.line_direction_in_cam = {1, 0, 0};
+  s.relations.push_back(r);
+  return s;
+}
+
+TEST(JsonIo, SceneRoundTripsExactly) {
+  TempDir dir;
+  const PlanarScene s = Example();
+  WriteJson(dir / "planes.json", SceneToJson(s));
+  const PlanarScene back = SceneFromJson(ReadJson(dir / "planes.json"), "planes.json");
+  ASSERT_EQ(back.planes.size(), 2u);
+  const ScenePlane& a = s.planes[0];
+  const ScenePlane& b = back.planes[0];
+  EXPECT_EQ(b.id, a.id);
+  EXPECT_EQ(b.name, a.name);
+  EXPECT_EQ(b.plane_class, a.plane_class);
+  EXPECT_EQ(b.plane_in_cam.normal, a.plane_in_cam.normal);  // 17 digits: exact
+  EXPECT_EQ(b.plane_in_cam.offset_m, a.plane_in_cam.offset_m);
+  EXPECT_EQ(b.disparity.c, a.disparity.c);
+  EXPECT_EQ(b.regions, a.regions);
+  EXPECT_EQ(b.boundary_in_cam, a.boundary_in_cam);
+  EXPECT_EQ(b.area_px, a.area_px);
+  ASSERT_EQ(back.relations.size(), 1u);
+  EXPECT_EQ(back.relations[0].transition, TransitionType::kConcave);
+  EXPECT_EQ(back.relations[0].dihedral_deg, 90.5);
+  EXPECT_EQ(back.calibration.baseline_m, 0.12);
+  // Writing the read scene again gives the same bytes (deterministic output).
+  EXPECT_EQ(SceneToJson(back).dump(), SceneToJson(s).dump());
+}
+
+TEST(JsonIo, RefusesOtherSchemasVersionsAndMissingFields) {
+  nlohmann::json j = SceneToJson(Example());
+  j["schema"] = "something.else";
+  EXPECT_THROW(SceneFromJson(j, "x.json"), Error);
+  j = SceneToJson(Example());
+  j["version"] = 99;
+  EXPECT_THROW(SceneFromJson(j, "x.json"), Error);
+  j = SceneToJson(Example());
+  j["planes"][0].erase("normal_in_cam");
+  try {
+    SceneFromJson(j, "x.json");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("planes[0].normal_in_cam"), std::string::npos) << e.what();
+  }
+  j = SceneToJson(Example());
+  j["planes"][0]["area_px"] = "many";
+  EXPECT_THROW(SceneFromJson(j, "x.json"), Error);
+  TempDir dir;
+  {
+    std::ofstream f(dir / "bad.json");
+    f << "{\"schema\": ";
+  }
+  EXPECT_THROW(ReadJson(dir / "bad.json"), Error);
+}
+
+}  // namespace
+}  // namespace stereoplanes::io
