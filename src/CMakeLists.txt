@@ -36,9 +36,46 @@ sp_add_stage(eval
   PUBLIC_DEPS stereoplanes_core
   PRIVATE_DEPS opencv_imgproc)
 
+sp_add_stage(segment
+  SOURCES segment/segment.cpp
+  PUBLIC_DEPS stereoplanes_core
+  PRIVATE_DEPS opencv_imgproc)
+
+sp_add_stage(boundary
+  SOURCES boundary/boundary.cpp
+  PUBLIC_DEPS stereoplanes_core
+  PRIVATE_DEPS opencv_imgproc)
+
+sp_add_stage(match
+  SOURCES match/match.cpp
+  PUBLIC_DEPS stereoplanes_boundary
+  PRIVATE_DEPS opencv_imgproc)
+
+sp_add_stage(fit
+  SOURCES fit/fit.cpp fit/refine.cpp
+  PUBLIC_DEPS stereoplanes_core)
+
+sp_add_stage(merge
+  SOURCES merge/merge.cpp
+  PUBLIC_DEPS stereoplanes_fit
+  PRIVATE_DEPS stereoplanes_match)
+
+sp_add_stage(planes
+  SOURCES planes/planes.cpp
+  PUBLIC_DEPS stereoplanes_segment stereoplanes_boundary stereoplanes_match stereoplanes_fit
+              stereoplanes_merge
+  PRIVATE_DEPS opencv_imgproc)
+
+sp_add_stage(viz
+  SOURCES viz/viz.cpp
+  PUBLIC_DEPS stereoplanes_io
+  PRIVATE_DEPS opencv_imgproc)
+
 # The umbrella target users link: stereoplanes::stereoplanes.
 add_library(stereoplanes INTERFACE)
 add_library(stereoplanes::stereoplanes ALIAS stereoplanes)
 target_link_libraries(stereoplanes INTERFACE
-  stereoplanes_core stereoplanes_io stereoplanes_synth stereoplanes_eval)
+  stereoplanes_core stereoplanes_io stereoplanes_synth stereoplanes_eval stereoplanes_segment
+  stereoplanes_boundary stereoplanes_match stereoplanes_fit stereoplanes_merge stereoplanes_planes
+  stereoplanes_viz)
 install(TARGETS stereoplanes EXPORT stereoplanesTargets)

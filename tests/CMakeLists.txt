@@ -42,3 +42,10 @@ if(NOT STEREOPLANES_SANITIZE)
                    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/package_check -P
                    ${CMAKE_CURRENT_SOURCE_DIR}/package/check.cmake)
 endif()
+
+sp_add_test(segment segment)
+sp_add_test(boundary boundary)
+sp_add_test(match match)
+sp_add_test(fit fit)
+sp_add_test(merge merge)
+sp_add_test(planes planes)

@@ -1,4 +1,6 @@
 // stereoplanes synth: renders a synthetic planar scene (or a sequence) with its ground truth.
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 
@@ -37,11 +39,23 @@ int Run(const SynthFlags& flags) {
   o.family = synth::SceneFamilyFromString(flags.family);
   o.texture = synth::TextureModeFromString(flags.texture);
   o.Check();
-  const synth::SynthScene scene = synth::MakeScene(o);
+  synth::SynthScene scene = synth::MakeScene(o);
+  bool ndisp_set = false;
   EnsureDirectory(flags.out);
   io::Trajectory traj;
   for (int k = 0; k < o.frames; ++k) {
-    const synth::RenderedFrame f = synth::RenderFrame(scene, k);
+    synth::RenderedFrame f = synth::RenderFrame(scene, k);
+    if (!ndisp_set) {
+      // The search range a matcher needs: the first frame's largest disparity plus a quarter,
+      // in steps of 16 (as Middlebury's ndisp), written to calib.txt.
+      double max_d = 0;
+      for (float d : f.disparity_left) {
+        if (IsValidDisparity(d)) max_d = std::max(max_d, static_cast<double>(d));
+      }
+      scene.calibration.ndisp = 16 * static_cast<int>(std::ceil(1.25 * max_d / 16.0));
+      ndisp_set = true;
+    }
+    f.scene.calibration.ndisp = scene.calibration.ndisp;
     char name[32];
     std::snprintf(name, sizeof name, "frame_%06d", k);
     WriteFrame(o.frames == 1 ? flags.out : Join(flags.out, name), f);

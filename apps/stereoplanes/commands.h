@@ -11,6 +11,8 @@ namespace stereoplanes::cli {
 void AddSynthCommand(CLI::App& app, std::function<int()>* run);
 /// Registers `stereoplanes eval disparity|planes|trajectory`.
 void AddEvalCommand(CLI::App& app, std::function<int()>* run);
+/// Registers `stereoplanes planes`.
+void AddPlanesCommand(CLI::App& app, std::function<int()>* run);
 /// Registers `stereoplanes calib`.
 void AddCalibCommand(CLI::App& app, std::function<int()>* run);
 

@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "stereoplanes 0.1.0");
   std::function<int()> run;
+  AddPlanesCommand(app, &run);
   AddSynthCommand(app, &run);
   AddEvalCommand(app, &run);
   AddCalibCommand(app, &run);

@@ -1,0 +1,55 @@
+// Stage 5 (seed 000, step 3 and eq. 7): a plane per region by RANSAC in which every reliable
+// point votes e^(1/C) tickets (capped), then weighted least squares on the inliers. Planes are
+// fitted in disparity space, disp = a x + b y + c, where the matching error is homoscedastic;
+// the camera-frame plane follows exactly (core/plane.h).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "stereoplanes/core/plane.h"
+
+namespace stereoplanes::fit {
+
+/// A matched point in disparity space with its RANSAC weight.
+struct DisparityPoint {
+  double x_px = 0, y_px = 0, disparity_px = 0;
+  double weight = 1;  ///< tickets, e^(1/C) capped
+};
+
+struct FitOptions {
+  double inlier_threshold_px = 0.6;         ///< |disp - plane(x, y)| for an inlier, pixels, > 0
+  int iterations = 200;                     ///< RANSAC samples, >= 1
+  double max_tickets = 50;                  ///< cap of e^(1/C), >= 1
+  int min_inliers = 6;                      ///< a plane needs this many inliers, >= 3
+  double min_inlier_weight_fraction = 0.5;  ///< of the total weight, in [0, 1]
+  std::uint64_t seed = 1;                   ///< RANSAC is seeded: same input, same plane
+
+  void Check() const;
+};
+
+/// The tickets of a match with confidence C = SAD1 / SAD2 (eq. 7), capped.
+double Tickets(double confidence, double max_tickets);
+
+struct PlaneFit {
+  bool success = false;
+  DisparityPlane plane;
+  int inliers = 0;
+  double inlier_weight_fraction = 0;
+  double rms_px = 0;            ///< RMS residual of the inliers
+  std::vector<bool> is_inlier;  ///< per input point
+};
+
+/// Weighted RANSAC + least squares. `seed_salt` varies the random stream per region while
+/// keeping it deterministic.
+PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& points, const FitOptions& options,
+                           std::uint64_t seed_salt = 0);
+
+/// Weighted least-squares disparity plane through points (nullopt when degenerate).
+std::optional<DisparityPlane> LeastSquaresPlane(const std::vector<DisparityPoint>& points,
+                                                const std::vector<bool>* use = nullptr);
+
+}  // namespace stereoplanes::fit

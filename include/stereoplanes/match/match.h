@@ -1,0 +1,70 @@
+// Stages 3 and 4 (seed 000, section IV.B).
+// - Global match with the ground-plane cue: a region below the horizon is warped into the right
+//   image by the homography the known ground plane induces, H = K (R - t n^T / d) K^-1, which for
+//   a rectified pair is the disparity plane of the ground (eq. 1); the region is ground when the
+//   mean SAD (eq. 2) is under a threshold. Border points do not vote.
+// - Local match of interest points: the natural matching primitive, a window shaped by the region
+//   mask dilated across the boundary and sized by the region (eq. 3), colour SAD over the
+//   disparity range (eq. 4), confidence C = SAD1 / SAD2 (eq. 5), sub-pixel refinement and a
+//   left-right cross-check.
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "stereoplanes/boundary/boundary.h"
+#include "stereoplanes/core/plane.h"
+#include "stereoplanes/core/segmentation.h"
+
+namespace stereoplanes::match {
+
+struct MatchOptions {
+  int min_disparity_px = 0;   ///< search range start, pixels
+  int max_disparity_px = 64;  ///< search range end (inclusive), > min_disparity_px
+  int window_min_px = 7;      ///< natural window size bounds (odd, >= 3)
+  int window_max_px = 21;
+  int mask_dilation_px = 2;  ///< pixels across the region boundary included, [0, 5]
+  /// A match is reliable when C = SAD1 / SAD2 is at most this and the cross-check passes, (0, 1].
+  double max_confidence_ratio = 0.85;
+  double cross_check_tolerance_px = 1.0;  ///< >= 0
+  /// Ground: a region is ground when its mean SAD per pixel and channel under the ground plane is
+  /// at most this (grey levels), > 0, and at least min_ground_fraction of it is below the horizon.
+  double ground_max_mean_sad = 9.0;
+  double min_ground_fraction = 0.9;
+  int ground_sample_step_px = 2;  ///< pixel stride of the region sampling, >= 1
+
+  void Check() const;
+};
+
+/// Where the ground plane is: per region, whether it is ground and its mean SAD.
+struct GroundMatch {
+  std::vector<bool> is_ground;   ///< per region label
+  std::vector<double> mean_sad;  ///< grey levels; +inf for regions not tested
+};
+
+/// Mean colour SAD per pixel and channel of `region` warped by a disparity plane (bilinear in the
+/// right image), sampled with `step`; pixels whose match leaves the image are skipped. +inf when
+/// no pixel can be compared.
+double RegionPlaneCost(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
+                       int region, const DisparityPlane& plane, int step);
+
+GroundMatch MatchGround(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
+                        const boundary::Boundaries& boundaries, const DisparityPlane& ground,
+                        const MatchOptions& options);
+
+struct PointMatch {
+  int point = -1;           ///< index into Boundaries::points
+  double disparity_px = 0;  ///< sub-pixel
+  double confidence = 1;    ///< C = SAD1 / SAD2 in [0, 1]; smaller is better
+  bool reliable = false;    ///< cross-checked and C <= max_confidence_ratio
+};
+
+/// Matches the interest points of every region not in `skip_region` (e.g. ground regions).
+std::vector<PointMatch> MatchPoints(const cv::Mat3b& left, const cv::Mat3b& right,
+                                    const Segmentation& seg, const boundary::Boundaries& boundaries,
+                                    const std::vector<bool>& skip_region,
+                                    const MatchOptions& options);
+
+}  // namespace stereoplanes::match

@@ -1,0 +1,67 @@
+// The planar stereo pipeline (seed 000): composes the stages segment -> boundary -> match -> fit
+// -> merge -> scene on a rectified pair. It holds no algorithm of its own.
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "stereoplanes/boundary/boundary.h"
+#include "stereoplanes/core/scene.h"
+#include "stereoplanes/core/scene_geometry.h"
+#include "stereoplanes/fit/fit.h"
+#include "stereoplanes/fit/refine.h"
+#include "stereoplanes/match/match.h"
+#include "stereoplanes/merge/merge.h"
+#include "stereoplanes/segment/segment.h"
+
+namespace stereoplanes::planes {
+
+struct PlanesOptions {
+  segment::SegmentOptions segment;
+  boundary::BoundaryOptions boundary;
+  match::MatchOptions match;
+  fit::FitOptions fit;
+  merge::MergeOptions merge;
+  fit::RefineOptions refine;
+  SceneGeometryOptions scene;
+  /// Planes smaller than this many pixels are dropped from the scene (their pixels stay
+  /// without depth), >= 1.
+  int min_plane_px = 150;
+  void Check() const;
+};
+
+/// The ground plane in the camera frame from the camera's height above it and its attitude:
+/// up_in_cam = Rz(roll) Rx(pitch) (0, -1, 0), so pitch > 0 looks down and roll > 0 turns the
+/// image clockwise. Heights in metres (> 0), angles in degrees.
+Plane GroundPlaneFromAttitude(double height_m, double pitch_deg, double roll_deg);
+
+struct PlanesInput {
+  cv::Mat left, right;  ///< rectified, 8-bit BGR or grey, same size
+  StereoCalibration calibration;
+  std::optional<Plane> ground_in_cam;  ///< enables the global match (stage 3)
+};
+
+struct StageTime {
+  const char* stage;
+  double ms;
+};
+
+struct PlanesResult {
+  PlanarScene scene;  ///< planes, relations, plane_labels
+  Segmentation segmentation;
+  boundary::Boundaries boundaries;
+  std::vector<match::PointMatch> matches;
+  std::vector<bool> ground_regions;  ///< per region: labelled ground by the global match
+  cv::Mat1f disparity_px;            ///< from the planes; +inf where no plane
+  cv::Mat1f depth_m;                 ///< from the planes; +inf where no plane
+  std::vector<StageTime> timings;
+  int reliable_matches = 0;
+};
+
+/// Throws Error(kBadInput) for images that are empty, of different sizes or types, and for a bad
+/// calibration; Error(kInvalidArgument) for bad options.
+PlanesResult EstimatePlanes(const PlanesInput& input, const PlanesOptions& options);
+
+}  // namespace stereoplanes::planes

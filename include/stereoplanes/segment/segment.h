@@ -1,0 +1,40 @@
+// Stage 1 of the planar pipeline (seed 000, section IV.A): colour segmentation of the reference
+// image into homogeneous regions, small regions merged into neighbours, and the region adjacency
+// graph. Two methods:
+// - kGraph (default): Felzenszwalb & Huttenlocher's graph-based segmentation (IJCV 2004) with a
+//   counting sort of the integer edge weights, linear in the pixel count;
+// - kMeanShift: the paper's method, Comaniciu & Meer mean-shift filtering
+// (cv::pyrMeanShiftFiltering)
+//   followed by connected components of equal filtered colour.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include "stereoplanes/core/segmentation.h"
+
+namespace stereoplanes::segment {
+
+enum class SegmentMethod { kGraph, kMeanShift };
+
+struct SegmentOptions {
+  SegmentMethod method = SegmentMethod::kGraph;
+  /// Gaussian pre-smoothing sigma in pixels, [0, 5]; 0 = none.
+  double smooth_sigma = 0.8;
+  /// Graph method: the scale k of the merge criterion Int(C) + k / |C|, in colour units
+  /// (sum of absolute B, G, R differences), > 0. Larger = bigger regions.
+  double graph_k = 600;
+  /// Mean-shift: spatial and colour window radii (pixels, colour units), > 0.
+  double meanshift_spatial_radius = 8;
+  double meanshift_color_radius = 12;
+  /// Regions smaller than this (pixels) are merged into their most similar neighbour, >= 1.
+  int min_region_px = 60;
+
+  void Check() const;
+};
+
+/// Segments an 8-bit BGR or grey image. Labels are dense (0..n-1) in raster order of each
+/// region's first pixel, so the result is deterministic. Throws Error(kBadInput) for an empty
+/// image or another type.
+Segmentation SegmentImage(const cv::Mat& image, const SegmentOptions& options);
+
+}  // namespace stereoplanes::segment

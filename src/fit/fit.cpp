@@ -1,0 +1,128 @@
+#include "stereoplanes/fit/fit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include <Eigen/Dense>
+
+#include "stereoplanes/core/error.h"
+
+namespace stereoplanes::fit {
+
+void FitOptions::Check() const {
+  CheckOption(inlier_threshold_px > 0, "FitOptions.inlier_threshold_px", inlier_threshold_px,
+              "must be > 0");
+  CheckOption(iterations >= 1, "FitOptions.iterations", iterations, "must be >= 1");
+  CheckOption(max_tickets >= 1, "FitOptions.max_tickets", max_tickets, "must be >= 1");
+  CheckOption(min_inliers >= 3, "FitOptions.min_inliers", min_inliers, "must be >= 3");
+  CheckOption(min_inlier_weight_fraction >= 0 && min_inlier_weight_fraction <= 1,
+              "FitOptions.min_inlier_weight_fraction", min_inlier_weight_fraction,
+              "must be in [0, 1]");
+}
+
+double Tickets(double confidence, double max_tickets) {
+  if (!(confidence > 0)) return max_tickets;
+  const double e = 1.0 / confidence;
+  return e >= std::log(max_tickets) ? max_tickets : std::exp(e);
+}
+
+std::optional<DisparityPlane> LeastSquaresPlane(const std::vector<DisparityPoint>& pts,
+                                                const std::vector<bool>* use) {
+  // Centred normal equations for d = a (x - mx) + b (y - my) + c'.
+  double sw = 0, mx = 0, my = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (use && !(*use)[i]) continue;
+    sw += pts[i].weight;
+    mx += pts[i].weight * pts[i].x_px;
+    my += pts[i].weight * pts[i].y_px;
+  }
+  if (!(sw > 0)) return std::nullopt;
+  mx /= sw;
+  my /= sw;
+  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d atb = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (use && !(*use)[i]) continue;
+    const Eigen::Vector3d row(pts[i].x_px - mx, pts[i].y_px - my, 1.0);
+    ata += pts[i].weight * row * row.transpose();
+    atb += pts[i].weight * row * pts[i].disparity_px;
+  }
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(ata);
+  if (ldlt.info() != Eigen::Success || ldlt.rcond() < 1e-12) return std::nullopt;
+  const Eigen::Vector3d s = ldlt.solve(atb);
+  if (!s.allFinite()) return std::nullopt;
+  return DisparityPlane{s[0], s[1], s[2] - s[0] * mx - s[1] * my};
+}
+
+PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOptions& o,
+                           std::uint64_t salt) {
+  o.Check();
+  PlaneFit best;
+  const int n = static_cast<int>(pts.size());
+  if (n < 3) return best;
+  double total = 0;
+  for (const auto& p : pts) total += p.weight;
+  std::mt19937_64 rng(o.seed * 0x9E3779B97F4A7C15ull + salt);
+  auto pick = [&]() { return static_cast<int>(rng() % static_cast<std::uint64_t>(n)); };
+  double best_score = -1;
+  DisparityPlane best_plane;
+  for (int it = 0; it < o.iterations; ++it) {
+    const int i = pick(), j = pick(), k = pick();
+    if (i == j || j == k || i == k) continue;
+    const auto& p = pts[i];
+    const auto& q = pts[j];
+    const auto& r = pts[k];
+    Eigen::Matrix3d m;
+    m << p.x_px, p.y_px, 1, q.x_px, q.y_px, 1, r.x_px, r.y_px, 1;
+    const double det = m.determinant();
+    if (std::abs(det) < 1e-6) continue;  // collinear in the image
+    const Eigen::Vector3d s =
+        m.inverse() * Eigen::Vector3d(p.disparity_px, q.disparity_px, r.disparity_px);
+    const DisparityPlane plane{s[0], s[1], s[2]};
+    double score = 0;
+    for (const auto& t : pts) {
+      if (std::abs(t.disparity_px - plane.At(t.x_px, t.y_px)) <= o.inlier_threshold_px) {
+        score += t.weight;
+      }
+    }
+    if (score > best_score) {
+      best_score = score;
+      best_plane = plane;
+    }
+  }
+  if (best_score < 0) return best;
+  // Refine: least squares on the inliers, then once more on the inliers of the refined plane.
+  std::vector<bool> inl(n);
+  DisparityPlane plane = best_plane;
+  for (int round = 0; round < 2; ++round) {
+    for (int i = 0; i < n; ++i) {
+      inl[i] = std::abs(pts[i].disparity_px - plane.At(pts[i].x_px, pts[i].y_px)) <=
+               o.inlier_threshold_px;
+    }
+    const auto ls = LeastSquaresPlane(pts, &inl);
+    if (!ls) break;
+    plane = *ls;
+  }
+  double w_in = 0, sq = 0;
+  int count = 0;
+  for (int i = 0; i < n; ++i) {
+    const double res = pts[i].disparity_px - plane.At(pts[i].x_px, pts[i].y_px);
+    inl[i] = std::abs(res) <= o.inlier_threshold_px;
+    if (inl[i]) {
+      w_in += pts[i].weight;
+      sq += res * res;
+      ++count;
+    }
+  }
+  best.plane = plane;
+  best.inliers = count;
+  best.is_inlier = inl;
+  best.inlier_weight_fraction = total > 0 ? w_in / total : 0;
+  best.rms_px = count ? std::sqrt(sq / count) : 0;
+  best.success =
+      count >= o.min_inliers && best.inlier_weight_fraction >= o.min_inlier_weight_fraction;
+  return best;
+}
+
+}  // namespace stereoplanes::fit

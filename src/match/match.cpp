@@ -1,0 +1,204 @@
+#include "stereoplanes/match/match.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "stereoplanes/core/error.h"
+
+namespace stereoplanes::match {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+int ColourSad(const cv::Vec3b& a, const cv::Vec3b& b) {
+  return std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2]);
+}
+
+// SAD curve of a set of left pixels (offsets from p) against the right image over [d0, d1]:
+// cost[d - d0] = mean colour SAD per pixel, +inf where fewer than half the pixels compare.
+void SadCurve(const cv::Mat3b& from, const cv::Mat3b& to, cv::Point p,
+              const std::vector<cv::Point>& offsets, int d0, int d1, int sign,
+              std::vector<double>& cost) {
+  cost.assign(d1 - d0 + 1, kInf);
+  const int w = from.cols;
+  for (int d = d0; d <= d1; ++d) {
+    long sum = 0;
+    int n = 0;
+    for (const cv::Point& o : offsets) {
+      const int x = p.x + o.x, y = p.y + o.y;
+      const int xt = x - sign * d;
+      if (xt < 0 || xt >= w) continue;
+      sum += ColourSad(from(y, x), to(y, xt));
+      ++n;
+    }
+    if (2 * n >= static_cast<int>(offsets.size()) && n > 0) {
+      cost[d - d0] = static_cast<double>(sum) / (3.0 * n);
+    }
+  }
+}
+
+struct Best {
+  int index = -1;
+  double cost = kInf, second = kInf;
+};
+
+// Best and second-best minimum, the second at least 2 steps from the best.
+Best FindBest(const std::vector<double>& c) {
+  Best b;
+  for (int i = 0; i < static_cast<int>(c.size()); ++i) {
+    if (c[i] < b.cost) {
+      b.cost = c[i];
+      b.index = i;
+    }
+  }
+  for (int i = 0; i < static_cast<int>(c.size()); ++i) {
+    if (std::abs(i - b.index) >= 2) b.second = std::min(b.second, c[i]);
+  }
+  return b;
+}
+
+}  // namespace
+
+void MatchOptions::Check() const {
+  CheckOption(max_disparity_px > min_disparity_px, "MatchOptions.max_disparity_px",
+              max_disparity_px, "must be > min_disparity_px");
+  CheckOption(max_disparity_px - min_disparity_px <= 4096, "MatchOptions.max_disparity_px",
+              max_disparity_px, "the search range must be at most 4096 px");
+  CheckOption(window_min_px >= 3 && window_min_px % 2 == 1, "MatchOptions.window_min_px",
+              window_min_px, "must be odd and >= 3");
+  CheckOption(window_max_px >= window_min_px && window_max_px % 2 == 1 && window_max_px <= 63,
+              "MatchOptions.window_max_px", window_max_px, "must be odd, in [window_min_px, 63]");
+  CheckOption(mask_dilation_px >= 0 && mask_dilation_px <= 5, "MatchOptions.mask_dilation_px",
+              mask_dilation_px, "must be in [0, 5]");
+  CheckOption(max_confidence_ratio > 0 && max_confidence_ratio <= 1,
+              "MatchOptions.max_confidence_ratio", max_confidence_ratio, "must be in (0, 1]");
+  CheckOption(cross_check_tolerance_px >= 0, "MatchOptions.cross_check_tolerance_px",
+              cross_check_tolerance_px, "must be >= 0");
+  CheckOption(ground_max_mean_sad > 0, "MatchOptions.ground_max_mean_sad", ground_max_mean_sad,
+              "must be > 0");
+  CheckOption(min_ground_fraction >= 0 && min_ground_fraction <= 1,
+              "MatchOptions.min_ground_fraction", min_ground_fraction, "must be in [0, 1]");
+  CheckOption(ground_sample_step_px >= 1, "MatchOptions.ground_sample_step_px",
+              ground_sample_step_px, "must be >= 1");
+}
+
+double RegionPlaneCost(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
+                       int region, const DisparityPlane& plane, int step) {
+  const cv::Rect box = seg.regions[region].bbox;
+  double sum = 0;
+  long n = 0;
+  for (int y = box.y; y < box.y + box.height; y += step) {
+    const int* lab = seg.labels[y];
+    for (int x = box.x; x < box.x + box.width; x += step) {
+      if (lab[x] != region) continue;
+      const double xr = x - plane.At(x, y);
+      const int x0 = static_cast<int>(std::floor(xr));
+      if (x0 < 0 || x0 + 1 >= right.cols) continue;
+      const double t = xr - x0;
+      const cv::Vec3b& a = right(y, x0);
+      const cv::Vec3b& b = right(y, x0 + 1);
+      const cv::Vec3b& l = left(y, x);
+      for (int c = 0; c < 3; ++c) sum += std::abs((1 - t) * a[c] + t * b[c] - l[c]);
+      ++n;
+    }
+  }
+  return n ? sum / (3.0 * static_cast<double>(n)) : kInf;
+}
+
+GroundMatch MatchGround(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
+                        const boundary::Boundaries& bnd, const DisparityPlane& ground,
+                        const MatchOptions& o) {
+  o.Check();
+  const int n = static_cast<int>(seg.regions.size());
+  GroundMatch g;
+  g.is_ground.assign(n, false);
+  g.mean_sad.assign(n, kInf);
+  for (int r = 0; r < n; ++r) {
+    // Only regions (almost) entirely below the horizon, where the ground disparity is positive,
+    // can be ground; their interest points off the border decide where the region is.
+    int below = 0, total = 0;
+    for (int i = bnd.first_point[r]; i < bnd.first_point[r + 1]; ++i) {
+      const auto& p = bnd.points[i];
+      if (p.on_border) continue;
+      ++total;
+      below += ground.At(p.px.x, p.px.y) > 0;
+    }
+    if (total == 0 || below < o.min_ground_fraction * total) continue;
+    g.mean_sad[r] = RegionPlaneCost(left, right, seg, r, ground, o.ground_sample_step_px);
+    g.is_ground[r] = g.mean_sad[r] <= o.ground_max_mean_sad;
+  }
+  return g;
+}
+
+std::vector<PointMatch> MatchPoints(const cv::Mat3b& left, const cv::Mat3b& right,
+                                    const Segmentation& seg, const boundary::Boundaries& bnd,
+                                    const std::vector<bool>& skip, const MatchOptions& o) {
+  o.Check();
+  std::vector<PointMatch> out(bnd.points.size());
+  const cv::Mat1i& labels = seg.labels;
+  const int d0 = o.min_disparity_px, d1 = o.max_disparity_px;
+  cv::parallel_for_(cv::Range(0, static_cast<int>(seg.regions.size())), [&](const cv::Range& rr) {
+    std::vector<double> cost, back;
+    std::vector<cv::Point> offsets;
+    for (int r = rr.start; r < rr.end; ++r) {
+      if (!skip.empty() && skip[r]) continue;
+      // The natural window grows with the region (eq. 3): about a third of its smaller side.
+      const cv::Rect box = seg.regions[r].bbox;
+      int m = std::min(box.width, box.height) / 3;
+      m = std::clamp(m | 1, o.window_min_px, o.window_max_px);
+      const int h = m / 2;
+      const cv::Mat kernel = cv::getStructuringElement(
+          cv::MORPH_RECT, cv::Size(2 * o.mask_dilation_px + 1, 2 * o.mask_dilation_px + 1));
+      for (int i = bnd.first_point[r]; i < bnd.first_point[r + 1]; ++i) {
+        const boundary::InterestPoint& ip = bnd.points[i];
+        PointMatch& pm = out[i];
+        pm.point = i;
+        const cv::Point p = ip.px;
+        const cv::Rect win =
+            cv::Rect(p.x - h, p.y - h, m, m) & cv::Rect(0, 0, labels.cols, labels.rows);
+        cv::Mat1b mask(win.size());
+        for (int y = 0; y < win.height; ++y) {
+          for (int x = 0; x < win.width; ++x) {
+            mask(y, x) = labels(win.y + y, win.x + x) == r ? 255 : 0;
+          }
+        }
+        if (o.mask_dilation_px > 0) cv::dilate(mask, mask, kernel);
+        offsets.clear();
+        for (int y = 0; y < win.height; ++y) {
+          for (int x = 0; x < win.width; ++x) {
+            if (mask(y, x)) offsets.emplace_back(win.x + x - p.x, win.y + y - p.y);
+          }
+        }
+        if (offsets.size() < 5) continue;
+        SadCurve(left, right, p, offsets, d0, d1, +1, cost);
+        const Best b = FindBest(cost);
+        if (b.index < 0) continue;
+        const double d_int = d0 + b.index;
+        // Sub-pixel: the vertex of the parabola through the minimum and its neighbours.
+        double sub = 0;
+        if (b.index > 0 && b.index + 1 < static_cast<int>(cost.size()) &&
+            std::isfinite(cost[b.index - 1]) && std::isfinite(cost[b.index + 1])) {
+          const double cm = cost[b.index - 1], cp = cost[b.index + 1], c0 = cost[b.index];
+          const double denom = cm - 2 * c0 + cp;
+          if (denom > 1e-9) sub = std::clamp(0.5 * (cm - cp) / denom, -0.5, 0.5);
+        }
+        pm.disparity_px = d_int + sub;
+        pm.confidence = std::isfinite(b.second) && b.second > 0 ? b.cost / b.second : 1.0;
+        // Cross-check: the right patch at x - d searched back into the left image.
+        const cv::Point pr(p.x - static_cast<int>(d_int), p.y);
+        SadCurve(right, left, pr, offsets, d0, d1, -1, back);
+        const Best bb = FindBest(back);
+        const bool consistent =
+            bb.index >= 0 && std::abs(bb.index - b.index) <= o.cross_check_tolerance_px;
+        pm.reliable = consistent && pm.confidence <= o.max_confidence_ratio && !ip.on_border;
+      }
+    }
+  });
+  return out;
+}
+
+}  // namespace stereoplanes::match

@@ -1,0 +1,162 @@
+#include "stereoplanes/merge/merge.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numeric>
+
+#include "stereoplanes/core/error.h"
+#include "stereoplanes/match/match.h"
+
+namespace stereoplanes::merge {
+namespace {
+
+double MaxDisparityDifference(const DisparityPlane& p, const DisparityPlane& q, const cv::Rect& a,
+                              const cv::Rect& b) {
+  double worst = 0;
+  for (const cv::Rect& r : {a, b}) {
+    for (int cx : {r.x, r.x + r.width - 1}) {
+      for (int cy : {r.y, r.y + r.height - 1}) {
+        worst = std::max(worst, std::abs(p.At(cx, cy) - q.At(cx, cy)));
+      }
+    }
+  }
+  return worst;
+}
+
+double NormalAngleDeg(const DisparityPlane& p, const DisparityPlane& q,
+                      const StereoCalibration& calib) {
+  const auto a = PlaneFromDisparityPlane(p, calib), b = PlaneFromDisparityPlane(q, calib);
+  if (!a || !b) return 180.0;
+  return a->AngleToDeg(*b);
+}
+
+}  // namespace
+
+void MergeOptions::Check() const {
+  CheckOption(max_region_cost > 0, "MergeOptions.max_region_cost", max_region_cost, "must be > 0");
+  CheckOption(max_disparity_difference_px > 0, "MergeOptions.max_disparity_difference_px",
+              max_disparity_difference_px, "must be > 0");
+  CheckOption(max_angle_deg > 0, "MergeOptions.max_angle_deg", max_angle_deg, "must be > 0");
+  CheckOption(cost_sample_step_px >= 1, "MergeOptions.cost_sample_step_px", cost_sample_step_px,
+              "must be >= 1");
+  CheckOption(max_passes >= 1, "MergeOptions.max_passes", max_passes, "must be >= 1");
+}
+
+MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
+                        const std::vector<RegionHypothesis>& hyp, const StereoCalibration& calib,
+                        const MergeOptions& o, const fit::FitOptions& fo) {
+  o.Check();
+  const int n = static_cast<int>(seg.regions.size());
+  SP_CHECK(static_cast<int>(hyp.size()) == n);
+  auto cost = [&](int r, const DisparityPlane& p) {
+    return match::RegionPlaneCost(left, right, seg, r, p, o.cost_sample_step_px);
+  };
+  // 1. Reliable regions: their own plane explains their pixels.
+  std::vector<std::optional<DisparityPlane>> plane(n);
+  std::vector<bool> fixed(n, false);
+  for (int r = 0; r < n; ++r) {
+    if (!hyp[r].plane || seg.regions[r].area_px == 0) continue;
+    fixed[r] = hyp[r].fixed;
+    if (fixed[r] || cost(r, *hyp[r].plane) <= o.max_region_cost) plane[r] = hyp[r].plane;
+  }
+  // 2. Regions without a plane adopt the best of their neighbours' planes, when it explains them;
+  //    adopted planes propagate in later passes.
+  for (int pass = 0; pass < o.max_passes; ++pass) {
+    bool changed = false;
+    std::vector<std::optional<DisparityPlane>> next = plane;
+    for (int r = 0; r < n; ++r) {
+      if (plane[r] || seg.regions[r].area_px == 0) continue;
+      double best = o.max_region_cost;
+      for (int nb : seg.Neighbours(r)) {
+        if (!plane[nb]) continue;
+        const double c = cost(r, *plane[nb]);
+        if (c <= best) {
+          best = c;
+          next[r] = plane[nb];
+        }
+      }
+      changed |= next[r].has_value();
+    }
+    plane = std::move(next);
+    if (!changed) break;
+  }
+  // 3. Merge adjacent regions with the same plane, refit, repeat until nothing merges.
+  std::vector<int> group(n);
+  std::iota(group.begin(), group.end(), 0);
+  std::map<int, DisparityPlane> gplane;
+  for (int r = 0; r < n; ++r) {
+    if (plane[r]) gplane[r] = *plane[r];
+  }
+  auto find = [&](int r) {
+    while (group[r] != r) r = group[r] = group[group[r]];
+    return r;
+  };
+  std::vector<int> support(n, 0);
+  for (int pass = 0; pass < o.max_passes; ++pass) {
+    bool merged = false;
+    for (const RegionAdjacency& e : seg.adjacency) {
+      const int ga = find(e.a), gb = find(e.b);
+      if (ga == gb || !gplane.count(ga) || !gplane.count(gb)) continue;
+      const DisparityPlane& pa = gplane[ga];
+      const DisparityPlane& pb = gplane[gb];
+      if (MaxDisparityDifference(pa, pb, seg.regions[e.a].bbox, seg.regions[e.b].bbox) >
+              o.max_disparity_difference_px ||
+          NormalAngleDeg(pa, pb, calib) > o.max_angle_deg) {
+        continue;
+      }
+      const int keep = std::min(ga, gb), drop = std::max(ga, gb);
+      group[drop] = keep;
+      gplane.erase(drop);
+      merged = true;
+    }
+    // Refit each group on the inliers of all its regions (fixed groups keep their plane).
+    std::map<int, std::vector<int>> members;
+    for (int r = 0; r < n; ++r) {
+      if (gplane.count(find(r))) members[find(r)].push_back(r);
+    }
+    for (auto& [g, regs] : members) {
+      bool is_fixed = false;
+      std::vector<fit::DisparityPoint> pts;
+      for (int r : regs) {
+        is_fixed |= fixed[r];
+        pts.insert(pts.end(), hyp[r].inliers.begin(), hyp[r].inliers.end());
+      }
+      support[g] = static_cast<int>(pts.size());
+      if (is_fixed || !merged) continue;
+      const fit::PlaneFit refit = fit::FitDisparityPlane(pts, fo, static_cast<std::uint64_t>(g));
+      if (refit.success) gplane[g] = refit.plane;
+    }
+    if (!merged) break;
+  }
+  // Dense numbering of the groups in label order.
+  MergeResult out;
+  out.group_of_region.assign(n, -1);
+  std::map<int, int> index;
+  for (int r = 0; r < n; ++r) {
+    const int g = find(r);
+    if (!gplane.count(g)) continue;
+    auto [it, inserted] = index.try_emplace(g, static_cast<int>(out.group_plane.size()));
+    if (inserted) {
+      out.group_plane.push_back(gplane[g]);
+      out.group_regions.emplace_back();
+      out.group_support.push_back(support[g]);
+      out.group_fixed.push_back(false);
+    }
+    out.group_of_region[r] = it->second;
+    out.group_regions[it->second].push_back(r);
+    if (fixed[r]) out.group_fixed[it->second] = true;
+  }
+  for (std::size_t g = 0; g < out.group_plane.size(); ++g) {
+    double sum = 0;
+    long px = 0;
+    for (int r : out.group_regions[g]) {
+      sum += cost(r, out.group_plane[g]) * seg.regions[r].area_px;
+      px += seg.regions[r].area_px;
+    }
+    out.group_cost.push_back(px ? sum / static_cast<double>(px) : 0.0);
+  }
+  return out;
+}
+
+}  // namespace stereoplanes::merge

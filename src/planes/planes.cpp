@@ -1,0 +1,216 @@
+#include "stereoplanes/planes/planes.h"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "stereoplanes/core/error.h"
+
+namespace stereoplanes::planes {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+class Stopwatch {
+ public:
+  explicit Stopwatch(std::vector<StageTime>& out) : out_(out) {}
+  void Lap(const char* stage) {
+    const auto now = std::chrono::steady_clock::now();
+    out_.push_back({stage, std::chrono::duration<double, std::milli>(now - last_).count()});
+    last_ = now;
+  }
+
+ private:
+  std::vector<StageTime>& out_;
+  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+};
+
+cv::Mat3b AsBgr(const cv::Mat& img) {
+  if (img.channels() == 3) return img;
+  cv::Mat3b out;
+  cv::cvtColor(img, out, cv::COLOR_GRAY2BGR);
+  return out;
+}
+
+}  // namespace
+
+void PlanesOptions::Check() const {
+  segment.Check();
+  boundary.Check();
+  match.Check();
+  fit.Check();
+  merge.Check();
+  refine.Check();
+  scene.Check();
+  CheckOption(min_plane_px >= 1, "PlanesOptions.min_plane_px", min_plane_px, "must be >= 1");
+}
+
+Plane GroundPlaneFromAttitude(double height_m, double pitch_deg, double roll_deg) {
+  if (!(height_m > 0) || !std::isfinite(height_m)) {
+    ThrowInvalidArgument("ground: camera height " + std::to_string(height_m) + " m must be > 0");
+  }
+  const double k = std::numbers::pi / 180.0;
+  const Eigen::Vector3d up =
+      Eigen::AngleAxisd(roll_deg * k, Eigen::Vector3d::UnitZ()) *
+      (Eigen::AngleAxisd(pitch_deg * k, Eigen::Vector3d::UnitX()) * Eigen::Vector3d(0, -1, 0));
+  Plane p;
+  p.normal = up.normalized();
+  p.offset_m = height_m;
+  return p;
+}
+
+PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
+  o.Check();
+  in.calibration.Check("calibration");
+  if (in.left.empty() || in.right.empty()) ThrowBadInput("planes: an input image is empty");
+  if (in.left.size() != in.right.size()) {
+    ThrowBadInput("planes: the images differ in size (" + std::to_string(in.left.cols) + "x" +
+                  std::to_string(in.left.rows) + " and " + std::to_string(in.right.cols) + "x" +
+                  std::to_string(in.right.rows) + ")");
+  }
+  if (in.left.type() != in.right.type() || in.left.depth() != CV_8U) {
+    ThrowBadInput("planes: the images must both be 8-bit, grey or colour alike");
+  }
+  PlanesResult res;
+  Stopwatch clock(res.timings);
+  const cv::Mat3b left = AsBgr(in.left), right = AsBgr(in.right);
+  const StereoCalibration& calib = in.calibration;
+
+  res.segmentation = segment::SegmentImage(left, o.segment);
+  clock.Lap("segment");
+  const Segmentation& seg = res.segmentation;
+  const int n = static_cast<int>(seg.regions.size());
+  res.boundaries = boundary::ExtractBoundaries(seg, o.boundary);
+  clock.Lap("boundary");
+
+  std::optional<DisparityPlane> ground;
+  if (in.ground_in_cam) ground = ToDisparityPlane(*in.ground_in_cam, calib);
+  res.ground_regions.assign(n, false);
+  if (ground) {
+    res.ground_regions =
+        match::MatchGround(left, right, seg, res.boundaries, *ground, o.match).is_ground;
+  }
+  clock.Lap("ground");
+  res.matches = match::MatchPoints(left, right, seg, res.boundaries, res.ground_regions, o.match);
+  clock.Lap("match");
+
+  std::vector<merge::RegionHypothesis> hyp(n);
+  for (int r = 0; r < n; ++r) {
+    if (res.ground_regions[r]) {
+      hyp[r].plane = *ground;
+      hyp[r].fixed = true;
+      continue;
+    }
+    std::vector<fit::DisparityPoint> pts;
+    for (int i = res.boundaries.first_point[r]; i < res.boundaries.first_point[r + 1]; ++i) {
+      const match::PointMatch& m = res.matches[i];
+      if (!m.reliable) continue;
+      const cv::Point p = res.boundaries.points[i].px;
+      pts.push_back({static_cast<double>(p.x), static_cast<double>(p.y), m.disparity_px,
+                     fit::Tickets(m.confidence, o.fit.max_tickets)});
+    }
+    res.reliable_matches += static_cast<int>(pts.size());
+    const fit::PlaneFit f = fit::FitDisparityPlane(pts, o.fit, static_cast<std::uint64_t>(r));
+    if (!f.success) continue;
+    hyp[r].plane = f.plane;
+    for (std::size_t k = 0; k < pts.size(); ++k) {
+      if (f.is_inlier[k]) hyp[r].inliers.push_back(pts[k]);
+    }
+  }
+  clock.Lap("fit");
+  const merge::MergeResult merged =
+      merge::MergePlanes(left, right, seg, hyp, calib, o.merge, o.fit);
+  clock.Lap("merge");
+
+  // Photometric refinement of every merged plane on all its pixels (not the given ground).
+  std::vector<DisparityPlane> group_plane = merged.group_plane;
+  if (o.refine.iterations > 0) {
+    cv::Mat1f lg, rg, rgx;
+    cv::Mat grey;
+    cv::cvtColor(left, grey, cv::COLOR_BGR2GRAY);
+    grey.convertTo(lg, CV_32F);
+    cv::cvtColor(right, grey, cv::COLOR_BGR2GRAY);
+    grey.convertTo(rg, CV_32F);
+    cv::Sobel(rg, rgx, CV_32F, 1, 0, 3, 1.0 / 8.0);
+    cv::parallel_for_(cv::Range(0, static_cast<int>(group_plane.size())), [&](const cv::Range& gr) {
+      for (int g = gr.start; g < gr.end; ++g) {
+        if (merged.group_fixed[g]) continue;
+        cv::Rect box = seg.regions[merged.group_regions[g].front()].bbox;
+        for (int r : merged.group_regions[g]) box |= seg.regions[r].bbox;
+        cv::Mat1b mask(left.size(), uchar{0});
+        for (int r : merged.group_regions[g]) {
+          const cv::Rect b = seg.regions[r].bbox;
+          for (int y = b.y; y < b.y + b.height; ++y) {
+            for (int x = b.x; x < b.x + b.width; ++x) {
+              if (seg.labels(y, x) == r) mask(y, x) = 255;
+            }
+          }
+        }
+        const fit::RefineResult rr =
+            fit::RefinePlanePhotometric(lg, rg, rgx, mask, box, group_plane[g], o.refine);
+        if (!rr.success) continue;
+        // Keep the refined plane only when it explains the group's pixels better.
+        double before = 0, after = 0;
+        for (int r : merged.group_regions[g]) {
+          const double w = seg.regions[r].area_px;
+          before += w * match::RegionPlaneCost(left, right, seg, r, group_plane[g],
+                                               o.merge.cost_sample_step_px);
+          after += w * match::RegionPlaneCost(left, right, seg, r, rr.plane,
+                                              o.merge.cost_sample_step_px);
+        }
+        if (after < before) group_plane[g] = rr.plane;
+      }
+    });
+  }
+  clock.Lap("refine");
+
+  // Scene: groups above the size limit become planes, numbered in order of their first region.
+  PlanarScene& scene = res.scene;
+  scene.calibration = calib;
+  scene.calibration.width = left.cols;
+  scene.calibration.height = left.rows;
+  if (in.ground_in_cam) scene.up_in_cam = in.ground_in_cam->normal;
+  std::vector<int> plane_of_group(merged.group_plane.size(), -1);
+  for (std::size_t g = 0; g < merged.group_plane.size(); ++g) {
+    long px = 0;
+    for (int r : merged.group_regions[g]) px += seg.regions[r].area_px;
+    const auto plane = PlaneFromDisparityPlane(group_plane[g], calib);
+    if (px < o.min_plane_px || !plane) continue;
+    ScenePlane sp;
+    sp.id = static_cast<int>(scene.planes.size());
+    sp.plane_in_cam = *plane;
+    sp.regions = merged.group_regions[g];
+    // Confidence: how well the plane explains its pixels, 1 at zero cost, 0 at the threshold.
+    sp.confidence = std::clamp(1.0 - merged.group_cost[g] / o.merge.max_region_cost, 0.0, 1.0);
+    plane_of_group[g] = sp.id;
+    scene.planes.push_back(sp);
+  }
+  scene.plane_labels = cv::Mat1i(left.size(), -1);
+  res.disparity_px = cv::Mat1f(left.size(), kInf);
+  res.depth_m = cv::Mat1f(left.size(), kInf);
+  for (int y = 0; y < left.rows; ++y) {
+    for (int x = 0; x < left.cols; ++x) {
+      const int g = merged.group_of_region[seg.labels(y, x)];
+      if (g < 0 || plane_of_group[g] < 0) continue;
+      const double d = group_plane[g].At(x, y);
+      if (!(d + calib.doffs_px > 0)) continue;  // at or beyond infinity: no depth
+      scene.plane_labels(y, x) = plane_of_group[g];
+      res.disparity_px(y, x) = static_cast<float>(d);
+      res.depth_m(y, x) = static_cast<float>(calib.DepthFromDisparity(d));
+    }
+  }
+  if (scene.planes.empty()) {
+    ThrowRuntime("no plane found: " + std::to_string(res.reliable_matches) +
+                 " reliable matches in " + std::to_string(n) +
+                 " regions (do the images overlap, and is the disparity range right?)");
+  }
+  DescribeScene(o.scene, scene);
+  clock.Lap("scene");
+  return res;
+}
+
+}  // namespace stereoplanes::planes

@@ -1,0 +1,212 @@
+#include "stereoplanes/segment/segment.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "stereoplanes/core/error.h"
+
+namespace stereoplanes::segment {
+namespace {
+
+class DisjointSet {
+ public:
+  explicit DisjointSet(int n) : parent_(n), size_(n, 1), internal_(n, 0.0) {
+    std::iota(parent_.begin(), parent_.end(), 0);
+  }
+  int Find(int x) {
+    while (parent_[x] != x) {
+      parent_[x] = parent_[parent_[x]];
+      x = parent_[x];
+    }
+    return x;
+  }
+  // Joins the sets of roots a and b; returns the new root.
+  int Join(int a, int b, double weight) {
+    if (size_[a] < size_[b]) std::swap(a, b);
+    parent_[b] = a;
+    size_[a] += size_[b];
+    internal_[a] = std::max({internal_[a], internal_[b], weight});
+    return a;
+  }
+  int Size(int root) const { return size_[root]; }
+  double Internal(int root) const { return internal_[root]; }
+
+ private:
+  std::vector<int> parent_, size_;
+  std::vector<double> internal_;
+};
+
+struct Edge {
+  int a, b;
+};
+
+// Felzenszwalb-Huttenlocher on an 8-connected grid; weights are L1 colour differences (integers
+// in [0, 765]), sorted by counting sort.
+cv::Mat1i GraphSegment(const cv::Mat3b& img, const SegmentOptions& o) {
+  const int w = img.cols, h = img.rows;
+  constexpr int kMaxWeight = 3 * 255;
+  std::vector<int> count(kMaxWeight + 2, 0);
+  auto weight = [&](int y0, int x0, int y1, int x1) {
+    const cv::Vec3b& p = img(y0, x0);
+    const cv::Vec3b& q = img(y1, x1);
+    return std::abs(p[0] - q[0]) + std::abs(p[1] - q[1]) + std::abs(p[2] - q[2]);
+  };
+  // Neighbours right, down, down-right, up-right.
+  const int dx[4] = {1, 0, 1, 1}, dy[4] = {0, 1, 1, -1};
+  auto for_each_edge = [&](auto&& f) {
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        for (int k = 0; k < 4; ++k) {
+          const int nx = x + dx[k], ny = y + dy[k];
+          if (nx >= w || ny < 0 || ny >= h) continue;
+          f(y * w + x, ny * w + nx, weight(y, x, ny, nx));
+        }
+      }
+    }
+  };
+  for_each_edge([&](int, int, int wt) { ++count[wt + 1]; });
+  for (int i = 1; i < static_cast<int>(count.size()); ++i) count[i] += count[i - 1];
+  std::vector<Edge> edges(static_cast<std::size_t>(count.back()));
+  std::vector<int> weights(edges.size());
+  {
+    std::vector<int> pos(count.begin(), count.end() - 1);
+    for_each_edge([&](int a, int b, int wt) {
+      const int i = pos[wt]++;
+      edges[i] = {a, b};
+      weights[i] = wt;
+    });
+  }
+  DisjointSet sets(w * h);
+  for (std::size_t i = 0; i < edges.size(); ++i) {
+    int a = sets.Find(edges[i].a), b = sets.Find(edges[i].b);
+    if (a == b) continue;
+    const double wt = weights[i];
+    if (wt <= sets.Internal(a) + o.graph_k / sets.Size(a) &&
+        wt <= sets.Internal(b) + o.graph_k / sets.Size(b)) {
+      sets.Join(a, b, wt);
+    }
+  }
+  // Small components join the neighbour across their weakest edge (edges in weight order).
+  for (std::size_t i = 0; i < edges.size(); ++i) {
+    const int a = sets.Find(edges[i].a), b = sets.Find(edges[i].b);
+    if (a != b && (sets.Size(a) < o.min_region_px || sets.Size(b) < o.min_region_px)) {
+      sets.Join(a, b, weights[i]);
+    }
+  }
+  cv::Mat1i labels(h, w);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) labels(y, x) = sets.Find(y * w + x);
+  }
+  return labels;
+}
+
+// Mean-shift filtering, then 4-connected components of identical filtered colour, then small
+// components merged into the neighbour of closest mean colour.
+cv::Mat1i MeanShiftSegment(const cv::Mat3b& img, const SegmentOptions& o) {
+  cv::Mat3b filtered;
+  cv::pyrMeanShiftFiltering(img, filtered, o.meanshift_spatial_radius, o.meanshift_color_radius);
+  const int w = img.cols, h = img.rows;
+  DisjointSet sets(w * h);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const cv::Vec3b p = filtered(y, x);
+      if (x + 1 < w && filtered(y, x + 1) == p) {
+        const int a = sets.Find(y * w + x), b = sets.Find(y * w + x + 1);
+        if (a != b) sets.Join(a, b, 0);
+      }
+      if (y + 1 < h && filtered(y + 1, x) == p) {
+        const int a = sets.Find(y * w + x), b = sets.Find((y + 1) * w + x);
+        if (a != b) sets.Join(a, b, 0);
+      }
+    }
+  }
+  // Merge small components into the 4-neighbour with the closest filtered colour, repeatedly.
+  for (int pass = 0; pass < 4; ++pass) {
+    bool changed = false;
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const int a = sets.Find(y * w + x);
+        if (sets.Size(a) >= o.min_region_px) continue;
+        int best = -1, best_d = 1 << 30;
+        const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
+        for (int k = 0; k < 4; ++k) {
+          if (nx[k] < 0 || ny[k] < 0 || nx[k] >= w || ny[k] >= h) continue;
+          const int b = sets.Find(ny[k] * w + nx[k]);
+          if (b == a) continue;
+          const cv::Vec3b p = filtered(y, x), q = filtered(ny[k], nx[k]);
+          const int d = std::abs(p[0] - q[0]) + std::abs(p[1] - q[1]) + std::abs(p[2] - q[2]);
+          if (d < best_d) {
+            best_d = d;
+            best = b;
+          }
+        }
+        if (best >= 0) {
+          sets.Join(a, best, 0);
+          changed = true;
+        }
+      }
+    }
+    if (!changed) break;
+  }
+  cv::Mat1i labels(h, w);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) labels(y, x) = sets.Find(y * w + x);
+  }
+  return labels;
+}
+
+// Renumbers arbitrary non-negative ids to 0..n-1 in raster order of first appearance.
+cv::Mat1i Relabel(const cv::Mat1i& raw) {
+  std::vector<int> map(raw.total(), -1);
+  int next = 0;
+  cv::Mat1i out(raw.size());
+  for (int i = 0; i < static_cast<int>(raw.total()); ++i) {
+    int& m = map[raw(i)];
+    if (m < 0) m = next++;
+    out(i) = m;
+  }
+  return out;
+}
+
+}  // namespace
+
+void SegmentOptions::Check() const {
+  CheckOption(std::isfinite(smooth_sigma) && smooth_sigma >= 0 && smooth_sigma <= 5,
+              "SegmentOptions.smooth_sigma", smooth_sigma, "must be in [0, 5]");
+  CheckOption(std::isfinite(graph_k) && graph_k > 0, "SegmentOptions.graph_k", graph_k,
+              "must be > 0");
+  CheckOption(meanshift_spatial_radius > 0, "SegmentOptions.meanshift_spatial_radius",
+              meanshift_spatial_radius, "must be > 0");
+  CheckOption(meanshift_color_radius > 0, "SegmentOptions.meanshift_color_radius",
+              meanshift_color_radius, "must be > 0");
+  CheckOption(min_region_px >= 1, "SegmentOptions.min_region_px", min_region_px, "must be >= 1");
+}
+
+Segmentation SegmentImage(const cv::Mat& image, const SegmentOptions& o) {
+  o.Check();
+  if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) {
+    ThrowBadInput("segmentation: the image must be 8-bit grey or BGR and not empty");
+  }
+  cv::Mat3b bgr;
+  if (image.channels() == 1) {
+    cv::cvtColor(image, bgr, cv::COLOR_GRAY2BGR);
+  } else {
+    bgr = image;
+  }
+  // A fresh output: assigning bgr first would make GaussianBlur write into the caller's image.
+  cv::Mat3b smoothed;
+  if (o.smooth_sigma > 0) {
+    cv::GaussianBlur(bgr, smoothed, cv::Size(0, 0), o.smooth_sigma);
+  } else {
+    smoothed = bgr;
+  }
+  const cv::Mat1i raw =
+      o.method == SegmentMethod::kGraph ? GraphSegment(smoothed, o) : MeanShiftSegment(smoothed, o);
+  return BuildSegmentation(Relabel(raw), bgr);
+}
+
+}  // namespace stereoplanes::segment

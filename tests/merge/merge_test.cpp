@@ -1,0 +1,60 @@
+#include "stereoplanes/merge/merge.h"
+
+#include <gtest/gtest.h>
+
+#include "stereoplanes/synth/synth.h"
+
+namespace stereoplanes::merge {
+namespace {
+
+// The floor of a rendered room cut in two regions (as a shadow would cut it): both halves carry
+// nearly the floor's plane; merging rejoins them into one group with one plane. A third region
+// with no plane of its own adopts its neighbour's.
+TEST(Merge, RejoinsAPlaneSplitInTwoAndFillsAPlanelessRegion) {
+  synth::SynthOptions o;
+  o.width = 200;
+  o.height = 150;
+  o.fx = 160;
+  o.supersample = 2;
+  const auto f = synth::RenderFrame(synth::MakeScene(o), 0);
+  int floor = -1;
+  for (const auto& p : f.scene.planes) {
+    if (p.name == "floor") floor = p.id;
+  }
+  cv::Mat1i labels(f.left.size(), 3);  // everything else
+  for (int y = 0; y < labels.rows; ++y) {
+    for (int x = 0; x < labels.cols; ++x) {
+      if (f.scene.plane_labels(y, x) != floor) continue;
+      labels(y, x) = x < 70 ? 0 : (x < 140 ? 1 : 2);
+    }
+  }
+  const Segmentation seg = BuildSegmentation(labels, f.left);
+  const DisparityPlane gt = f.scene.FindPlane(floor)->disparity;
+  std::vector<RegionHypothesis> hyp(4);
+  auto points = [&](int x0, int x1, double bias) {
+    std::vector<fit::DisparityPoint> pts;
+    for (int x = x0; x < x1; x += 5) {
+      for (int y = 110; y < 150; y += 5) {
+        const double e = ((x + y) / 5) % 2 ? bias : -bias;  // matching noise of +-bias
+        pts.push_back({double(x), double(y), gt.At(x, y) + e, 1});
+      }
+    }
+    return pts;
+  };
+  hyp[0].plane = DisparityPlane{gt.a, gt.b, gt.c + 0.1};
+  hyp[0].inliers = points(0, 70, 0.1);
+  hyp[1].plane = DisparityPlane{gt.a, gt.b, gt.c - 0.1};
+  hyp[1].inliers = points(70, 140, -0.1);
+  // Region 2 has no plane; region 3 (the rest of the room) none either.
+  const MergeResult r = MergePlanes(f.left, f.right, seg, hyp, f.scene.calibration, MergeOptions{},
+                                    fit::FitOptions{});
+  ASSERT_GE(r.group_of_region[0], 0);
+  EXPECT_EQ(r.group_of_region[0], r.group_of_region[1]);
+  EXPECT_EQ(r.group_of_region[2], r.group_of_region[0]) << "region 2 adopts the floor plane";
+  const DisparityPlane& p = r.group_plane[r.group_of_region[0]];
+  EXPECT_NEAR(p.At(100, 140), gt.At(100, 140), 0.05);
+  EXPECT_EQ(r.group_of_region[3], -1) << "the floor plane does not explain the walls";
+}
+
+}  // namespace
+}  // namespace stereoplanes::merge

@@ -1,0 +1,120 @@
+#include "stereoplanes/planes/planes.h"
+
+#include <gtest/gtest.h>
+
+#include "stereoplanes/core/error.h"
+#include "stereoplanes/eval/plane_eval.h"
+#include "stereoplanes/synth/synth.h"
+
+namespace stereoplanes::planes {
+namespace {
+
+// The default 640x480 room (at 320x240 the near box is still missed: docs/BENCHMARKS.md).
+synth::RenderedFrame Room() {
+  synth::SynthOptions o;
+  o.supersample = 2;
+  return synth::RenderFrame(synth::MakeScene(o), 0);
+}
+
+PlanesOptions Options() {
+  PlanesOptions o;
+  o.match.max_disparity_px = 144;
+  return o;
+}
+
+const eval::PlaneMatch* Find(const eval::PlaneEvalReport& r, const std::string& name) {
+  for (const auto& m : r.matches) {
+    if (m.gt_name == name) return &m;
+  }
+  return nullptr;
+}
+
+TEST(Planes, RecoversTheFloorAndTheNearBoxOfARoom) {
+  const auto f = Room();
+  PlanesInput in;
+  in.left = f.left;
+  in.right = f.right;
+  in.calibration = f.scene.calibration;
+  in.ground_in_cam = GroundPlaneFromAttitude(0.25, 0, 0);
+  const PlanesResult r = EstimatePlanes(in, Options());
+  const eval::PlaneEvalReport e = eval::EvaluatePlanes(f.scene, r.scene, eval::PlaneEvalOptions{});
+  const eval::PlaneMatch* floor = Find(e, "floor");
+  ASSERT_NE(floor, nullptr);
+  EXPECT_TRUE(floor->found);
+  EXPECT_LT(floor->normal_error_deg, 0.01);
+  EXPECT_GT(floor->iou, 0.9);
+  const eval::PlaneMatch* box = Find(e, "box1.front");
+  ASSERT_NE(box, nullptr);
+  EXPECT_TRUE(box->found);
+  EXPECT_LT(box->normal_error_deg, 5.0);
+  EXPECT_LT(box->depth_error_relative, 0.01);
+  // The floor is classed as floor and is related to the box at a right angle. (Its transition
+  // is not asserted: along the yawed box the boundary mixes the contact edge with occlusion
+  // edges, and the median makes it an occlusion; see docs/BENCHMARKS.md.)
+  const ScenePlane* est_floor = r.scene.FindPlane(floor->est_id);
+  EXPECT_EQ(est_floor->plane_class, PlaneClass::kFloor);
+  bool corner = false;
+  for (const auto& rel : r.scene.relations) {
+    if ((rel.plane_a == floor->est_id && rel.plane_b == box->est_id) ||
+        (rel.plane_b == floor->est_id && rel.plane_a == box->est_id)) {
+      corner = std::abs(rel.dihedral_deg - 90) < 5;
+    }
+  }
+  EXPECT_TRUE(corner);
+  // Dense disparity from the planes: right on the floor.
+  int n = 0, ok = 0;
+  for (int y = 0; y < f.left.rows; ++y) {
+    for (int x = 0; x < f.left.cols; ++x) {
+      if (r.scene.plane_labels(y, x) != floor->est_id || f.scene.plane_labels(y, x) != floor->gt_id)
+        continue;
+      ++n;
+      ok += std::abs(r.disparity_px(y, x) - f.disparity_left(y, x)) < 0.5f;
+    }
+  }
+  EXPECT_GT(ok, 0.99 * n);
+}
+
+TEST(Planes, SameInputSameOutput) {
+  const auto f = Room();
+  PlanesInput in{f.left, f.right, f.scene.calibration, std::nullopt};
+  const PlanesResult a = EstimatePlanes(in, Options()), b = EstimatePlanes(in, Options());
+  ASSERT_EQ(a.scene.planes.size(), b.scene.planes.size());
+  EXPECT_EQ(cv::norm(a.disparity_px, b.disparity_px, cv::NORM_INF), 0);
+  for (std::size_t i = 0; i < a.scene.planes.size(); ++i) {
+    EXPECT_EQ(a.scene.planes[i].plane_in_cam.normal, b.scene.planes[i].plane_in_cam.normal);
+  }
+}
+
+TEST(Planes, BadInputIsRefused) {
+  const auto f = Room();
+  PlanesInput in{f.left, cv::Mat3b(10, 10), f.scene.calibration, std::nullopt};
+  EXPECT_THROW(EstimatePlanes(in, Options()), Error);
+  in.right = f.right;
+  in.calibration.baseline_m = 0;
+  EXPECT_THROW(EstimatePlanes(in, Options()), Error);
+  EXPECT_THROW(GroundPlaneFromAttitude(-1, 0, 0), Error);
+  // A right image that shows something else entirely: no plane, and a clear error.
+  in.calibration = f.scene.calibration;
+  cv::Mat3b noise(f.left.size());
+  cv::randu(noise, 0, 255);
+  in.right = noise;
+  try {
+    const PlanesResult r = EstimatePlanes(in, Options());
+    // If anything survives, it must not pass for a good reconstruction of the room.
+    const auto e = eval::EvaluatePlanes(f.scene, r.scene, eval::PlaneEvalOptions{});
+    EXPECT_LT(e.found, e.summarised);
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no plane found"), std::string::npos);
+  }
+}
+
+TEST(Planes, GroundFromAttitude) {
+  const Plane level = GroundPlaneFromAttitude(0.3, 0, 0);
+  EXPECT_NEAR(level.normal.y(), -1, 1e-12);
+  EXPECT_NEAR(level.offset_m, 0.3, 1e-12);
+  const Plane down = GroundPlaneFromAttitude(0.3, 90, 0);  // looking straight down
+  EXPECT_NEAR(down.normal.z(), -1, 1e-12);
+}
+
+}  // namespace
+}  // namespace stereoplanes::planes
