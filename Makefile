@@ -17,14 +17,17 @@ build: deps
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release
 	cmake --build $(BUILD) -j$(JOBS)
 
-# The main job on the embedded default: render the default synthetic room with its ground truth,
-# then score the ground truth against itself (planes and disparity), printing the summaries.
+# The main job on the embedded default: render the default synthetic room (robot-height camera,
+# 12 cm baseline) with its ground truth, run the planar stereo pipeline on it with the known
+# ground plane, and score the planes it found against the ground truth.
 demo: build
 	$(CLI) synth --scene room --out $(DEMO_OUT)/scene
+	$(CLI) planes --left $(DEMO_OUT)/scene/left.png --right $(DEMO_OUT)/scene/right.png \
+	  --calib $(DEMO_OUT)/scene/calib.txt --ground-height 0.25 --out $(DEMO_OUT)/planes
 	$(CLI) eval planes --gt-planes $(DEMO_OUT)/scene/planes.json \
-	  --gt-labels $(DEMO_OUT)/scene/plane_id.png --est-planes $(DEMO_OUT)/scene/planes.json \
-	  --est-labels $(DEMO_OUT)/scene/plane_id.png --json $(DEMO_OUT)/eval_planes.json
-	@echo "demo outputs in $(DEMO_OUT)/"
+	  --gt-labels $(DEMO_OUT)/scene/plane_id.png --est-planes $(DEMO_OUT)/planes/planes.json \
+	  --est-labels $(DEMO_OUT)/planes/plane_id.png --json $(DEMO_OUT)/eval_planes.json
+	@echo "demo outputs in $(DEMO_OUT)/ (planes/overlay.png shows the planes found)"
 
 test: build
 	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)
@@ -39,6 +42,7 @@ test-asan: deps
 
 bench: build
 	$(BUILD)/bench/bench_foundation --benchmark_min_time=0.2
+	$(BUILD)/bench/bench_planes --runs 5
 
 format:
 	clang-format -i $$(git ls-files '*.h' '*.cpp')

@@ -2,3 +2,7 @@ find_package(benchmark REQUIRED)
 add_executable(bench_foundation bench_foundation.cpp)
 target_link_libraries(bench_foundation PRIVATE stereoplanes::stereoplanes benchmark::benchmark
                                                opencv_calib3d stereoplanes_warnings)
+
+add_executable(bench_planes bench_planes.cpp)
+target_link_libraries(bench_planes PRIVATE stereoplanes::stereoplanes opencv_calib3d
+                                           stereoplanes_warnings)

@@ -139,7 +139,8 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--ground-plane", f->ground_plane, "ground plane in the camera frame: nx,ny,nz,d")
       ->delimiter(',')
       ->expected(4);
-  c->add_option("--ground-height", f->ground_height_m, "camera height above the ground, m");
+  c->add_option("--ground-height", f->ground_height_m, "camera height above the ground, m")
+      ->check(CLI::PositiveNumber);
   c->add_option("--ground-pitch", f->ground_pitch_deg, "camera pitch, degrees, + looks down");
   c->add_option("--ground-roll", f->ground_roll_deg, "camera roll, degrees");
   c->add_option("--min-disparity", f->min_disparity, "search range start, px")

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include "test_util.h"
 
@@ -89,6 +90,41 @@ TEST(Cli, SameInputGivesByteIdenticalOutput) {
       dir, "eval trajectory --gt " + (dir / "a/poses.txt") + " --est " + (dir / "b/poses.txt"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("ATE   rmse 0.0000 m"), std::string::npos) << r.out;
+}
+
+TEST(Cli, PlanesWritesItsOutputsAndRefusesAnAllBlackImage) {
+  TempDir dir;
+  ASSERT_EQ(RunCli(dir, "synth --out " + (dir / "s") +
+                            " --width 320 --height 240 --fx 250 "
+                            "--supersample 1")
+                .code,
+            0);
+  const std::string s = dir / "s";
+  Result r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " +
+                             s + "/calib.txt --ground-height 0.25 --out " + (dir / "p"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("floor"), std::string::npos) << r.out;
+  for (const char* f : {"planes.json", "plane_id.png", "disparity.pfm", "depth.png",
+                        "depth_color.png", "cloud.ply", "overlay.png"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / ("p/" + std::string(f)))) << f;
+  }
+  // The estimate is scored by eval against the synthetic ground truth.
+  r = RunCli(dir, "eval planes --gt-planes " + s + "/planes.json --gt-labels " + s +
+                      "/plane_id.png --est-planes " + (dir / "p/planes.json") + " --est-labels " +
+                      (dir / "p/plane_id.png"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("floor              floor"), std::string::npos) << r.out;
+  // An all-black left image: one clear line, exit 3, no output folder.
+  cv::imwrite(dir / "black.png", cv::Mat3b(240, 320, cv::Vec3b(0, 0, 0)));
+  r = RunCli(dir, "planes --left " + (dir / "black.png") + " --right " + s + "/right.png --calib " +
+                      s + "/calib.txt --out " + (dir / "q"));
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("black.png: the image is uniform"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "q"));
+  // A bad ground height is a usage error.
+  r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
+                      "/calib.txt --ground-height -1 --out " + (dir / "q"));
+  EXPECT_EQ(r.code, 2) << r.err;
 }
 
 // Each bad input: one line on stderr that names the input, the documented exit code, and no

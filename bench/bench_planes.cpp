@@ -1,0 +1,214 @@
+// Accuracy and speed of `stereoplanes planes` (issue 3's "must reach" figures).
+//   build/bench/bench_planes [--runs N] [--data ../shared/data]
+// 1. Synthetic scenes (640x480, fx 500, 12 cm baseline): per scene the ground-truth planes larger
+//    than 1% of the image, how many were found (IoU >= 0.5), how many within 1 degree and 1% of
+//    their depth, the worst errors, and bad-1px (nonocc) of the dense disparity.
+// 2. Speed: median over runs of the whole pipeline and of OpenCV StereoSGBM (peer_sgbm.py
+//    settings) on the same pair, single thread, as a ratio; per-stage medians.
+// 3. Middlebury scenes of ../shared/data with the mbeval.py protocol, when present.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/utility.hpp>
+
+#include "stereoplanes/eval/disparity_eval.h"
+#include "stereoplanes/eval/plane_eval.h"
+#include "stereoplanes/io/disparity_io.h"
+#include "stereoplanes/io/image_io.h"
+#include "stereoplanes/planes/planes.h"
+#include "stereoplanes/synth/synth.h"
+
+namespace {
+
+using namespace stereoplanes;
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[v.size() / 2];
+}
+
+double Ms(std::chrono::steady_clock::time_point a) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count();
+}
+
+cv::Mat1f Sgbm(const cv::Mat& l, const cv::Mat& r, int ndisp) {
+  auto sg = cv::StereoSGBM::create(0, ndisp, 5, 8 * 3 * 25, 32 * 3 * 25, 1, 0, 10, 100, 2,
+                                   cv::StereoSGBM::MODE_SGBM);
+  cv::Mat d16;
+  sg->compute(l, r, d16);
+  cv::Mat1f d;
+  d16.convertTo(d, CV_32F, 1.0 / 16);
+  for (float& v : d) {
+    if (v <= 0) v = std::numeric_limits<float>::infinity();
+  }
+  return d;
+}
+
+struct SceneCase {
+  const char* name;
+  synth::SceneFamily family;
+  synth::TextureMode texture;
+  bool ground;  // give the ground plane (robot-height cameras on the floor)
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int runs = 5;
+  std::string data = "../shared/data";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--runs")) runs = std::max(1, std::atoi(argv[i + 1]));
+    if (!std::strcmp(argv[i], "--data")) data = argv[i + 1];
+  }
+  cv::setNumThreads(1);
+  const SceneCase cases[] = {
+      {"room/mixed", synth::SceneFamily::kRoom, synth::TextureMode::kMixed, true},
+      {"room/none", synth::SceneFamily::kRoom, synth::TextureMode::kNone, true},
+      {"room/strong", synth::SceneFamily::kRoom, synth::TextureMode::kStrong, true},
+      {"corridor/none", synth::SceneFamily::kCorridor, synth::TextureMode::kNone, true},
+      {"wall/mixed", synth::SceneFamily::kWall, synth::TextureMode::kMixed, true},
+      {"arm/mixed", synth::SceneFamily::kArm, synth::TextureMode::kMixed, false},
+  };
+  std::printf("Synthetic scenes, 640x480, planes > 1%% of the image within 4 m\n");
+  std::printf("%-14s %5s %5s %6s %9s %10s %8s %8s\n", "scene", "gt", "found", "within", "max_deg",
+              "max_depth%", "bad1%", "cov%");
+  std::map<std::string, std::vector<double>> stage_ms;
+  std::vector<double> ours_ms, sgbm_ms;
+  for (const SceneCase& c : cases) {
+    synth::SynthOptions so;
+    so.family = c.family;
+    so.texture = c.texture;
+    const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);
+    planes::PlanesOptions po;
+    double max_d = 0;
+    for (float d : f.disparity_left) {
+      if (IsValidDisparity(d)) max_d = std::max(max_d, static_cast<double>(d));
+    }
+    po.match.max_disparity_px = std::min(255, static_cast<int>(max_d * 1.1) + 2);
+    planes::PlanesInput in{f.left, f.right, f.scene.calibration, std::nullopt};
+    if (c.ground) {
+      for (const auto& p : f.scene.planes) {
+        if (p.name == "floor" || (c.family == synth::SceneFamily::kWall && p.name == "wall_west")) {
+          in.ground_in_cam = p.plane_in_cam;
+        }
+      }
+    }
+    planes::PlanesResult r;
+    try {
+      r = planes::EstimatePlanes(in, po);
+    } catch (const std::exception& e) {
+      std::printf("%-14s failed: %s\n", c.name, e.what());
+      continue;
+    }
+    const eval::PlaneEvalReport pe =
+        eval::EvaluatePlanes(f.scene, r.scene, eval::PlaneEvalOptions{});
+    int gt = 0, found = 0, within = 0;
+    double worst_deg = 0, worst_depth = 0;
+    for (const auto& m : pe.matches) {
+      const ScenePlane* gp = f.scene.FindPlane(m.gt_id);
+      if (!m.summarised || !gp || gp->centroid_in_cam.z() > 4.0) continue;
+      ++gt;
+      if (!m.found) continue;
+      ++found;
+      worst_deg = std::max(worst_deg, m.normal_error_deg);
+      worst_depth = std::max(worst_depth, m.depth_error_relative);
+      within += m.normal_error_deg < 1.0 && m.depth_error_relative < 0.01;
+    }
+    const eval::DisparityEvalOptions eo;
+    const auto masks = eval::DeriveDisparityMasks(f.disparity_left, f.disparity_right, eo);
+    const auto de = eval::EvaluateDisparity(f.disparity_left, r.disparity_px, masks, eo);
+    std::printf("%-14s %5d %5d %6d %9.2f %10.2f %8.2f %8.1f\n", c.name, gt, found, within,
+                worst_deg, 100 * worst_depth, de.Find("nonocc")->bad_percent[1],
+                de.Find("nonocc")->coverage_percent);
+    if (c.family == synth::SceneFamily::kRoom && c.texture == synth::TextureMode::kMixed) {
+      const int ndisp = ((po.match.max_disparity_px + 16) / 16) * 16;
+      const cv::Mat1f sg = Sgbm(f.left, f.right, ndisp);
+      const auto se = eval::EvaluateDisparity(f.disparity_left, sg, masks, eo);
+      std::printf("%-14s %5s %5s %6s %9s %10s %8.2f %8.1f  (StereoSGBM, same pair)\n", "", "", "",
+                  "", "", "", se.Find("nonocc")->bad_percent[1],
+                  se.Find("nonocc")->coverage_percent);
+      for (int k = 0; k < runs; ++k) {
+        auto t = std::chrono::steady_clock::now();
+        const planes::PlanesResult rr = planes::EstimatePlanes(in, po);
+        ours_ms.push_back(Ms(t));
+        for (const auto& s : rr.timings) stage_ms[s.stage].push_back(s.ms);
+        t = std::chrono::steady_clock::now();
+        Sgbm(f.left, f.right, ndisp);
+        sgbm_ms.push_back(Ms(t));
+      }
+    }
+  }
+  std::printf("\nSpeed on room/mixed 640x480, single thread, median of %d runs:\n", runs);
+  std::printf("  planes %.1f ms, StereoSGBM %.1f ms, ratio planes/SGBM = %.2f\n", Median(ours_ms),
+              Median(sgbm_ms), Median(ours_ms) / Median(sgbm_ms));
+  std::printf("  stages:");
+  for (const char* s :
+       {"segment", "boundary", "ground", "match", "fit", "merge", "refine", "scene"}) {
+    std::printf(" %s %.1f", s, Median(stage_ms[s]));
+  }
+  std::printf(" (ms)\n");
+
+  // Middlebury, mbeval.py protocol (bad > 1 px, nonocc, invalid = bad, 10 px border).
+  struct Mb {
+    const char *name, *l, *r, *gl, *gr;
+    double scale;
+    int ndisp;
+  };
+  const Mb mb[] = {
+      {"Venus", "middlebury2001/venus/im2.ppm", "middlebury2001/venus/im6.ppm",
+       "middlebury2001/venus/disp2.pgm", "middlebury2001/venus/disp6.pgm", 8, 32},
+      {"Sawtooth", "middlebury2001/sawtooth/im2.ppm", "middlebury2001/sawtooth/im6.ppm",
+       "middlebury2001/sawtooth/disp2.pgm", "middlebury2001/sawtooth/disp6.pgm", 8, 32},
+      {"Teddy", "middlebury2003/teddy/im2.png", "middlebury2003/teddy/im6.png",
+       "middlebury2003/teddy/disp2.png", "middlebury2003/teddy/disp6.png", 4, 64},
+      {"Lampshade1", "middlebury2006/Lampshade1/view1.png", "middlebury2006/Lampshade1/view5.png",
+       "middlebury2006/Lampshade1/disp1.png", "middlebury2006/Lampshade1/disp5.png", 3, 80},
+      {"Plastic", "middlebury2006/Plastic/view1.png", "middlebury2006/Plastic/view5.png",
+       "middlebury2006/Plastic/disp1.png", "middlebury2006/Plastic/disp5.png", 3, 80},
+      {"Midd1", "middlebury2006/Midd1/view1.png", "middlebury2006/Midd1/view5.png",
+       "middlebury2006/Midd1/disp1.png", "middlebury2006/Midd1/disp5.png", 3, 80},
+  };
+  std::printf("\nMiddlebury (%s), bad1%% nonocc, invalid = bad:\n", data.c_str());
+  bool any = false;
+  for (const Mb& m : mb) {
+    const std::string base = data + "/";
+    if (!std::filesystem::exists(base + m.l)) continue;
+    any = true;
+    const cv::Mat l = io::ReadImage(base + m.l), r = io::ReadImage(base + m.r);
+    const cv::Mat1f gl = io::ReadScaledDisparity(base + m.gl, m.scale);
+    const cv::Mat1f gr = io::ReadScaledDisparity(base + m.gr, m.scale);
+    // Middlebury 2001-2006 have no metric calibration: a nominal one (the planes' disparity
+    // form, and so the dense disparity, does not depend on it).
+    StereoCalibration calib;
+    calib.fx = calib.fy = 1000;
+    calib.cx = 0.5 * (l.cols - 1);
+    calib.cy = 0.5 * (l.rows - 1);
+    calib.baseline_m = 0.1;
+    planes::PlanesOptions po;
+    po.match.max_disparity_px = m.ndisp;
+    const eval::DisparityEvalOptions eo;
+    const auto masks = eval::DeriveDisparityMasks(gl, gr, eo);
+    double ours = -1;
+    try {
+      ours =
+          eval::EvaluateDisparity(
+              gl, planes::EstimatePlanes({l, r, calib, std::nullopt}, po).disparity_px, masks, eo)
+              .Find("nonocc")
+              ->bad_percent[1];
+    } catch (const std::exception& e) {
+      std::printf("  %s failed: %s\n", m.name, e.what());
+    }
+    const double peer =
+        eval::EvaluateDisparity(gl, Sgbm(l, r, m.ndisp), masks, eo).Find("nonocc")->bad_percent[1];
+    std::printf("  %-11s stereoplanes %6.2f   StereoSGBM %6.2f\n", m.name, ours, peer);
+  }
+  if (!any) std::printf("  (no Middlebury scenes under %s: skipped)\n", data.c_str());
+  return 0;
+}
