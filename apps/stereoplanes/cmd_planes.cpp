@@ -52,12 +52,6 @@ int Run(PlanesFlags& f) {
                   std::to_string(in.calibration.width) + "x" +
                   std::to_string(in.calibration.height));
   }
-  // An all-black or flat image has nothing to match: say so instead of printing planes.
-  cv::Scalar mean, stddev;
-  cv::meanStdDev(in.left, mean, stddev);
-  if (stddev[0] + stddev[1] + stddev[2] < 0.5) {
-    ThrowBadInput(f.left + ": the image is uniform (no structure to match)");
-  }
   if (!f.ground_plane.empty()) {
     if (f.ground_plane.size() != 4) ThrowInvalidArgument("--ground-plane needs nx,ny,nz,d");
     const auto g = Plane::FromNormalOffset(
@@ -83,7 +77,17 @@ int Run(PlanesFlags& f) {
                                                       : segment::SegmentMethod::kGraph;
   f.options.Check();
 
-  const planes::PlanesResult r = planes::EstimatePlanes(in, f.options);
+  planes::PlanesResult r;
+  try {
+    r = planes::EstimatePlanes(in, f.options);
+  } catch (const Error& e) {
+    // Name the file behind a problem with the left image.
+    if (e.kind() == ErrorKind::kBadInput &&
+        std::string(e.what()).find("left image") != std::string::npos) {
+      ThrowBadInput(f.left + ": " + e.what());
+    }
+    throw;
+  }
 
   EnsureDirectory(f.out);
   io::WriteJson(Join(f.out, "planes.json"), io::SceneToJson(r.scene));

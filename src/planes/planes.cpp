@@ -47,6 +47,8 @@ void PlanesOptions::Check() const {
   refine.Check();
   scene.Check();
   CheckOption(min_plane_px >= 1, "PlanesOptions.min_plane_px", min_plane_px, "must be >= 1");
+  CheckOption(min_image_stddev >= 0, "PlanesOptions.min_image_stddev", min_image_stddev,
+              "must be >= 0");
 }
 
 Plane GroundPlaneFromAttitude(double height_m, double pitch_deg, double roll_deg) {
@@ -74,6 +76,12 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   }
   if (in.left.type() != in.right.type() || in.left.depth() != CV_8U) {
     ThrowBadInput("planes: the images must both be 8-bit, grey or colour alike");
+  }
+  // A uniform (e.g. all-black) image has nothing to match: bad input, not an empty scene.
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(in.left, mean, stddev);
+  if (stddev[0] + stddev[1] + stddev[2] < o.min_image_stddev) {
+    ThrowBadInput("planes: the left image is uniform (no structure to match)");
   }
   PlanesResult res;
   Stopwatch clock(res.timings);
@@ -137,11 +145,12 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     grey.convertTo(rg, CV_32F);
     cv::Sobel(rg, rgx, CV_32F, 1, 0, 3, 1.0 / 8.0);
     cv::parallel_for_(cv::Range(0, static_cast<int>(group_plane.size())), [&](const cv::Range& gr) {
+      // One mask per worker, cleared box by box: no full-image allocation per group.
+      cv::Mat1b mask(left.size(), uchar{0});
       for (int g = gr.start; g < gr.end; ++g) {
         if (merged.group_fixed[g]) continue;
         cv::Rect box = seg.regions[merged.group_regions[g].front()].bbox;
         for (int r : merged.group_regions[g]) box |= seg.regions[r].bbox;
-        cv::Mat1b mask(left.size(), uchar{0});
         for (int r : merged.group_regions[g]) {
           const cv::Rect b = seg.regions[r].bbox;
           for (int y = b.y; y < b.y + b.height; ++y) {

@@ -119,7 +119,7 @@ TEST(Cli, PlanesWritesItsOutputsAndRefusesAnAllBlackImage) {
   r = RunCli(dir, "planes --left " + (dir / "black.png") + " --right " + s + "/right.png --calib " +
                       s + "/calib.txt --out " + (dir / "q"));
   EXPECT_EQ(r.code, 3) << r.err;
-  EXPECT_NE(r.err.find("black.png: the image is uniform"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("black.png: planes: the left image is uniform"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir / "q"));
   // A bad ground height is a usage error.
   r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +

@@ -93,6 +93,16 @@ TEST(Planes, BadInputIsRefused) {
   in.calibration.baseline_m = 0;
   EXPECT_THROW(EstimatePlanes(in, Options()), Error);
   EXPECT_THROW(GroundPlaneFromAttitude(-1, 0, 0), Error);
+  // An all-black left image is bad input, not an empty scene.
+  in.calibration = f.scene.calibration;
+  PlanesInput black{cv::Mat3b(f.left.size(), cv::Vec3b(0, 0, 0)), f.right, f.scene.calibration,
+                    std::nullopt};
+  try {
+    EstimatePlanes(black, Options());
+    FAIL() << "an all-black image was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
+  }
   // A right image that shows something else entirely: no plane, and a clear error.
   in.calibration = f.scene.calibration;
   cv::Mat3b noise(f.left.size());

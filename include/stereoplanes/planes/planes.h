@@ -29,6 +29,9 @@ struct PlanesOptions {
   /// Planes smaller than this many pixels are dropped from the scene (their pixels stay
   /// without depth), >= 1.
   int min_plane_px = 150;
+  /// A left image whose grey-level standard deviation (summed over channels) is below this is
+  /// refused as uniform, grey levels, >= 0.
+  double min_image_stddev = 0.5;
   void Check() const;
 };
 
