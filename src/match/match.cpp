@@ -31,7 +31,9 @@ void SadCurve(const cv::Mat3b& from, const cv::Mat3b& to, cv::Point p,
     for (const cv::Point& o : offsets) {
       const int x = p.x + o.x, y = p.y + o.y;
       const int xt = x - sign * d;
-      if (xt < 0 || xt >= w) continue;
+      // Both ends must be inside: for the cross-check, p is the matched right pixel and its
+      // window may reach past the image edge.
+      if (x < 0 || x >= w || xt < 0 || xt >= w) continue;
       sum += ColourSad(from(y, x), to(y, xt));
       ++n;
     }

@@ -92,6 +92,7 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
     while (group[r] != r) r = group[r] = group[group[r]];
     return r;
   };
+  std::vector<bool> gfixed = fixed;  // per group root
   std::vector<int> support(n, 0);
   for (int pass = 0; pass < o.max_passes; ++pass) {
     bool merged = false;
@@ -106,6 +107,11 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
         continue;
       }
       const int keep = std::min(ga, gb), drop = std::max(ga, gb);
+      // A fixed (given ground) plane survives the merge whichever root is kept.
+      if (gfixed[drop]) {
+        gplane[keep] = gplane[drop];
+        gfixed[keep] = true;
+      }
       group[drop] = keep;
       gplane.erase(drop);
       merged = true;
@@ -116,10 +122,9 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
       if (gplane.count(find(r))) members[find(r)].push_back(r);
     }
     for (auto& [g, regs] : members) {
-      bool is_fixed = false;
+      const bool is_fixed = gfixed[g];
       std::vector<fit::DisparityPoint> pts;
       for (int r : regs) {
-        is_fixed |= fixed[r];
         pts.insert(pts.end(), hyp[r].inliers.begin(), hyp[r].inliers.end());
       }
       support[g] = static_cast<int>(pts.size());

@@ -161,6 +161,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
         }
         const fit::RefineResult rr =
             fit::RefinePlanePhotometric(lg, rg, rgx, mask, box, group_plane[g], o.refine);
+        mask(box).setTo(0);
         if (!rr.success) continue;
         // Keep the refined plane only when it explains the group's pixels better.
         double before = 0, after = 0;

@@ -56,5 +56,39 @@ TEST(Merge, RejoinsAPlaneSplitInTwoAndFillsAPlanelessRegion) {
   EXPECT_EQ(r.group_of_region[3], -1) << "the floor plane does not explain the walls";
 }
 
+// A given (fixed) ground plane survives a merge with a near-identical neighbour, even when the
+// neighbour has the lower label and so becomes the group's root.
+TEST(Merge, FixedGroundPlaneIsKeptExactly) {
+  synth::SynthOptions o;
+  o.width = 200;
+  o.height = 150;
+  o.fx = 160;
+  o.supersample = 2;
+  const auto f = synth::RenderFrame(synth::MakeScene(o), 0);
+  int floor = -1;
+  for (const auto& p : f.scene.planes) {
+    if (p.name == "floor") floor = p.id;
+  }
+  cv::Mat1i labels(f.left.size(), 2);
+  for (int y = 0; y < labels.rows; ++y) {
+    for (int x = 0; x < labels.cols; ++x) {
+      if (f.scene.plane_labels(y, x) == floor) labels(y, x) = x < 100 ? 0 : 1;
+    }
+  }
+  const Segmentation seg = BuildSegmentation(labels, f.left);
+  const DisparityPlane gt = f.scene.FindPlane(floor)->disparity;
+  std::vector<RegionHypothesis> hyp(3);
+  hyp[0].plane = DisparityPlane{gt.a, gt.b, gt.c + 0.05};
+  hyp[1].plane = gt;
+  hyp[1].fixed = true;
+  const MergeResult r = MergePlanes(f.left, f.right, seg, hyp, f.scene.calibration, MergeOptions{},
+                                    fit::FitOptions{});
+  ASSERT_GE(r.group_of_region[0], 0);
+  ASSERT_EQ(r.group_of_region[0], r.group_of_region[1]);
+  const DisparityPlane& p = r.group_plane[r.group_of_region[1]];
+  EXPECT_EQ(p.c, gt.c);
+  EXPECT_TRUE(r.group_fixed[r.group_of_region[1]]);
+}
+
 }  // namespace
 }  // namespace stereoplanes::merge
