@@ -126,3 +126,32 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
 }
 
 }  // namespace stereoplanes::fit
+
+namespace stereoplanes::fit {
+
+std::vector<bool> KeepPointsNotOwnedByOccluders(
+    const std::vector<DisparityPoint>& points, int region, const cv::Mat1i& labels,
+    const std::vector<std::optional<DisparityPlane>>& plane_of_region,
+    const DisparityPlane& own_plane, int radius_px, double tolerance_px) {
+  std::vector<bool> keep(points.size(), true);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const DisparityPoint& p = points[i];
+    const int px = static_cast<int>(p.x_px), py = static_cast<int>(p.y_px);
+    const double own = own_plane.At(p.x_px, p.y_px);
+    for (int dy = -radius_px; dy <= radius_px && keep[i]; ++dy) {
+      for (int dx = -radius_px; dx <= radius_px && keep[i]; ++dx) {
+        const int x = px + dx, y = py + dy;
+        if (x < 0 || y < 0 || x >= labels.cols || y >= labels.rows) continue;
+        const int l = labels(y, x);
+        if (l == region || l < 0 || !plane_of_region[l]) continue;
+        const double other = plane_of_region[l]->At(p.x_px, p.y_px);
+        if (std::abs(other - p.disparity_px) <= tolerance_px && other > own + tolerance_px) {
+          keep[i] = false;
+        }
+      }
+    }
+  }
+  return keep;
+}
+
+}  // namespace stereoplanes::fit

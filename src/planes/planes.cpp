@@ -47,6 +47,8 @@ void PlanesOptions::Check() const {
   refine.Check();
   scene.Check();
   CheckOption(min_plane_px >= 1, "PlanesOptions.min_plane_px", min_plane_px, "must be >= 1");
+  CheckOption(occlusion_ownership_radius_px >= 0, "PlanesOptions.occlusion_ownership_radius_px",
+              occlusion_ownership_radius_px, "must be >= 0");
   CheckOption(min_image_stddev >= 0, "PlanesOptions.min_image_stddev", min_image_stddev,
               "must be >= 0");
 }
@@ -107,21 +109,43 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   clock.Lap("match");
 
   std::vector<merge::RegionHypothesis> hyp(n);
+  std::vector<std::vector<fit::DisparityPoint>> points(n);
+  std::vector<std::optional<DisparityPlane>> first(n);
+  for (int r = 0; r < n; ++r) {
+    if (res.ground_regions[r]) {
+      first[r] = *ground;
+      continue;
+    }
+    for (int i = res.boundaries.first_point[r]; i < res.boundaries.first_point[r + 1]; ++i) {
+      const match::PointMatch& m = res.matches[i];
+      if (!m.reliable) continue;
+      const cv::Point p = res.boundaries.points[i].px;
+      points[r].push_back({static_cast<double>(p.x), static_cast<double>(p.y), m.disparity_px,
+                           fit::Tickets(m.confidence, o.fit.max_tickets)});
+    }
+    res.reliable_matches += static_cast<int>(points[r].size());
+    const fit::PlaneFit f = fit::FitDisparityPlane(points[r], o.fit, static_cast<std::uint64_t>(r));
+    if (f.success) first[r] = f.plane;
+  }
   for (int r = 0; r < n; ++r) {
     if (res.ground_regions[r]) {
       hyp[r].plane = *ground;
       hyp[r].fixed = true;
       continue;
     }
-    std::vector<fit::DisparityPoint> pts;
-    for (int i = res.boundaries.first_point[r]; i < res.boundaries.first_point[r + 1]; ++i) {
-      const match::PointMatch& m = res.matches[i];
-      if (!m.reliable) continue;
-      const cv::Point p = res.boundaries.points[i].px;
-      pts.push_back({static_cast<double>(p.x), static_cast<double>(p.y), m.disparity_px,
-                     fit::Tickets(m.confidence, o.fit.max_tickets)});
+    if (!first[r]) continue;
+    // Second fit without the points whose edge belongs to an occluding neighbour.
+    std::vector<fit::DisparityPoint> pts = points[r];
+    if (o.occlusion_ownership_radius_px > 0) {
+      const std::vector<bool> keep = fit::KeepPointsNotOwnedByOccluders(
+          pts, r, seg.labels, first, *first[r], o.occlusion_ownership_radius_px,
+          o.fit.inlier_threshold_px);
+      std::vector<fit::DisparityPoint> kept;
+      for (std::size_t k = 0; k < pts.size(); ++k) {
+        if (keep[k]) kept.push_back(pts[k]);
+      }
+      pts = std::move(kept);
     }
-    res.reliable_matches += static_cast<int>(pts.size());
     const fit::PlaneFit f = fit::FitDisparityPlane(pts, o.fit, static_cast<std::uint64_t>(r));
     if (!f.success) continue;
     hyp[r].plane = f.plane;

@@ -59,3 +59,30 @@ TEST(Fit, SameSeedSamePlaneAndTooFewPointsFail) {
 
 }  // namespace
 }  // namespace stereoplanes::fit
+
+namespace stereoplanes::fit {
+namespace {
+
+// Region 0 (background, disparity 10) next to region 1 (an occluder in front, disparity 20) on
+// the right half. Points of region 0 along the shared edge that carry the occluder's disparity
+// are dropped; its own points and points far from the occluder are kept.
+TEST(Fit, BoundaryPointsOwnedByAnOccluderAreDropped) {
+  cv::Mat1i labels(20, 40, 0);
+  labels(cv::Rect(20, 0, 20, 20)).setTo(1);
+  std::vector<std::optional<DisparityPlane>> planes = {DisparityPlane{0, 0, 10},
+                                                       DisparityPlane{0, 0, 20}};
+  const std::vector<DisparityPoint> pts = {
+      {19, 5, 20.0, 1},  // on the edge, occluder's disparity: dropped
+      {19, 8, 10.1, 1},  // on the edge, own disparity: kept
+      {5, 5, 20.0, 1},   // far from the occluder: kept even though it is wrong
+  };
+  const auto keep = KeepPointsNotOwnedByOccluders(pts, 0, labels, planes, *planes[0], 2, 0.6);
+  EXPECT_EQ(keep, (std::vector<bool>{false, true, true}));
+  // Seen from the front region, the background does not own its edge points.
+  const std::vector<DisparityPoint> front = {{20, 5, 10.0, 1}};
+  EXPECT_EQ(KeepPointsNotOwnedByOccluders(front, 1, labels, planes, *planes[1], 2, 0.6),
+            std::vector<bool>{true});
+}
+
+}  // namespace
+}  // namespace stereoplanes::fit

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <opencv2/core.hpp>
 
 #include "stereoplanes/core/plane.h"
 
@@ -51,5 +52,19 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& points, const FitO
 /// Weighted least-squares disparity plane through points (nullopt when degenerate).
 std::optional<DisparityPlane> LeastSquaresPlane(const std::vector<DisparityPoint>& points,
                                                 const std::vector<bool>* use = nullptr);
+
+}  // namespace stereoplanes::fit
+
+namespace stereoplanes::fit {
+
+/// Beyond seed 000: at an occlusion boundary the image edge moves with the front surface, so the
+/// boundary points of the region behind carry the occluder's disparity. A point of `region` is
+/// dropped when a neighbouring region (a label within `radius_px`) has a plane that explains the
+/// point's disparity within `tolerance_px` and lies in front of the region's own first fit
+/// there by more than `tolerance_px`. Returns, per point, whether it is kept.
+std::vector<bool> KeepPointsNotOwnedByOccluders(
+    const std::vector<DisparityPoint>& points, int region, const cv::Mat1i& labels,
+    const std::vector<std::optional<DisparityPlane>>& plane_of_region,
+    const DisparityPlane& own_plane, int radius_px, double tolerance_px);
 
 }  // namespace stereoplanes::fit

@@ -29,6 +29,10 @@ struct PlanesOptions {
   /// Planes smaller than this many pixels are dropped from the scene (their pixels stay
   /// without depth), >= 1.
   int min_plane_px = 150;
+  /// Boundary points within this distance of a neighbour whose plane explains them and lies in
+  /// front are left out of the region's fit (fit::KeepPointsNotOwnedByOccluders), pixels, >= 0;
+  /// 0 = off.
+  int occlusion_ownership_radius_px = 2;
   /// A left image whose grey-level standard deviation (summed over channels) is below this is
   /// refused as uniform, grey levels, >= 0.
   double min_image_stddev = 0.5;
