@@ -14,32 +14,33 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-int ColourSad(const cv::Vec3b& a, const cv::Vec3b& b) {
-  return std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2]);
-}
-
-// SAD curve of a set of left pixels (offsets from p) against the right image over [d0, d1]:
-// cost[d - d0] = mean colour SAD per pixel, +inf where fewer than half the pixels compare.
+// SAD curve of a set of pixels (offsets from p) of `from` against `to` over [d0, d1], the match
+// of x being x - sign * d: cost[d - d0] = mean colour SAD per compared pixel, +inf where fewer
+// than half the pixels compare. Offsets outside, disparities inside: each offset adds to the
+// contiguous range of disparities whose match stays in the image, with no per-pixel bounds test.
 void SadCurve(const cv::Mat3b& from, const cv::Mat3b& to, cv::Point p,
               const std::vector<cv::Point>& offsets, int d0, int d1, int sign,
-              std::vector<double>& cost) {
-  cost.assign(d1 - d0 + 1, kInf);
-  const int w = from.cols;
-  for (int d = d0; d <= d1; ++d) {
-    long sum = 0;
-    int n = 0;
-    for (const cv::Point& o : offsets) {
-      const int x = p.x + o.x, y = p.y + o.y;
-      const int xt = x - sign * d;
-      // Both ends must be inside: for the cross-check, p is the matched right pixel and its
-      // window may reach past the image edge.
-      if (x < 0 || x >= w || xt < 0 || xt >= w) continue;
-      sum += ColourSad(from(y, x), to(y, xt));
-      ++n;
+              std::vector<double>& cost, std::vector<int>& sums, std::vector<int>& counts) {
+  const int nd = d1 - d0 + 1, w = from.cols;
+  sums.assign(nd, 0);
+  counts.assign(nd, 0);
+  for (const cv::Point& o : offsets) {
+    const int x = p.x + o.x, y = p.y + o.y;
+    if (x < 0 || x >= w) continue;
+    const uchar* f = from.ptr<uchar>(y) + 3 * x;
+    const uchar* t = to.ptr<uchar>(y);
+    const int lo = sign > 0 ? std::max(d0, x - w + 1) : std::max(d0, -x);
+    const int hi = sign > 0 ? std::min(d1, x) : std::min(d1, w - 1 - x);
+    for (int d = lo; d <= hi; ++d) {
+      const uchar* q = t + 3 * (x - sign * d);
+      sums[d - d0] += std::abs(f[0] - q[0]) + std::abs(f[1] - q[1]) + std::abs(f[2] - q[2]);
+      ++counts[d - d0];
     }
-    if (2 * n >= static_cast<int>(offsets.size()) && n > 0) {
-      cost[d - d0] = static_cast<double>(sum) / (3.0 * n);
-    }
+  }
+  cost.assign(nd, kInf);
+  const int need = static_cast<int>(offsets.size());
+  for (int k = 0; k < nd; ++k) {
+    if (counts[k] > 0 && 2 * counts[k] >= need) cost[k] = sums[k] / (3.0 * counts[k]);
   }
 }
 
@@ -145,6 +146,7 @@ std::vector<PointMatch> MatchPoints(const cv::Mat3b& left, const cv::Mat3b& righ
   const int d0 = o.min_disparity_px, d1 = o.max_disparity_px;
   cv::parallel_for_(cv::Range(0, static_cast<int>(seg.regions.size())), [&](const cv::Range& rr) {
     std::vector<double> cost, back;
+    std::vector<int> sums, counts;
     std::vector<cv::Point> offsets;
     for (int r = rr.start; r < rr.end; ++r) {
       if (!skip.empty() && skip[r]) continue;
@@ -176,7 +178,7 @@ std::vector<PointMatch> MatchPoints(const cv::Mat3b& left, const cv::Mat3b& righ
           }
         }
         if (offsets.size() < 5) continue;
-        SadCurve(left, right, p, offsets, d0, d1, +1, cost);
+        SadCurve(left, right, p, offsets, d0, d1, +1, cost, sums, counts);
         const Best b = FindBest(cost);
         if (b.index < 0) continue;
         const double d_int = d0 + b.index;
@@ -192,7 +194,7 @@ std::vector<PointMatch> MatchPoints(const cv::Mat3b& left, const cv::Mat3b& righ
         pm.confidence = std::isfinite(b.second) && b.second > 0 ? b.cost / b.second : 1.0;
         // Cross-check: the right patch at x - d searched back into the left image.
         const cv::Point pr(p.x - static_cast<int>(d_int), p.y);
-        SadCurve(right, left, pr, offsets, d0, d1, -1, back);
+        SadCurve(right, left, pr, offsets, d0, d1, -1, back, sums, counts);
         const Best bb = FindBest(back);
         const bool consistent =
             bb.index >= 0 && std::abs(bb.index - b.index) <= o.cross_check_tolerance_px;
