@@ -76,14 +76,20 @@ void DescribeScene(const SceneGeometryOptions& options, PlanarScene& scene) {
   options.Check();
   const StereoCalibration& calib = scene.calibration;
   const cv::Mat1i& labels = scene.plane_labels;
-  std::map<int, int> index_of;
-  for (std::size_t i = 0; i < scene.planes.size(); ++i)
-    index_of[scene.planes[i].id] = static_cast<int>(i);
+  // Plane index by id, for a per-pixel lookup (ids are small non-negative integers).
+  int max_id = -1;
+  for (const ScenePlane& p : scene.planes) max_id = std::max(max_id, p.id);
+  std::vector<int> index_of(static_cast<std::size_t>(max_id + 1), -1);
+  for (std::size_t i = 0; i < scene.planes.size(); ++i) {
+    if (scene.planes[i].id >= 0) index_of[scene.planes[i].id] = static_cast<int>(i);
+  }
+  auto index_at = [&](int label) { return label >= 0 && label <= max_id ? index_of[label] : -1; };
 
   const std::size_t n = scene.planes.size();
   std::vector<Eigen::Vector3d> sum_point(n, Eigen::Vector3d::Zero());
   std::vector<double> sum_area(n, 0.0);
   std::vector<int> count(n, 0);
+  std::vector<cv::Rect> box(n);  // bounding box of each plane's pixels
   std::map<std::pair<int, int>, BoundaryStats> boundaries;
 
   auto depth_of = [&](int idx, double x, double y) -> std::optional<double> {
@@ -91,9 +97,8 @@ void DescribeScene(const SceneGeometryOptions& options, PlanarScene& scene) {
   };
   for (int y = 0; y < labels.rows; ++y) {
     for (int x = 0; x < labels.cols; ++x) {
-      const auto it = index_of.find(labels(y, x));
-      if (it == index_of.end()) continue;
-      const int i = it->second;
+      const int i = index_at(labels(y, x));
+      if (i < 0) continue;
       const Plane& plane = scene.planes[i].plane_in_cam;
       if (const auto z = depth_of(i, x, y)) {
         const Eigen::Vector3d ray = calib.Ray(x, y);
@@ -106,11 +111,11 @@ void DescribeScene(const SceneGeometryOptions& options, PlanarScene& scene) {
         }
       }
       ++count[i];
+      box[i] |= cv::Rect(x, y, 1, 1);
       for (const auto& [dx, dy] : {std::pair{1, 0}, std::pair{0, 1}}) {
         if (x + dx >= labels.cols || y + dy >= labels.rows) continue;
-        const auto jt = index_of.find(labels(y + dy, x + dx));
-        if (jt == index_of.end() || jt->second == i) continue;
-        const int j = jt->second;
+        const int j = index_at(labels(y + dy, x + dx));
+        if (j < 0 || j == i) continue;
         const int a = std::min(i, j), b = std::max(i, j);
         BoundaryStats& s = boundaries[{a, b}];
         ++s.pairs;
@@ -137,9 +142,13 @@ void DescribeScene(const SceneGeometryOptions& options, PlanarScene& scene) {
     p.centroid_in_cam = sum_point[i] / count[i];
     p.distance_m = p.centroid_in_cam.norm();
     // Outer boundary of the largest connected piece, simplified.
-    cv::Mat1b mask = (labels == p.id);
+    // Within the plane's box, framed by one pixel so that contours touching it stay closed.
+    const cv::Rect b = box[i];
+    cv::Mat1b mask(b.height + 2, b.width + 2, uchar{0});
+    mask(cv::Rect(1, 1, b.width, b.height)) = (labels(b) == p.id);
     std::vector<std::vector<cv::Point>> contours;
-    cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE,
+                     cv::Point(b.x - 1, b.y - 1));
     if (contours.empty()) continue;
     const auto largest = std::max_element(
         contours.begin(), contours.end(),
