@@ -1,5 +1,5 @@
 // Accuracy and speed of `stereoplanes planes` (issue 3's "must reach" figures).
-//   build/bench/bench_planes [--runs N] [--data ../shared/data]
+//   build/bench/bench_planes [--runs N] [--data ../shared/data] [--refine ITERATIONS]
 // 1. Synthetic scenes (640x480, fx 500, 12 cm baseline): per scene the ground-truth planes larger
 //    than 1% of the image, how many were found (IoU >= 0.5), how many within 1 degree and 1% of
 //    their depth, the worst errors, and bad-1px (nonocc) of the dense disparity.
@@ -61,11 +61,12 @@ struct SceneCase {
 }  // namespace
 
 int main(int argc, char** argv) {
-  int runs = 5;
+  int runs = 5, refine = 0;
   std::string data = "../shared/data";
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--runs")) runs = std::max(1, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--data")) data = argv[i + 1];
+    if (!std::strcmp(argv[i], "--refine")) refine = std::max(0, std::atoi(argv[i + 1]));
   }
   cv::setNumThreads(1);
   const SceneCase cases[] = {
@@ -87,6 +88,7 @@ int main(int argc, char** argv) {
     so.texture = c.texture;
     const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);
     planes::PlanesOptions po;
+    po.refine.iterations = refine;
     double max_d = 0;
     for (float d : f.disparity_left) {
       if (IsValidDisparity(d)) max_d = std::max(max_d, static_cast<double>(d));

@@ -108,6 +108,14 @@ TEST(Cli, PlanesWritesItsOutputsAndRefusesAnAllBlackImage) {
                         "depth_color.png", "cloud.ply", "overlay.png"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / ("p/" + std::string(f)))) << f;
   }
+  // Same input and options: byte-identical outputs.
+  ASSERT_EQ(RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " +
+                            s + "/calib.txt --ground-height 0.25 --out " + (dir / "p2"))
+                .code,
+            0);
+  for (const char* f : {"planes.json", "plane_id.png", "disparity.pfm", "cloud.ply"}) {
+    EXPECT_EQ(Slurp(dir / ("p/" + std::string(f))), Slurp(dir / ("p2/" + std::string(f)))) << f;
+  }
   // The estimate is scored by eval against the synthetic ground truth.
   r = RunCli(dir, "eval planes --gt-planes " + s + "/planes.json --gt-labels " + s +
                       "/plane_id.png --est-planes " + (dir / "p/planes.json") + " --est-labels " +
