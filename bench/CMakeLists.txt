@@ -6,3 +6,7 @@ target_link_libraries(bench_foundation PRIVATE stereoplanes::stereoplanes benchm
 add_executable(bench_planes bench_planes.cpp)
 target_link_libraries(bench_planes PRIVATE stereoplanes::stereoplanes opencv_calib3d
                                            stereoplanes_warnings)
+
+add_executable(bench_range bench_range.cpp)
+target_link_libraries(bench_range PRIVATE stereoplanes::stereoplanes opencv_calib3d
+                                          stereoplanes_warnings)

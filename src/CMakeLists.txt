@@ -20,10 +20,16 @@ sp_add_stage(core
   PUBLIC_DEPS Eigen3::Eigen opencv_core
   PRIVATE_DEPS opencv_imgproc)
 
+# Object ranging (seed 002); before io, whose range_io writes its results.
+sp_add_stage(range
+  SOURCES range/objects.cpp range/correspond.cpp range/curve.cpp range/range.cpp
+  PUBLIC_DEPS stereoplanes_core
+  PRIVATE_DEPS opencv_imgproc)
+
 sp_add_stage(io
   SOURCES io/atomic_file.cpp io/image_io.cpp io/disparity_io.cpp io/calib_io.cpp io/ply_io.cpp
-          io/json_io.cpp io/trajectory_io.cpp
-  PUBLIC_DEPS stereoplanes_core nlohmann_json::nlohmann_json opencv_imgproc
+          io/json_io.cpp io/trajectory_io.cpp io/range_io.cpp
+  PUBLIC_DEPS stereoplanes_core stereoplanes_range nlohmann_json::nlohmann_json opencv_imgproc
   PRIVATE_DEPS opencv_imgcodecs opencv_calib3d)
 
 sp_add_stage(synth
@@ -68,7 +74,7 @@ sp_add_stage(planes
 
 sp_add_stage(viz
   SOURCES viz/viz.cpp
-  PUBLIC_DEPS stereoplanes_io
+  PUBLIC_DEPS stereoplanes_io stereoplanes_range
   PRIVATE_DEPS opencv_imgproc)
 
 # The umbrella target users link: stereoplanes::stereoplanes.
@@ -77,5 +83,5 @@ add_library(stereoplanes::stereoplanes ALIAS stereoplanes)
 target_link_libraries(stereoplanes INTERFACE
   stereoplanes_core stereoplanes_io stereoplanes_synth stereoplanes_eval stereoplanes_segment
   stereoplanes_boundary stereoplanes_match stereoplanes_fit stereoplanes_merge stereoplanes_planes
-  stereoplanes_viz)
+  stereoplanes_range stereoplanes_viz)
 install(TARGETS stereoplanes EXPORT stereoplanesTargets)

@@ -5,6 +5,7 @@
 #include <new>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/io/image_io.h"
 
 namespace stereoplanes::cli {
 
@@ -89,6 +90,40 @@ io::CalibrationFile CalibFlags::Load(cv::Size image_size) const {
   out.format = "command-line";
   out.rectified = c;
   return out;
+}
+
+StereoPair LoadPair(const std::string& left, const std::string& right, const CalibFlags& calib,
+                    bool require_calibration) {
+  StereoPair p;
+  const cv::Mat left_raw = io::ReadImage(left), right_raw = io::ReadImage(right);
+  if (left_raw.size() != right_raw.size()) {
+    ThrowBadInput(right + ": " + std::to_string(right_raw.cols) + "x" +
+                  std::to_string(right_raw.rows) + " differs from the left image " + left + " (" +
+                  std::to_string(left_raw.cols) + "x" + std::to_string(left_raw.rows) + ")");
+  }
+  if (!require_calibration && !calib.Given()) {
+    p.left = left_raw;
+    p.right = right_raw;
+    return p;
+  }
+  const io::CalibrationFile cf = calib.Load(left_raw.size());
+  if (cf.rectified) {
+    p.calibration = *cf.rectified;
+    p.left = left_raw;
+    p.right = right_raw;
+  } else {
+    const io::Rectification rect = io::RectifyRig(*cf.rig, left_raw.size());
+    p.calibration = rect.calibration;
+    io::RectifyPair(rect, left_raw, right_raw, p.left, p.right);
+  }
+  if (p.calibration->width > 0 &&
+      (p.calibration->width != left_raw.cols || p.calibration->height != left_raw.rows)) {
+    ThrowBadInput(left + ": image is " + std::to_string(left_raw.cols) + "x" +
+                  std::to_string(left_raw.rows) + " but the calibration is for " +
+                  std::to_string(p.calibration->width) + "x" +
+                  std::to_string(p.calibration->height));
+  }
+  return p;
 }
 
 }  // namespace stereoplanes::cli

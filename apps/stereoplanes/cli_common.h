@@ -3,7 +3,10 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
+
+#include <opencv2/core.hpp>
 
 #include <CLI/CLI.hpp>
 
@@ -38,10 +41,25 @@ struct CalibFlags {
   std::string translation_unit = "m";
 
   void Add(CLI::App& app);
+  /// A calibration file or plain values were given.
+  bool Given() const { return !file.empty() || fx != 0 || baseline_m != 0; }
   /// The calibration file's content, or one built from the plain values (a missing --cx / --cy
   /// is the centre of `image_size`). Error(kInvalidArgument) when neither is given or a principal
   /// point is missing without an image size; Error(kBadInput) when the values are bad.
   io::CalibrationFile Load(cv::Size image_size = {}) const;
 };
+
+/// A pair as the pipelines take it: rectified, with its rectified calibration when known.
+struct StereoPair {
+  cv::Mat left, right;
+  std::optional<StereoCalibration> calibration;
+};
+
+/// Reads both images (Error(kBadInput) naming the file when the sizes differ) and the
+/// calibration when `calib` is given (or `require_calibration` is set, which then fails without
+/// one); a rig calibration (K, D, R, T) rectifies the pair; a calibration for another image size
+/// is refused.
+StereoPair LoadPair(const std::string& left, const std::string& right, const CalibFlags& calib,
+                    bool require_calibration);
 
 }  // namespace stereoplanes::cli

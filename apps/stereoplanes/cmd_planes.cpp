@@ -28,30 +28,11 @@ struct PlanesFlags {
 };
 
 int Run(PlanesFlags& f) {
-  const cv::Mat left_raw = io::ReadImage(f.left), right_raw = io::ReadImage(f.right);
-  if (left_raw.size() != right_raw.size()) {
-    ThrowBadInput(f.right + ": " + std::to_string(right_raw.cols) + "x" +
-                  std::to_string(right_raw.rows) + " differs from the left image " + f.left + " (" +
-                  std::to_string(left_raw.cols) + "x" + std::to_string(left_raw.rows) + ")");
-  }
-  const io::CalibrationFile cf = f.calib.Load(left_raw.size());
+  StereoPair pair = LoadPair(f.left, f.right, f.calib, true);
   planes::PlanesInput in;
-  if (cf.rectified) {
-    in.calibration = *cf.rectified;
-    in.left = left_raw;
-    in.right = right_raw;
-  } else {
-    const io::Rectification rect = io::RectifyRig(*cf.rig, left_raw.size());
-    in.calibration = rect.calibration;
-    io::RectifyPair(rect, left_raw, right_raw, in.left, in.right);
-  }
-  if (in.calibration.width > 0 &&
-      (in.calibration.width != left_raw.cols || in.calibration.height != left_raw.rows)) {
-    ThrowBadInput(f.left + ": image is " + std::to_string(left_raw.cols) + "x" +
-                  std::to_string(left_raw.rows) + " but the calibration is for " +
-                  std::to_string(in.calibration.width) + "x" +
-                  std::to_string(in.calibration.height));
-  }
+  in.left = pair.left;
+  in.right = pair.right;
+  in.calibration = *pair.calibration;
   if (!f.ground_plane.empty()) {
     if (f.ground_plane.size() != 4) ThrowInvalidArgument("--ground-plane needs nx,ny,nz,d");
     const auto g = Plane::FromNormalOffset(

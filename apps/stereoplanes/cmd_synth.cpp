@@ -114,6 +114,10 @@ void AddSynthCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--supersample", o.supersample, "samples per pixel along each axis")
       ->capture_default_str();
   c->add_option("--seed", o.seed, "random seed")->capture_default_str();
+  c->add_option("--object-distance", o.object_distance_m,
+                "arm scene: ranging layout with object1's front face this far away, metres "
+                "(0 = objects on a table seen from above)")
+      ->capture_default_str();
   c->callback(
       [flags, run] { *run = [flags] { return RunGuarded("synth", [&] { Run(*flags); }); }; });
 }

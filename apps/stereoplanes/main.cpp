@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   AddSynthCommand(app, &run);
   AddEvalCommand(app, &run);
   AddCalibCommand(app, &run);
+  AddRangeCommand(app, &run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -15,20 +15,6 @@ namespace {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
-class Stopwatch {
- public:
-  explicit Stopwatch(std::vector<StageTime>& out) : out_(out) {}
-  void Lap(const char* stage) {
-    const auto now = std::chrono::steady_clock::now();
-    out_.push_back({stage, std::chrono::duration<double, std::milli>(now - last_).count()});
-    last_ = now;
-  }
-
- private:
-  std::vector<StageTime>& out_;
-  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
-};
-
 cv::Mat3b AsBgr(const cv::Mat& img) {
   if (img.channels() == 3) return img;
   cv::Mat3b out;

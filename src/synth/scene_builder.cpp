@@ -217,6 +217,12 @@ void SynthOptions::Check() const {
               "SynthOptions.right_gain", right_gain, "must be in [0.5, 2]");
   CheckOption(std::isfinite(right_bias) && std::abs(right_bias) <= 50, "SynthOptions.right_bias",
               right_bias, "must be in [-50, 50]");
+  CheckOption(std::isfinite(object_distance_m) &&
+                  (object_distance_m == 0 || (object_distance_m >= 0.1 && object_distance_m <= 2)),
+              "SynthOptions.object_distance_m", object_distance_m,
+              "must be 0 (table layout) or in [0.1, 2] metres");
+  CheckOption(object_distance_m == 0 || family == SceneFamily::kArm,
+              "SynthOptions.object_distance_m", object_distance_m, "is for the arm family only");
   CheckOption(supersample >= 1 && supersample <= 8, "SynthOptions.supersample", supersample,
               "must be in [1, 8]");
 }
@@ -302,6 +308,38 @@ SynthScene MakeScene(const SynthOptions& o) {
     case SceneFamily::kArm: {
       const double table_z = 0.75;
       b.Room(-2.0, 2.0, -1.5, 2.5, 2.6, j);
+      if (o.object_distance_m > 0) {
+        // The ranging layout (seed 002): a horizontal rig centred on x = 0, looking north.
+        const double dist = o.object_distance_m, half_b = 0.5 * c.baseline_m;
+        const double tan_half_fov = c.cx / c.fx;
+        b.Box("table", {0, 1.0, table_z - 0.04}, {3.0, 2.4, 0.04}, 0, wood, Texture::kWeak, true);
+        const Vector3d colours[] = {{40, 40, 200}, {200, 80, 40}, {60, 180, 60}, {160, 60, 160}};
+        auto hue = [&](int k) { return colours[k] * j.Around(1, 0.08); };
+        // Each object's bottom centre is given by its front face's centre line.
+        auto object = [&](int k, double x, double front_y, const Vector3d& size) {
+          b.Box("object" + std::to_string(k + 1), {x, front_y + 0.5 * size.y(), table_z}, size, 0,
+                hue(k), k == 3 ? Texture::kWeak : Texture::kNone, false);
+        };
+        // object1: a flat 3 mm target between the cameras, its front face at `dist` (a deeper
+        // box shows a side face in each view, and the silhouettes then pair different edges).
+        object(0, 0.0, dist, {0.05, 0.003, 0.06});
+        // object2: behind object1, its left half hidden in the left view (on the ray from the
+        // left camera past object1's right edge) but whole in the right view.
+        const double y2 = 1.5 * dist + 0.05;
+        object(1, -half_b + (0.025 + half_b) * y2 / dist, y2, {0.05, 0.01, 0.08});
+        // object3: 90 % inside the left image's left border (about 35 % inside the right
+        // image's).
+        const double y3 = 1.2 * dist, w3 = 0.12;
+        object(2, -half_b - tan_half_fov * y3 + 0.4 * w3, y3, {w3, 0.01, 0.05});
+        // object4: to the right, fully visible.
+        const double y4 = 0.8 * dist + 0.2;
+        object(3, -half_b + 0.85 * tan_half_fov * y4, y4, {0.05, 0.01, 0.05});
+        scene.light_in_world = Vector3d(0.3, -0.5, 2.0);
+        const double height = o.camera_height_m > 0 ? o.camera_height_m : 0.03;
+        start = Vector3d(-half_b, 0.0, table_z + height);
+        base = LookRotation(kY, -kZ);
+        break;
+      }
       b.Box("table", {0, 0.5, table_z - 0.04}, {1.6, 1.2, 0.04}, 0, wood, Texture::kWeak, true);
       const Vector3d colours[] = {
           {40, 40, 200}, {200, 80, 40}, {60, 180, 60}, {30, 200, 220}, {160, 60, 160}};

@@ -1,6 +1,8 @@
 #include "stereoplanes/viz/viz.h"
 
+#include <cmath>
 #include <cstdio>
+#include <string>
 
 #include <opencv2/imgproc.hpp>
 
@@ -51,6 +53,57 @@ cv::Mat3b DrawOverlay(const cv::Mat& left, const Segmentation& seg, const Planar
                 cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
     cv::putText(out, text, a + cv::Point(4, -4), cv::FONT_HERSHEY_SIMPLEX, font,
                 cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  }
+  return out;
+}
+
+namespace {
+
+void Label(cv::Mat3b& out, const std::string& text, cv::Point at, double font) {
+  cv::putText(out, text, at, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
+  cv::putText(out, text, at, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(255, 255, 255), 1,
+              cv::LINE_AA);
+}
+
+}  // namespace
+
+cv::Mat3b DrawObjects(const cv::Mat& left, const range::RangeResult& r) {
+  cv::Mat3b out;
+  if (left.channels() == 1) {
+    cv::cvtColor(left, out, cv::COLOR_GRAY2BGR);
+  } else {
+    out = left.clone();
+  }
+  const cv::Mat1i& labels = r.left.labels;
+  // Colour of each left label's outline.
+  std::vector<cv::Vec3b> colour(r.left.objects.size() + 1, cv::Vec3b(40, 40, 230));
+  for (const range::RangedObject& o : r.objects) {
+    colour[r.left.objects[o.left_index].label] =
+        o.occluded || o.touches_border ? cv::Vec3b(0, 150, 255) : cv::Vec3b(40, 220, 40);
+  }
+  for (int y = 0; y < labels.rows; ++y) {
+    for (int x = 0; x < labels.cols; ++x) {
+      const int l = labels(y, x);
+      if (l == 0) continue;
+      const bool edge = x == 0 || y == 0 || x + 1 == labels.cols || y + 1 == labels.rows ||
+                        labels(y, x - 1) != l || labels(y, x + 1) != l || labels(y - 1, x) != l ||
+                        labels(y + 1, x) != l;
+      if (edge) out(y, x) = colour[l];
+    }
+  }
+  const double font = std::max(0.4, out.cols / 1400.0);
+  for (const range::RangedObject& o : r.objects) {
+    const cv::Point c(static_cast<int>(std::lround(o.visible_centroid_left.x())),
+                      static_cast<int>(std::lround(o.visible_centroid_left.y())));
+    cv::drawMarker(out, c, cv::Scalar(0, 0, 255), cv::MARKER_CROSS, 12, 2, cv::LINE_AA);
+    char text[64];
+    if (o.range_m) {
+      std::snprintf(text, sizeof text, "#%d Z=%.3fm%s", o.id, *o.range_m,
+                    o.extrapolated ? " (extrap.)" : "");
+    } else {
+      std::snprintf(text, sizeof text, "#%d d=%.1fpx", o.id, o.disparity_px);
+    }
+    Label(out, text, c + cv::Point(8, -8), font);
   }
   return out;
 }

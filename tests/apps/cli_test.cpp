@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include "test_util.h"
@@ -44,6 +45,25 @@ int Lines(const std::string& s) {
   int n = 0;
   for (char c : s) n += c == '\n';
   return n;
+}
+
+// A command that must fail: its exit code, one line on stderr containing `needle`, and no
+// output left behind (`json` nor the folder dir/x).
+struct Case {
+  std::string name, args, needle;
+  int code;
+};
+
+void ExpectCleanFailures(const TempDir& dir, const std::vector<Case>& cases,
+                         const std::string& json) {
+  for (const Case& c : cases) {
+    const Result r = RunCli(dir, c.args);
+    EXPECT_EQ(r.code, c.code) << c.name << ": " << r.err;
+    EXPECT_EQ(Lines(r.err), 1) << c.name << ": " << r.err;
+    EXPECT_NE(r.err.find(c.needle), std::string::npos) << c.name << ": " << r.err;
+    EXPECT_FALSE(std::filesystem::exists(json)) << c.name << " left a partial output";
+    EXPECT_FALSE(std::filesystem::exists(dir / "x")) << c.name << " left an output folder";
+  }
 }
 
 const char* kSmall = "--width 160 --height 120 --fx 130 --supersample 1";
@@ -142,10 +162,6 @@ TEST(Cli, BadInputGivesOneClearLineAndExitCode) {
   ASSERT_EQ(RunCli(dir, std::string("synth --out ") + (dir / "s") + " " + kSmall).code, 0);
   const std::string s = dir / "s";
   const std::string json = dir / "r.json";
-  struct Case {
-    std::string name, args, needle;
-    int code;
-  };
   {
     std::ofstream(dir / "trunc.pfm", std::ios::binary) << "Pf\n160 120\n-1\n"
                                                        << std::string(99, 'x');
@@ -190,14 +206,80 @@ TEST(Cli, BadInputGivesOneClearLineAndExitCode) {
       {"unknown flag", "synth --out " + (dir / "x") + " --colour red", "--colour", 2},
       {"no calibration", "calib --out " + json, "no calibration", 2},
   };
-  for (const Case& c : cases) {
-    const Result r = RunCli(dir, c.args);
-    EXPECT_EQ(r.code, c.code) << c.name << ": " << r.err;
-    EXPECT_EQ(Lines(r.err), 1) << c.name << ": " << r.err;
-    EXPECT_NE(r.err.find(c.needle), std::string::npos) << c.name << ": " << r.err;
-    EXPECT_FALSE(std::filesystem::exists(json)) << c.name << " left a partial output";
-    EXPECT_FALSE(std::filesystem::exists(dir / "x")) << c.name << " left an output folder";
+  ExpectCleanFailures(dir, cases, json);
+}
+
+}  // namespace
+
+namespace {
+
+void WriteText(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
+
+// `range collect` -> `range calibrate` -> `range measure` on synthetic ranging views.
+TEST(Cli, RangeCollectCalibrateMeasure) {
+  TempDir dir;
+  std::string list = "left,right,distance_m\n";
+  for (const char* z : {"0.20", "0.30", "0.45", "0.70", "1.00"}) {
+    const std::string out = dir / (std::string("v") + z);
+    ASSERT_EQ(RunCli(dir, "synth --scene arm --object-distance " + std::string(z) +
+                              " --supersample 1 --out " + out)
+                  .code,
+              0);
+    list += std::string("v") + z + "/left.png,v" + z + "/right.png," + z + "\n";
   }
+  WriteText(dir / "pairs.csv", list);
+  Result r = RunCli(
+      dir, "range collect --pairs " + (dir / "pairs.csv") + " --out " + (dir / "samples.csv"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string samples = Slurp(dir / "samples.csv");
+  EXPECT_EQ(Lines(samples), 6) << samples;
+  r = RunCli(
+      dir, "range calibrate --samples " + (dir / "samples.csv") + " --out " + (dir / "curve.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("maximum % error"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("model: inverse"), std::string::npos) << r.out;
+  r = RunCli(dir, "range calibrate --model auto --samples " + (dir / "samples.csv") + " --out " +
+                      (dir / "auto.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("loo_cm"), std::string::npos) << r.out;
+
+  const std::string v = dir / "v0.45";
+  r = RunCli(dir, "range measure --left " + v + "/left.png --right " + v + "/right.png --curve " +
+                      (dir / "curve.json") + " --calib " + v + "/calib.txt --out " + (dir / "m"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(Slurp(dir / "m/objects.json"));
+  EXPECT_EQ(j["schema"], "stereoplanes.objects");
+  ASSERT_GE(j["objects"].size(), 3u);
+  bool target = false;
+  for (const auto& o : j["objects"]) {
+    if (std::abs(o["range_geometry_m"].get<double>() - 0.45) < 0.0045) {
+      target = true;
+      EXPECT_NEAR(o["range_curve_m"].get<double>(), 0.45, 0.0045);
+    }
+  }
+  EXPECT_TRUE(target) << j.dump(1);
+  EXPECT_FALSE(cv::imread(dir / "m/overlay.png").empty());
+}
+
+TEST(Cli, RangeBadInput) {
+  TempDir dir;
+  WriteText(dir / "two.csv", "disparity_px,distance_m\n100,0.3\n50,0.6\n");
+  WriteText(dir / "wavy.csv", "disparity_px,distance_m\n100,0.3\n80,0.5\n60,0.45\n40,0.8\n");
+  WriteText(dir / "pairs.csv", "left,right,distance_m\nnone.png,none.png,0.5\n");
+  const std::string json = dir / "c.json";
+  const std::vector<Case> cases = {
+      {"too few samples", "range calibrate --samples " + (dir / "two.csv") + " --out " + json,
+       "2 samples are fewer than the 3 parameters of the inverse model", 3},
+      {"non-monotonic", "range calibrate --samples " + (dir / "wavy.csv") + " --out " + json,
+       "not monotonic", 3},
+      {"missing samples", "range calibrate --samples " + (dir / "none.csv") + " --out " + json,
+       "none.csv", 3},
+      {"no way to range", "range measure --left a.png --right b.png --out " + (dir / "x"),
+       "no way to range", 2},
+      {"missing pair image", "range collect --pairs " + (dir / "pairs.csv") + " --out " + json,
+       "none.png", 3},
+  };
+  ExpectCleanFailures(dir, cases, json);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include "stereoplanes/boundary/boundary.h"
 #include "stereoplanes/core/scene.h"
 #include "stereoplanes/core/scene_geometry.h"
+#include "stereoplanes/core/timing.h"
 #include "stereoplanes/fit/fit.h"
 #include "stereoplanes/fit/refine.h"
 #include "stereoplanes/match/match.h"
@@ -50,10 +51,7 @@ struct PlanesInput {
   std::optional<Plane> ground_in_cam;  ///< enables the global match (stage 3)
 };
 
-struct StageTime {
-  const char* stage;
-  double ms;
-};
+using stereoplanes::StageTime;
 
 struct PlanesResult {
   PlanarScene scene;  ///< planes, relations, plane_labels

@@ -55,6 +55,14 @@ struct SynthOptions {
   double right_bias = -2.0;    ///< right camera offset, grey levels, in [-50, 50]
   int supersample = 3;         ///< samples per pixel along each axis (anti-aliased edges), [1, 8]
   std::uint64_t seed = 1;      ///< seeds the layout jitter, the textures and the noise
+  /// Arm family only. 0: objects scattered on a table seen from above. > 0: the ranging layout
+  /// of seed 002 (object ranging): the camera looks horizontally along the table (plus
+  /// pitch_deg) from camera_height_m above it (default 0.03 m) and the front face of object1,
+  /// centred between the two cameras, is this far in front of the left camera (metres, in
+  /// [0.1, 2]). object2 stands behind it, partly hidden in the left view; object3 is cut by the
+  /// left image border; object4 stands to the right, fully visible. All front faces are
+  /// fronto-parallel, so each object's range is its front face's depth.
+  double object_distance_m = 0;
 
   void Check() const;
   /// The family's default baseline when baseline_m is 0.

@@ -7,6 +7,7 @@
 #include "stereoplanes/core/scene.h"
 #include "stereoplanes/core/segmentation.h"
 #include "stereoplanes/io/ply_io.h"
+#include "stereoplanes/range/range.h"
 
 namespace stereoplanes::viz {
 
@@ -15,6 +16,11 @@ namespace stereoplanes::viz {
 /// beside it, as in seed 000's Fig. 4.
 cv::Mat3b DrawOverlay(const cv::Mat& left, const Segmentation& seg, const PlanarScene& scene,
                       int min_label_px = 2000);
+
+/// The left image with each ranged object outlined (green; orange when occluded or cut by the
+/// border), its mutually visible centroid marked and "#id Z=0.453 m" written beside it;
+/// unmatched left objects outlined in red.
+cv::Mat3b DrawObjects(const cv::Mat& left, const range::RangeResult& result);
 
 /// Depth coloured with a fixed map (near = warm) between min and max depth; invalid pixels black.
 cv::Mat3b ColorizeDepth(const cv::Mat1f& depth_m, double min_m, double max_m);

@@ -1,0 +1,359 @@
+#include "stereoplanes/range/objects.h"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include <opencv2/imgproc.hpp>
+
+#include "stereoplanes/core/error.h"
+
+namespace stereoplanes::range {
+
+void ObjectSegmentOptions::Check() const {
+  CheckOption(std::isfinite(merge_colour_tolerance) && merge_colour_tolerance >= 0,
+              "ObjectSegmentOptions.merge_colour_tolerance", merge_colour_tolerance,
+              "must be >= 0");
+  CheckOption(std::isfinite(merge_brightness_tolerance) && merge_brightness_tolerance >= 0,
+              "ObjectSegmentOptions.merge_brightness_tolerance", merge_brightness_tolerance,
+              "must be >= 0");
+  CheckOption(std::isfinite(canny_low) && canny_low > 0, "ObjectSegmentOptions.canny_low",
+              canny_low, "must be > 0");
+  CheckOption(std::isfinite(canny_high) && canny_high >= canny_low,
+              "ObjectSegmentOptions.canny_high", canny_high, "must be >= canny_low");
+  CheckOption(dilate_px >= 0 && dilate_px <= 15, "ObjectSegmentOptions.dilate_px", dilate_px,
+              "must be in [0, 15]");
+  CheckOption(std::isfinite(smooth_sigma_px) && smooth_sigma_px >= 0 && smooth_sigma_px <= 10,
+              "ObjectSegmentOptions.smooth_sigma_px", smooth_sigma_px, "must be in [0, 10]");
+  CheckOption(min_area_px >= 1, "ObjectSegmentOptions.min_area_px", min_area_px, "must be >= 1");
+  CheckOption(std::isfinite(max_area_fraction) && max_area_fraction > 0 && max_area_fraction <= 1,
+              "ObjectSegmentOptions.max_area_fraction", max_area_fraction, "must be in (0, 1]");
+}
+
+namespace {
+
+cv::Mat Square(int radius) {
+  return cv::getStructuringElement(cv::MORPH_RECT, {2 * radius + 1, 2 * radius + 1});
+}
+
+// Sides of the image that each component of `labels` touches.
+std::vector<unsigned> SidesTouched(const cv::Mat1i& labels, int count) {
+  std::vector<unsigned> sides(count, 0);
+  const int w = labels.cols, h = labels.rows;
+  for (int x = 0; x < w; ++x) {
+    sides[labels(0, x)] |= kBorderTop;
+    sides[labels(h - 1, x)] |= kBorderBottom;
+  }
+  for (int y = 0; y < h; ++y) {
+    sides[labels(y, 0)] |= kBorderLeft;
+    sides[labels(y, w - 1)] |= kBorderRight;
+  }
+  return sides;
+}
+
+int PopCount(unsigned v) { return __builtin_popcount(v); }
+
+}  // namespace
+
+ObjectSegmentation SegmentObjects(const cv::Mat& image, const ObjectSegmentOptions& o) {
+  o.Check();
+  if (image.empty()) ThrowBadInput("object segmentation: the image is empty");
+  if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) {
+    ThrowBadInput("object segmentation: the image must be 8-bit grey or BGR");
+  }
+  const int w = image.cols, h = image.rows;
+  const long max_area = static_cast<long>(o.max_area_fraction * w * h);
+
+  // Steps 1-3: grey, Canny, dilation.
+  cv::Mat1b grey;
+  if (image.channels() == 3) {
+    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  } else {
+    grey = image;
+  }
+  cv::Mat1b edges;
+  if (o.colour_edges && image.channels() == 3) {
+    // Canny on the colour gradient: per pixel, the Sobel gradient of the channel where it is
+    // strongest, so that two objects of equal brightness but different colour stay apart.
+    cv::Mat1s dx(h, w), dy(h, w);
+    std::vector<cv::Mat> channels;
+    cv::split(image, channels);
+    cv::Mat1s cx, cy;
+    for (int k = 0; k < 3; ++k) {
+      cv::Sobel(channels[k], cx, CV_16S, 1, 0, 3, 1, 0, cv::BORDER_REPLICATE);
+      cv::Sobel(channels[k], cy, CV_16S, 0, 1, 3, 1, 0, cv::BORDER_REPLICATE);
+      if (k == 0) {
+        cx.copyTo(dx);
+        cy.copyTo(dy);
+        continue;
+      }
+      for (int y = 0; y < h; ++y) {
+        const short *ax = cx[y], *ay = cy[y];
+        short *bx = dx[y], *by = dy[y];
+        for (int x = 0; x < w; ++x) {
+          const int m_new = std::abs(ax[x]) + std::abs(ay[x]);
+          const int m_old = std::abs(bx[x]) + std::abs(by[x]);
+          if (m_new > m_old) {
+            bx[x] = ax[x];
+            by[x] = ay[x];
+          }
+        }
+      }
+    }
+    cv::Canny(dx, dy, edges, o.canny_low, o.canny_high, true);
+  } else {
+    cv::Canny(grey, edges, o.canny_low, o.canny_high, 3, true);
+  }
+  if (o.dilate_px > 0) cv::dilate(edges, edges, Square(o.dilate_px));
+
+  // Step 4: gap and hole filling. The regions between the dilated edges that touch no image
+  // side are holes; those touching one side (and not too large) are objects cut by the border;
+  // the rest is background.
+  cv::Mat1b open_space = edges == 0;
+  cv::Mat1i region;
+  cv::Mat stats, centres;
+  const int regions =
+      cv::connectedComponentsWithStats(open_space, region, stats, centres, 4, CV_32S);
+  const std::vector<unsigned> sides = SidesTouched(region, regions);
+  std::vector<unsigned char> hole(regions, 0);
+  for (int k = 1; k < regions; ++k) {  // 0 is the edge pixels
+    const long area = stats.at<int>(k, cv::CC_STAT_AREA);
+    const int touched = PopCount(sides[k]);
+    hole[k] = touched == 0 || (o.keep_border_objects && touched == 1 && area <= max_area);
+  }
+  // Each edge pixel within dilate_px + 1 of a region joins its nearest region (8-connected
+  // growth, ties to the first neighbour in a fixed order): an object gets back the band the
+  // dilation took from it, edge lines between background regions stay background, and two
+  // objects that touch stay two.
+  std::vector<int> band;
+  for (int y = 0; y < h; ++y) {
+    const int* r = region[y];
+    for (int x = 0; x < w; ++x) {
+      if (r[x] == 0) band.push_back(y * w + x);
+    }
+  }
+  int* grown_label = region.ptr<int>();
+  std::vector<int> grown;
+  for (int step = 0; step <= o.dilate_px && !band.empty(); ++step) {
+    grown.clear();
+    std::vector<int> rest;
+    rest.reserve(band.size());
+    for (int p : band) {
+      const int x = p % w, y = p / w;
+      int found = 0;
+      for (int dy = -1; dy <= 1 && !found; ++dy) {
+        const int yy = y + dy;
+        if (yy < 0 || yy >= h) continue;
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int xx = x + dx;
+          if (xx < 0 || xx >= w || (dx == 0 && dy == 0)) continue;
+          const int v = grown_label[yy * w + xx];
+          if (v > 0) {
+            found = v;
+            break;
+          }
+        }
+      }
+      if (found) {
+        grown.push_back(p);
+        grown.push_back(found);
+      } else {
+        rest.push_back(p);
+      }
+    }
+    // Labels are written after the pass so that one step grows by exactly one pixel.
+    for (std::size_t i = 0; i < grown.size(); i += 2) grown_label[grown[i]] = grown[i + 1];
+    band.swap(rest);
+  }
+
+  // Region colours and adjacencies, for merging the parts of one object.
+  std::vector<Eigen::Vector3d> region_colour(regions, Eigen::Vector3d::Zero());
+  std::vector<long> count(regions, 0);
+  const cv::Mat3b bgr_in = image.channels() == 3 ? cv::Mat3b(image) : cv::Mat3b();
+  std::vector<std::pair<int, int>> touching;
+  for (int y = 0; y < h; ++y) {
+    const int* r = region[y];
+    const int* below = y + 1 < h ? region[y + 1] : nullptr;
+    for (int x = 0; x < w; ++x) {
+      const int v = r[x];
+      if (v == 0) continue;
+      if (hole[v]) {
+        if (!bgr_in.empty()) {
+          const cv::Vec3b& c = bgr_in(y, x);
+          region_colour[v] += Eigen::Vector3d(c[0], c[1], c[2]);
+        } else {
+          region_colour[v] += Eigen::Vector3d::Constant(grey(y, x));
+        }
+        ++count[v];
+      }
+      if (x + 1 < w && r[x + 1] != 0 && r[x + 1] != v) touching.emplace_back(v, r[x + 1]);
+      if (below && below[x] != 0 && below[x] != v) touching.emplace_back(v, below[x]);
+    }
+  }
+  std::sort(touching.begin(), touching.end());
+  touching.erase(std::unique(touching.begin(), touching.end()), touching.end());
+  std::vector<int> parent(regions);
+  for (int k = 0; k < regions; ++k) parent[k] = k;
+  auto find = [&](int k) {
+    while (parent[k] != k) k = parent[k] = parent[parent[k]];
+    return k;
+  };
+  auto unite = [&](int a, int b) {
+    a = find(a);
+    b = find(b);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);
+  };
+  std::vector<unsigned char> near_background(regions, 0);
+  std::vector<int> largest_hole_neighbour(regions, 0);
+  for (auto [a, b] : touching) {
+    for (int k = 0; k < 2; ++k, std::swap(a, b)) {
+      if (!hole[a]) continue;
+      if (!hole[b]) {
+        near_background[a] = 1;
+        continue;
+      }
+      if (!largest_hole_neighbour[a] || count[b] > count[largest_hole_neighbour[a]]) {
+        largest_hole_neighbour[a] = b;
+      }
+    }
+    if (hole[a] && hole[b] && a < b) {
+      // Parts of one surface: same chromaticity and similar brightness.
+      const Eigen::Vector3d ca = region_colour[a] / std::max(count[a], 1L);
+      const Eigen::Vector3d cb = region_colour[b] / std::max(count[b], 1L);
+      const double sa = ca.sum(), sb = cb.sum();
+      if (sa > 1 && sb > 1 && (ca / sa - cb / sb).lpNorm<1>() < o.merge_colour_tolerance &&
+          std::abs(std::log(sa / sb)) < o.merge_brightness_tolerance) {
+        unite(a, b);
+      }
+    }
+  }
+  // A hole no background touches lies inside other holes (a label on a box): it is part of the
+  // largest one around it, as filling the box's outline would have made it.
+  for (int k = 1; k < regions; ++k) {
+    if (hole[k] && !near_background[k] && largest_hole_neighbour[k]) {
+      unite(k, largest_hole_neighbour[k]);
+    }
+  }
+
+  // Step 5: Gaussian smoothing of the object masks (spurs and one-pixel notches go), then the
+  // objects as components of merged regions.
+  cv::Mat1b filled(h, w);
+  for (int i = 0; i < w * h; ++i)
+    filled(i) = (grown_label[i] > 0 && hole[grown_label[i]]) ? 255 : 0;
+  if (o.smooth_sigma_px > 0) {
+    const int k = 2 * static_cast<int>(std::ceil(2.5 * o.smooth_sigma_px)) + 1;
+    cv::GaussianBlur(filled, filled, {k, k}, o.smooth_sigma_px, o.smooth_sigma_px,
+                     cv::BORDER_REPLICATE);
+  }
+  cv::Mat1i comp(h, w, 0);
+  std::vector<long> area(regions, 0);
+  std::vector<cv::Rect> box(regions);
+  for (int y = 0; y < h; ++y) {
+    const int* r = region[y];
+    const unsigned char* f = filled[y];
+    int* c = comp[y];
+    for (int x = 0; x < w; ++x) {
+      const int v = r[x];
+      if (v == 0 || !hole[v] || f[x] < 128) continue;
+      const int root = find(v);
+      c[x] = root;
+      if (area[root]++ == 0) {
+        box[root] = cv::Rect(x, y, 1, 1);
+      } else {
+        box[root] |= cv::Rect(x, y, 1, 1);
+      }
+    }
+  }
+  ObjectSegmentation out;
+  std::vector<int> keep(regions, 0);
+  // Raster order of each object's first pixel: sort roots by their first pixel.
+  std::vector<std::pair<int, int>> first;  // (first pixel index, root)
+  for (int k = 1; k < regions; ++k) {
+    if (find(k) != k || area[k] < o.min_area_px || area[k] > max_area) continue;
+    first.emplace_back(box[k].y * w + box[k].x, k);
+  }
+  std::vector<int> first_pixel(regions, -1);
+  for (int y = 0; y < h; ++y) {
+    const int* c = comp[y];
+    for (int x = 0; x < w; ++x) {
+      if (c[x] && first_pixel[c[x]] < 0) first_pixel[c[x]] = y * w + x;
+    }
+  }
+  for (auto& f : first) f.first = first_pixel[f.second];
+  std::sort(first.begin(), first.end());
+  for (const auto& [pixel, k] : first) {
+    ImageObject obj;
+    obj.label = static_cast<int>(out.objects.size()) + 1;
+    obj.area_px = area[k];
+    obj.box = box[k];
+    keep[k] = obj.label;
+    out.objects.push_back(obj);
+  }
+  out.labels = cv::Mat1i(h, w, 0);
+  const cv::Mat3b bgr = image.channels() == 3 ? cv::Mat3b(image) : cv::Mat3b();
+  for (ImageObject& obj : out.objects) {
+    // Raw moments about the box corner (well conditioned), up to order 3.
+    double m[4][4] = {};
+    Eigen::Vector3d colour = Eigen::Vector3d::Zero();
+    const int k_comp = [&] {
+      for (int k = 1; k < regions; ++k) {
+        if (keep[k] == obj.label) return k;
+      }
+      return 0;
+    }();
+    for (int y = obj.box.y; y < obj.box.y + obj.box.height; ++y) {
+      const int* c = comp[y];
+      int* lab = out.labels[y];
+      const double yy = y - obj.box.y;
+      for (int x = obj.box.x; x < obj.box.x + obj.box.width; ++x) {
+        if (c[x] != k_comp) continue;
+        lab[x] = obj.label;
+        const double xx = x - obj.box.x;
+        const double px[4] = {1, xx, xx * xx, xx * xx * xx};
+        const double py[4] = {1, yy, yy * yy, yy * yy * yy};
+        for (int i = 0; i < 4; ++i) {
+          for (int j = 0; i + j < 4; ++j) m[i][j] += px[i] * py[j];
+        }
+        if (!bgr.empty()) {
+          const cv::Vec3b& v = bgr(y, x);
+          colour += Eigen::Vector3d(v[0], v[1], v[2]);
+        } else {
+          colour += Eigen::Vector3d::Constant(grey(y, x));
+        }
+      }
+    }
+    const cv::Moments mo(m[0][0], m[1][0], m[0][1], m[2][0], m[1][1], m[0][2], m[3][0], m[2][1],
+                         m[1][2], m[0][3]);
+    obj.centroid = {obj.box.x + mo.m10 / mo.m00, obj.box.y + mo.m01 / mo.m00};
+    double hu[7];
+    cv::HuMoments(mo, hu);
+    for (int i = 0; i < 7; ++i) obj.hu[i] = hu[i];
+    obj.mean_bgr = colour / mo.m00;
+    if (obj.box.x == 0) obj.border |= kBorderLeft;
+    if (obj.box.y == 0) obj.border |= kBorderTop;
+    if (obj.box.x + obj.box.width == w) obj.border |= kBorderRight;
+    if (obj.box.y + obj.box.height == h) obj.border |= kBorderBottom;
+  }
+  // Boundary pixels (a 4-neighbour outside the object or the image side) for the spread.
+  std::vector<double> spread(out.objects.size() + 1, 0.0);
+  for (int y = 0; y < h; ++y) {
+    const int* l = out.labels[y];
+    const int* up = y > 0 ? out.labels[y - 1] : nullptr;
+    const int* down = y + 1 < h ? out.labels[y + 1] : nullptr;
+    for (int x = 0; x < w; ++x) {
+      const int v = l[x];
+      if (v == 0) continue;
+      const bool boundary = x == 0 || x + 1 == w || !up || !down || l[x - 1] != v ||
+                            l[x + 1] != v || up[x] != v || down[x] != v;
+      if (!boundary) continue;
+      const double dx = x - out.objects[v - 1].centroid.x();
+      spread[v] += dx * dx;
+    }
+  }
+  for (ImageObject& obj : out.objects) {
+    obj.centroid_x_spread = std::sqrt(spread[obj.label]) / static_cast<double>(obj.area_px);
+  }
+  return out;
+}
+
+}  // namespace stereoplanes::range
