@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include <Eigen/Dense>
 #include <opencv2/imgproc.hpp>
@@ -17,8 +18,8 @@ void RangeOptions::Check() const {
   correspond.Check();
   CheckOption(visibility_iterations >= 0 && visibility_iterations <= 20,
               "RangeOptions.visibility_iterations", visibility_iterations, "must be in [0, 20]");
-  CheckOption(subpixel_band_px >= 0 && subpixel_band_px <= 10, "RangeOptions.subpixel_band_px",
-              subpixel_band_px, "must be in [0, 10]");
+  CheckOption(std::isfinite(min_edge_contrast) && min_edge_contrast > 0,
+              "RangeOptions.min_edge_contrast", min_edge_contrast, "must be > 0");
   CheckOption(std::isfinite(edge_sigma_px) && edge_sigma_px > 0 && edge_sigma_px <= 5,
               "RangeOptions.edge_sigma_px", edge_sigma_px, "must be in (0, 5]");
   CheckOption(std::isfinite(occlusion_fraction) && occlusion_fraction > 0 && occlusion_fraction < 1,
@@ -68,81 +69,108 @@ Partners FindPartners(const cv::Mat1i& own, const cv::Rect& box, int label, cons
   return v;
 }
 
-// Sub-pixel disparity: Gauss-Newton on (s, gain, bias) minimising the Huber-weighted
-// sum of (L(x) - gain * R(x - s) - bias)^2 over the object's silhouette band — its pixels and
-// those within `band` of it — leaving out pixels of other objects in either view. The object's
-// edges carry the sub-pixel position that a binary mask quantises away; gain and bias absorb the
-// cameras' different responses. Returns false (and leaves s) when it does not converge within
-// a pixel of s (the binary masks' estimate is good to half a pixel).
-bool RefineShift(const cv::Mat1f& L, const cv::Mat1f& R, const cv::Mat1i& labels_l,
-                 const cv::Mat1i& labels_r, const ImageObject& l, int label_r, int band, double& s,
-                 double& residual_sigma) {
-  const int w = L.cols, h = L.rows;
-  const cv::Rect roi =
-      (l.box + cv::Size(2 * band, 2 * band) - cv::Point(band, band)) & cv::Rect(0, 0, w, h);
-  // The band on both sides of the silhouette: interior pixels of a uniform object carry no
-  // shift information, only cost.
-  const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT, {2 * band + 1, 2 * band + 1});
-  cv::Mat1b mine = labels_l(roi) == l.label, near, inner;
-  cv::dilate(mine, near, kernel);
-  cv::erode(mine, inner, kernel, {-1, -1}, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
-  near &= ~inner;
-  struct Sample {
-    int x, y;
+// Colour of pixel (y, x) as a vector (grey images: three equal channels).
+Eigen::Vector3d Colour(const cv::Mat& img, int y, int x) {
+  if (img.channels() == 3) {
+    const cv::Vec3b& v = img.at<cv::Vec3b>(y, x);
+    return {static_cast<double>(v[0]), static_cast<double>(v[1]), static_cast<double>(v[2])};
+  }
+  return Eigen::Vector3d::Constant(img.at<unsigned char>(y, x));
+}
+
+// Sub-pixel position of a silhouette's side on row y, from the anti-aliased transition between
+// the object's colour and the outside colour: a pixel covering the edge is the mix of the two in
+// proportion to its covered length, so the edge lies where the summed coverage says. `first` is
+// the mask's first (dir = +1, object to the right) or last (dir = -1) pixel on the row. NaN when
+// the side is not a clean edge: too near the image side, another object outside it, too little
+// contrast, or a non-uniform inside or outside.
+double SubPixelEdge(const cv::Mat& img, const cv::Mat1i& labels, int label, int y, int first,
+                    int dir, double min_contrast) {
+  const int w = img.cols;
+  // Window first - 3 dir .. first + 2 dir; outside levels at -5, -4, inside at +3, +4.
+  const int out_a = first - 5 * dir, out_b = first - 4 * dir;
+  const int in_a = first + 3 * dir, in_b = first + 4 * dir;
+  if (std::min(out_a, in_b) < 0 || std::max(out_a, in_b) >= w) return kNaN;
+  const int* lab = labels[y];
+  for (int k = -5; k <= -1; ++k) {
+    if (lab[first + k * dir] != 0) return kNaN;  // another object, not background, is outside
+  }
+  if (lab[in_a] != label || lab[in_b] != label) return kNaN;
+  const Eigen::Vector3d o1 = Colour(img, y, out_a), o2 = Colour(img, y, out_b);
+  const Eigen::Vector3d i1 = Colour(img, y, in_a), i2 = Colour(img, y, in_b);
+  const Eigen::Vector3d out = 0.5 * (o1 + o2), in = 0.5 * (i1 + i2);
+  const Eigen::Vector3d step = in - out;
+  const double contrast = step.norm();
+  if (contrast < min_contrast || (o1 - o2).norm() > 0.2 * contrast ||
+      (i1 - i2).norm() > 0.2 * contrast) {
+    return kNaN;
+  }
+  double covered = 0;  // summed coverage of the six window pixels
+  for (int k = -3; k <= 2; ++k) {
+    const double a = (Colour(img, y, first + k * dir) - out).dot(step) / (contrast * contrast);
+    covered += std::clamp(a, 0.0, 1.0);
+  }
+  // Six pixels from first - 3 dir: the object covers `covered` of them, at the inner end.
+  const double outer_end = first - 3 * dir - 0.5 * dir;  // the window's outer boundary
+  return outer_end + dir * (6 - covered);
+}
+
+struct EdgeEstimate {
+  double disparity = 0, sigma = 0;
+  int edges = 0;
+};
+
+// The disparity of a pair from the sub-pixel positions of the silhouettes' left and right sides
+// on every row both views share: the median of the per-row differences, then the mean of those
+// within 0.75 px of it. Rows whose side is not a clean edge in both views (border, occluder,
+// texture) do not vote.
+std::optional<EdgeEstimate> EdgeDisparity(const cv::Mat& left, const cv::Mat& right,
+                                          const cv::Mat1i& labels_l, const cv::Mat1i& labels_r,
+                                          const ImageObject& l, const ImageObject& r,
+                                          double min_contrast) {
+  std::vector<double> diffs;
+  const int y0 = std::max(l.box.y, r.box.y);
+  const int y1 = std::min(l.box.y + l.box.height, r.box.y + r.box.height);
+  auto extremes = [](const cv::Mat1i& labels, const ImageObject& o, int y, int& a, int& b) {
+    const int* lab = labels[y];
+    a = b = -1;
+    for (int x = o.box.x; x < o.box.x + o.box.width; ++x) {
+      if (lab[x] != o.label) continue;
+      if (a < 0) a = x;
+      b = x;
+    }
+    return a >= 0;
   };
-  std::vector<Sample> pts;
-  for (int y = 0; y < roi.height; ++y) {
-    const unsigned char* n = near[y];
-    const int* lab = labels_l[roi.y + y];
-    for (int x = 0; x < roi.width; ++x) {
-      const int v = lab[roi.x + x];
-      if (n[x] && (v == 0 || v == l.label)) pts.push_back({roi.x + x, roi.y + y});
+  for (int y = y0; y < y1; ++y) {
+    int la, lb, ra, rb;
+    if (!extremes(labels_l, l, y, la, lb) || !extremes(labels_r, r, y, ra, rb)) continue;
+    for (int dir : {1, -1}) {
+      const double el =
+          SubPixelEdge(left, labels_l, l.label, y, dir > 0 ? la : lb, dir, min_contrast);
+      const double er =
+          SubPixelEdge(right, labels_r, r.label, y, dir > 0 ? ra : rb, dir, min_contrast);
+      if (std::isfinite(el) && std::isfinite(er)) diffs.push_back(el - er);
     }
   }
-  if (pts.size() < 32) return false;
-  const double s0 = s;
-  double gain = 1, bias = 0, sigma = 8;
-  for (int it = 0; it < 15; ++it) {
-    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d b = Eigen::Vector3d::Zero();
-    double r2 = 0, wsum = 0;
-    int used = 0;
-    for (const Sample& p : pts) {
-      const double xr = p.x - s;
-      const int x0 = static_cast<int>(std::floor(xr));
-      if (x0 < 1 || x0 + 2 >= w) continue;
-      const int partner = labels_r(p.y, static_cast<int>(std::lround(xr)));
-      if (partner != 0 && partner != label_r) continue;
-      const float* row = R[p.y];
-      const double t = xr - x0;
-      const double v = (1 - t) * double{row[x0]} + t * double{row[x0 + 1]};
-      const double g =
-          0.5 * ((1 - t) * double{row[x0 + 1] - row[x0 - 1]} + t * double{row[x0 + 2] - row[x0]});
-      const double r = double{L(p.y, p.x)} - gain * v - bias;
-      const double k = 2 * sigma;  // Huber
-      const double wt = std::abs(r) <= k ? 1.0 : k / std::abs(r);
-      // d(prediction)/d(s, gain, bias), the prediction being gain * R(x - s) + bias.
-      const Eigen::Vector3d J(-gain * g, v, 1);
-      A += wt * J * J.transpose();
-      b += wt * r * J;
-      r2 += wt * r * r;
-      wsum += wt;
-      ++used;
-    }
-    if (used < 32 || A(0, 0) < 1e-6) return false;
-    const Eigen::Vector3d step = A.ldlt().solve(b);  // Gauss-Newton
-    s += step(0);
-    gain += step(1);
-    bias += step(2);
-    sigma = std::max(1.0, std::sqrt(r2 / std::max(wsum, 1.0)));
-    if (!std::isfinite(s) || std::abs(s - s0) > 1.0 || gain < 0.5 || gain > 2) {
-      s = s0;
-      return false;
-    }
-    if (std::abs(step(0)) < 1e-4) break;
+  if (diffs.size() < 3) return std::nullopt;
+  std::vector<double> sorted = diffs;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  double sum = 0, sum2 = 0;
+  int n = 0;
+  for (double v : diffs) {
+    if (std::abs(v - median) > 0.75) continue;
+    sum += v;
+    sum2 += v * v;
+    ++n;
   }
-  residual_sigma = sigma;
-  return true;
+  if (n < 3) return std::nullopt;
+  EdgeEstimate e;
+  e.disparity = sum / n;
+  e.edges = n;
+  const double var = std::max(sum2 / n - e.disparity * e.disparity, 0.0);
+  e.sigma = std::sqrt(var / (n - 1));
+  return e;
 }
 
 std::string Fmt(double v, int digits = 2) {
@@ -173,18 +201,6 @@ RangeResult MeasureRanges(const RangeInput& in, const RangeOptions& o) {
   res.correspondence = MatchObjects(res.left, res.right, o.correspond);
   clock.Lap("correspond");
 
-  cv::Mat1f grey_l, grey_r;
-  if (o.subpixel_band_px > 0) {
-    for (auto [src, dst] : {std::pair{&in.left, &grey_l}, std::pair{&in.right, &grey_r}}) {
-      cv::Mat g;
-      if (src->channels() == 3) {
-        cv::cvtColor(*src, g, cv::COLOR_BGR2GRAY);
-      } else {
-        g = *src;
-      }
-      g.convertTo(*dst, CV_32F);
-    }
-  }
   // Each object's plain centroid disparity, by label, for the occlusion reasoning (NaN: unpaired).
   std::vector<double> left_disparity(res.left.objects.size() + 1, kNaN);
   std::vector<double> right_disparity(res.right.objects.size() + 1, kNaN);
@@ -257,10 +273,17 @@ RangeResult MeasureRanges(const RangeInput& in, const RangeOptions& o) {
     }
     if (o.visibility_iterations == 0) d = obj.disparity_centroid_px;
     obj.disparity_mask_px = d;
-    if (o.subpixel_band_px > 0) {
-      double sigma = 0;
-      obj.subpixel_refined = RefineShift(grey_l, grey_r, res.left.labels, res.right.labels, l,
-                                         r.label, o.subpixel_band_px, d, sigma);
+    std::optional<EdgeEstimate> edges;
+    if (o.subpixel_edges) {
+      edges = EdgeDisparity(in.left, in.right, res.left.labels, res.right.labels, l, r,
+                            o.min_edge_contrast);
+      // The masks' estimate is good to about half a pixel: an edge estimate far from it has
+      // paired the wrong edges.
+      if (edges && std::abs(edges->disparity - d) > 1.5) edges.reset();
+    }
+    if (edges) {
+      d = edges->disparity;
+      obj.edge_rows = edges->edges;
     }
     obj.disparity_px = d;
     obj.visible_centroid_left = visible_left;
@@ -276,8 +299,17 @@ RangeResult MeasureRanges(const RangeInput& in, const RangeOptions& o) {
     const double spread_r =
         r.centroid_x_spread / std::sqrt(std::max(obj.visible_fraction_right, 0.05));
     obj.disparity_sigma_px = o.edge_sigma_px * std::hypot(spread_l, spread_r);
-
+    // With sub-pixel edges: their scatter over the rows, and a floor for the edge model.
+    if (edges) obj.disparity_sigma_px = std::hypot(edges->sigma, 0.02);
     const std::string name = "object " + std::to_string(obj.id);
+    if (o.subpixel_edges && !edges && (obj.touches_border || obj.occluded)) {
+      // Neither side is a clean edge in both views (one is cut, the other hidden): the masks
+      // bound the disparity only to about a pixel. Say so.
+      obj.disparity_sigma_px = std::max(obj.disparity_sigma_px, 1.0);
+      res.warnings.push_back(name + ": no side of it is seen clean in both views (cut by the " +
+                             "border or hidden): disparity known to about 1 px only");
+    }
+
     if (std::abs(obj.row_offset_px) > o.max_row_offset_px && !obj.touches_border && !obj.occluded) {
       res.warnings.push_back(name + ": centroid rows differ by " + Fmt(obj.row_offset_px) +
                              " px: is the pair rectified?");

@@ -162,7 +162,13 @@ ViewMaps RenderView(const SynthScene& scene, const Caster& caster, const Pose& w
         Vector3d sum = Vector3d::Zero();
         for (int sy = 0; sy < ss; ++sy) {
           for (int sx = 0; sx < ss; ++sx) {
-            const double px = x + (sx + 0.5) / ss - 0.5, py = y + (sy + 0.5) / ss - 0.5;
+            // An n-rooks pattern: each of the ss^2 samples has its own column and row of the
+            // ss^2 x ss^2 sub-grid, so that a vertical or horizontal edge's coverage takes ss^2 + 1
+            // levels (a plain ss x ss grid quantises it to 1 / ss of a pixel, which sub-pixel
+            // methods would see) with no sampling noise.
+            const int n = ss * ss;
+            const double px = x + (sx * ss + sy + 0.5) / n - 0.5;
+            const double py = y + (sy * ss + sx + 0.5) / n - 0.5;
             const Vector3d dir = ss == 1 ? centre_dir : Vector3d(r * c.Ray(px, py));
             const Hit h = ss == 1 ? centre : caster.Cast(eye, dir);
             sum += caster.Shade(h, eye, dir);

@@ -73,12 +73,12 @@ TEST(Range, ThePapersPlainCentroidDifference) {
   RangeInput in{f.left, f.right, f.scene.calibration, std::nullopt};
   RangeOptions o;
   o.visibility_iterations = 0;
-  o.subpixel_band_px = 0;
+  o.subpixel_edges = false;
   const RangeResult r = MeasureRanges(in, o);
   ASSERT_FALSE(r.objects.empty());
   for (const RangedObject& obj : r.objects) {
     EXPECT_DOUBLE_EQ(obj.disparity_px, obj.disparity_centroid_px);
-    EXPECT_FALSE(obj.subpixel_refined);
+    EXPECT_EQ(obj.edge_rows, 0);
   }
 }
 

@@ -10,9 +10,10 @@
 // For an object fully seen in both views this is the plain centroid difference; for an object cut
 // by the image border or partly hidden by a nearer one it removes the bias that the unequal
 // visible parts put into the plain centroids. Binary masks move in whole pixels, so the centroid
-// of an object with vertical sides is quantised to half pixels (1.6 % of range at 31 px); a
-// photometric refinement on the silhouette band (see RangeOptions::subpixel_band_px) recovers the
-// sub-pixel shift that the anti-aliased edges carry.
+// of an object with vertical sides is quantised to half pixels (1.6 % of range at 31 px); the
+// sub-pixel positions of the silhouettes' sides (RangeOptions::subpixel_edges) recover the shift
+// that the anti-aliased edges carry. Sides that touch another object or the image border do not
+// vote, so an occluded or cut object is ranged from its clean sides.
 #pragma once
 
 #include <optional>
@@ -36,10 +37,13 @@ struct RangeOptions {
   /// Mutual-visibility refinements of the disparity, in [0, 20]; 0 = the plain centroid
   /// difference of the paper.
   int visibility_iterations = 4;
-  /// Sub-pixel refinement of the disparity on the object's silhouette band (its pixels and those
-  /// this close to it), by Gauss-Newton on shift, gain and bias of the grey images, pixels, in
-  /// [0, 10]; 0 = off (binary masks quantise the centroid of a vertical edge to half pixels).
-  int subpixel_band_px = 2;
+  /// Sub-pixel disparity from the silhouettes' sides: on every row both views share, each side's
+  /// position from the anti-aliased colour transition (a pixel on the edge mixes the object's and
+  /// the outside colour by the share it covers); the disparity is the robust mean of the per-row
+  /// differences. Binary masks alone quantise a vertical side to whole pixels.
+  bool subpixel_edges = true;
+  /// Smallest colour difference (Euclidean, grey levels) across a side for it to vote, > 0.
+  double min_edge_contrast = 12;
   /// Boundary localisation error behind the disparity uncertainty, pixels, in (0, 5].
   double edge_sigma_px = 0.3;
   /// An object is `occluded` when more than this share of a mask has its partner pixel on
@@ -68,8 +72,8 @@ struct RangedObject {
   double disparity_centroid_px = 0;   ///< x̄_l - x̄_r
   double row_offset_px = 0;           ///< ȳ_l - ȳ_r (0 for a perfect rectification)
   double disparity_mask_px = 0;       ///< of the mutually visible centroids
-  bool subpixel_refined = false;      ///< the photometric refinement converged
-  double disparity_px = 0;            ///< the one ranged: refined, else disparity_mask_px
+  int edge_rows = 0;  ///< sides that gave the sub-pixel disparity (0: the masks' estimate is used)
+  double disparity_px = 0;  ///< the one ranged: from the sub-pixel edges, else disparity_mask_px
   Eigen::Vector2d visible_centroid_left = Eigen::Vector2d::Zero();
   double disparity_sigma_px = 0;     ///< standard error of disparity_px
   double visible_fraction_left = 1;  ///< share of each mask seen in both views
