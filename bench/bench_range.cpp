@@ -10,9 +10,10 @@
 // 2. The paper's Table 1: object1 at its 24 distances (other seeds, so other jitter and noise),
 //    ranged with the curve and with the geometry; the maximum % errors.
 // 3. The other objects of the same 24 views, by kind: paired / present, max and median % error.
-// 4. Speed: median time per pair (both segmentations, pairing, ranging), single thread, and
-//    OpenCV StereoSGBM on the same pair in the same run, as a ratio; and SGBM's own ranging of
-//    object1 (median SGBM disparity inside its mask) for accuracy.
+// 4. Speed: median time per pair (both segmentations, pairing, ranging), single thread, at 15 cm
+//    (the largest objects) and 60 cm, full-resolution and half-resolution segmentation, and
+//    OpenCV StereoSGBM on the same pair in the same run, as a ratio. (Table 1 also gives SGBM's
+//    own ranging of object1 — the median SGBM disparity inside its mask — for accuracy.)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -21,6 +22,8 @@
 #include <map>
 #include <string>
 #include <vector>
+
+#include <malloc.h>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
@@ -113,6 +116,11 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--runs") && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
   }
   cv::setNumThreads(1);
+  // As the CLI does (apps/stereoplanes/main.cpp): keep large per-frame buffers in the heap
+  // instead of mapping and unmapping them for every image (page faults cost more than the
+  // segmentation on this virtual machine).
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
   const range::RangeOptions options;
 
   // 1. Calibration samples.
@@ -154,11 +162,10 @@ int main(int argc, char** argv) {
   double max_curve = 0, max_geom = 0, max_sgbm = 0;
   int missing = 0;
   struct Kind {
-    int present = 0, paired = 0;
-    std::vector<double> err;
+    int present = 0, paired = 0, flagged = 0;
+    std::vector<double> err, err_unflagged, sigmas;  // sigmas: |error| / stated uncertainty
   };
   std::map<std::string, Kind> kinds;
-  std::vector<double> ours_ms, sgbm_ms, seg_ms;
   int trial = 0;
   for (double cm : table1_cm) {
     ++trial;
@@ -172,20 +179,8 @@ int main(int argc, char** argv) {
       auto sg = cv::StereoSGBM::create(0, ndisp, 5, 8 * 3 * 25, 32 * 3 * 25, 1, 0, 10, 100, 2,
                                        cv::StereoSGBM::MODE_SGBM);
       cv::Mat d16;
-      for (int run = 0; run < (trial == 1 ? runs : 1); ++run) {
-        const auto t0 = std::chrono::steady_clock::now();
-        sg->compute(v.frame.left, v.frame.right, d16);
-        if (trial == 1) sgbm_ms.push_back(Ms(t0));
-      }
+      sg->compute(v.frame.left, v.frame.right, d16);
       d16.convertTo(sgbm, CV_32F, 1.0 / 16);
-    }
-    if (trial == 1) {
-      for (int run = 0; run < runs; ++run) {
-        const auto t0 = std::chrono::steady_clock::now();
-        const range::RangeResult rr = range::MeasureRanges(in, options);
-        ours_ms.push_back(Ms(t0));
-        seg_ms.push_back(rr.timings[0].ms + rr.timings[1].ms);
-      }
     }
     const double actual = v.range_m.at("object1");
     const range::RangedObject* o = Find(v, r, "object1");
@@ -211,8 +206,12 @@ int main(int argc, char** argv) {
       const range::RangedObject* p = Find(v, r, name);
       if (!p || !p->range_geometry_m) continue;
       ++k.paired;
-      k.err.push_back(100 * std::abs(*p->range_geometry_m - v.range_m.at(name)) /
-                      v.range_m.at(name));
+      const double truth = v.range_m.at(name), e = std::abs(*p->range_geometry_m - truth);
+      k.err.push_back(100 * e / truth);
+      const bool flagged = p->disparity_sigma_px >= 1.0;
+      k.flagged += flagged;
+      if (!flagged) k.err_unflagged.push_back(100 * e / truth);
+      k.sigmas.push_back(e / std::max(*p->range_geometry_sigma_m, 1e-9));
     }
   }
   std::printf(
@@ -226,14 +225,54 @@ int main(int argc, char** argv) {
   for (const char* name : {"object2", "object3", "object4"}) {
     const Kind& k = kinds[name];
     std::vector<double> e = k.err;
-    std::printf("   %-58s paired %2d of %2d views, %% error max %.3f median %.3f\n", what[i++],
-                k.paired, k.present, e.empty() ? 0.0 : *std::max_element(e.begin(), e.end()),
-                Median(e));
+    const std::vector<double>& u = k.err_unflagged;
+    std::printf(
+        "   %-58s paired %2d of %2d views, %% error max %.3f median %.3f; %d flagged "
+        "(no clean side, +-1 px), max %% error of the others %.3f; median error / stated "
+        "sigma %.2f\n",
+        what[i++], k.paired, k.present, e.empty() ? 0.0 : *std::max_element(e.begin(), e.end()),
+        Median(e), k.flagged, u.empty() ? 0.0 : *std::max_element(u.begin(), u.end()),
+        Median(k.sigmas));
   }
-  std::printf("\n4. Speed at 640x480, one thread, median of %d runs (15 cm view):\n", runs);
   std::printf(
-      "   range %.2f ms (segmentation of both images %.2f ms), StereoSGBM %.2f ms, "
-      "ratio range/SGBM = %.3f\n",
-      Median(ours_ms), Median(seg_ms), Median(sgbm_ms), Median(ours_ms) / Median(sgbm_ms));
+      "\n4. Speed at 640x480, one thread, median of %d runs; StereoSGBM (peer_sgbm.py "
+      "settings, 0-%s px) on the same pair:\n",
+      runs, "ndisp");
+  for (double cm : {15.0, 60.0}) {
+    const View v = Render(cm / 100, 7);
+    const int ndisp = 16 * static_cast<int>(std::ceil((32.5 / (cm / 100) + 24) / 16));
+    auto sg = cv::StereoSGBM::create(0, ndisp, 5, 8 * 3 * 25, 32 * 3 * 25, 1, 0, 10, 100, 2,
+                                     cv::StereoSGBM::MODE_SGBM);
+    std::vector<double> sgbm_ms;
+    cv::Mat d16;
+    for (int run = 0; run < runs; ++run) {
+      const auto t0 = std::chrono::steady_clock::now();
+      sg->compute(v.frame.left, v.frame.right, d16);
+      sgbm_ms.push_back(Ms(t0));
+    }
+    for (int downsample : {1, 2}) {
+      range::RangeOptions o = options;
+      o.segment.downsample = downsample;
+      range::RangeInput in{v.frame.left, v.frame.right, v.frame.scene.calibration, curve};
+      std::vector<double> ours_ms;
+      std::map<std::string, std::vector<double>> stage;
+      std::size_t objects = 0;
+      for (int run = 0; run < runs; ++run) {
+        const auto t0 = std::chrono::steady_clock::now();
+        const range::RangeResult rr = range::MeasureRanges(in, o);
+        ours_ms.push_back(Ms(t0));
+        for (const StageTime& t : rr.timings) stage[t.stage].push_back(t.ms);
+        objects = rr.objects.size();
+      }
+      std::printf("   objects at %3.0f cm, downsample %d: %zu objects, range %.2f ms (", cm,
+                  downsample, objects, Median(ours_ms));
+      for (const char* st : {"segment_left", "segment_right", "correspond", "range"}) {
+        std::printf("%s%s %.2f", st == std::string("segment_left") ? "" : ", ", st,
+                    Median(stage[st]));
+      }
+      std::printf("), StereoSGBM (%d px) %.2f ms, ratio range/SGBM = %.3f\n", ndisp,
+                  Median(sgbm_ms), Median(ours_ms) / Median(sgbm_ms));
+    }
+  }
   return 0;
 }

@@ -38,6 +38,14 @@ struct MeasureFlags {
     c.add_option("--smooth", o.segment.smooth_sigma_px, "mask smoothing sigma, px (0 = none)")
         ->capture_default_str();
     c.add_option("--min-area", o.segment.min_area_px, "smallest object, px")->capture_default_str();
+    c.add_option("--downsample", o.segment.downsample,
+                 "segment at 1/N resolution (1, 2 or 4; faster, loses thin objects)")
+        ->capture_default_str();
+    c.add_flag("!--grey-edges", o.segment.colour_edges,
+               "edges of the grey image, as the paper (default: colour gradient)");
+    c.add_option("--min-edge-contrast", o.min_edge_contrast,
+                 "smallest colour step of a side used for the sub-pixel disparity")
+        ->capture_default_str();
     c.add_option("--max-area", o.segment.max_area_fraction, "largest object, fraction of the image")
         ->capture_default_str();
     c.add_flag("--no-border-objects", no_border_objects, "drop objects cut by the image border");

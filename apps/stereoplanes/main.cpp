@@ -1,4 +1,6 @@
 // stereoplanes: a table of subcommands over the library (README, "Command line").
+#include <malloc.h>
+
 #include <cstdio>
 #include <functional>
 
@@ -9,6 +11,10 @@
 
 int main(int argc, char** argv) {
   using namespace stereoplanes::cli;
+  // Keep large image buffers in the heap rather than mapping them afresh for every image: on
+  // virtual machines the page faults cost more than the object segmentation itself.
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
   CLI::App app{"stereoplanes: planar scene models and dense depth from stereo pairs"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "stereoplanes 0.1.0");

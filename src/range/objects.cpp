@@ -25,6 +25,8 @@ void ObjectSegmentOptions::Check() const {
               "must be in [0, 15]");
   CheckOption(std::isfinite(smooth_sigma_px) && smooth_sigma_px >= 0 && smooth_sigma_px <= 10,
               "ObjectSegmentOptions.smooth_sigma_px", smooth_sigma_px, "must be in [0, 10]");
+  CheckOption(downsample == 1 || downsample == 2 || downsample == 4,
+              "ObjectSegmentOptions.downsample", downsample, "must be 1, 2 or 4");
   CheckOption(min_area_px >= 1, "ObjectSegmentOptions.min_area_px", min_area_px, "must be >= 1");
   CheckOption(std::isfinite(max_area_fraction) && max_area_fraction > 0 && max_area_fraction <= 1,
               "ObjectSegmentOptions.max_area_fraction", max_area_fraction, "must be in (0, 1]");
@@ -53,14 +55,11 @@ std::vector<unsigned> SidesTouched(const cv::Mat1i& labels, int count) {
 
 int PopCount(unsigned v) { return __builtin_popcount(v); }
 
-}  // namespace
 
-ObjectSegmentation SegmentObjects(const cv::Mat& image, const ObjectSegmentOptions& o) {
-  o.Check();
-  if (image.empty()) ThrowBadInput("object segmentation: the image is empty");
-  if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) {
-    ThrowBadInput("object segmentation: the image must be 8-bit grey or BGR");
-  }
+// Steps 1-5 on `image`: each pixel's object as a region root id (0 = background). Object ids
+// are arbitrary; DescribeObjects orders them.
+cv::Mat1i RegionLabels(const cv::Mat& image, const ObjectSegmentOptions& o, int dilate_px,
+                       int& regions_out) {
   const int w = image.cols, h = image.rows;
   const long max_area = static_cast<long>(o.max_area_fraction * w * h);
 
@@ -104,7 +103,7 @@ ObjectSegmentation SegmentObjects(const cv::Mat& image, const ObjectSegmentOptio
   } else {
     cv::Canny(grey, edges, o.canny_low, o.canny_high, 3, true);
   }
-  if (o.dilate_px > 0) cv::dilate(edges, edges, Square(o.dilate_px));
+  if (dilate_px > 0) cv::dilate(edges, edges, Square(dilate_px));
 
   // Step 4: gap and hole filling. The regions between the dilated edges that touch no image
   // side are holes; those touching one side (and not too large) are objects cut by the border;
@@ -134,7 +133,7 @@ ObjectSegmentation SegmentObjects(const cv::Mat& image, const ObjectSegmentOptio
   }
   int* grown_label = region.ptr<int>();
   std::vector<int> grown;
-  for (int step = 0; step <= o.dilate_px && !band.empty(); ++step) {
+  for (int step = 0; step <= dilate_px && !band.empty(); ++step) {
     grown.clear();
     std::vector<int> rest;
     rest.reserve(band.size());
@@ -246,19 +245,37 @@ ObjectSegmentation SegmentObjects(const cv::Mat& image, const ObjectSegmentOptio
                      cv::BORDER_REPLICATE);
   }
   cv::Mat1i comp(h, w, 0);
-  std::vector<long> area(regions, 0);
-  std::vector<cv::Rect> box(regions);
   for (int y = 0; y < h; ++y) {
     const int* r = region[y];
     const unsigned char* f = filled[y];
     int* c = comp[y];
     for (int x = 0; x < w; ++x) {
       const int v = r[x];
-      if (v == 0 || !hole[v] || f[x] < 128) continue;
-      const int root = find(v);
-      c[x] = root;
+      if (v != 0 && hole[v] && f[x] >= 128) c[x] = find(v);
+    }
+  }
+  regions_out = regions;
+  return comp;
+}
+
+// Areas, boxes, moments, colours and border flags of the regions of `comp` (ids < regions) on
+// the full-resolution image; objects too small or too large dropped, the rest numbered in raster
+// order of their first pixel.
+ObjectSegmentation DescribeObjects(const cv::Mat1i& comp, int regions, const cv::Mat& image,
+                                   const cv::Mat1b& grey, const ObjectSegmentOptions& o) {
+  const int w = image.cols, h = image.rows;
+  const long max_area = static_cast<long>(o.max_area_fraction * w * h);
+  std::vector<long> area(regions, 0);
+  std::vector<cv::Rect> box(regions);
+  std::vector<int> first_pixel(regions, -1);
+  for (int y = 0; y < h; ++y) {
+    const int* c = comp[y];
+    for (int x = 0; x < w; ++x) {
+      const int root = c[x];
+      if (root == 0) continue;
       if (area[root]++ == 0) {
         box[root] = cv::Rect(x, y, 1, 1);
+        first_pixel[root] = y * w + x;
       } else {
         box[root] |= cv::Rect(x, y, 1, 1);
       }
@@ -266,20 +283,13 @@ ObjectSegmentation SegmentObjects(const cv::Mat& image, const ObjectSegmentOptio
   }
   ObjectSegmentation out;
   std::vector<int> keep(regions, 0);
-  // Raster order of each object's first pixel: sort roots by their first pixel.
+  std::vector<int> root_of = {0};  // label -> region root
+  // Raster order of each object's first pixel.
   std::vector<std::pair<int, int>> first;  // (first pixel index, root)
   for (int k = 1; k < regions; ++k) {
-    if (find(k) != k || area[k] < o.min_area_px || area[k] > max_area) continue;
-    first.emplace_back(box[k].y * w + box[k].x, k);
+    if (area[k] < o.min_area_px || area[k] > max_area) continue;
+    first.emplace_back(first_pixel[k], k);
   }
-  std::vector<int> first_pixel(regions, -1);
-  for (int y = 0; y < h; ++y) {
-    const int* c = comp[y];
-    for (int x = 0; x < w; ++x) {
-      if (c[x] && first_pixel[c[x]] < 0) first_pixel[c[x]] = y * w + x;
-    }
-  }
-  for (auto& f : first) f.first = first_pixel[f.second];
   std::sort(first.begin(), first.end());
   for (const auto& [pixel, k] : first) {
     ImageObject obj;
@@ -287,6 +297,7 @@ ObjectSegmentation SegmentObjects(const cv::Mat& image, const ObjectSegmentOptio
     obj.area_px = area[k];
     obj.box = box[k];
     keep[k] = obj.label;
+    root_of.push_back(k);
     out.objects.push_back(obj);
   }
   out.labels = cv::Mat1i(h, w, 0);
@@ -295,12 +306,7 @@ ObjectSegmentation SegmentObjects(const cv::Mat& image, const ObjectSegmentOptio
     // Raw moments about the box corner (well conditioned), up to order 3.
     double m[4][4] = {};
     Eigen::Vector3d colour = Eigen::Vector3d::Zero();
-    const int k_comp = [&] {
-      for (int k = 1; k < regions; ++k) {
-        if (keep[k] == obj.label) return k;
-      }
-      return 0;
-    }();
+    const int k_comp = root_of[obj.label];
     for (int y = obj.box.y; y < obj.box.y + obj.box.height; ++y) {
       const int* c = comp[y];
       int* lab = out.labels[y];
@@ -336,24 +342,59 @@ ObjectSegmentation SegmentObjects(const cv::Mat& image, const ObjectSegmentOptio
   }
   // Boundary pixels (a 4-neighbour outside the object or the image side) for the spread.
   std::vector<double> spread(out.objects.size() + 1, 0.0);
-  for (int y = 0; y < h; ++y) {
-    const int* l = out.labels[y];
-    const int* up = y > 0 ? out.labels[y - 1] : nullptr;
-    const int* down = y + 1 < h ? out.labels[y + 1] : nullptr;
-    for (int x = 0; x < w; ++x) {
-      const int v = l[x];
-      if (v == 0) continue;
-      const bool boundary = x == 0 || x + 1 == w || !up || !down || l[x - 1] != v ||
-                            l[x + 1] != v || up[x] != v || down[x] != v;
-      if (!boundary) continue;
-      const double dx = x - out.objects[v - 1].centroid.x();
-      spread[v] += dx * dx;
+  for (const ImageObject& obj : out.objects) {
+    const int v = obj.label;
+    for (int y = obj.box.y; y < obj.box.y + obj.box.height; ++y) {
+      const int* l = out.labels[y];
+      const int* up = y > 0 ? out.labels[y - 1] : nullptr;
+      const int* down = y + 1 < h ? out.labels[y + 1] : nullptr;
+      for (int x = obj.box.x; x < obj.box.x + obj.box.width; ++x) {
+        if (l[x] != v) continue;
+        const bool boundary = x == 0 || x + 1 == w || !up || !down || l[x - 1] != v ||
+                              l[x + 1] != v || up[x] != v || down[x] != v;
+        if (!boundary) continue;
+        const double dx = x - obj.centroid.x();
+        spread[v] += dx * dx;
+      }
     }
   }
   for (ImageObject& obj : out.objects) {
     obj.centroid_x_spread = std::sqrt(spread[obj.label]) / static_cast<double>(obj.area_px);
   }
   return out;
+}
+
+}  // namespace
+
+ObjectSegmentation SegmentObjects(const cv::Mat& image, const ObjectSegmentOptions& o) {
+  o.Check();
+  if (image.empty()) ThrowBadInput("object segmentation: the image is empty");
+  if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) {
+    ThrowBadInput("object segmentation: the image must be 8-bit grey or BGR");
+  }
+  cv::Mat1b grey;
+  if (image.channels() == 3) {
+    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  } else {
+    grey = image;
+  }
+  const int f = o.downsample;
+  if (f == 1 || image.cols < 32 * f || image.rows < 32 * f) {
+    int regions = 0;
+    const cv::Mat1i comp = RegionLabels(image, o, o.dilate_px, regions);
+    return DescribeObjects(comp, regions, image, grey, o);
+  }
+  // Masks at 1/f resolution (the edges, filling and growth cost f^2 less), described on the
+  // full-resolution image; the sub-pixel sides are measured at full resolution downstream.
+  cv::Mat small;
+  cv::resize(image, small, {image.cols / f, image.rows / f}, 0, 0, cv::INTER_AREA);
+  const int dilate = std::max(1, (o.dilate_px + f - 1) / f);
+  int regions = 0;
+  const cv::Mat1i comp_small = RegionLabels(small, o, dilate, regions);
+  cv::Mat1i comp(image.rows, image.cols, 0);
+  cv::resize(comp_small, comp(cv::Rect(0, 0, small.cols * f, small.rows * f)),
+             {small.cols * f, small.rows * f}, 0, 0, cv::INTER_NEAREST);
+  return DescribeObjects(comp, regions, image, grey, o);
 }
 
 }  // namespace stereoplanes::range

@@ -31,6 +31,9 @@ void RangeOptions::Check() const {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// Systematic error of a sub-pixel side (edge model, blur, noise), pixels: measured on the
+// synthetic ranging scenes (bench_range), where the rows' scatter alone understated it.
+constexpr double kEdgeModelSigmaPx = 0.06;
 
 // Where the pixels of one object land in the other view at a disparity.
 struct Partners {
@@ -42,20 +45,21 @@ struct Partners {
 
 // Pixels of object `label` in `own`, each looked up at x + shift in `other` (pixels shifted out
 // of the image are left out). `other_disparity` (by label, NaN = unknown) and `disparity` decide
-// which objects could hide it.
+// which objects could hide it. Every row_step-th row only (a cheaper count for comparisons).
 Partners FindPartners(const cv::Mat1i& own, const cv::Rect& box, int label, const cv::Mat1i& other,
                       int partner_label, double shift, const std::vector<double>& other_disparity,
-                      double disparity) {
+                      double disparity, int row_step = 1) {
   Partners v;
   const int w = own.cols;
-  for (int y = box.y; y < box.y + box.height; ++y) {
+  // x is whole, so round(x + shift) = x + round(shift): one rounding per call.
+  const int step = static_cast<int>(std::lround(shift));
+  const int x_begin = std::max(box.x, -step), x_end = std::min(box.x + box.width, w - step);
+  for (int y = box.y; y < box.y + box.height; y += row_step) {
     const int* a = own[y];
     const int* b = other[y];
-    for (int x = box.x; x < box.x + box.width; ++x) {
+    for (int x = x_begin; x < x_end; ++x) {
       if (a[x] != label) continue;
-      const int xp = static_cast<int>(std::lround(x + shift));
-      if (xp < 0 || xp >= w) continue;
-      const int q = b[xp];
+      const int q = b[x + step];
       if (q == partner_label) {
         v.sum_x += x;
         v.sum_y += y;
@@ -242,11 +246,12 @@ RangeResult MeasureRanges(const RangeInput& in, const RangeOptions& o) {
       }
       long best = -1;
       for (double c : tries) {
+        // About 32 rows of each object suffice to compare candidates.
         const long v = FindPartners(res.left.labels, l.box, l.label, res.right.labels, r.label, -c,
-                                    right_disparity, c)
+                                    right_disparity, c, std::max(1, l.box.height / 32))
                            .unexplained +
                        FindPartners(res.right.labels, r.box, r.label, res.left.labels, l.label, c,
-                                    left_disparity, c)
+                                    left_disparity, c, std::max(1, r.box.height / 32))
                            .unexplained;
         // Ties go to the candidate nearest the centroid disparity.
         if (best < 0 || v < best ||
@@ -277,9 +282,9 @@ RangeResult MeasureRanges(const RangeInput& in, const RangeOptions& o) {
     if (o.subpixel_edges) {
       edges = EdgeDisparity(in.left, in.right, res.left.labels, res.right.labels, l, r,
                             o.min_edge_contrast);
-      // The masks' estimate is good to about half a pixel: an edge estimate far from it has
-      // paired the wrong edges.
-      if (edges && std::abs(edges->disparity - d) > 1.5) edges.reset();
+      // The masks' estimate is good to about half a pixel (times the segmentation's
+      // downsampling): an edge estimate far from it has paired the wrong edges.
+      if (edges && std::abs(edges->disparity - d) > 1.0 + o.segment.downsample) edges.reset();
     }
     if (edges) {
       d = edges->disparity;
@@ -300,7 +305,7 @@ RangeResult MeasureRanges(const RangeInput& in, const RangeOptions& o) {
         r.centroid_x_spread / std::sqrt(std::max(obj.visible_fraction_right, 0.05));
     obj.disparity_sigma_px = o.edge_sigma_px * std::hypot(spread_l, spread_r);
     // With sub-pixel edges: their scatter over the rows, and a floor for the edge model.
-    if (edges) obj.disparity_sigma_px = std::hypot(edges->sigma, 0.02);
+    if (edges) obj.disparity_sigma_px = std::hypot(edges->sigma, kEdgeModelSigmaPx);
     const std::string name = "object " + std::to_string(obj.id);
     if (o.subpixel_edges && !edges && (obj.touches_border || obj.occluded)) {
       // Neither side is a clean edge in both views (one is cut, the other hidden): the masks
