@@ -55,7 +55,6 @@ std::vector<unsigned> SidesTouched(const cv::Mat1i& labels, int count) {
 
 int PopCount(unsigned v) { return __builtin_popcount(v); }
 
-
 // Steps 1-5 on `image`: each pixel's object as a region root id (0 = background). Object ids
 // are arbitrary; DescribeObjects orders them.
 cv::Mat1i RegionLabels(const cv::Mat& image, const ObjectSegmentOptions& o, int dilate_px,
@@ -75,28 +74,24 @@ cv::Mat1i RegionLabels(const cv::Mat& image, const ObjectSegmentOptions& o, int 
     // Canny on the colour gradient: per pixel, the Sobel gradient of the channel where it is
     // strongest, so that two objects of equal brightness but different colour stay apart.
     cv::Mat1s dx(h, w), dy(h, w);
-    std::vector<cv::Mat> channels;
-    cv::split(image, channels);
-    cv::Mat1s cx, cy;
-    for (int k = 0; k < 3; ++k) {
-      cv::Sobel(channels[k], cx, CV_16S, 1, 0, 3, 1, 0, cv::BORDER_REPLICATE);
-      cv::Sobel(channels[k], cy, CV_16S, 0, 1, 3, 1, 0, cv::BORDER_REPLICATE);
-      if (k == 0) {
-        cx.copyTo(dx);
-        cy.copyTo(dy);
-        continue;
-      }
-      for (int y = 0; y < h; ++y) {
-        const short *ax = cx[y], *ay = cy[y];
-        short *bx = dx[y], *by = dy[y];
-        for (int x = 0; x < w; ++x) {
-          const int m_new = std::abs(ax[x]) + std::abs(ay[x]);
-          const int m_old = std::abs(bx[x]) + std::abs(by[x]);
-          if (m_new > m_old) {
-            bx[x] = ax[x];
-            by[x] = ay[x];
+    cv::Mat sx, sy;  // 16-bit, three channels
+    cv::Sobel(image, sx, CV_16S, 1, 0, 3, 1, 0, cv::BORDER_REPLICATE);
+    cv::Sobel(image, sy, CV_16S, 0, 1, 3, 1, 0, cv::BORDER_REPLICATE);
+    for (int y = 0; y < h; ++y) {
+      const short* ax = sx.ptr<short>(y);
+      const short* ay = sy.ptr<short>(y);
+      short *bx = dx[y], *by = dy[y];
+      for (int x = 0; x < w; ++x) {
+        int best = 0, strongest = -1;
+        for (int c = 0; c < 3; ++c) {
+          const int m = std::abs(ax[3 * x + c]) + std::abs(ay[3 * x + c]);
+          if (m > strongest) {
+            strongest = m;
+            best = c;
           }
         }
+        bx[x] = ax[3 * x + best];
+        by[x] = ay[3 * x + best];
       }
     }
     cv::Canny(dx, dy, edges, o.canny_low, o.canny_high, true);
@@ -110,27 +105,27 @@ cv::Mat1i RegionLabels(const cv::Mat& image, const ObjectSegmentOptions& o, int 
   // the rest is background.
   cv::Mat1b open_space = edges == 0;
   cv::Mat1i region;
-  cv::Mat stats, centres;
-  const int regions =
-      cv::connectedComponentsWithStats(open_space, region, stats, centres, 4, CV_32S);
+  const int regions = cv::connectedComponents(open_space, region, 4, CV_32S);
   const std::vector<unsigned> sides = SidesTouched(region, regions);
+  // Region areas, and the edge pixels (label 0) that the growth below may hand out.
+  std::vector<long> region_area(regions, 0);
+  std::vector<int> band;
+  for (int y = 0; y < h; ++y) {
+    const int* r = region[y];
+    for (int x = 0; x < w; ++x) {
+      ++region_area[r[x]];
+      if (r[x] == 0) band.push_back(y * w + x);
+    }
+  }
   std::vector<unsigned char> hole(regions, 0);
   for (int k = 1; k < regions; ++k) {  // 0 is the edge pixels
-    const long area = stats.at<int>(k, cv::CC_STAT_AREA);
     const int touched = PopCount(sides[k]);
-    hole[k] = touched == 0 || (o.keep_border_objects && touched == 1 && area <= max_area);
+    hole[k] = touched == 0 || (o.keep_border_objects && touched == 1 && region_area[k] <= max_area);
   }
   // Each edge pixel within dilate_px + 1 of a region joins its nearest region (8-connected
   // growth, ties to the first neighbour in a fixed order): an object gets back the band the
   // dilation took from it, edge lines between background regions stay background, and two
   // objects that touch stay two.
-  std::vector<int> band;
-  for (int y = 0; y < h; ++y) {
-    const int* r = region[y];
-    for (int x = 0; x < w; ++x) {
-      if (r[x] == 0) band.push_back(y * w + x);
-    }
-  }
   int* grown_label = region.ptr<int>();
   std::vector<int> grown;
   for (int step = 0; step <= dilate_px && !band.empty(); ++step) {

@@ -237,22 +237,18 @@ RangeResult MeasureRanges(const RangeInput& in, const RangeOptions& o) {
       const double candidates[] = {
           obj.disparity_centroid_px, static_cast<double>(l.box.x - r.box.x),
           static_cast<double>((l.box.x + l.box.width) - (r.box.x + r.box.width))};
-      // Each candidate, and every whole disparity between them (an edge pixel or a bridge to a
-      // neighbour can move a box side by several pixels).
-      const auto [lo, hi] = std::minmax_element(std::begin(candidates), std::end(candidates));
-      std::vector<double> tries(std::begin(candidates), std::end(candidates));
-      for (double c = std::ceil(*lo) - 2; c <= std::floor(*hi) + 2 && tries.size() < 64; ++c) {
-        tries.push_back(c);
-      }
+      // About 32 rows of each object suffice to compare candidates.
+      auto unexplained = [&](double c) {
+        return FindPartners(res.left.labels, l.box, l.label, res.right.labels, r.label, -c,
+                            right_disparity, c, std::max(1, l.box.height / 32))
+                   .unexplained +
+               FindPartners(res.right.labels, r.box, r.label, res.left.labels, l.label, c,
+                            left_disparity, c, std::max(1, r.box.height / 32))
+                   .unexplained;
+      };
       long best = -1;
-      for (double c : tries) {
-        // About 32 rows of each object suffice to compare candidates.
-        const long v = FindPartners(res.left.labels, l.box, l.label, res.right.labels, r.label, -c,
-                                    right_disparity, c, std::max(1, l.box.height / 32))
-                           .unexplained +
-                       FindPartners(res.right.labels, r.box, r.label, res.left.labels, l.label, c,
-                                    left_disparity, c, std::max(1, r.box.height / 32))
-                           .unexplained;
+      auto consider = [&](double c) {
+        const long v = unexplained(c);
         // Ties go to the candidate nearest the centroid disparity.
         if (best < 0 || v < best ||
             (v == best &&
@@ -260,11 +256,30 @@ RangeResult MeasureRanges(const RangeInput& in, const RangeOptions& o) {
           best = v;
           d = c;
         }
-      }
+      };
+      // The candidates, whole disparities every 3 px between them (an edge pixel or a bridge to
+      // a neighbour can move a box side by several pixels), then the neighbours of the best.
+      const auto [lo, hi] = std::minmax_element(std::begin(candidates), std::end(candidates));
+      for (double c : candidates) consider(c);
+      for (double c = std::round(*lo) - 2; c <= std::round(*hi) + 2; c += 3) consider(c);
+      const double coarse = std::round(d);
+      for (double c = coarse - 2; c <= coarse + 2; ++c) consider(c);
     }
+    // Sub-pixel sides first (checked against the masks' estimate: it is good to about a pixel,
+    // times the segmentation's downsampling; an edge estimate far from it paired wrong edges).
+    std::optional<EdgeEstimate> edges;
+    if (o.subpixel_edges) {
+      edges = EdgeDisparity(in.left, in.right, res.left.labels, res.right.labels, l, r,
+                            o.min_edge_contrast);
+      if (edges && std::abs(edges->disparity - d) > 1.0 + o.segment.downsample) edges.reset();
+    }
+    // Mutually visible centroids: iterated when they give the disparity; one pass at the edges'
+    // disparity otherwise (for the visible centroid and fractions).
     Eigen::Vector2d visible_left = l.centroid;
     Partners vl, vr;
-    for (int it = 0; it < o.visibility_iterations; ++it) {
+    const int iterations = edges ? 1 : o.visibility_iterations;
+    if (edges) d = edges->disparity;
+    for (int it = 0; it < iterations; ++it) {
       vl = FindPartners(res.left.labels, l.box, l.label, res.right.labels, r.label, -d,
                         right_disparity, d);
       vr = FindPartners(res.right.labels, r.box, r.label, res.left.labels, l.label, d,
@@ -272,24 +287,15 @@ RangeResult MeasureRanges(const RangeInput& in, const RangeOptions& o) {
       if (vl.count < 16 || vr.count < 16) break;  // too little seen twice: keep what we have
       const double next = vl.sum_x / vl.count - vr.sum_x / vr.count;
       visible_left = {vl.sum_x / vl.count, vl.sum_y / vl.count};
+      obj.disparity_mask_px = next;
+      if (edges) break;
       const bool settled = std::abs(next - d) < 1e-4;
       d = next;
       if (settled) break;
     }
-    if (o.visibility_iterations == 0) d = obj.disparity_centroid_px;
-    obj.disparity_mask_px = d;
-    std::optional<EdgeEstimate> edges;
-    if (o.subpixel_edges) {
-      edges = EdgeDisparity(in.left, in.right, res.left.labels, res.right.labels, l, r,
-                            o.min_edge_contrast);
-      // The masks' estimate is good to about half a pixel (times the segmentation's
-      // downsampling): an edge estimate far from it has paired the wrong edges.
-      if (edges && std::abs(edges->disparity - d) > 1.0 + o.segment.downsample) edges.reset();
-    }
-    if (edges) {
-      d = edges->disparity;
-      obj.edge_rows = edges->edges;
-    }
+    if (o.visibility_iterations == 0 && !edges) d = obj.disparity_centroid_px;
+    if (!edges && obj.disparity_mask_px == 0) obj.disparity_mask_px = d;
+    if (edges) obj.edge_rows = edges->edges;
     obj.disparity_px = d;
     obj.visible_centroid_left = visible_left;
     if (vl.count > 0 && vr.count > 0) {
