@@ -43,6 +43,7 @@ test-asan: deps
 bench: build
 	$(BUILD)/bench/bench_foundation --benchmark_min_time=0.2
 	$(BUILD)/bench/bench_planes --runs 5
+	$(BUILD)/bench/bench_range --runs 7
 
 format:
 	clang-format -i $$(git ls-files '*.h' '*.cpp')
