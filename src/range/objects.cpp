@@ -62,12 +62,12 @@ cv::Mat1i RegionLabels(const cv::Mat& image, const ObjectSegmentOptions& o, int 
   const int w = image.cols, h = image.rows;
   const long max_area = static_cast<long>(o.max_area_fraction * w * h);
 
-  // Steps 1-3: grey, Canny, dilation.
-  cv::Mat1b grey;
-  if (image.channels() == 3) {
-    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
-  } else {
+  // Steps 1-3: grey (or colour gradient), Canny, dilation.
+  cv::Mat1b grey;  // needed for grey input or grey edges only
+  if (image.channels() == 1) {
     grey = image;
+  } else if (!o.colour_edges) {
+    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
   }
   cv::Mat1b edges;
   if (o.colour_edges && image.channels() == 3) {
@@ -298,31 +298,44 @@ ObjectSegmentation DescribeObjects(const cv::Mat1i& comp, int regions, const cv:
   out.labels = cv::Mat1i(h, w, 0);
   const cv::Mat3b bgr = image.channels() == 3 ? cv::Mat3b(image) : cv::Mat3b();
   for (ImageObject& obj : out.objects) {
-    // Raw moments about the box corner (well conditioned), up to order 3.
+    // Raw moments about the box corner (well conditioned), up to order 3: per row the exact
+    // integer sums of 1, x, x^2, x^3 over the object's pixels, combined with the row's powers.
     double m[4][4] = {};
-    Eigen::Vector3d colour = Eigen::Vector3d::Zero();
+    long long colour_sum[3] = {0, 0, 0};
     const int k_comp = root_of[obj.label];
     for (int y = obj.box.y; y < obj.box.y + obj.box.height; ++y) {
       const int* c = comp[y];
       int* lab = out.labels[y];
-      const double yy = y - obj.box.y;
+      long long sx[4] = {0, 0, 0, 0};
       for (int x = obj.box.x; x < obj.box.x + obj.box.width; ++x) {
         if (c[x] != k_comp) continue;
         lab[x] = obj.label;
-        const double xx = x - obj.box.x;
-        const double px[4] = {1, xx, xx * xx, xx * xx * xx};
-        const double py[4] = {1, yy, yy * yy, yy * yy * yy};
-        for (int i = 0; i < 4; ++i) {
-          for (int j = 0; i + j < 4; ++j) m[i][j] += px[i] * py[j];
-        }
+        const long long xx = x - obj.box.x;
+        sx[0] += 1;
+        sx[1] += xx;
+        sx[2] += xx * xx;
+        sx[3] += xx * xx * xx;
         if (!bgr.empty()) {
           const cv::Vec3b& v = bgr(y, x);
-          colour += Eigen::Vector3d(v[0], v[1], v[2]);
+          colour_sum[0] += v[0];
+          colour_sum[1] += v[1];
+          colour_sum[2] += v[2];
         } else {
-          colour += Eigen::Vector3d::Constant(grey(y, x));
+          colour_sum[0] += grey(y, x);
         }
       }
+      if (sx[0] == 0) continue;
+      const double yy = y - obj.box.y;
+      const double py[4] = {1, yy, yy * yy, yy * yy * yy};
+      for (int i = 0; i < 4; ++i) {
+        for (int j = 0; i + j < 4; ++j) m[i][j] += static_cast<double>(sx[i]) * py[j];
+      }
     }
+    const Eigen::Vector3d colour =
+        bgr.empty() ? Eigen::Vector3d::Constant(static_cast<double>(colour_sum[0]))
+                    : Eigen::Vector3d(static_cast<double>(colour_sum[0]),
+                                      static_cast<double>(colour_sum[1]),
+                                      static_cast<double>(colour_sum[2]));
     const cv::Moments mo(m[0][0], m[1][0], m[0][1], m[2][0], m[1][1], m[0][2], m[3][0], m[2][1],
                          m[1][2], m[0][3]);
     obj.centroid = {obj.box.x + mo.m10 / mo.m00, obj.box.y + mo.m01 / mo.m00};
@@ -367,12 +380,7 @@ ObjectSegmentation SegmentObjects(const cv::Mat& image, const ObjectSegmentOptio
   if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) {
     ThrowBadInput("object segmentation: the image must be 8-bit grey or BGR");
   }
-  cv::Mat1b grey;
-  if (image.channels() == 3) {
-    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
-  } else {
-    grey = image;
-  }
+  const cv::Mat1b grey = image.channels() == 1 ? cv::Mat1b(image) : cv::Mat1b();  // grey input
   const int f = o.downsample;
   if (f == 1 || image.cols < 32 * f || image.rows < 32 * f) {
     int regions = 0;
@@ -383,7 +391,9 @@ ObjectSegmentation SegmentObjects(const cv::Mat& image, const ObjectSegmentOptio
   // full-resolution image; the sub-pixel sides are measured at full resolution downstream.
   cv::Mat small;
   cv::resize(image, small, {image.cols / f, image.rows / f}, 0, 0, cv::INTER_AREA);
-  const int dilate = std::max(1, (o.dilate_px + f - 1) / f);
+  // The dilation closes gaps of about its size: halved at half resolution, it closes the same
+  // gaps and keeps objects as thin as at full resolution.
+  const int dilate = std::max(1, o.dilate_px / f);
   int regions = 0;
   const cv::Mat1i comp_small = RegionLabels(small, o, dilate, regions);
   cv::Mat1i comp(image.rows, image.cols, 0);

@@ -229,14 +229,20 @@ RangeResult MeasureRanges(const RangeInput& in, const RangeOptions& o) {
     obj.touches_border = (l.border | r.border) != 0;
 
     // The starting disparity: of the centroids, or of the left or the right box sides (one
-    // side is hidden when the border or an occluder cuts the object), whichever explains the two
-    // masks best — least of each mask lands, at that disparity, on background or on an object
-    // that cannot hide it (one no nearer).
+    // side is hidden when the border or an occluder cuts the object), or a whole disparity
+    // near or between them, whichever explains the two masks best — least of each mask lands, at
+    // that disparity, on background or on an object that cannot hide it (one no nearer).
     double d = obj.disparity_centroid_px;
     if (o.visibility_iterations > 0) {
-      const double candidates[] = {
-          obj.disparity_centroid_px, static_cast<double>(l.box.x - r.box.x),
-          static_cast<double>((l.box.x + l.box.width) - (r.box.x + r.box.width))};
+      // A side cut by the image border says nothing, and then neither does the centroid.
+      const unsigned cut = (l.border | r.border) & (kBorderLeft | kBorderRight);
+      std::vector<double> candidates;
+      if (!cut) candidates.push_back(obj.disparity_centroid_px);
+      if (!(cut & kBorderLeft)) candidates.push_back(l.box.x - r.box.x);
+      if (!(cut & kBorderRight)) {
+        candidates.push_back((l.box.x + l.box.width) - (r.box.x + r.box.width));
+      }
+      if (candidates.empty()) candidates.push_back(obj.disparity_centroid_px);
       // About 32 rows of each object suffice to compare candidates.
       auto unexplained = [&](double c) {
         return FindPartners(res.left.labels, l.box, l.label, res.right.labels, r.label, -c,
@@ -259,7 +265,7 @@ RangeResult MeasureRanges(const RangeInput& in, const RangeOptions& o) {
       };
       // The candidates, whole disparities every 3 px between them (an edge pixel or a bridge to
       // a neighbour can move a box side by several pixels), then the neighbours of the best.
-      const auto [lo, hi] = std::minmax_element(std::begin(candidates), std::end(candidates));
+      const auto [lo, hi] = std::minmax_element(candidates.begin(), candidates.end());
       for (double c : candidates) consider(c);
       for (double c = std::round(*lo) - 2; c <= std::round(*hi) + 2; c += 3) consider(c);
       const double coarse = std::round(d);

@@ -320,21 +320,22 @@ SynthScene MakeScene(const SynthOptions& o) {
           b.Box("object" + std::to_string(k + 1), {x, front_y + 0.5 * size.y(), table_z}, size, 0,
                 hue(k), k == 3 ? Texture::kWeak : Texture::kNone, false);
         };
-        // All objects are flat, 1 mm deep (cards, targets): a deeper object shows a side face, a
-        // silhouette side is then its back edge, and its range is no longer one number (3 mm of
-        // depth made 1 % at 29 cm). object1: between the cameras, its front face at `dist`.
-        object(0, 0.0, dist, {0.05, 0.001, 0.06});
+        // All objects are flat, 0.3 mm (cards, paper targets): a deeper object seen off its axis
+        // shows a side face, a silhouette side is then its back edge, and the outline's range
+        // exceeds the front's by the depth (3 mm made 1 % at 29 cm, 1 mm 0.55 % at 18 cm).
+        // object1: between the cameras, its front face at `dist`.
+        object(0, 0.0, dist, {0.05, 0.0003, 0.06});
         // object2: behind object1, its left half hidden in the left view (on the ray from the
         // left camera past object1's right edge) but whole in the right view.
         const double y2 = 1.5 * dist + 0.05;
-        object(1, -half_b + (0.025 + half_b) * y2 / dist, y2, {0.05, 0.001, 0.08});
+        object(1, -half_b + (0.025 + half_b) * y2 / dist, y2, {0.05, 0.0003, 0.08});
         // object3: 90 % inside the left image's left border (about 35 % inside the right
         // image's).
         const double y3 = 1.2 * dist, w3 = 0.12;
-        object(2, -half_b - tan_half_fov * y3 + 0.4 * w3, y3, {w3, 0.001, 0.05});
+        object(2, -half_b - tan_half_fov * y3 + 0.4 * w3, y3, {w3, 0.0003, 0.05});
         // object4: to the right, fully visible.
         const double y4 = 0.8 * dist + 0.2;
-        object(3, -half_b + 0.85 * tan_half_fov * y4, y4, {0.05, 0.001, 0.05});
+        object(3, -half_b + 0.85 * tan_half_fov * y4, y4, {0.05, 0.0003, 0.05});
         scene.light_in_world = Vector3d(0.3, -0.5, 2.0);
         const double height = o.camera_height_m > 0 ? o.camera_height_m : 0.03;
         start = Vector3d(-half_b, 0.0, table_z + height);

@@ -39,8 +39,9 @@ struct ObjectSegmentOptions {
   /// Segment at 1 / downsample of the resolution (1, 2 or 4): edges, filling and growth cost
   /// downsample^2 less, the dilation is divided by it (at least 1 px), and the masks are brought
   /// back to full resolution, where moments and (downstream) the sub-pixel sides are measured.
-  /// Objects narrower than about 2 (dilate_px + 1) px vanish either way.
-  int downsample = 1;
+  /// The default 2 ranges as well as 1 on the synthetic set-up at a third of the time
+  /// (docs/BENCHMARKS.md); objects narrower than about 2 (dilate_px + 1) px vanish either way.
+  int downsample = 2;
   /// Objects smaller than this are dropped, pixels (full resolution), >= 1.
   int min_area_px = 150;
   /// Objects larger than this share of the image are background, in (0, 1].

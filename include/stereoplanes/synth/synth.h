@@ -60,7 +60,7 @@ struct SynthOptions {
   /// pitch_deg) from camera_height_m above it (default 0.03 m) and the front face of object1,
   /// centred between the two cameras, is this far in front of the left camera (metres, in
   /// [0.1, 2]). object2 stands behind it, partly hidden in the left view; object3 is cut by the
-  /// left image border; object4 stands to the right, fully visible. All are flat (1 mm deep)
+  /// left image border; object4 stands to the right, fully visible. All are flat (0.3 mm deep)
   /// with fronto-parallel front faces, so each object's range is its front face's depth.
   double object_distance_m = 0;
 
