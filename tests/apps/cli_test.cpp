@@ -259,6 +259,12 @@ TEST(Cli, RangeCollectCalibrateMeasure) {
   }
   EXPECT_TRUE(target) << j.dump(1);
   EXPECT_FALSE(cv::imread(dir / "m/overlay.png").empty());
+  // Same input, same options: byte-identical outputs.
+  r = RunCli(dir, "range measure --left " + v + "/left.png --right " + v + "/right.png --curve " +
+                      (dir / "curve.json") + " --calib " + v + "/calib.txt --out " + (dir / "m2"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(Slurp(dir / "m/objects.json"), Slurp(dir / "m2/objects.json"));
+  EXPECT_EQ(Slurp(dir / "m/overlay.png"), Slurp(dir / "m2/overlay.png"));
 }
 
 TEST(Cli, RangeBadInput) {

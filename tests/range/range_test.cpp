@@ -123,6 +123,14 @@ TEST(Range, BadInput) {
   RangeOptions o;
   o.edge_sigma_px = 0;
   EXPECT_THROW(MeasureRanges({a, a, std::nullopt, std::nullopt}, o), Error);
+  RangeCurve broken;  // an inverse curve needs three parameters
+  broken.parameters = {1.0};
+  try {
+    MeasureRanges({a, a, std::nullopt, broken}, {});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
+  }
 }
 
 }  // namespace
