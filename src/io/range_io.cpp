@@ -145,18 +145,7 @@ range::RangeCurve RangeCurveFromJson(const json& j, const std::string& source) {
     }
     c.parameters.push_back(v.get<double>());
   }
-  const std::size_t expected = c.model == range::CurveModel::kInverse    ? 3
-                               : c.model == range::CurveModel::kPowerLaw ? 2
-                                                                         : c.degree + 1;
-  if (c.model == range::CurveModel::kPolynomial && (c.degree < 1 || c.degree > 8)) {
-    ThrowBadInput(source + ": field 'degree' must be in [1, 8]");
-  }
-  if (c.parameters.size() != expected) {
-    ThrowBadInput(source + ": the " + range::ToString(c.model) + " model needs " +
-                  std::to_string(expected) + " parameters, the file has " +
-                  std::to_string(c.parameters.size()));
-  }
-  if (!(c.half_range_px > 0)) ThrowBadInput(source + ": field 'half_range_px' must be > 0");
+  c.Check(source);
   const json& r = j.contains("calibrated_disparity_px") ? j["calibrated_disparity_px"] : json();
   if (!r.is_array() || r.size() != 2 || !r[0].is_number() || !r[1].is_number() ||
       !(r[0].get<double>() <= r[1].get<double>())) {

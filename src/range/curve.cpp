@@ -87,6 +87,19 @@ bool RangeCurve::InCalibratedRange(double d) const {
   return d >= min_disparity_px && d <= max_disparity_px;
 }
 
+void RangeCurve::Check(const std::string& source) const {
+  if (model == CurveModel::kPolynomial && (degree < 1 || degree > 8)) {
+    ThrowBadInput(source + ": a polynomial curve's degree must be in [1, 8]");
+  }
+  const CurveFitOptions o{model, model == CurveModel::kPolynomial ? degree : 3};
+  if (static_cast<int>(parameters.size()) != o.ParameterCount()) {
+    ThrowBadInput(source + ": the " + ToString(model) + " model needs " +
+                  std::to_string(o.ParameterCount()) + " parameters, not " +
+                  std::to_string(parameters.size()));
+  }
+  if (!(half_range_px > 0)) ThrowBadInput(source + ": the curve's half_range_px must be > 0");
+}
+
 namespace {
 
 using Eigen::MatrixXd;

@@ -194,18 +194,7 @@ RangeResult MeasureRanges(const RangeInput& in, const RangeOptions& o) {
     ThrowBadInput("range: the left and right images differ in size or type");
   }
   if (in.calibration) in.calibration->Check("range calibration");
-  if (in.curve) {
-    const RangeCurve& c = *in.curve;
-    const std::size_t expected = c.model == CurveModel::kInverse    ? 3
-                                 : c.model == CurveModel::kPowerLaw ? 2
-                                                                    : c.degree + 1;
-    if (c.parameters.size() != expected || (c.model == CurveModel::kPolynomial && c.degree < 1) ||
-        !(c.half_range_px > 0)) {
-      ThrowBadInput(std::string("range: the ") + ToString(c.model) +
-                    " curve has the wrong number of parameters");
-    }
-  }
-
+  if (in.curve) in.curve->Check("range curve");
   RangeResult res;
   Stopwatch clock(res.timings);
   res.left = SegmentObjects(in.left, o.segment);

@@ -53,6 +53,9 @@ struct RangeCurve {
   double Slope(double disparity_px) const;
   /// d within [min_disparity_px, max_disparity_px].
   bool InCalibratedRange(double disparity_px) const;
+  /// Error(kBadInput) naming `source` when the parameters do not fit the model (count, degree,
+  /// polynomial scale).
+  void Check(const std::string& source) const;
 };
 
 /// Fits a curve. Error(kBadInput) when there are fewer samples than the model has parameters, a
