@@ -10,3 +10,6 @@ target_link_libraries(bench_planes PRIVATE stereoplanes::stereoplanes opencv_cal
 add_executable(bench_range bench_range.cpp)
 target_link_libraries(bench_range PRIVATE stereoplanes::stereoplanes opencv_calib3d
                                           stereoplanes_warnings)
+
+add_executable(bench_patches bench_patches.cpp)
+target_link_libraries(bench_patches PRIVATE stereoplanes::stereoplanes stereoplanes_warnings)

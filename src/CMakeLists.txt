@@ -72,6 +72,10 @@ sp_add_stage(planes
               stereoplanes_merge
   PRIVATE_DEPS opencv_imgproc)
 
+sp_add_stage(patches
+  SOURCES patches/patches.cpp
+  PUBLIC_DEPS stereoplanes_segment)
+
 sp_add_stage(viz
   SOURCES viz/viz.cpp
   PUBLIC_DEPS stereoplanes_io stereoplanes_range
@@ -83,5 +87,5 @@ add_library(stereoplanes::stereoplanes ALIAS stereoplanes)
 target_link_libraries(stereoplanes INTERFACE
   stereoplanes_core stereoplanes_io stereoplanes_synth stereoplanes_eval stereoplanes_segment
   stereoplanes_boundary stereoplanes_match stereoplanes_fit stereoplanes_merge stereoplanes_planes
-  stereoplanes_range stereoplanes_viz)
+  stereoplanes_range stereoplanes_patches stereoplanes_viz)
 install(TARGETS stereoplanes EXPORT stereoplanesTargets)

@@ -1,11 +1,18 @@
 #include "cli_common.h"
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <new>
+#include <sstream>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/io/disparity_io.h"
 #include "stereoplanes/io/image_io.h"
+#include "stereoplanes/io/json_io.h"
+#include "stereoplanes/io/ply_io.h"
+#include "stereoplanes/planes/planes.h"
+#include "stereoplanes/viz/viz.h"
 
 namespace stereoplanes::cli {
 
@@ -92,6 +99,29 @@ io::CalibrationFile CalibFlags::Load(cv::Size image_size) const {
   return out;
 }
 
+void GroundFlags::Add(CLI::App& app) {
+  app.add_option("--ground-plane", plane, "ground plane in the camera frame: nx,ny,nz,d")
+      ->delimiter(',')
+      ->expected(4);
+  app.add_option("--ground-height", height_m, "camera height above the ground, m")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--ground-pitch", pitch_deg, "camera pitch, degrees, + looks down");
+  app.add_option("--ground-roll", roll_deg, "camera roll, degrees");
+}
+
+std::optional<Plane> GroundFlags::Get() const {
+  if (!plane.empty()) {
+    if (plane.size() != 4) ThrowInvalidArgument("--ground-plane needs nx,ny,nz,d");
+    const auto g = Plane::FromNormalOffset({plane[0], plane[1], plane[2]}, plane[3]);
+    if (!g || !(g->offset_m > 0)) {
+      ThrowInvalidArgument("--ground-plane: the normal must be non-zero and d non-zero");
+    }
+    return g;
+  }
+  if (height_m > 0) return planes::GroundPlaneFromAttitude(height_m, pitch_deg, roll_deg);
+  return std::nullopt;
+}
+
 StereoPair LoadPair(const std::string& left, const std::string& right, const CalibFlags& calib,
                     bool require_calibration) {
   StereoPair p;
@@ -124,6 +154,45 @@ StereoPair LoadPair(const std::string& left, const std::string& right, const Cal
                   std::to_string(p.calibration->height));
   }
   return p;
+}
+
+void WritePlanarOutputs(const std::string& dir, const cv::Mat& image, const Segmentation& seg,
+                        const PlanarScene& scene, const cv::Mat1f& depth_m,
+                        const StereoCalibration& calib) {
+  io::WriteJson(Join(dir, "planes.json"), io::SceneToJson(scene));
+  io::WriteLabelImage(Join(dir, "plane_id.png"), scene.plane_labels);
+  double zmin = 1e9, zmax = 0;
+  for (float z : depth_m) {
+    if (!IsValidDepth(z)) continue;
+    zmin = std::min(zmin, static_cast<double>(z));
+    zmax = std::max(zmax, static_cast<double>(z));
+  }
+  io::WriteImage(Join(dir, "depth_color.png"), viz::ColorizeDepth(depth_m, zmin, zmax));
+  io::WritePly(Join(dir, "cloud.ply"),
+               viz::MakePointCloud(depth_m, image, scene.plane_labels, calib));
+  io::WriteImage(Join(dir, "overlay.png"),
+                 viz::DrawOverlay(image, seg, scene, static_cast<int>(image.total() / 100)));
+}
+
+void PrintPlaneTable(const PlanarScene& scene, long image_px) {
+  std::printf("  %-4s %-8s %-24s %8s %8s %8s %5s\n", "id", "class", "normal (a, b, c)", "dist_m",
+              "area_m2", "area_px", "conf");
+  for (const ScenePlane& p : scene.planes) {
+    if (p.area_px * 200 < image_px) continue;  // the table: planes of >= 0.5 %
+    std::printf("  %-4d %-8s (%6.3f, %6.3f, %6.3f) %8.3f %8.3f %8d %5.2f\n", p.id,
+                ToString(p.plane_class), p.plane_in_cam.normal.x(), p.plane_in_cam.normal.y(),
+                p.plane_in_cam.normal.z(), p.distance_m, p.area_m2, p.area_px, p.confidence);
+  }
+}
+
+void PrintTimings(const std::vector<StageTime>& timings, const std::string& dir) {
+  std::ostringstream t;
+  double total = 0;
+  for (const auto& s : timings) {
+    t << " " << s.stage << " " << std::lround(10 * s.ms) / 10.0 << "ms";
+    total += s.ms;
+  }
+  std::printf("time %.1f ms:%s\nwrote %s/\n", total, t.str().c_str(), dir.c_str());
 }
 
 }  // namespace stereoplanes::cli

@@ -5,12 +5,17 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
 #include <CLI/CLI.hpp>
 
 #include "stereoplanes/core/calibration.h"
+#include "stereoplanes/core/plane.h"
+#include "stereoplanes/core/scene.h"
+#include "stereoplanes/core/segmentation.h"
+#include "stereoplanes/core/timing.h"
 #include "stereoplanes/io/calib_io.h"
 
 namespace stereoplanes::cli {
@@ -49,6 +54,17 @@ struct CalibFlags {
   io::CalibrationFile Load(cv::Size image_size = {}) const;
 };
 
+/// The ground plane from --ground-plane nx,ny,nz,d or --ground-height H [--ground-pitch P
+/// --ground-roll R]. Registered on a subcommand with Add().
+struct GroundFlags {
+  std::vector<double> plane;  // nx ny nz d
+  double height_m = 0, pitch_deg = 0, roll_deg = 0;
+
+  void Add(CLI::App& app);
+  /// nullopt when neither is given; Error(kInvalidArgument) for a bad plane.
+  std::optional<Plane> Get() const;
+};
+
 /// A pair as the pipelines take it: rectified, with its rectified calibration when known.
 struct StereoPair {
   cv::Mat left, right;
@@ -61,5 +77,15 @@ struct StereoPair {
 /// is refused.
 StereoPair LoadPair(const std::string& left, const std::string& right, const CalibFlags& calib,
                     bool require_calibration);
+
+/// The files every planar command writes into `dir`: planes.json, plane_id.png,
+/// depth_color.png, cloud.ply and overlay.png (the caller writes its own depth files).
+void WritePlanarOutputs(const std::string& dir, const cv::Mat& image, const Segmentation& seg,
+                        const PlanarScene& scene, const cv::Mat1f& depth_m,
+                        const StereoCalibration& calib);
+/// The table of planes larger than 0.5 % of the image on stdout.
+void PrintPlaneTable(const PlanarScene& scene, long image_px);
+/// "time T ms: stage t ms ..." and "wrote DIR/" on stdout.
+void PrintTimings(const std::vector<StageTime>& timings, const std::string& dir);
 
 }  // namespace stereoplanes::cli

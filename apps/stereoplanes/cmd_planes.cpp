@@ -2,7 +2,6 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
-#include <sstream>
 
 #include "cli_common.h"
 #include "commands.h"
@@ -10,18 +9,14 @@
 #include "stereoplanes/io/calib_io.h"
 #include "stereoplanes/io/disparity_io.h"
 #include "stereoplanes/io/image_io.h"
-#include "stereoplanes/io/json_io.h"
-#include "stereoplanes/io/ply_io.h"
 #include "stereoplanes/planes/planes.h"
-#include "stereoplanes/viz/viz.h"
 
 namespace stereoplanes::cli {
 namespace {
 
 struct PlanesFlags {
   std::string left, right, out, segment = "graph";
-  std::vector<double> ground_plane;  // nx ny nz d
-  double ground_height_m = 0, ground_pitch_deg = 0, ground_roll_deg = 0;
+  GroundFlags ground;
   int min_disparity = 0, max_disparity = -1;
   CalibFlags calib;
   planes::PlanesOptions options;
@@ -33,18 +28,7 @@ int Run(PlanesFlags& f) {
   in.left = pair.left;
   in.right = pair.right;
   in.calibration = *pair.calibration;
-  if (!f.ground_plane.empty()) {
-    if (f.ground_plane.size() != 4) ThrowInvalidArgument("--ground-plane needs nx,ny,nz,d");
-    const auto g = Plane::FromNormalOffset(
-        {f.ground_plane[0], f.ground_plane[1], f.ground_plane[2]}, f.ground_plane[3]);
-    if (!g || !(g->offset_m > 0)) {
-      ThrowInvalidArgument("--ground-plane: the normal must be non-zero and d non-zero");
-    }
-    in.ground_in_cam = *g;
-  } else if (f.ground_height_m > 0) {
-    in.ground_in_cam =
-        planes::GroundPlaneFromAttitude(f.ground_height_m, f.ground_pitch_deg, f.ground_roll_deg);
-  }
+  in.ground_in_cam = f.ground.Get();
   match::MatchOptions& mo = f.options.match;
   mo.min_disparity_px = f.min_disparity;
   if (f.max_disparity >= 0) {
@@ -71,41 +55,15 @@ int Run(PlanesFlags& f) {
   }
 
   EnsureDirectory(f.out);
-  io::WriteJson(Join(f.out, "planes.json"), io::SceneToJson(r.scene));
-  io::WriteLabelImage(Join(f.out, "plane_id.png"), r.scene.plane_labels);
   io::WritePfm(Join(f.out, "disparity.pfm"), r.disparity_px);
   io::WriteDepthPngMm(Join(f.out, "depth.png"), r.depth_m);
-  double zmin = 1e9, zmax = 0;
-  for (float z : r.depth_m) {
-    if (!IsValidDepth(z)) continue;
-    zmin = std::min(zmin, static_cast<double>(z));
-    zmax = std::max(zmax, static_cast<double>(z));
-  }
-  io::WriteImage(Join(f.out, "depth_color.png"), viz::ColorizeDepth(r.depth_m, zmin, zmax));
-  io::WritePly(Join(f.out, "cloud.ply"),
-               viz::MakePointCloud(r.depth_m, in.left, r.scene.plane_labels, in.calibration));
-  io::WriteImage(
-      Join(f.out, "overlay.png"),
-      viz::DrawOverlay(in.left, r.segmentation, r.scene, static_cast<int>(in.left.total() / 100)));
+  WritePlanarOutputs(f.out, in.left, r.segmentation, r.scene, r.depth_m, in.calibration);
 
   std::printf("%zu regions, %zu interest points (%d reliable matches), %zu planes, %zu relations\n",
               r.segmentation.regions.size(), r.boundaries.points.size(), r.reliable_matches,
               r.scene.planes.size(), r.scene.relations.size());
-  std::printf("  %-4s %-8s %-24s %8s %8s %8s %5s\n", "id", "class", "normal (a, b, c)", "dist_m",
-              "area_m2", "area_px", "conf");
-  for (const ScenePlane& p : r.scene.planes) {
-    if (p.area_px * 200 < static_cast<long>(in.left.total())) continue;  // table: >= 0.5 %
-    std::printf("  %-4d %-8s (%6.3f, %6.3f, %6.3f) %8.3f %8.3f %8d %5.2f\n", p.id,
-                ToString(p.plane_class), p.plane_in_cam.normal.x(), p.plane_in_cam.normal.y(),
-                p.plane_in_cam.normal.z(), p.distance_m, p.area_m2, p.area_px, p.confidence);
-  }
-  std::ostringstream t;
-  double total = 0;
-  for (const auto& s : r.timings) {
-    t << " " << s.stage << " " << static_cast<int>(std::lround(s.ms)) << "ms";
-    total += s.ms;
-  }
-  std::printf("time %.0f ms:%s\nwrote %s/\n", total, t.str().c_str(), f.out.c_str());
+  PrintPlaneTable(r.scene, static_cast<long>(in.left.total()));
+  PrintTimings(r.timings, f.out);
   return kExitOk;
 }
 
@@ -121,13 +79,7 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--right", f->right, "right image")->required();
   c->add_option("--out", f->out, "output folder")->required();
   f->calib.Add(*c);
-  c->add_option("--ground-plane", f->ground_plane, "ground plane in the camera frame: nx,ny,nz,d")
-      ->delimiter(',')
-      ->expected(4);
-  c->add_option("--ground-height", f->ground_height_m, "camera height above the ground, m")
-      ->check(CLI::PositiveNumber);
-  c->add_option("--ground-pitch", f->ground_pitch_deg, "camera pitch, degrees, + looks down");
-  c->add_option("--ground-roll", f->ground_roll_deg, "camera roll, degrees");
+  f->ground.Add(*c);
   c->add_option("--min-disparity", f->min_disparity, "search range start, px")
       ->capture_default_str();
   c->add_option("--max-disparity", f->max_disparity,

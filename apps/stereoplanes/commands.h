@@ -13,6 +13,8 @@ void AddSynthCommand(CLI::App& app, std::function<int()>* run);
 void AddEvalCommand(CLI::App& app, std::function<int()>* run);
 /// Registers `stereoplanes planes`.
 void AddPlanesCommand(CLI::App& app, std::function<int()>* run);
+/// Registers `stereoplanes patches`.
+void AddPatchesCommand(CLI::App& app, std::function<int()>* run);
 /// Registers `stereoplanes range calibrate|measure|collect`.
 void AddRangeCommand(CLI::App& app, std::function<int()>* run);
 /// Registers `stereoplanes calib`.

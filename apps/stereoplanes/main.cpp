@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   AddEvalCommand(app, &run);
   AddCalibCommand(app, &run);
   AddRangeCommand(app, &run);
+  AddPatchesCommand(app, &run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

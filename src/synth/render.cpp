@@ -247,4 +247,19 @@ RenderedFrame RenderFrame(const SynthScene& scene, int index) {
   return f;
 }
 
+cv::Mat1f SparsifyDepth(const cv::Mat1f& depth_m, double keep, double outliers, std::uint64_t seed,
+                        double outlier_min_m, double outlier_max_m) {
+  cv::Mat1f out(depth_m.size(), 0.0f);
+  for (int i = 0; i < static_cast<int>(depth_m.total()); ++i) {
+    const float z = depth_m(i);
+    const auto k = static_cast<std::uint64_t>(i);
+    if (!std::isfinite(z) || !(z > 0) || Unit(Hash(seed, k, 1)) >= keep) continue;
+    out(i) = Unit(Hash(seed, k, 2)) < outliers
+                 ? static_cast<float>(outlier_min_m +
+                                      (outlier_max_m - outlier_min_m) * Unit(Hash(seed, k, 3)))
+                 : z;
+  }
+  return out;
+}
+
 }  // namespace stereoplanes::synth

@@ -289,3 +289,46 @@ TEST(Cli, RangeBadInput) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(Cli, PatchesFromImageAndDepth) {
+  TempDir dir;
+  const std::string s = dir / "s";
+  ASSERT_EQ(RunCli(dir, "synth --scene corridor --texture none --out " + s + " " + kSmall).code, 0);
+  Result r = RunCli(dir, "patches --image " + s + "/left.png --range " + s + "/depth.png --calib " +
+                             s + "/calib.txt --out " + (dir / "p"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("ground estimated"), std::string::npos) << r.out;
+  for (const char* f : {"planes.json", "plane_id.png", "depth_filled.png", "filled_mask.png",
+                        "depth_color.png", "cloud.ply", "overlay.png"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / (std::string("p/") + f))) << f;
+  }
+  const nlohmann::json j = nlohmann::json::parse(Slurp(dir / "p/planes.json"));
+  EXPECT_GE(j["planes"].size(), 4u);
+  // Same input, same output.
+  r = RunCli(dir, "patches --image " + s + "/left.png --range " + s + "/depth.png --calib " + s +
+                      "/calib.txt --out " + (dir / "q"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(Slurp(dir / "p/planes.json"), Slurp(dir / "q/planes.json"));
+  EXPECT_EQ(Slurp(dir / "p/depth_filled.png"), Slurp(dir / "q/depth_filled.png"));
+
+  const std::string json = dir / "none.json";
+  ASSERT_EQ(RunCli(dir, "synth --out " + (dir / "big") + " --supersample 1").code, 0);
+  ExpectCleanFailures(dir,
+                      {{"range of another size",
+                        "patches --image " + s + "/left.png --range " + (dir / "big") +
+                            "/depth.png --calib " + s + "/calib.txt --out " + (dir / "x"),
+                        "differs from the image", 3},
+                       {"missing range",
+                        "patches --image " + s + "/left.png --range " + (dir / "nope.png") +
+                            " --calib " + s + "/calib.txt --out " + (dir / "x"),
+                        "nope.png", 3},
+                       {"bad option",
+                        "patches --image " + s + "/left.png --range " + s + "/depth.png --calib " +
+                            s + "/calib.txt --min-inliers 2 --out " + (dir / "x"),
+                        "min_inlier_fraction", 2}},
+                      json);
+}
+
+}  // namespace

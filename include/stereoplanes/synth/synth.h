@@ -108,4 +108,11 @@ struct RenderedFrame {
 /// truth; images average supersample^2 samples per pixel.
 RenderedFrame RenderFrame(const SynthScene& scene, int index);
 
+/// A sparse, noisy copy of a depth map, as a poor range sensor gives (issue 4's sparse case):
+/// each valid pixel is kept with probability `keep`, and a kept one is replaced with probability
+/// `outliers` by a depth uniform in [outlier_min_m, outlier_max_m]; the rest is 0 (no range).
+/// Deterministic in `seed`.
+cv::Mat1f SparsifyDepth(const cv::Mat1f& depth_m, double keep, double outliers, std::uint64_t seed,
+                        double outlier_min_m = 0.3, double outlier_max_m = 10.0);
+
 }  // namespace stereoplanes::synth

@@ -1,0 +1,104 @@
+// Planar patches from an image and a sparse, noisy range map (seed 001, Kim, Medioni & Lee,
+// section 3; issue 4 part 1). The image is segmented; each region's valid 3D points get a plane:
+// - every region: a robust 3D plane (seeded RANSAC, then total least squares on the inliers),
+//   which also covers floors, ceilings, tables and slanted surfaces (the paper handles vertical
+//   planes only);
+// - regions whose plane is near vertical, when the ground is known: the paper's model — the
+//   points projected onto the ground plane and a Hough transform for the 2D line with the most
+//   support, refined by least squares; it is rejected when its points lie only at the ends of
+//   the patch (the paper's Fig. 5), and preferred when it explains nearly as many points;
+// - regions that fit no plane are non-planar and keep their measured points.
+// Adjacent regions with the same plane are merged and refitted. Holes are filled: each pixel of
+// a planar region without valid range (or with a range far off the plane: an outlier) gets the
+// depth where its viewing ray meets the plane.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "stereoplanes/core/calibration.h"
+#include "stereoplanes/core/plane.h"
+#include "stereoplanes/core/scene.h"
+#include "stereoplanes/core/scene_geometry.h"
+#include "stereoplanes/core/segmentation.h"
+#include "stereoplanes/core/timing.h"
+#include "stereoplanes/segment/segment.h"
+
+namespace stereoplanes::patches {
+
+struct PatchesOptions {
+  segment::SegmentOptions segment;
+  /// A region needs this many valid range points to get a plane, >= 3.
+  int min_points = 20;
+  /// Inlier distance to a plane: max(inlier_abs_m, inlier_rel * depth), metres; > 0, >= 0.
+  double inlier_abs_m = 0.01;
+  double inlier_rel = 0.01;
+  /// RANSAC samples per region, >= 1, and the seed (deterministic results).
+  int ransac_iterations = 200;
+  std::uint64_t seed = 1;
+  /// A region is planar when at least this share of its points are inliers, in (0, 1].
+  double min_inlier_fraction = 0.6;
+  /// Planes within this of vertical (degrees) also try the paper's ground-projection Hough
+  /// model, in [0, 45]; 0 = never.
+  double vertical_tolerance_deg = 10;
+  /// Hough bins: angle (degrees) and distance (metres), > 0.
+  double hough_angle_step_deg = 0.5;
+  double hough_distance_step_m = 0.01;
+  /// Fig. 5 check: share of 2 cm cells along the patch's line that hold an inlier, in [0, 1].
+  double min_line_coverage = 0.5;
+  /// Adjacent planar regions merge when their planes differ by less than this angle (degrees)
+  /// and offset share, > 0.
+  double merge_angle_deg = 2;
+  double merge_offset_rel = 0.02;
+  /// A region's plane seen at more than this angle from its mean viewing ray is refused (degrees,
+  /// in (0, 90)): a thin region's points lie on a plane through the camera centre whatever their
+  /// depths, and grazing surfaces are not measured.
+  double max_incidence_deg = 85;
+  /// Planes smaller than this (pixels) are left out of the scene, >= 1.
+  int min_plane_px = 200;
+  /// Ground estimation when none is given: the plane with the most points among those whose
+  /// normal is within this of the camera's up (0, -1, 0) and that pass below the camera, degrees
+  /// in (0, 90); 0 = do not estimate.
+  double ground_search_deg = 30;
+  /// ... and that holds at least this share of all range points, in (0, 1].
+  double min_ground_fraction = 0.1;
+  SceneGeometryOptions scene;
+
+  void Check() const;
+};
+
+struct PatchesInput {
+  cv::Mat image;                       ///< 8-bit BGR or grey
+  cv::Mat1f depth_m;                   ///< same size; <= 0, NaN or inf = no range
+  StereoCalibration calibration;       ///< intrinsics (and baseline, for disparity-space forms)
+  std::optional<Plane> ground_in_cam;  ///< given ground; else estimated (ground_search_deg)
+};
+
+struct RegionFit {
+  bool planar = false;
+  bool vertical_model = false;  ///< the plane came from the ground-projection Hough model
+  Plane plane;
+  int points = 0;  ///< valid range points in the region
+  int inliers = 0;
+  double rms_m = 0;  ///< of the inliers
+};
+
+struct PatchesResult {
+  Segmentation segmentation;
+  std::vector<RegionFit> regions;  ///< per segmentation label
+  PlanarScene scene;               ///< merged planes, relations, plane_labels
+  std::optional<Plane> ground_in_cam;
+  bool ground_estimated = false;
+  cv::Mat1f filled_depth_m;  ///< the input depth with holes and outliers of planar regions filled
+  cv::Mat1b filled_mask;     ///< 0 measured (or none), 1 filled hole, 2 replaced outlier
+  std::vector<StageTime> timings;
+};
+
+/// Error(kBadInput) for an empty image, a depth map of another size, a bad calibration;
+/// Error(kInvalidArgument) for bad options.
+PatchesResult EstimatePatches(const PatchesInput& input, const PatchesOptions& options);
+
+}  // namespace stereoplanes::patches

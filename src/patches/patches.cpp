@@ -1,0 +1,405 @@
+#include "stereoplanes/patches/patches.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include <Eigen/Dense>
+
+#include "stereoplanes/core/error.h"
+
+namespace stereoplanes::patches {
+
+void PatchesOptions::Check() const {
+  segment.Check();
+  scene.Check();
+  CheckOption(min_points >= 3, "PatchesOptions.min_points", min_points, "must be >= 3");
+  CheckOption(std::isfinite(inlier_abs_m) && inlier_abs_m > 0, "PatchesOptions.inlier_abs_m",
+              inlier_abs_m, "must be > 0");
+  CheckOption(std::isfinite(inlier_rel) && inlier_rel >= 0, "PatchesOptions.inlier_rel", inlier_rel,
+              "must be >= 0");
+  CheckOption(ransac_iterations >= 1, "PatchesOptions.ransac_iterations", ransac_iterations,
+              "must be >= 1");
+  CheckOption(min_inlier_fraction > 0 && min_inlier_fraction <= 1,
+              "PatchesOptions.min_inlier_fraction", min_inlier_fraction, "must be in (0, 1]");
+  CheckOption(vertical_tolerance_deg >= 0 && vertical_tolerance_deg <= 45,
+              "PatchesOptions.vertical_tolerance_deg", vertical_tolerance_deg,
+              "must be in [0, 45]");
+  CheckOption(hough_angle_step_deg > 0 && hough_angle_step_deg <= 10,
+              "PatchesOptions.hough_angle_step_deg", hough_angle_step_deg, "must be in (0, 10]");
+  CheckOption(hough_distance_step_m > 0, "PatchesOptions.hough_distance_step_m",
+              hough_distance_step_m, "must be > 0");
+  CheckOption(min_line_coverage >= 0 && min_line_coverage <= 1, "PatchesOptions.min_line_coverage",
+              min_line_coverage, "must be in [0, 1]");
+  CheckOption(merge_angle_deg > 0, "PatchesOptions.merge_angle_deg", merge_angle_deg,
+              "must be > 0");
+  CheckOption(merge_offset_rel > 0, "PatchesOptions.merge_offset_rel", merge_offset_rel,
+              "must be > 0");
+  CheckOption(max_incidence_deg > 0 && max_incidence_deg < 90, "PatchesOptions.max_incidence_deg",
+              max_incidence_deg, "must be in (0, 90)");
+  CheckOption(min_plane_px >= 1, "PatchesOptions.min_plane_px", min_plane_px, "must be >= 1");
+  CheckOption(min_ground_fraction > 0 && min_ground_fraction <= 1,
+              "PatchesOptions.min_ground_fraction", min_ground_fraction, "must be in (0, 1]");
+  CheckOption(ground_search_deg >= 0 && ground_search_deg < 90, "PatchesOptions.ground_search_deg",
+              ground_search_deg, "must be in [0, 90)");
+}
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+bool ValidDepth(float z) { return std::isfinite(z) && z > 0; }
+
+double Threshold(const PatchesOptions& o, const Eigen::Vector3d& p) {
+  return std::max(o.inlier_abs_m, o.inlier_rel * p.z());
+}
+
+struct PlaneFitResult {
+  Plane plane;
+  int inliers = 0;
+  double rms_m = 0;
+};
+
+// Total least squares on the inliers of `plane`, twice (the second on the refitted inliers).
+std::optional<PlaneFitResult> Refine(const std::vector<Eigen::Vector3d>& pts, Plane plane,
+                                     const PatchesOptions& o) {
+  PlaneFitResult r;
+  r.plane = plane;
+  for (int pass = 0; pass < 2; ++pass) {
+    PlaneMoments m;
+    for (const auto& p : pts) {
+      if (std::abs(r.plane.SignedDistance(p)) <= Threshold(o, p)) m.Add(p);
+    }
+    const auto fit = m.FitPlane();
+    if (!fit) return std::nullopt;
+    r.plane = fit->plane;
+    r.rms_m = fit->rms_m;
+  }
+  r.inliers = 0;
+  for (const auto& p : pts) r.inliers += std::abs(r.plane.SignedDistance(p)) <= Threshold(o, p);
+  return r;
+}
+
+// Seeded RANSAC over 3-point samples; `accept` filters candidate planes (e.g. ground-like).
+template <typename Accept>
+std::optional<PlaneFitResult> Ransac(const std::vector<Eigen::Vector3d>& pts,
+                                     const PatchesOptions& o, std::uint64_t seed, Accept accept) {
+  if (pts.size() < 3) return std::nullopt;
+  std::mt19937_64 rng(seed);
+  const auto n = static_cast<std::uint64_t>(pts.size());
+  // Hypotheses are scored on at most kScored evenly spread points; the refinement uses all.
+  constexpr std::size_t kScored = 400;
+  std::vector<Eigen::Vector3d> scored;
+  const std::vector<Eigen::Vector3d>* score_on = &pts;
+  if (pts.size() > kScored) {
+    scored.reserve(kScored);
+    for (std::size_t k = 0; k < kScored; ++k) scored.push_back(pts[k * pts.size() / kScored]);
+    score_on = &scored;
+  }
+  std::optional<Plane> best;
+  int best_count = -1;
+  for (int it = 0; it < o.ransac_iterations; ++it) {
+    const std::uint64_t i = rng() % n, j = rng() % n, k = rng() % n;
+    if (i == j || j == k || i == k) continue;
+    const auto plane = Plane::FromPoints(pts[i], pts[j], pts[k]);
+    if (!plane || !accept(*plane)) continue;
+    int count = 0;
+    for (const auto& p : *score_on) {
+      count += std::abs(plane->SignedDistance(p)) <= Threshold(o, p);
+    }
+    if (count > best_count) {
+      best_count = count;
+      best = plane;
+    }
+  }
+  if (!best) return std::nullopt;
+  return Refine(pts, *best, o);
+}
+
+// The paper's vertical-plane model: points projected onto the ground, the 2D line with the most
+// Hough votes, least squares on its inliers, and the Fig. 5 coverage check.
+std::optional<PlaneFitResult> VerticalPlane(const std::vector<Eigen::Vector3d>& pts,
+                                            const Plane& ground, const PatchesOptions& o) {
+  const Eigen::Vector3d up = ground.normal;
+  Eigen::Vector3d e1 = up.unitOrthogonal();
+  const Eigen::Vector3d e2 = up.cross(e1);
+  std::vector<Eigen::Vector2d> q(pts.size());
+  Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    q[i] = {e1.dot(pts[i]), e2.dot(pts[i])};
+    lo = lo.cwiseMin(q[i]);
+    hi = hi.cwiseMax(q[i]);
+  }
+  const Eigen::Vector2d centre = 0.5 * (lo + hi);
+  const double radius = 0.5 * (hi - lo).norm() + o.hough_distance_step_m;
+  const int n_theta = static_cast<int>(std::ceil(180.0 / o.hough_angle_step_deg));
+  const int n_rho = 2 * static_cast<int>(std::ceil(radius / o.hough_distance_step_m)) + 1;
+  std::vector<int> votes(static_cast<std::size_t>(n_theta) * n_rho, 0);
+  std::vector<double> cs(n_theta), sn(n_theta);
+  for (int t = 0; t < n_theta; ++t) {
+    const double a = t * o.hough_angle_step_deg * kPi / 180.0;
+    cs[t] = std::cos(a);
+    sn[t] = std::sin(a);
+  }
+  // Votes from at most 400 evenly spread points (the least squares below uses all of them).
+  const std::size_t voters = std::min<std::size_t>(q.size(), 400);
+  const double inv_step = 1.0 / o.hough_distance_step_m;
+  const double half = n_rho / 2 + 0.5;  // rounding by truncation of a positive number
+  for (std::size_t k = 0; k < voters; ++k) {
+    const Eigen::Vector2d c = q[k * q.size() / voters] - centre;
+    for (int t = 0; t < n_theta; ++t) {
+      const double rho = c.x() * cs[t] + c.y() * sn[t];
+      const int r = static_cast<int>(rho * inv_step + half);
+      if (r >= 0 && r < n_rho) ++votes[static_cast<std::size_t>(t) * n_rho + r];
+    }
+  }
+  const auto best = std::max_element(votes.begin(), votes.end()) - votes.begin();
+  const int bt = static_cast<int>(best / n_rho), br = static_cast<int>(best % n_rho);
+  double rho = (br - n_rho / 2) * o.hough_distance_step_m;
+  // The line's normal (in the ground plane) is (cs, sn); as a 3D vertical plane: normal
+  // cs e1 + sn e2, through the points where (q - centre) . (cs, sn) = rho.
+  Eigen::Vector3d n3 = cs[bt] * e1 + sn[bt] * e2;
+  double d3 = -(rho + centre.dot(Eigen::Vector2d(cs[bt], sn[bt])));
+  // Least squares in 2D on the line's inliers (keeps the plane vertical).
+  for (int pass = 0; pass < 2; ++pass) {
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+    int m = 0;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      if (std::abs(n3.dot(pts[i]) + d3) > Threshold(o, pts[i])) continue;
+      mean += q[i];
+      ++m;
+    }
+    if (m < 3) return std::nullopt;
+    mean /= m;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      if (std::abs(n3.dot(pts[i]) + d3) > Threshold(o, pts[i])) continue;
+      cov += (q[i] - mean) * (q[i] - mean).transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(cov);
+    const Eigen::Vector2d nl = es.eigenvectors().col(0);  // smallest: the line's normal
+    n3 = nl.x() * e1 + nl.y() * e2;
+    d3 = -nl.dot(mean);
+  }
+  const auto plane = Plane::FromNormalOffset(n3, d3);
+  if (!plane) return std::nullopt;
+  // Fig. 5: the inliers must spread along the patch, not sit only at its ends.
+  const Eigen::Vector2d dir(-(plane->normal.dot(e2)), plane->normal.dot(e1));
+  double tmin = 1e9, tmax = -1e9;
+  std::vector<double> ts;
+  double r2 = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const double dist = plane->SignedDistance(pts[i]);
+    if (std::abs(dist) > Threshold(o, pts[i])) continue;
+    const double t = q[i].dot(dir.normalized());
+    ts.push_back(t);
+    tmin = std::min(tmin, t);
+    tmax = std::max(tmax, t);
+    r2 += dist * dist;
+  }
+  if (ts.size() < 3) return std::nullopt;
+  const int cells = std::max(1, static_cast<int>(std::ceil((tmax - tmin) / 0.02)));
+  std::vector<char> hit(cells, 0);
+  for (double t : ts) hit[std::min(cells - 1, static_cast<int>((t - tmin) / 0.02))] = 1;
+  const double coverage = static_cast<double>(std::count(hit.begin(), hit.end(), 1)) / cells;
+  if (coverage < o.min_line_coverage) return std::nullopt;
+  PlaneFitResult r;
+  r.plane = *plane;
+  r.inliers = static_cast<int>(ts.size());
+  r.rms_m = std::sqrt(r2 / static_cast<double>(ts.size()));
+  return r;
+}
+
+std::optional<Plane> EstimateGround(const cv::Mat1f& depth, const StereoCalibration& calib,
+                                    const PatchesOptions& o) {
+  std::vector<Eigen::Vector3d> pts;
+  const int step = std::max(1, static_cast<int>(std::sqrt(depth.total() / 20000.0)));
+  for (int y = 0; y < depth.rows; y += step) {
+    for (int x = 0; x < depth.cols; x += step) {
+      const float z = depth(y, x);
+      if (ValidDepth(z)) pts.push_back(calib.BackProject(x, y, z));
+    }
+  }
+  const double cos_max = std::cos(o.ground_search_deg * kPi / 180.0);
+  const Eigen::Vector3d up(0, -1, 0);
+  PatchesOptions ro = o;
+  ro.ransac_iterations = std::max(o.ransac_iterations, 500);
+  const auto fit = Ransac(pts, ro, o.seed ^ 0x6A09E667F3BCC909ull, [&](const Plane& p) {
+    // Its normal (towards the camera) near up, so the camera is above it.
+    return p.normal.dot(up) >= cos_max;
+  });
+  // The ground must be a real surface: a share of all points, not the best plane of noise.
+  if (!fit || fit->plane.normal.dot(up) < cos_max ||
+      fit->inliers < o.min_ground_fraction * static_cast<double>(pts.size())) {
+    return std::nullopt;
+  }
+  return fit->plane;
+}
+
+}  // namespace
+
+PatchesResult EstimatePatches(const PatchesInput& in, const PatchesOptions& o) {
+  o.Check();
+  if (in.image.empty()) ThrowBadInput("patches: the image is empty");
+  if (in.depth_m.size() != in.image.size()) {
+    ThrowBadInput("patches: the range map is " + std::to_string(in.depth_m.cols) + "x" +
+                  std::to_string(in.depth_m.rows) + ", the image " + std::to_string(in.image.cols) +
+                  "x" + std::to_string(in.image.rows));
+  }
+  in.calibration.Check("patches calibration");
+  PatchesResult res;
+  Stopwatch clock(res.timings);
+  res.segmentation = segment::SegmentImage(in.image, o.segment);
+  clock.Lap("segment");
+  const Segmentation& seg = res.segmentation;
+  const StereoCalibration& calib = in.calibration;
+  const int w = in.image.cols, h = in.image.rows;
+
+  res.ground_in_cam = in.ground_in_cam;
+  if (!res.ground_in_cam && o.ground_search_deg > 0) {
+    res.ground_in_cam = EstimateGround(in.depth_m, calib, o);
+    res.ground_estimated = res.ground_in_cam.has_value();
+  }
+  clock.Lap("ground");
+
+  // Each region's points.
+  const int n = static_cast<int>(seg.regions.size());
+  std::vector<std::vector<Eigen::Vector3d>> pts(n);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const float z = in.depth_m(y, x);
+      const int l = seg.labels(y, x);
+      if (l >= 0 && ValidDepth(z)) pts[l].push_back(calib.BackProject(x, y, z));
+    }
+  }
+  res.regions.assign(n, {});
+  const double sin_vertical = std::sin(o.vertical_tolerance_deg * kPi / 180.0);
+  const double cos_incidence = std::cos(o.max_incidence_deg * kPi / 180.0);
+  for (int r = 0; r < n; ++r) {
+    RegionFit& f = res.regions[r];
+    f.points = static_cast<int>(pts[r].size());
+    if (f.points < o.min_points) continue;
+    auto fit = Ransac(pts[r], o, o.seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(r),
+                      [](const Plane&) { return true; });
+    if (fit && res.ground_in_cam && o.vertical_tolerance_deg > 0 &&
+        std::abs(fit->plane.normal.dot(res.ground_in_cam->normal)) <= sin_vertical) {
+      const auto vertical = VerticalPlane(pts[r], *res.ground_in_cam, o);
+      if (vertical && vertical->inliers >= 0.9 * fit->inliers) {
+        fit = vertical;
+        f.vertical_model = true;
+      }
+    }
+    if (!fit) continue;
+    // A plane seen edge-on (a thin region's points lie on a plane through the camera centre
+    // whatever their depths) is no surface.
+    Eigen::Vector3d mean_ray = Eigen::Vector3d::Zero();
+    for (const auto& p : pts[r]) mean_ray += p.normalized();
+    if (std::abs(fit->plane.normal.dot(mean_ray.normalized())) < cos_incidence) continue;
+    f.plane = fit->plane;
+    f.inliers = fit->inliers;
+    f.rms_m = fit->rms_m;
+    f.planar = f.inliers >= o.min_inlier_fraction * f.points;
+  }
+  clock.Lap("fit");
+
+  // Merge adjacent planar regions with the same plane (union-find), refit the groups.
+  std::vector<int> parent(n);
+  for (int r = 0; r < n; ++r) parent[r] = r;
+  auto find = [&](int k) {
+    while (parent[k] != k) k = parent[k] = parent[parent[k]];
+    return k;
+  };
+  for (const RegionAdjacency& a : seg.adjacency) {
+    const RegionFit &fa = res.regions[a.a], &fb = res.regions[a.b];
+    if (!fa.planar || !fb.planar) continue;
+    const double tol = o.merge_offset_rel * std::max(fa.plane.offset_m, fb.plane.offset_m);
+    if (fa.plane.AngleToDeg(fb.plane) < o.merge_angle_deg &&
+        std::abs(fa.plane.offset_m - fb.plane.offset_m) < tol) {
+      const int ra = find(a.a), rb = find(a.b);
+      if (ra != rb) parent[std::max(ra, rb)] = std::min(ra, rb);
+    }
+  }
+  std::vector<Plane> group_plane(n);
+  std::vector<long> group_px(n, 0);
+  std::vector<double> group_inlier_share(n, 0);
+  {
+    std::vector<std::vector<int>> members(n);
+    for (int r = 0; r < n; ++r) {
+      if (res.regions[r].planar) members[find(r)].push_back(r);
+    }
+    for (int g = 0; g < n; ++g) {
+      if (members[g].empty()) continue;
+      std::vector<Eigen::Vector3d> all;
+      int points = 0;
+      for (int r : members[g]) {
+        all.insert(all.end(), pts[r].begin(), pts[r].end());
+        points += res.regions[r].points;
+        group_px[g] += seg.regions[r].area_px;
+      }
+      group_plane[g] = res.regions[members[g][0]].plane;
+      if (members[g].size() > 1) {
+        if (const auto refit = Refine(all, group_plane[g], o)) {
+          group_plane[g] = refit->plane;
+        }
+      }
+      int inliers = 0;
+      for (const auto& p : all) {
+        inliers += std::abs(group_plane[g].SignedDistance(p)) <= Threshold(o, p);
+      }
+      group_inlier_share[g] = points ? static_cast<double>(inliers) / points : 0;
+    }
+  }
+  clock.Lap("merge");
+
+  // Scene and filled depth.
+  PlanarScene& scene = res.scene;
+  scene.calibration = calib;
+  scene.calibration.width = w;
+  scene.calibration.height = h;
+  if (res.ground_in_cam) scene.up_in_cam = res.ground_in_cam->normal;
+  std::vector<int> plane_of_group(n, -1);
+  for (int g = 0; g < n; ++g) {
+    if (group_px[g] < o.min_plane_px) continue;
+    ScenePlane sp;
+    sp.id = static_cast<int>(scene.planes.size());
+    sp.plane_in_cam = group_plane[g];
+    if (const auto dp = ToDisparityPlane(group_plane[g], calib)) sp.disparity = *dp;
+    for (int r = 0; r < n; ++r) {
+      if (res.regions[r].planar && find(r) == g) sp.regions.push_back(r);
+    }
+    sp.confidence = group_inlier_share[g];
+    plane_of_group[g] = sp.id;
+    scene.planes.push_back(sp);
+  }
+  scene.plane_labels = cv::Mat1i(h, w, -1);
+  res.filled_depth_m = in.depth_m.clone();
+  res.filled_mask = cv::Mat1b(h, w, uchar{0});
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const int r = seg.labels(y, x);
+      if (r < 0 || !res.regions[r].planar) continue;
+      const int g = find(r);
+      if (plane_of_group[g] < 0) continue;
+      const auto z = group_plane[g].DepthAtPixel(calib, x, y);
+      if (!z) continue;
+      scene.plane_labels(y, x) = plane_of_group[g];
+      const float measured = in.depth_m(y, x);
+      if (!ValidDepth(measured)) {
+        res.filled_depth_m(y, x) = static_cast<float>(*z);
+        res.filled_mask(y, x) = 1;
+      } else {
+        const Eigen::Vector3d p = calib.BackProject(x, y, measured);
+        if (std::abs(group_plane[g].SignedDistance(p)) > 3 * Threshold(o, p)) {
+          res.filled_depth_m(y, x) = static_cast<float>(*z);
+          res.filled_mask(y, x) = 2;
+        }
+      }
+    }
+  }
+  DescribeScene(o.scene, scene);
+  clock.Lap("scene");
+  return res;
+}
+
+}  // namespace stereoplanes::patches
