@@ -16,10 +16,9 @@
 #include <string>
 #include <vector>
 
-#include <malloc.h>
-
 #include <opencv2/core/utility.hpp>
 
+#include "bench_util.h"
 #include "stereoplanes/eval/plane_eval.h"
 #include "stereoplanes/patches/patches.h"
 #include "stereoplanes/synth/synth.h"
@@ -27,12 +26,8 @@
 namespace {
 
 using namespace stereoplanes;
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
+using bench::Median;
+using bench::Ms;
 
 struct Row {
   int gt = 0, found = 0;
@@ -72,9 +67,7 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--runs") && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
   }
-  cv::setNumThreads(1);
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
-  mallopt(M_TRIM_THRESHOLD, 512 << 20);
+  bench::SetUpProcess();
   struct Case {
     const char* name;
     synth::SceneFamily family;

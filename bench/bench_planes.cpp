@@ -18,6 +18,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
 
+#include "bench_util.h"
 #include "stereoplanes/eval/disparity_eval.h"
 #include "stereoplanes/eval/plane_eval.h"
 #include "stereoplanes/io/disparity_io.h"
@@ -28,15 +29,8 @@
 namespace {
 
 using namespace stereoplanes;
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v[v.size() / 2];
-}
-
-double Ms(std::chrono::steady_clock::time_point a) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count();
-}
+using bench::Median;
+using bench::Ms;
 
 cv::Mat1f Sgbm(const cv::Mat& l, const cv::Mat& r, int ndisp) {
   auto sg = cv::StereoSGBM::create(0, ndisp, 5, 8 * 3 * 25, 32 * 3 * 25, 1, 0, 10, 100, 2,

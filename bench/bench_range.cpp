@@ -23,27 +23,18 @@
 #include <string>
 #include <vector>
 
-#include <malloc.h>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
 
+#include "bench_util.h"
 #include "stereoplanes/range/range.h"
 #include "stereoplanes/synth/synth.h"
 
 namespace {
 
 using namespace stereoplanes;
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
-double Ms(std::chrono::steady_clock::time_point a) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count();
-}
+using bench::Median;
+using bench::Ms;
 
 struct View {
   synth::RenderedFrame frame;
@@ -115,12 +106,7 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--runs") && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
   }
-  cv::setNumThreads(1);
-  // As the CLI does (apps/stereoplanes/main.cpp): keep large per-frame buffers in the heap
-  // instead of mapping and unmapping them for every image (page faults cost more than the
-  // segmentation on this virtual machine).
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
-  mallopt(M_TRIM_THRESHOLD, 512 << 20);
+  bench::SetUpProcess();
   const range::RangeOptions options;
 
   // 1. Calibration samples.
