@@ -17,6 +17,7 @@ endfunction()
 sp_add_stage(core
   SOURCES core/error.cpp core/pose.cpp core/calibration.cpp core/plane.cpp
           core/segmentation.cpp core/scene.cpp core/scene_geometry.cpp
+          core/subpixel_edge.cpp
   PUBLIC_DEPS Eigen3::Eigen opencv_core
   PRIVATE_DEPS opencv_imgproc)
 

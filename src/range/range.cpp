@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/core/subpixel_edge.h"
 
 namespace stereoplanes::range {
 
@@ -73,15 +74,6 @@ Partners FindPartners(const cv::Mat1i& own, const cv::Rect& box, int label, cons
   return v;
 }
 
-// Colour of pixel (y, x) as a vector (grey images: three equal channels).
-Eigen::Vector3d Colour(const cv::Mat& img, int y, int x) {
-  if (img.channels() == 3) {
-    const cv::Vec3b& v = img.at<cv::Vec3b>(y, x);
-    return {static_cast<double>(v[0]), static_cast<double>(v[1]), static_cast<double>(v[2])};
-  }
-  return Eigen::Vector3d::Constant(img.at<unsigned char>(y, x));
-}
-
 // Sub-pixel position of a silhouette's side on row y, from the anti-aliased transition between
 // the object's colour and the outside colour: a pixel covering the edge is the mix of the two in
 // proportion to its covered length, so the edge lies where the summed coverage says. `first` is
@@ -91,32 +83,14 @@ Eigen::Vector3d Colour(const cv::Mat& img, int y, int x) {
 double SubPixelEdge(const cv::Mat& img, const cv::Mat1i& labels, int label, int y, int first,
                     int dir, double min_contrast) {
   const int w = img.cols;
-  // Window first - 3 dir .. first + 2 dir; outside levels at -5, -4, inside at +3, +4.
-  const int out_a = first - 5 * dir, out_b = first - 4 * dir;
-  const int in_a = first + 3 * dir, in_b = first + 4 * dir;
+  const int out_a = first - 5 * dir, in_b = first + 4 * dir;
   if (std::min(out_a, in_b) < 0 || std::max(out_a, in_b) >= w) return kNaN;
   const int* lab = labels[y];
   for (int k = -5; k <= -1; ++k) {
     if (lab[first + k * dir] != 0) return kNaN;  // another object, not background, is outside
   }
-  if (lab[in_a] != label || lab[in_b] != label) return kNaN;
-  const Eigen::Vector3d o1 = Colour(img, y, out_a), o2 = Colour(img, y, out_b);
-  const Eigen::Vector3d i1 = Colour(img, y, in_a), i2 = Colour(img, y, in_b);
-  const Eigen::Vector3d out = 0.5 * (o1 + o2), in = 0.5 * (i1 + i2);
-  const Eigen::Vector3d step = in - out;
-  const double contrast = step.norm();
-  if (contrast < min_contrast || (o1 - o2).norm() > 0.2 * contrast ||
-      (i1 - i2).norm() > 0.2 * contrast) {
-    return kNaN;
-  }
-  double covered = 0;  // summed coverage of the six window pixels
-  for (int k = -3; k <= 2; ++k) {
-    const double a = (Colour(img, y, first + k * dir) - out).dot(step) / (contrast * contrast);
-    covered += std::clamp(a, 0.0, 1.0);
-  }
-  // Six pixels from first - 3 dir: the object covers `covered` of them, at the inner end.
-  const double outer_end = first - 3 * dir - 0.5 * dir;  // the window's outer boundary
-  return outer_end + dir * (6 - covered);
+  if (lab[first + 3 * dir] != label || lab[in_b] != label) return kNaN;
+  return SubPixelStep(img, y, first, dir, min_contrast);
 }
 
 struct EdgeEstimate {
