@@ -256,7 +256,9 @@ RangeResult MeasureRanges(const RangeInput& in, const RangeOptions& o) {
     // disparity otherwise (for the visible centroid and fractions).
     Eigen::Vector2d visible_left = l.centroid;
     Partners vl, vr;
-    const int iterations = edges ? 1 : o.visibility_iterations;
+    // With the plain centroids (visibility_iterations 0), one pass too, for the flags only.
+    const bool one_pass = edges || o.visibility_iterations == 0;
+    const int iterations = one_pass ? 1 : o.visibility_iterations;
     if (edges) d = edges->disparity;
     for (int it = 0; it < iterations; ++it) {
       vl = FindPartners(res.left.labels, l.box, l.label, res.right.labels, r.label, -d,
@@ -267,7 +269,7 @@ RangeResult MeasureRanges(const RangeInput& in, const RangeOptions& o) {
       const double next = vl.sum_x / vl.count - vr.sum_x / vr.count;
       visible_left = {vl.sum_x / vl.count, vl.sum_y / vl.count};
       obj.disparity_mask_px = next;
-      if (edges) break;
+      if (one_pass) break;
       const bool settled = std::abs(next - d) < 1e-4;
       d = next;
       if (settled) break;
@@ -292,7 +294,16 @@ RangeResult MeasureRanges(const RangeInput& in, const RangeOptions& o) {
     // With sub-pixel edges: their scatter over the rows, and a floor for the edge model.
     if (edges) obj.disparity_sigma_px = std::hypot(edges->sigma, kEdgeModelSigmaPx);
     const std::string name = "object " + std::to_string(obj.id);
-    if (o.subpixel_edges && !edges && (obj.touches_border || obj.occluded)) {
+    const bool cut_or_hidden = obj.touches_border || obj.occluded;
+    if (o.visibility_iterations == 0 && !edges && cut_or_hidden) {
+      // The plain centroids of a cut or hidden object are biased by up to half the difference
+      // of its two widths.
+      obj.disparity_sigma_px =
+          std::max(obj.disparity_sigma_px, 0.5 * std::abs(l.box.width - r.box.width));
+      res.warnings.push_back(name + ": cut by the border or hidden, and ranged from its plain " +
+                             "centroids, which such an object biases (disparity +-" +
+                             Fmt(obj.disparity_sigma_px) + " px)");
+    } else if (o.subpixel_edges && !edges && cut_or_hidden) {
       // Neither side is a clean edge in both views (one is cut, the other hidden): the masks
       // bound the disparity only to about a pixel. Say so.
       obj.disparity_sigma_px = std::max(obj.disparity_sigma_px, 1.0);

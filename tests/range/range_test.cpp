@@ -76,10 +76,18 @@ TEST(Range, ThePapersPlainCentroidDifference) {
   o.subpixel_edges = false;
   const RangeResult r = MeasureRanges(in, o);
   ASSERT_FALSE(r.objects.empty());
+  bool warned_cut = false;
   for (const RangedObject& obj : r.objects) {
     EXPECT_DOUBLE_EQ(obj.disparity_px, obj.disparity_centroid_px);
     EXPECT_EQ(obj.edge_rows, 0);
+    if (obj.touches_border) {
+      // Its plain centroids are off by tens of pixels, and the uncertainty says so.
+      const double truth = f.scene.calibration.DisparityFromDepth(FrontDepth(f, "object3"));
+      EXPECT_GE(obj.disparity_sigma_px, 0.5 * std::abs(obj.disparity_px - truth));
+    }
   }
+  for (const std::string& w : r.warnings) warned_cut |= w.find("plain centroids") != w.npos;
+  EXPECT_TRUE(warned_cut);
 }
 
 TEST(Range, CurveRangesWarnWhenExtrapolated) {
