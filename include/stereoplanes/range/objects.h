@@ -1,7 +1,7 @@
 // Object ranging, stage 1 (seed 002, section 2.1 and steps 1-5): the objects of one image by edge
 // segmentation — grey conversion (or, by default, the colour gradient), Canny edges, dilation, gap
-// and hole filling, cleaning and Gaussian smoothing, connected components — and their area moments
-// (eqs. 1-4).
+// and hole filling, regrowth into the edge band, Gaussian smoothing, connected components — and
+// their area moments (eqs. 1-4).
 //
 // Filling: the regions that the dilated edges enclose (they touch no image side) are holes and
 // become objects. Beyond the paper, a region that touches exactly one image side and is not too
