@@ -117,10 +117,35 @@ std::optional<PlaneFitResult> Ransac(const std::vector<Eigen::Vector3d>& pts,
   return Refine(pts, *best, o);
 }
 
+// The paper's Fig. 5 check of a vertical plane: the share of cells along the patch that hold an
+// inlier, the cells taken along the image columns the inliers span (perspective makes metric
+// cells along a receding wall empty far away): 4 px, or three mean point spacings when the points
+// are sparser, so that sparse but evenly spread support passes and support only at the patch's
+// ends does not.
+double LineCoverage(const std::vector<Eigen::Vector3d>& pts, const Plane& plane,
+                    const StereoCalibration& calib, const PatchesOptions& o) {
+  double umin = 1e9, umax = -1e9;
+  std::vector<double> us;
+  for (const auto& p : pts) {
+    if (std::abs(plane.SignedDistance(p)) > Threshold(o, p)) continue;
+    const double u = calib.Project(p).x();
+    us.push_back(u);
+    umin = std::min(umin, u);
+    umax = std::max(umax, u);
+  }
+  if (us.size() < 3) return 0;
+  const double cell = std::max(4.0, 3 * (umax - umin) / static_cast<double>(us.size()));
+  const int cells = std::max(1, static_cast<int>(std::ceil((umax - umin) / cell)));
+  std::vector<char> hit(cells, 0);
+  for (double u : us) hit[std::min(cells - 1, static_cast<int>((u - umin) / cell))] = 1;
+  return static_cast<double>(std::count(hit.begin(), hit.end(), 1)) / cells;
+}
+
 // The paper's vertical-plane model: points projected onto the ground, the 2D line with the most
 // Hough votes, least squares on its inliers, and the Fig. 5 coverage check.
 std::optional<PlaneFitResult> VerticalPlane(const std::vector<Eigen::Vector3d>& pts,
-                                            const Plane& ground, const PatchesOptions& o) {
+                                            const Plane& ground, const StereoCalibration& calib,
+                                            const PatchesOptions& o) {
   const Eigen::Vector3d up = ground.normal;
   Eigen::Vector3d e1 = up.unitOrthogonal();
   const Eigen::Vector3d e2 = up.cross(e1);
@@ -184,30 +209,17 @@ std::optional<PlaneFitResult> VerticalPlane(const std::vector<Eigen::Vector3d>& 
   }
   const auto plane = Plane::FromNormalOffset(n3, d3);
   if (!plane) return std::nullopt;
-  // Fig. 5: the inliers must spread along the patch, not sit only at its ends.
-  const Eigen::Vector2d dir(-(plane->normal.dot(e2)), plane->normal.dot(e1));
-  double tmin = 1e9, tmax = -1e9;
-  std::vector<double> ts;
-  double r2 = 0;
-  for (std::size_t i = 0; i < pts.size(); ++i) {
-    const double dist = plane->SignedDistance(pts[i]);
-    if (std::abs(dist) > Threshold(o, pts[i])) continue;
-    const double t = q[i].dot(dir.normalized());
-    ts.push_back(t);
-    tmin = std::min(tmin, t);
-    tmax = std::max(tmax, t);
-    r2 += dist * dist;
-  }
-  if (ts.size() < 3) return std::nullopt;
-  const int cells = std::max(1, static_cast<int>(std::ceil((tmax - tmin) / 0.02)));
-  std::vector<char> hit(cells, 0);
-  for (double t : ts) hit[std::min(cells - 1, static_cast<int>((t - tmin) / 0.02))] = 1;
-  const double coverage = static_cast<double>(std::count(hit.begin(), hit.end(), 1)) / cells;
-  if (coverage < o.min_line_coverage) return std::nullopt;
+  if (LineCoverage(pts, *plane, calib, o) < o.min_line_coverage) return std::nullopt;
   PlaneFitResult r;
   r.plane = *plane;
-  r.inliers = static_cast<int>(ts.size());
-  r.rms_m = std::sqrt(r2 / static_cast<double>(ts.size()));
+  double r2 = 0;
+  for (const auto& p : pts) {
+    const double dist = plane->SignedDistance(p);
+    if (std::abs(dist) > Threshold(o, p)) continue;
+    r2 += dist * dist;
+    ++r.inliers;
+  }
+  r.rms_m = r.inliers ? std::sqrt(r2 / r.inliers) : 0;
   return r;
 }
 
@@ -284,7 +296,7 @@ PatchesResult EstimatePatches(const PatchesInput& in, const PatchesOptions& o) {
                       [](const Plane&) { return true; });
     if (fit && res.ground_in_cam && o.vertical_tolerance_deg > 0 &&
         std::abs(fit->plane.normal.dot(res.ground_in_cam->normal)) <= sin_vertical) {
-      const auto vertical = VerticalPlane(pts[r], *res.ground_in_cam, o);
+      const auto vertical = VerticalPlane(pts[r], *res.ground_in_cam, calib, o);
       if (vertical && vertical->inliers >= 0.9 * fit->inliers) {
         fit = vertical;
         f.vertical_model = true;
@@ -296,6 +308,12 @@ PatchesResult EstimatePatches(const PatchesInput& in, const PatchesOptions& o) {
     Eigen::Vector3d mean_ray = Eigen::Vector3d::Zero();
     for (const auto& p : pts[r]) mean_ray += p.normalized();
     if (std::abs(fit->plane.normal.dot(mean_ray.normalized())) < cos_incidence) continue;
+    // A vertical patch supported only at its ends is spurious (Fig. 5), whichever model found it.
+    if (res.ground_in_cam &&
+        std::abs(fit->plane.normal.dot(res.ground_in_cam->normal)) <= sin_vertical &&
+        LineCoverage(pts[r], fit->plane, calib, o) < o.min_line_coverage) {
+      continue;
+    }
     f.plane = fit->plane;
     f.inliers = fit->inliers;
     f.rms_m = fit->rms_m;

@@ -111,6 +111,36 @@ TEST(Patches, HolesGetThePlaneDepthAndNonPlanarRegionsKeepTheirPoints) {
   EXPECT_FALSE(n.ground_in_cam);
 }
 
+TEST(Patches, AVerticalPatchSupportedOnlyAtItsEndsIsRefused) {
+  // One uniform region: a wall at 45 degrees (x + z = 3 m), the floor 0.5 m below the camera.
+  StereoCalibration c;
+  c.fx = c.fy = 200;
+  c.cx = 99.5;
+  c.cy = 49.5;
+  c.baseline_m = 0.1;
+  c.width = 200;
+  c.height = 100;
+  const cv::Mat3b image(100, 200, cv::Vec3b(120, 140, 160));
+  cv::Mat1f depth(100, 200);
+  for (int v = 0; v < 100; ++v) {
+    for (int u = 0; u < 200; ++u) depth(v, u) = static_cast<float>(3.0 / (c.Ray(u, v).x() + 1));
+  }
+  const Plane floor = *Plane::FromNormalOffset({0, -1, 0}, 0.5);
+  PatchesOptions o;
+  o.min_plane_px = 1;
+  const PatchesResult whole = EstimatePatches({image, depth, c, floor}, o);
+  ASSERT_EQ(whole.regions.size(), 1u);
+  EXPECT_TRUE(whole.regions[0].planar);
+  EXPECT_LT(whole.regions[0].plane.AngleToDeg(*Plane::FromNormalOffset({1, 0, 1}, -3)), 0.1);
+  // The same points at the two ends only (the paper's Fig. 5): no plane.
+  cv::Mat1f ends = depth.clone();
+  ends(cv::Rect(20, 0, 160, 100)).setTo(0.0f);
+  const PatchesResult spurious = EstimatePatches({image, ends, c, floor}, o);
+  ASSERT_EQ(spurious.regions.size(), 1u);
+  EXPECT_FALSE(spurious.regions[0].planar);
+  EXPECT_TRUE(spurious.scene.planes.empty());
+}
+
 TEST(Patches, EstimatesTheGroundFromTheRange) {
   const auto f = Frame(synth::SceneFamily::kRoom, synth::TextureMode::kMixed);
   PatchesInput in{f.left, synth::SparsifyDepth(f.depth_m, 0.2, 0.05, 3), f.scene.calibration,

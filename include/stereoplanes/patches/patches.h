@@ -47,7 +47,9 @@ struct PatchesOptions {
   /// Hough bins: angle (degrees) and distance (metres), > 0.
   double hough_angle_step_deg = 0.5;
   double hough_distance_step_m = 0.01;
-  /// Fig. 5 check: share of 2 cm cells along the patch's line that hold an inlier, in [0, 1].
+  /// Fig. 5 check of vertical patches: share of the cells along the image columns the inliers
+  /// span that hold one (cells of 4 px, or three mean point spacings when the points are
+  /// sparser), in [0, 1].
   double min_line_coverage = 0.5;
   /// Adjacent planar regions merge when their planes differ by less than this angle (degrees)
   /// and offset share, > 0.
