@@ -28,11 +28,11 @@ cv::Mat1f ReadRange(const PatchesFlags& f, const StereoCalibration& calib) {
   const std::string ext = io::LowerExtension(f.range);
   cv::Mat1f map;
   if (f.kind == "depth") {
-    map = ext == ".pfm" ? io::ReadPfm(f.range) : io::ReadDepthPngMm(f.range);
+    map = ext == "pfm" ? io::ReadPfm(f.range) : io::ReadDepthPngMm(f.range);
     if (f.scale != 1) map *= f.scale;
     return map;
   }
-  map = ext == ".pfm" ? io::ReadPfm(f.range) : io::ReadKittiDisparity(f.range);
+  map = ext == "pfm" ? io::ReadPfm(f.range) : io::ReadKittiDisparity(f.range);
   cv::Mat1f depth(map.size(), 0.0f);
   for (int i = 0; i < static_cast<int>(map.total()); ++i) {
     if (IsValidDisparity(map(i))) {

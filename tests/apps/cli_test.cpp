@@ -312,6 +312,13 @@ TEST(Cli, PatchesFromImageAndDepth) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(Slurp(dir / "p/planes.json"), Slurp(dir / "q/planes.json"));
   EXPECT_EQ(Slurp(dir / "p/depth_filled.png"), Slurp(dir / "q/depth_filled.png"));
+  // A PFM disparity map as the range gives the same planes as the depth PNG.
+  r = RunCli(dir, "patches --image " + s + "/left.png --range " + s +
+                      "/disp_left.pfm --range-kind disparity --calib " + s + "/calib.txt --out " +
+                      (dir / "d"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json jd = nlohmann::json::parse(Slurp(dir / "d/planes.json"));
+  EXPECT_EQ(jd["planes"].size(), j["planes"].size());
 
   const std::string json = dir / "none.json";
   ASSERT_EQ(RunCli(dir, "synth --out " + (dir / "big") + " --supersample 1").code, 0);
