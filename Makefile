@@ -44,6 +44,7 @@ bench: build
 	$(BUILD)/bench/bench_foundation --benchmark_min_time=0.2
 	$(BUILD)/bench/bench_planes --runs 5
 	$(BUILD)/bench/bench_range --runs 7
+	$(BUILD)/bench/bench_patches --runs 5
 
 format:
 	clang-format -i $$(git ls-files '*.h' '*.cpp')
