@@ -26,6 +26,9 @@ void PatchesOptions::Check() const {
   CheckOption(vertical_tolerance_deg >= 0 && vertical_tolerance_deg <= 45,
               "PatchesOptions.vertical_tolerance_deg", vertical_tolerance_deg,
               "must be in [0, 45]");
+  CheckOption(vertical_model_share > 0 && vertical_model_share <= 1,
+              "PatchesOptions.vertical_model_share", vertical_model_share, "must be in (0, 1]");
+  CheckOption(outlier_factor >= 1, "PatchesOptions.outlier_factor", outlier_factor, "must be >= 1");
   CheckOption(hough_angle_step_deg > 0 && hough_angle_step_deg <= 10,
               "PatchesOptions.hough_angle_step_deg", hough_angle_step_deg, "must be in (0, 10]");
   CheckOption(hough_distance_step_m > 0, "PatchesOptions.hough_distance_step_m",
@@ -297,7 +300,7 @@ PatchesResult EstimatePatches(const PatchesInput& in, const PatchesOptions& o) {
     if (fit && res.ground_in_cam && o.vertical_tolerance_deg > 0 &&
         std::abs(fit->plane.normal.dot(res.ground_in_cam->normal)) <= sin_vertical) {
       const auto vertical = VerticalPlane(pts[r], *res.ground_in_cam, calib, o);
-      if (vertical && vertical->inliers >= 0.9 * fit->inliers) {
+      if (vertical && vertical->inliers >= o.vertical_model_share * fit->inliers) {
         fit = vertical;
         f.vertical_model = true;
       }
@@ -408,7 +411,7 @@ PatchesResult EstimatePatches(const PatchesInput& in, const PatchesOptions& o) {
         res.filled_mask(y, x) = 1;
       } else {
         const Eigen::Vector3d p = calib.BackProject(x, y, measured);
-        if (std::abs(group_plane[g].SignedDistance(p)) > 3 * Threshold(o, p)) {
+        if (std::abs(group_plane[g].SignedDistance(p)) > o.outlier_factor * Threshold(o, p)) {
           res.filled_depth_m(y, x) = static_cast<float>(*z);
           res.filled_mask(y, x) = 2;
         }

@@ -28,6 +28,8 @@ void CorrespondOptions::Check() const {
               "must be > 0");
   CheckOption(positive(colour_tolerance), "CorrespondOptions.colour_tolerance", colour_tolerance,
               "must be > 0");
+  CheckOption(positive(weak_cue_cap), "CorrespondOptions.weak_cue_cap", weak_cue_cap,
+              "must be > 0");
   CheckOption(positive(max_cost), "CorrespondOptions.max_cost", max_cost, "must be > 0");
 }
 
@@ -124,8 +126,7 @@ double PairCost(const ImageObject& l, const ImageObject& r, int image_width,
   if (d < o.min_disparity_px - slack || d > max_d + slack) return kInf;
 
   // Strong cues: rows, height, colour. Weak cues (an occluder or the border changes them in one
-  // view only): width, area, shape, together at most kWeakCap.
-  constexpr double kWeakCap = 3;
+  // view only): width, area, shape, together at most weak_cue_cap.
   double cost = row;
   cost += std::abs(std::log(static_cast<double>(l.box.height) / r.box.height)) / o.box_tolerance;
   cost += (Chromaticity(l.mean_bgr) - Chromaticity(r.mean_bgr)).lpNorm<1>() / o.colour_tolerance;
@@ -136,7 +137,7 @@ double PairCost(const ImageObject& l, const ImageObject& r, int image_width,
     double shape = 0;
     for (int i = 0; i < 3; ++i) shape += std::abs(LogHu(l.hu[i]) - LogHu(r.hu[i]));
     weak += shape / o.shape_tolerance;
-    cost += std::min(weak, kWeakCap);
+    cost += std::min(weak, o.weak_cue_cap);
   }
   return cost;
 }

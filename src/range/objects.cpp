@@ -277,7 +277,6 @@ ObjectSegmentation DescribeObjects(const cv::Mat1i& comp, int regions, const cv:
     }
   }
   ObjectSegmentation out;
-  std::vector<int> keep(regions, 0);
   std::vector<int> root_of = {0};  // label -> region root
   // Raster order of each object's first pixel.
   std::vector<std::pair<int, int>> first;  // (first pixel index, root)
@@ -291,7 +290,6 @@ ObjectSegmentation DescribeObjects(const cv::Mat1i& comp, int regions, const cv:
     obj.label = static_cast<int>(out.objects.size()) + 1;
     obj.area_px = area[k];
     obj.box = box[k];
-    keep[k] = obj.label;
     root_of.push_back(k);
     out.objects.push_back(obj);
   }

@@ -19,6 +19,8 @@ void RangeOptions::Check() const {
   correspond.Check();
   CheckOption(visibility_iterations >= 0 && visibility_iterations <= 20,
               "RangeOptions.visibility_iterations", visibility_iterations, "must be in [0, 20]");
+  CheckOption(std::isfinite(edge_consensus_px) && edge_consensus_px > 0,
+              "RangeOptions.edge_consensus_px", edge_consensus_px, "must be > 0");
   CheckOption(std::isfinite(min_edge_contrast) && min_edge_contrast > 0,
               "RangeOptions.min_edge_contrast", min_edge_contrast, "must be > 0");
   CheckOption(std::isfinite(edge_sigma_px) && edge_sigma_px > 0 && edge_sigma_px <= 5,
@@ -100,12 +102,12 @@ struct EdgeEstimate {
 
 // The disparity of a pair from the sub-pixel positions of the silhouettes' left and right sides
 // on every row both views share: the median of the per-row differences, then the mean of those
-// within 0.75 px of it. Rows whose side is not a clean edge in both views (border, occluder,
+// within consensus_px of it. Rows whose side is not a clean edge in both views (border, occluder,
 // texture) do not vote.
 std::optional<EdgeEstimate> EdgeDisparity(const cv::Mat& left, const cv::Mat& right,
                                           const cv::Mat1i& labels_l, const cv::Mat1i& labels_r,
                                           const ImageObject& l, const ImageObject& r,
-                                          double min_contrast) {
+                                          double min_contrast, double consensus_px) {
   std::vector<double> diffs;
   const int y0 = std::max(l.box.y, r.box.y);
   const int y1 = std::min(l.box.y + l.box.height, r.box.y + r.box.height);
@@ -137,7 +139,7 @@ std::optional<EdgeEstimate> EdgeDisparity(const cv::Mat& left, const cv::Mat& ri
   double sum = 0, sum2 = 0;
   int n = 0;
   for (double v : diffs) {
-    if (std::abs(v - median) > 0.75) continue;
+    if (std::abs(v - median) > consensus_px) continue;
     sum += v;
     sum2 += v * v;
     ++n;
@@ -249,7 +251,7 @@ RangeResult MeasureRanges(const RangeInput& in, const RangeOptions& o) {
     std::optional<EdgeEstimate> edges;
     if (o.subpixel_edges) {
       edges = EdgeDisparity(in.left, in.right, res.left.labels, res.right.labels, l, r,
-                            o.min_edge_contrast);
+                            o.min_edge_contrast, o.edge_consensus_px);
       if (edges && std::abs(edges->disparity - d) > 1.0 + o.segment.downsample) edges.reset();
     }
     // Mutually visible centroids: iterated when they give the disparity; one pass at the edges'

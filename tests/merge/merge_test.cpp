@@ -7,20 +7,29 @@
 namespace stereoplanes::merge {
 namespace {
 
-// The floor of a rendered room cut in two regions (as a shadow would cut it): both halves carry
-// nearly the floor's plane; merging rejoins them into one group with one plane. A third region
-// with no plane of its own adopts its neighbour's.
-TEST(Merge, RejoinsAPlaneSplitInTwoAndFillsAPlanelessRegion) {
+// A small rendered room, and the ground-truth id of its floor.
+synth::RenderedFrame SmallRoom() {
   synth::SynthOptions o;
   o.width = 200;
   o.height = 150;
   o.fx = 160;
   o.supersample = 2;
-  const auto f = synth::RenderFrame(synth::MakeScene(o), 0);
-  int floor = -1;
+  return synth::RenderFrame(synth::MakeScene(o), 0);
+}
+
+int FloorId(const synth::RenderedFrame& f) {
   for (const auto& p : f.scene.planes) {
-    if (p.name == "floor") floor = p.id;
+    if (p.name == "floor") return p.id;
   }
+  return -1;
+}
+
+// The floor of a rendered room cut in two regions (as a shadow would cut it): both halves carry
+// nearly the floor's plane; merging rejoins them into one group with one plane. A third region
+// with no plane of its own adopts its neighbour's.
+TEST(Merge, RejoinsAPlaneSplitInTwoAndFillsAPlanelessRegion) {
+  const auto f = SmallRoom();
+  const int floor = FloorId(f);
   cv::Mat1i labels(f.left.size(), 3);  // everything else
   for (int y = 0; y < labels.rows; ++y) {
     for (int x = 0; x < labels.cols; ++x) {
@@ -59,16 +68,8 @@ TEST(Merge, RejoinsAPlaneSplitInTwoAndFillsAPlanelessRegion) {
 // A given (fixed) ground plane survives a merge with a near-identical neighbour, even when the
 // neighbour has the lower label and so becomes the group's root.
 TEST(Merge, FixedGroundPlaneIsKeptExactly) {
-  synth::SynthOptions o;
-  o.width = 200;
-  o.height = 150;
-  o.fx = 160;
-  o.supersample = 2;
-  const auto f = synth::RenderFrame(synth::MakeScene(o), 0);
-  int floor = -1;
-  for (const auto& p : f.scene.planes) {
-    if (p.name == "floor") floor = p.id;
-  }
+  const auto f = SmallRoom();
+  const int floor = FloorId(f);
   cv::Mat1i labels(f.left.size(), 2);
   for (int y = 0; y < labels.rows; ++y) {
     for (int x = 0; x < labels.cols; ++x) {

@@ -44,6 +44,12 @@ struct PatchesOptions {
   /// Planes within this of vertical (degrees) also try the paper's ground-projection Hough
   /// model, in [0, 45]; 0 = never.
   double vertical_tolerance_deg = 10;
+  /// The Hough model is kept when it explains at least this share of the free fit's inliers,
+  /// in (0, 1].
+  double vertical_model_share = 0.9;
+  /// A measured range farther from its region's plane than this many inlier distances is an
+  /// outlier and replaced by the plane's depth, >= 1.
+  double outlier_factor = 3;
   /// Hough bins: angle (degrees) and distance (metres), > 0.
   double hough_angle_step_deg = 0.5;
   double hough_distance_step_m = 0.01;

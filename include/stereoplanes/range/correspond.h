@@ -25,7 +25,10 @@ struct CorrespondOptions {
   double box_tolerance = 0.2;      ///< |ln(h_l / h_r)|, and |ln(w_l / w_r)| unless cut
   double shape_tolerance = 0.5;    ///< L1 of sign * log10 |hu_i| over the first 3 invariants
   double colour_tolerance = 0.06;  ///< L1 of the mean chromaticities b, g, r / (b + g + r)
-  double max_cost = 6;             ///< a pair costing more is not a pair, > 0
+  /// Width, area and shape together add at most this (an occluder or the border changes them
+  /// in one view only), > 0.
+  double weak_cue_cap = 3;
+  double max_cost = 6;  ///< a pair costing more is not a pair, > 0
 
   void Check() const;
 };

@@ -44,6 +44,9 @@ struct RangeOptions {
   bool subpixel_edges = true;
   /// Smallest colour difference (Euclidean, grey levels) across a side for it to vote, > 0.
   double min_edge_contrast = 12;
+  /// Per-row side differences within this of their median make the sub-pixel disparity,
+  /// pixels, > 0.
+  double edge_consensus_px = 0.75;
   /// Boundary localisation error behind the disparity uncertainty, pixels, in (0, 5].
   double edge_sigma_px = 0.3;
   /// An object is `occluded` when more than this share of a mask has its partner pixel on
