@@ -5,6 +5,8 @@
 #include <numeric>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include <opencv2/imgproc.hpp>
 
 #include "stereoplanes/core/error.h"
@@ -159,6 +161,87 @@ cv::Mat1i MeanShiftSegment(const cv::Mat3b& img, const SegmentOptions& o) {
   return labels;
 }
 
+// Edge strips: a blurred or anti-aliased colour edge leaves a band one or two pixels wide whose
+// colours lie between the two sides, and a segmenter makes it a region of its own (or a sliver of
+// one side). Such a strip separates the two surfaces that actually meet there, and puts their
+// boundaries a pixel or two away from the edge that the matcher needs inside its windows. Every
+// region thinner than `max_thickness` (2 area / perimeter, about its width) is dissolved: its
+// pixels go, grown inwards from its border, to the adjacent wide region whose mean colour is
+// nearest to each pixel's own colour. `raw` holds dense ids in [0, n); the result a subset of them.
+cv::Mat1i AbsorbEdgeStrips(const cv::Mat1i& raw, int n, const cv::Mat3b& img,
+                           double max_thickness) {
+  const int w = raw.cols, h = raw.rows;
+  std::vector<int> area(n, 0), perimeter(n, 0);
+  std::vector<Eigen::Vector3d> sum(n, Eigen::Vector3d::Zero());
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const int l = raw(y, x);
+      ++area[l];
+      const cv::Vec3b& p = img(y, x);
+      sum[l] += Eigen::Vector3d(p[0], p[1], p[2]);
+      const bool edge = (x > 0 && raw(y, x - 1) != l) || (x + 1 < w && raw(y, x + 1) != l) ||
+                        (y > 0 && raw(y - 1, x) != l) || (y + 1 < h && raw(y + 1, x) != l);
+      perimeter[l] += edge;
+    }
+  }
+  std::vector<char> strip(n, 0);
+  bool any = false;
+  for (int l = 0; l < n; ++l) {
+    if (area[l] == 0) continue;
+    strip[l] = perimeter[l] > 0 && 2.0 * area[l] < max_thickness * perimeter[l];
+    any |= strip[l] != 0;
+  }
+  if (!any) return raw;
+  cv::Mat1i out = raw.clone();
+  std::vector<int> frontier, next;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      if (strip[raw(y, x)]) frontier.push_back(y * w + x);
+    }
+  }
+  // Grow the wide regions into the strips one pixel layer per pass (in raster order within a
+  // pass, reading only the previous pass's labels: deterministic and order-free).
+  std::vector<int> assign;
+  while (!frontier.empty()) {
+    assign.assign(frontier.size(), -1);
+    for (std::size_t i = 0; i < frontier.size(); ++i) {
+      const int x = frontier[i] % w, y = frontier[i] / w;
+      const cv::Vec3b& p = img(y, x);
+      double best = 1e300;
+      const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
+      for (int k = 0; k < 4; ++k) {
+        if (nx[k] < 0 || ny[k] < 0 || nx[k] >= w || ny[k] >= h) continue;
+        const int l = out(ny[k], nx[k]);
+        if (strip[l]) continue;
+        const Eigen::Vector3d m = sum[l] / area[l];
+        const double d = std::abs(p[0] - m[0]) + std::abs(p[1] - m[1]) + std::abs(p[2] - m[2]);
+        if (d < best) {
+          best = d;
+          assign[i] = l;
+        }
+      }
+    }
+    next.clear();
+    bool progress = false;
+    for (std::size_t i = 0; i < frontier.size(); ++i) {
+      if (assign[i] < 0) {
+        next.push_back(frontier[i]);
+      } else {
+        out(frontier[i] / w, frontier[i] % w) = assign[i];
+        progress = true;
+      }
+    }
+    if (!progress) {
+      // Strips with no wide neighbour at all (e.g. an image made only of strips) stay as they
+      // were.
+      for (int i : next) out(i / w, i % w) = raw(i / w, i % w);
+      break;
+    }
+    frontier.swap(next);
+  }
+  return out;
+}
+
 // Renumbers arbitrary non-negative ids to 0..n-1 in raster order of first appearance.
 cv::Mat1i Relabel(const cv::Mat1i& raw) {
   std::vector<int> map(raw.total(), -1);
@@ -183,6 +266,10 @@ void SegmentOptions::Check() const {
               meanshift_spatial_radius, "must be > 0");
   CheckOption(meanshift_color_radius > 0, "SegmentOptions.meanshift_color_radius",
               meanshift_color_radius, "must be > 0");
+  CheckOption(std::isfinite(max_strip_thickness_px) && max_strip_thickness_px >= 0 &&
+                  max_strip_thickness_px <= 10,
+              "SegmentOptions.max_strip_thickness_px", max_strip_thickness_px,
+              "must be in [0, 10]");
   CheckOption(min_region_px >= 1, "SegmentOptions.min_region_px", min_region_px, "must be >= 1");
 }
 
@@ -204,9 +291,15 @@ Segmentation SegmentImage(const cv::Mat& image, const SegmentOptions& o) {
   } else {
     smoothed = bgr;
   }
-  const cv::Mat1i raw =
-      o.method == SegmentMethod::kGraph ? GraphSegment(smoothed, o) : MeanShiftSegment(smoothed, o);
-  return BuildSegmentation(Relabel(raw), bgr);
+  cv::Mat1i labels = Relabel(o.method == SegmentMethod::kGraph ? GraphSegment(smoothed, o)
+                                                               : MeanShiftSegment(smoothed, o));
+  if (o.max_strip_thickness_px > 0) {
+    double max_label = 0;
+    cv::minMaxLoc(labels, nullptr, &max_label);
+    labels = Relabel(
+        AbsorbEdgeStrips(labels, static_cast<int>(max_label) + 1, bgr, o.max_strip_thickness_px));
+  }
+  return BuildSegmentation(labels, bgr);
 }
 
 }  // namespace stereoplanes::segment

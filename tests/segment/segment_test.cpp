@@ -57,11 +57,45 @@ TEST(Segment, MeanShiftRegionsDoNotStraddleTexturelessPlanes) {
   EXPECT_GT(Purity(seg, f.scene.plane_labels, 200), 0.8);
 }
 
+// Two flat colours meeting at an anti-aliased vertical edge: the blended columns are an edge
+// strip, not a region; the two surfaces must meet at the edge itself.
+TEST(Segment, EdgeStripsAreDissolvedIntoTheSurfacesThatMeetThere) {
+  cv::Mat3b img(80, 120);
+  const cv::Vec3f a(200, 160, 160), b(60, 90, 130);
+  for (int y = 0; y < img.rows; ++y) {
+    for (int x = 0; x < img.cols; ++x) {
+      // Coverage of colour b: 0 left of the edge, 0.3 and 0.8 in the two blended columns.
+      const float t = x < 60 ? 0.f : x == 60 ? 0.3f : x == 61 ? 0.8f : 1.f;
+      const cv::Vec3f c = (1 - t) * a + t * b;
+      img(y, x) =
+          cv::Vec3b(static_cast<uchar>(c[0]), static_cast<uchar>(c[1]), static_cast<uchar>(c[2]));
+    }
+  }
+  SegmentOptions o;
+  o.smooth_sigma = 0;
+  o.min_region_px = 20;
+  o.max_strip_thickness_px = 0;
+  const Segmentation raw = SegmentImage(img, o);
+  ASSERT_GT(raw.regions.size(), 2u);  // without the option the blend is a region of its own
+  o.max_strip_thickness_px = SegmentOptions{}.max_strip_thickness_px;
+  const Segmentation seg = SegmentImage(img, o);
+  ASSERT_EQ(seg.regions.size(), 2u);
+  for (int y = 0; y < img.rows; ++y) {
+    EXPECT_EQ(seg.labels(y, 60), seg.labels(y, 0)) << y;  // 30 % b: nearer to a
+    EXPECT_EQ(seg.labels(y, 61), seg.labels(y, 119)) << y;
+  }
+  // With the default smoothing too: still two regions.
+  EXPECT_EQ(SegmentImage(img, SegmentOptions{}).regions.size(), 2u);
+}
+
 TEST(Segment, RefusesBadImagesAndOptions) {
   EXPECT_THROW(SegmentImage(cv::Mat(), SegmentOptions{}), Error);
   EXPECT_THROW(SegmentImage(cv::Mat1f(10, 10), SegmentOptions{}), Error);
   SegmentOptions o;
   o.graph_k = -1;
+  EXPECT_THROW(o.Check(), Error);
+  o = SegmentOptions{};
+  o.max_strip_thickness_px = -1;
   EXPECT_THROW(o.Check(), Error);
 }
 

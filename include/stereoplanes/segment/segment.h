@@ -28,6 +28,10 @@ struct SegmentOptions {
   double meanshift_color_radius = 12;
   /// Regions smaller than this (pixels) are merged into their most similar neighbour, >= 1.
   int min_region_px = 60;
+  /// Regions thinner than this (2 area / perimeter, about their width in pixels) are edge strips
+  /// — the blurred band between two colours — and are dissolved into the adjacent regions of
+  /// nearest colour, pixel by pixel, so that surfaces meet at their edge, [0, 10]; 0 = off.
+  double max_strip_thickness_px = 3.0;
 
   void Check() const;
 };
