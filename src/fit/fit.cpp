@@ -16,6 +16,9 @@ void FitOptions::Check() const {
   CheckOption(iterations >= 1, "FitOptions.iterations", iterations, "must be >= 1");
   CheckOption(max_tickets >= 1, "FitOptions.max_tickets", max_tickets, "must be >= 1");
   CheckOption(min_inliers >= 3, "FitOptions.min_inliers", min_inliers, "must be >= 3");
+  CheckOption(behind_penalty >= 0, "FitOptions.behind_penalty", behind_penalty, "must be >= 0");
+  CheckOption(behind_margin_px > 0, "FitOptions.behind_margin_px", behind_margin_px, "must be > 0");
+  CheckOption(min_spread_px >= 0, "FitOptions.min_spread_px", min_spread_px, "must be >= 0");
   CheckOption(min_inlier_weight_fraction >= 0 && min_inlier_weight_fraction <= 1,
               "FitOptions.min_inlier_weight_fraction", min_inlier_weight_fraction,
               "must be in [0, 1]");
@@ -82,8 +85,11 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
     const DisparityPlane plane{s[0], s[1], s[2]};
     double score = 0;
     for (const auto& t : pts) {
-      if (std::abs(t.disparity_px - plane.At(t.x_px, t.y_px)) <= o.inlier_threshold_px) {
+      const double res = t.disparity_px - plane.At(t.x_px, t.y_px);
+      if (std::abs(res) <= o.inlier_threshold_px) {
         score += t.weight;
+      } else if (res < -o.behind_margin_px) {
+        score -= o.behind_penalty * t.weight;
       }
     }
     if (score > best_score) {
@@ -104,7 +110,7 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
     if (!ls) break;
     plane = *ls;
   }
-  double w_in = 0, sq = 0;
+  double w_in = 0, w_front = 0, sq = 0;
   int count = 0;
   for (int i = 0; i < n; ++i) {
     const double res = pts[i].disparity_px - plane.At(pts[i].x_px, pts[i].y_px);
@@ -113,15 +119,46 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
       w_in += pts[i].weight;
       sq += res * res;
       ++count;
+    } else if (res > o.behind_margin_px && o.behind_penalty > 0) {
+      w_front += pts[i].weight;  // an occluder's edge: neither for nor against the plane
     }
   }
   best.plane = plane;
   best.inliers = count;
   best.is_inlier = inl;
-  best.inlier_weight_fraction = total > 0 ? w_in / total : 0;
+  best.inlier_weight_fraction = total - w_front > 0 ? w_in / (total - w_front) : 0;
   best.rms_px = count ? std::sqrt(sq / count) : 0;
-  best.success =
-      count >= o.min_inliers && best.inlier_weight_fraction >= o.min_inlier_weight_fraction;
+  // The inliers' spread across their main direction in the image: points along one line (a
+  // region seen only along one edge, e.g. cut by the image border) leave the plane free to turn
+  // about that line, whatever their disparities.
+  double sw = 0, mx = 0, my = 0;
+  for (int i = 0; i < n; ++i) {
+    if (!inl[i]) continue;
+    sw += pts[i].weight;
+    mx += pts[i].weight * pts[i].x_px;
+    my += pts[i].weight * pts[i].y_px;
+  }
+  if (sw > 0) {
+    mx /= sw;
+    my /= sw;
+    double sxx = 0, syy = 0, sxy = 0;
+    for (int i = 0; i < n; ++i) {
+      if (!inl[i]) continue;
+      const double dx = pts[i].x_px - mx, dy = pts[i].y_px - my;
+      sxx += pts[i].weight * dx * dx;
+      syy += pts[i].weight * dy * dy;
+      sxy += pts[i].weight * dx * dy;
+    }
+    sxx /= sw;
+    syy /= sw;
+    sxy /= sw;
+    const double half_trace = 0.5 * (sxx + syy);
+    const double disc = std::sqrt(std::max(0.0, 0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy));
+    best.spread_px = std::sqrt(std::max(0.0, half_trace - disc));
+  }
+  best.success = count >= o.min_inliers &&
+                 best.inlier_weight_fraction >= o.min_inlier_weight_fraction &&
+                 best.spread_px >= o.min_spread_px;
   return best;
 }
 

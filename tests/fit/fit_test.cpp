@@ -86,3 +86,52 @@ TEST(Fit, BoundaryPointsOwnedByAnOccluderAreDropped) {
 
 }  // namespace
 }  // namespace stereoplanes::fit
+
+namespace stereoplanes::fit {
+namespace {
+
+// A far wall at disparity 10 seen along two creases (x = 100 and x = 320, weak matches) and
+// occluded by two objects whose edges (x = 200 at disparity 30, x = 250 at 20, strong matches)
+// are also on its boundary. The plane through the two occluders' edges collects more tickets,
+// but the crease at x = 100 would lie behind it (seen through it): with the occlusion ordering
+// the wall's own plane wins, and the occluders' points do not count against its inlier share.
+TEST(Fit, OcclusionOrderingPrefersThePlaneEveryPointIsOnOrInFrontOf) {
+  std::vector<DisparityPoint> pts;
+  for (int y = 100; y < 200; y += 10) {
+    pts.push_back({100, double(y), 10.0, 5});
+    pts.push_back({320, double(y), 10.0, 5});
+    pts.push_back({200, double(y), 30.0, 10});
+    pts.push_back({250, double(y), 20.0, 10});
+  }
+  FitOptions plain;
+  plain.behind_penalty = 0;
+  const PlaneFit p = FitDisparityPlane(pts, plain);
+  ASSERT_TRUE(p.success);
+  EXPECT_NEAR(p.plane.a, -0.2, 1e-6) << "without the ordering the occluders' plane wins";
+  const PlaneFit f = FitDisparityPlane(pts, FitOptions{});
+  ASSERT_TRUE(f.success);
+  EXPECT_NEAR(f.plane.a, 0, 1e-6);
+  EXPECT_NEAR(f.plane.At(200, 150), 10.0, 1e-6);
+  EXPECT_DOUBLE_EQ(f.inlier_weight_fraction, 1.0);
+  EXPECT_EQ(f.inliers, 20);
+}
+
+TEST(Fit, ReportsHowFarTheInliersSpreadAcrossTheirLine) {
+  std::vector<DisparityPoint> line, patch;
+  for (int y = 0; y < 100; y += 5) {
+    line.push_back({50, double(y), 12.0, 1});  // one vertical edge: the plane may turn about it
+    for (int x = 0; x < 100; x += 20) patch.push_back({double(x), double(y), 12.0, 1});
+  }
+  FitOptions o;
+  const PlaneFit l = FitDisparityPlane(line, o);
+  EXPECT_NEAR(l.spread_px, 0, 1e-9);
+  const PlaneFit q = FitDisparityPlane(patch, o);
+  // x in {0, 20, .., 80}: variance 800 px^2, below that of y (831.25): the spread is sqrt(800).
+  EXPECT_NEAR(q.spread_px, std::sqrt(800.0), 1e-6);
+  o.min_spread_px = 4;
+  EXPECT_FALSE(FitDisparityPlane(line, o).success);
+  EXPECT_TRUE(FitDisparityPlane(patch, o).success);
+}
+
+}  // namespace
+}  // namespace stereoplanes::fit

@@ -22,12 +22,24 @@ struct DisparityPoint {
 };
 
 struct FitOptions {
-  double inlier_threshold_px = 0.6;         ///< |disp - plane(x, y)| for an inlier, pixels, > 0
-  int iterations = 200;                     ///< RANSAC samples, >= 1
-  double max_tickets = 50;                  ///< cap of e^(1/C), >= 1
-  int min_inliers = 6;                      ///< a plane needs this many inliers, >= 3
-  double min_inlier_weight_fraction = 0.5;  ///< of the total weight, in [0, 1]
-  std::uint64_t seed = 1;                   ///< RANSAC is seeded: same input, same plane
+  double inlier_threshold_px = 0.6;  ///< |disp - plane(x, y)| for an inlier, pixels, > 0
+  int iterations = 200;              ///< RANSAC samples, >= 1
+  double max_tickets = 50;           ///< cap of e^(1/C), >= 1
+  int min_inliers = 6;               ///< a plane needs this many inliers, >= 3
+  /// of the total weight, in [0, 1]; with the occlusion ordering on, of the weight not in front
+  /// of the plane
+  double min_inlier_weight_fraction = 0.5;
+  /// Occlusion ordering: a region's boundary points lie on its plane (its own edges, creases)
+  /// or in front of it (the edges of occluders, which move with the occluder), never behind it.
+  /// A RANSAC hypothesis loses this many times the tickets of every point more than
+  /// behind_margin_px behind it, >= 0 (0 = the paper's plain vote).
+  double behind_penalty = 3.0;
+  double behind_margin_px = 1.0;  ///< pixels, > 0
+  /// The inliers must spread at least this far (the standard deviation of their image positions
+  /// across their main direction, pixels, >= 0): points along a single line leave the plane free
+  /// to turn about it.
+  double min_spread_px = 0.0;
+  std::uint64_t seed = 1;  ///< RANSAC is seeded: same input, same plane
 
   void Check() const;
 };
@@ -41,6 +53,7 @@ struct PlaneFit {
   int inliers = 0;
   double inlier_weight_fraction = 0;
   double rms_px = 0;            ///< RMS residual of the inliers
+  double spread_px = 0;         ///< the inliers' image spread across their main direction
   std::vector<bool> is_inlier;  ///< per input point
 };
 

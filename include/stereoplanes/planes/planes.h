@@ -32,8 +32,10 @@ struct PlanesOptions {
   int min_plane_px = 150;
   /// Boundary points within this distance of a neighbour whose plane explains them and lies in
   /// front are left out of the region's fit (fit::KeepPointsNotOwnedByOccluders), pixels, >= 0;
-  /// 0 = off.
-  int occlusion_ownership_radius_px = 2;
+  /// 0 = off, the default: the fit's occlusion ordering (FitOptions::behind_penalty) handles the
+  /// occluders' edges without trusting the region's first plane, and this rule on top of it
+  /// dropped good points (arm scene bad1 50 % -> 84 %, docs/BENCHMARKS.md).
+  int occlusion_ownership_radius_px = 0;
   /// A left image whose grey-level standard deviation (summed over channels) is below this is
   /// refused as uniform, grey levels, >= 0.
   double min_image_stddev = 0.5;
