@@ -101,6 +101,15 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--ransac-iterations", o.fit.iterations, "RANSAC samples per region")
       ->capture_default_str();
   c->add_option("--seed", o.fit.seed, "RANSAC seed")->capture_default_str();
+  c->add_option("--behind-penalty", o.fit.behind_penalty,
+                "RANSAC vote lost per point behind a plane, in tickets (0 = the paper's vote)")
+      ->capture_default_str();
+  c->add_option("--fit-range-margin", o.fit_range_margin_px,
+                "planes stay within the search range widened by this, px")
+      ->capture_default_str();
+  c->add_option("--max-strip", o.segment.max_strip_thickness_px,
+                "regions thinner than this are edge strips, dissolved (0 = off), px")
+      ->capture_default_str();
   c->add_option("--region-cost", o.merge.max_region_cost,
                 "largest mean SAD of a region under its plane, grey levels")
       ->capture_default_str();

@@ -18,6 +18,9 @@ void FitOptions::Check() const {
   CheckOption(min_inliers >= 3, "FitOptions.min_inliers", min_inliers, "must be >= 3");
   CheckOption(behind_penalty >= 0, "FitOptions.behind_penalty", behind_penalty, "must be >= 0");
   CheckOption(behind_margin_px > 0, "FitOptions.behind_margin_px", behind_margin_px, "must be > 0");
+  CheckOption(!std::isnan(min_disparity_px) && !std::isnan(max_disparity_px) &&
+                  max_disparity_px > min_disparity_px,
+              "FitOptions.max_disparity_px", max_disparity_px, "must be > min_disparity_px");
   CheckOption(min_spread_px >= 0, "FitOptions.min_spread_px", min_spread_px, "must be >= 0");
   CheckOption(min_inlier_weight_fraction >= 0 && min_inlier_weight_fraction <= 1,
               "FitOptions.min_inlier_weight_fraction", min_inlier_weight_fraction,
@@ -66,6 +69,24 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
   if (n < 3) return best;
   double total = 0;
   for (const auto& p : pts) total += p.weight;
+  // The disparity range a plane must keep over the points' bounding box: a hypothesis through
+  // two nearby parallel edges of different depths can tilt far beyond anything the region shows.
+  double x0 = pts[0].x_px, x1 = x0, y0 = pts[0].y_px, y1 = y0;
+  for (const auto& p : pts) {
+    x0 = std::min(x0, p.x_px);
+    x1 = std::max(x1, p.x_px);
+    y0 = std::min(y0, p.y_px);
+    y1 = std::max(y1, p.y_px);
+  }
+  auto InRange = [&](const DisparityPlane& q) {
+    for (double x : {x0, x1}) {
+      for (double y : {y0, y1}) {
+        const double d = q.At(x, y);
+        if (!(d >= o.min_disparity_px && d <= o.max_disparity_px)) return false;
+      }
+    }
+    return true;
+  };
   std::mt19937_64 rng(o.seed * 0x9E3779B97F4A7C15ull + salt);
   auto pick = [&]() { return static_cast<int>(rng() % static_cast<std::uint64_t>(n)); };
   double best_score = -1;
@@ -83,6 +104,7 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
     const Eigen::Vector3d s =
         m.inverse() * Eigen::Vector3d(p.disparity_px, q.disparity_px, r.disparity_px);
     const DisparityPlane plane{s[0], s[1], s[2]};
+    if (!InRange(plane)) continue;
     double score = 0;
     for (const auto& t : pts) {
       const double res = t.disparity_px - plane.At(t.x_px, t.y_px);

@@ -35,6 +35,8 @@ void PlanesOptions::Check() const {
   CheckOption(min_plane_px >= 1, "PlanesOptions.min_plane_px", min_plane_px, "must be >= 1");
   CheckOption(occlusion_ownership_radius_px >= 0, "PlanesOptions.occlusion_ownership_radius_px",
               occlusion_ownership_radius_px, "must be >= 0");
+  CheckOption(fit_range_margin_px >= 0, "PlanesOptions.fit_range_margin_px", fit_range_margin_px,
+              "must be >= 0");
   CheckOption(min_image_stddev >= 0, "PlanesOptions.min_image_stddev", min_image_stddev,
               "must be >= 0");
 }
@@ -94,6 +96,11 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   res.matches = match::MatchPoints(left, right, seg, res.boundaries, res.ground_regions, o.match);
   clock.Lap("match");
 
+  // Planes keep their disparities near the searched range over their regions.
+  fit::FitOptions fo = o.fit;
+  const double margin = o.fit_range_margin_px;
+  fo.min_disparity_px = std::max(fo.min_disparity_px, o.match.min_disparity_px - margin);
+  fo.max_disparity_px = std::min(fo.max_disparity_px, o.match.max_disparity_px + margin);
   std::vector<merge::RegionHypothesis> hyp(n);
   std::vector<std::vector<fit::DisparityPoint>> points(n);
   std::vector<std::optional<DisparityPlane>> first(n);
@@ -110,7 +117,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
                            fit::Tickets(m.confidence, o.fit.max_tickets)});
     }
     res.reliable_matches += static_cast<int>(points[r].size());
-    const fit::PlaneFit f = fit::FitDisparityPlane(points[r], o.fit, static_cast<std::uint64_t>(r));
+    const fit::PlaneFit f = fit::FitDisparityPlane(points[r], fo, static_cast<std::uint64_t>(r));
     if (f.success) first[r] = f.plane;
   }
   for (int r = 0; r < n; ++r) {
@@ -132,7 +139,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       }
       pts = std::move(kept);
     }
-    const fit::PlaneFit f = fit::FitDisparityPlane(pts, o.fit, static_cast<std::uint64_t>(r));
+    const fit::PlaneFit f = fit::FitDisparityPlane(pts, fo, static_cast<std::uint64_t>(r));
     if (!f.success) continue;
     hyp[r].plane = f.plane;
     for (std::size_t k = 0; k < pts.size(); ++k) {
@@ -140,8 +147,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     }
   }
   clock.Lap("fit");
-  const merge::MergeResult merged =
-      merge::MergePlanes(left, right, seg, hyp, calib, o.merge, o.fit);
+  const merge::MergeResult merged = merge::MergePlanes(left, right, seg, hyp, calib, o.merge, fo);
   clock.Lap("merge");
 
   // Photometric refinement of every merged plane on all its pixels (not the given ground).

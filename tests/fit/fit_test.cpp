@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "stereoplanes/core/error.h"
+
 namespace stereoplanes::fit {
 namespace {
 
@@ -131,6 +133,37 @@ TEST(Fit, ReportsHowFarTheInliersSpreadAcrossTheirLine) {
   o.min_spread_px = 4;
   EXPECT_FALSE(FitDisparityPlane(line, o).success);
   EXPECT_TRUE(FitDisparityPlane(patch, o).success);
+}
+
+}  // namespace
+}  // namespace stereoplanes::fit
+
+namespace stereoplanes::fit {
+namespace {
+
+// A receding surface seen along its crease with a far wall (x = 195, disparity 10.9, strong) and
+// a few points of its crease with the floor (x = 48..120), next to an occluder's edge 5 px away
+// (x = 190, disparity 24.8). The plane through the two close edges tilts by 2.8 px per pixel:
+// it would put the surface at disparity 400 at its far end, far outside the searched range, and
+// the fit refuses it there.
+TEST(Fit, HypothesesLeavingTheDisparityRangeAreRefused) {
+  const DisparityPlane truth{-0.09, 0.0, 10.9 + 0.09 * 195};
+  std::vector<DisparityPoint> pts;
+  for (int y = 0; y < 140; y += 6) pts.push_back({195, double(y), truth.At(195, y), 50});
+  for (int y = 145; y < 245; y += 6) pts.push_back({190, double(y), 24.8, 12});
+  for (int x : {48, 75, 101, 119}) pts.push_back({double(x), 255, truth.At(x, 255), 4});
+  FitOptions o;
+  const PlaneFit unbounded = FitDisparityPlane(pts, o);
+  ASSERT_TRUE(unbounded.success);
+  EXPECT_LT(unbounded.plane.a, -1) << "unbounded, the two close edges win";
+  o.min_disparity_px = -4;
+  o.max_disparity_px = 134;
+  const PlaneFit f = FitDisparityPlane(pts, o);
+  ASSERT_TRUE(f.success);
+  EXPECT_NEAR(f.plane.a, truth.a, 1e-6);
+  EXPECT_NEAR(f.plane.At(100, 100), truth.At(100, 100), 1e-6);
+  o.max_disparity_px = o.min_disparity_px;
+  EXPECT_THROW(o.Check(), Error);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -35,6 +36,11 @@ struct FitOptions {
   /// behind_margin_px behind it, >= 0 (0 = the paper's plain vote).
   double behind_penalty = 3.0;
   double behind_margin_px = 1.0;  ///< pixels, > 0
+  /// A plane must keep its disparity within [min_disparity_px, max_disparity_px] over the
+  /// bounding box of the region's points (RANSAC hypotheses that leave it are refused); the
+  /// pipeline sets it to the search range with a margin. Unbounded by default.
+  double min_disparity_px = -std::numeric_limits<double>::infinity();
+  double max_disparity_px = std::numeric_limits<double>::infinity();
   /// The inliers must spread at least this far (the standard deviation of their image positions
   /// across their main direction, pixels, >= 0): points along a single line leave the plane free
   /// to turn about it.

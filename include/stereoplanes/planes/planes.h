@@ -36,6 +36,9 @@ struct PlanesOptions {
   /// occluders' edges without trusting the region's first plane, and this rule on top of it
   /// dropped good points (arm scene bad1 50 % -> 84 %, docs/BENCHMARKS.md).
   int occlusion_ownership_radius_px = 0;
+  /// Fitted planes must stay within the search range widened by this over the bounding box of
+  /// their region's points (fit::FitOptions::min/max_disparity_px), pixels, >= 0.
+  double fit_range_margin_px = 4.0;
   /// A left image whose grey-level standard deviation (summed over channels) is below this is
   /// refused as uniform, grey levels, >= 0.
   double min_image_stddev = 0.5;
