@@ -145,8 +145,8 @@ int main(int argc, char** argv) {
   std::printf("  planes %.1f ms, StereoSGBM %.1f ms, ratio planes/SGBM = %.2f\n", Median(ours_ms),
               Median(sgbm_ms), Median(ours_ms) / Median(sgbm_ms));
   std::printf("  stages:");
-  for (const char* s :
-       {"segment", "boundary", "ground", "match", "fit", "merge", "refine", "scene"}) {
+  for (const char* s : {"segment", "boundary", "ground", "match", "fit", "rematch", "refit",
+                        "merge", "refine", "scene"}) {
     std::printf(" %s %.1f", s, Median(stage_ms[s]));
   }
   std::printf(" (ms)\n");

@@ -64,6 +64,50 @@ Best FindBest(const std::vector<double>& c) {
   return b;
 }
 
+// The natural window of region r at point p (eq. 3): the region's pixels within a square of
+// about a third of its smaller side, dilated across its boundary; offsets from p.
+void NaturalWindow(const cv::Mat1i& labels, const cv::Rect& box, int r, cv::Point p,
+                   const MatchOptions& o, const cv::Mat& kernel, std::vector<cv::Point>& offsets) {
+  int m = std::min(box.width, box.height) / 3;
+  m = std::clamp(m | 1, o.window_min_px, o.window_max_px);
+  const int h = m / 2;
+  const cv::Rect win = cv::Rect(p.x - h, p.y - h, m, m) & cv::Rect(0, 0, labels.cols, labels.rows);
+  cv::Mat1b mask(win.size());
+  for (int y = 0; y < win.height; ++y) {
+    for (int x = 0; x < win.width; ++x) mask(y, x) = labels(win.y + y, win.x + x) == r ? 255 : 0;
+  }
+  if (o.mask_dilation_px > 0) cv::dilate(mask, mask, kernel);
+  offsets.clear();
+  for (int y = 0; y < win.height; ++y) {
+    for (int x = 0; x < win.width; ++x) {
+      if (mask(y, x)) offsets.emplace_back(win.x + x - p.x, win.y + y - p.y);
+    }
+  }
+}
+
+// Mean colour SAD of the window at p under a slanted disparity d + a ox + b oy (bilinear along
+// the row of the right image); +inf when fewer than half the offsets compare.
+double SlantedSad(const cv::Mat3b& left, const cv::Mat3b& right, cv::Point p,
+                  const std::vector<cv::Point>& offsets, double d, double a, double b) {
+  double sum = 0;
+  int count = 0;
+  const int w = left.cols;
+  for (const cv::Point& o : offsets) {
+    const int x = p.x + o.x, y = p.y + o.y;
+    if (x < 0 || x >= w) continue;
+    const double xr = x - (d + a * o.x + b * o.y);
+    const int x0 = static_cast<int>(std::floor(xr));
+    if (x0 < 0 || x0 + 1 >= w) continue;
+    const double t = xr - x0;
+    const uchar* f = left.ptr<uchar>(y) + 3 * x;
+    const uchar* q0 = right.ptr<uchar>(y) + 3 * x0;
+    for (int c = 0; c < 3; ++c) sum += std::abs((1 - t) * q0[c] + t * q0[c + 3] - f[c]);
+    ++count;
+  }
+  if (count == 0 || 2 * count < static_cast<int>(offsets.size())) return kInf;
+  return sum / (3.0 * count);
+}
+
 }  // namespace
 
 void MatchOptions::Check() const {
@@ -85,6 +129,10 @@ void MatchOptions::Check() const {
               "must be > 0");
   CheckOption(min_ground_fraction >= 0 && min_ground_fraction <= 1,
               "MatchOptions.min_ground_fraction", min_ground_fraction, "must be in [0, 1]");
+  CheckOption(rematch_radius_px > 0, "MatchOptions.rematch_radius_px", rematch_radius_px,
+              "must be > 0");
+  CheckOption(rematch_step_px > 0 && rematch_step_px <= rematch_radius_px,
+              "MatchOptions.rematch_step_px", rematch_step_px, "must be in (0, rematch_radius_px]");
   CheckOption(ground_sample_step_px >= 1, "MatchOptions.ground_sample_step_px",
               ground_sample_step_px, "must be >= 1");
 }
@@ -152,9 +200,6 @@ std::vector<PointMatch> MatchPoints(const cv::Mat3b& left, const cv::Mat3b& righ
       if (!skip.empty() && skip[r]) continue;
       // The natural window grows with the region (eq. 3): about a third of its smaller side.
       const cv::Rect box = seg.regions[r].bbox;
-      int m = std::min(box.width, box.height) / 3;
-      m = std::clamp(m | 1, o.window_min_px, o.window_max_px);
-      const int h = m / 2;
       const cv::Mat kernel = cv::getStructuringElement(
           cv::MORPH_RECT, cv::Size(2 * o.mask_dilation_px + 1, 2 * o.mask_dilation_px + 1));
       for (int i = bnd.first_point[r]; i < bnd.first_point[r + 1]; ++i) {
@@ -162,21 +207,7 @@ std::vector<PointMatch> MatchPoints(const cv::Mat3b& left, const cv::Mat3b& righ
         PointMatch& pm = out[i];
         pm.point = i;
         const cv::Point p = ip.px;
-        const cv::Rect win =
-            cv::Rect(p.x - h, p.y - h, m, m) & cv::Rect(0, 0, labels.cols, labels.rows);
-        cv::Mat1b mask(win.size());
-        for (int y = 0; y < win.height; ++y) {
-          for (int x = 0; x < win.width; ++x) {
-            mask(y, x) = labels(win.y + y, win.x + x) == r ? 255 : 0;
-          }
-        }
-        if (o.mask_dilation_px > 0) cv::dilate(mask, mask, kernel);
-        offsets.clear();
-        for (int y = 0; y < win.height; ++y) {
-          for (int x = 0; x < win.width; ++x) {
-            if (mask(y, x)) offsets.emplace_back(win.x + x - p.x, win.y + y - p.y);
-          }
-        }
+        NaturalWindow(labels, box, r, p, o, kernel, offsets);
         if (offsets.size() < 5) continue;
         SadCurve(left, right, p, offsets, d0, d1, +1, cost, sums, counts);
         const Best b = FindBest(cost);
@@ -199,6 +230,60 @@ std::vector<PointMatch> MatchPoints(const cv::Mat3b& left, const cv::Mat3b& righ
         const bool consistent =
             bb.index >= 0 && std::abs(bb.index - b.index) <= o.cross_check_tolerance_px;
         pm.reliable = consistent && pm.confidence <= o.max_confidence_ratio && !ip.on_border;
+      }
+    }
+  });
+  return out;
+}
+
+}  // namespace stereoplanes::match
+
+namespace stereoplanes::match {
+
+std::vector<PointMatch> RematchAlongPlanes(const cv::Mat3b& left, const cv::Mat3b& right,
+                                           const Segmentation& seg, const boundary::Boundaries& bnd,
+                                           const std::vector<std::optional<DisparityPlane>>& plane,
+                                           const MatchOptions& o) {
+  o.Check();
+  SP_CHECK(plane.size() == seg.regions.size());
+  std::vector<PointMatch> out(bnd.points.size());
+  const int steps = static_cast<int>(std::ceil(o.rematch_radius_px / o.rematch_step_px));
+  cv::parallel_for_(cv::Range(0, static_cast<int>(seg.regions.size())), [&](const cv::Range& rr) {
+    std::vector<cv::Point> offsets;
+    std::vector<double> cost(2 * steps + 1);
+    const cv::Mat kernel = cv::getStructuringElement(
+        cv::MORPH_RECT, cv::Size(2 * o.mask_dilation_px + 1, 2 * o.mask_dilation_px + 1));
+    for (int r = rr.start; r < rr.end; ++r) {
+      if (!plane[r]) continue;
+      const DisparityPlane& pl = *plane[r];
+      for (int i = bnd.first_point[r]; i < bnd.first_point[r + 1]; ++i) {
+        const boundary::InterestPoint& ip = bnd.points[i];
+        PointMatch& pm = out[i];
+        pm.point = i;
+        if (ip.on_border) continue;
+        NaturalWindow(seg.labels, seg.regions[r].bbox, r, ip.px, o, kernel, offsets);
+        if (offsets.size() < 5) continue;
+        const double d0 = pl.At(ip.px.x, ip.px.y);
+        int best = -1;
+        for (int k = 0; k <= 2 * steps; ++k) {
+          cost[k] = SlantedSad(left, right, ip.px, offsets, d0 + (k - steps) * o.rematch_step_px,
+                               pl.a, pl.b);
+          if (std::isfinite(cost[k]) && (best < 0 || cost[k] < cost[best])) best = k;
+        }
+        // A minimum at the end of the searched interval is not a match near the plane (an
+        // occluder's edge, or a plane too far off): the point stays unmatched.
+        if (best <= 0 || best >= 2 * steps || !std::isfinite(cost[best - 1]) ||
+            !std::isfinite(cost[best + 1])) {
+          continue;
+        }
+        const double cm = cost[best - 1], c0 = cost[best], cp = cost[best + 1];
+        const double denom = cm - 2 * c0 + cp;
+        const double sub = denom > 1e-9 ? std::clamp(0.5 * (cm - cp) / denom, -0.5, 0.5) : 0.0;
+        pm.disparity_px = d0 + (best - steps + sub) * o.rematch_step_px;
+        // Confidence against the worst end of the interval: how distinct the minimum is.
+        const double far = std::max(cost.front(), cost.back());
+        pm.confidence = far > 0 && std::isfinite(far) ? c0 / far : 1.0;
+        pm.reliable = pm.confidence <= o.max_confidence_ratio;
       }
     }
   });

@@ -35,6 +35,8 @@ void PlanesOptions::Check() const {
   CheckOption(min_plane_px >= 1, "PlanesOptions.min_plane_px", min_plane_px, "must be >= 1");
   CheckOption(occlusion_ownership_radius_px >= 0, "PlanesOptions.occlusion_ownership_radius_px",
               occlusion_ownership_radius_px, "must be >= 0");
+  CheckOption(rematch_passes >= 0 && rematch_passes <= 5, "PlanesOptions.rematch_passes",
+              rematch_passes, "must be in [0, 5]");
   CheckOption(fit_range_margin_px >= 0, "PlanesOptions.fit_range_margin_px", fit_range_margin_px,
               "must be >= 0");
   CheckOption(min_image_stddev >= 0, "PlanesOptions.min_image_stddev", min_image_stddev,
@@ -120,6 +122,33 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     const fit::PlaneFit f = fit::FitDisparityPlane(points[r], fo, static_cast<std::uint64_t>(r));
     if (f.success) first[r] = f.plane;
   }
+  clock.Lap("fit");
+  // Slanted re-matching: every region's points matched again along its first plane, then the
+  // plane refitted on them (kept only when the refit succeeds).
+  for (int pass = 0; pass < o.rematch_passes; ++pass) {
+    std::vector<std::optional<DisparityPlane>> own = first;
+    for (int r = 0; r < n; ++r) {
+      if (res.ground_regions[r]) own[r].reset();
+    }
+    const std::vector<match::PointMatch> again =
+        match::RematchAlongPlanes(left, right, seg, res.boundaries, own, o.match);
+    for (int r = 0; r < n; ++r) {
+      if (!own[r]) continue;
+      std::vector<fit::DisparityPoint> pts;
+      for (int i = res.boundaries.first_point[r]; i < res.boundaries.first_point[r + 1]; ++i) {
+        const match::PointMatch& m = again[i];
+        if (!m.reliable) continue;
+        const cv::Point p = res.boundaries.points[i].px;
+        pts.push_back({static_cast<double>(p.x), static_cast<double>(p.y), m.disparity_px,
+                       fit::Tickets(m.confidence, o.fit.max_tickets)});
+      }
+      const fit::PlaneFit f = fit::FitDisparityPlane(pts, fo, static_cast<std::uint64_t>(r));
+      if (!f.success) continue;
+      first[r] = f.plane;
+      points[r] = std::move(pts);
+    }
+  }
+  clock.Lap("rematch");
   for (int r = 0; r < n; ++r) {
     if (res.ground_regions[r]) {
       hyp[r].plane = *ground;
@@ -146,7 +175,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       if (f.is_inlier[k]) hyp[r].inliers.push_back(pts[k]);
     }
   }
-  clock.Lap("fit");
+  clock.Lap("refit");
   const merge::MergeResult merged = merge::MergePlanes(left, right, seg, hyp, calib, o.merge, fo);
   clock.Lap("merge");
 

@@ -1,5 +1,7 @@
 #include "stereoplanes/match/match.h"
 
+#include <map>
+
 #include <gtest/gtest.h>
 
 #include "stereoplanes/segment/segment.h"
@@ -94,6 +96,86 @@ TEST(Match, ReliableMatchesAreRightAndOccludedPointsAreRejected) {
   EXPECT_GT(good, 0.85 * reliable);
   ASSERT_GT(occluded, 20);
   EXPECT_LT(static_cast<double>(occluded_reliable) / occluded, 0.5);
+}
+
+}  // namespace
+}  // namespace stereoplanes::match
+
+namespace stereoplanes::match {
+namespace {
+
+// Regions of a corridor's receding walls: given each region's ground-truth plane shifted by
+// 0.8 px, re-matching with the window slanted along it recovers the true disparity of the
+// region's points (the plane's error is not copied), more closely than the fronto-parallel
+// match (measured p90 0.20 px against 0.40); given planes 5 px off (beyond the searched radius) the
+// points stay unmatched.
+TEST(Match, RematchAlongASlantedPlaneFindsTheTrueDisparity) {
+  synth::SynthOptions o;
+  o.family = synth::SceneFamily::kCorridor;
+  o.texture = synth::TextureMode::kMixed;
+  o.width = 320;
+  o.height = 240;
+  o.fx = 250;
+  o.supersample = 2;
+  o.right_gain = 1.0;
+  o.right_bias = 0.0;
+  const auto f = synth::RenderFrame(synth::MakeScene(o), 0);
+  const Segmentation seg = segment::SegmentImage(f.left, segment::SegmentOptions{});
+  const boundary::Boundaries bnd = boundary::ExtractBoundaries(seg, boundary::BoundaryOptions{});
+  MatchOptions mo;
+  mo.max_disparity_px = 80;
+  // Each large region's majority ground-truth plane.
+  const int n = static_cast<int>(seg.regions.size());
+  std::vector<std::map<int, int>> hist(n);
+  for (int i = 0; i < static_cast<int>(seg.labels.total()); ++i) {
+    ++hist[seg.labels(i)][f.scene.plane_labels(i)];
+  }
+  std::vector<std::optional<DisparityPlane>> truth(n), shifted(n), far(n);
+  for (int r = 0; r < n; ++r) {
+    if (seg.regions[r].area_px < 300) continue;
+    int id = -1, best = 0;
+    for (const auto& [l, c] : hist[r]) {
+      if (c > best) best = c, id = l;
+    }
+    const ScenePlane* p = f.scene.FindPlane(id);
+    if (!p || best < 0.98 * seg.regions[r].area_px || std::abs(p->disparity.a) < 0.05) continue;
+    truth[r] = p->disparity;  // receding planes only: |dd/dx| >= 0.05
+    shifted[r] = DisparityPlane{p->disparity.a, p->disparity.b, p->disparity.c + 0.8};
+    far[r] = DisparityPlane{p->disparity.a, p->disparity.b, p->disparity.c + 5.0};
+  }
+  const auto again = RematchAlongPlanes(f.left, f.right, seg, bnd, shifted, mo);
+  const auto plain = MatchPoints(f.left, f.right, seg, bnd, {}, mo);
+  std::vector<double> err_again, err_plain;
+  for (int r = 0; r < n; ++r) {
+    if (!truth[r]) continue;
+    for (int i = bnd.first_point[r]; i < bnd.first_point[r + 1]; ++i) {
+      const cv::Point p = bnd.points[i].px;
+      const double gt = truth[r]->At(p.x, p.y);
+      if (std::abs(static_cast<double>(f.disparity_left(p.y, p.x)) - gt) > 0.5)
+        continue;  // not on the plane's edge
+      if (!again[i].reliable || !plain[i].reliable) continue;
+      err_again.push_back(std::abs(again[i].disparity_px - gt));
+      err_plain.push_back(std::abs(plain[i].disparity_px - gt));
+    }
+  }
+  ASSERT_GT(err_again.size(), 100u);
+  auto p90 = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() * 9 / 10];
+  };
+  EXPECT_LT(p90(err_again), 0.3) << err_again.size() << " " << p90(err_plain);
+  EXPECT_LT(p90(err_again), p90(err_plain));
+  const auto none = RematchAlongPlanes(f.left, f.right, seg, bnd, far, mo);
+  int tried = 0, matched = 0;
+  for (int r = 0; r < n; ++r) {
+    if (!far[r]) continue;
+    for (int i = bnd.first_point[r]; i < bnd.first_point[r + 1]; ++i) {
+      ++tried;
+      matched += none[i].reliable;
+    }
+  }
+  ASSERT_GT(tried, 100);
+  EXPECT_LT(matched, 0.1 * tried);
 }
 
 }  // namespace

@@ -34,6 +34,11 @@ struct MatchOptions {
   double ground_max_mean_sad = 9.0;
   double min_ground_fraction = 0.9;
   int ground_sample_step_px = 2;  ///< pixel stride of the region sampling, >= 1
+  /// Re-matching along a plane (RematchAlongPlanes): the window is slanted by the plane's
+  /// disparity gradient and searched this far either side of the plane's disparity, pixels, > 0,
+  double rematch_radius_px = 2.0;
+  /// in steps of this, pixels, in (0, rematch_radius_px].
+  double rematch_step_px = 0.5;
 
   void Check() const;
 };
@@ -66,5 +71,17 @@ std::vector<PointMatch> MatchPoints(const cv::Mat3b& left, const cv::Mat3b& righ
                                     const Segmentation& seg, const boundary::Boundaries& boundaries,
                                     const std::vector<bool>& skip_region,
                                     const MatchOptions& options);
+
+/// Beyond seed 000: the interest points of every region that has a plane hypothesis matched
+/// again with their natural window slanted by the plane's disparity gradient (a fronto-parallel
+/// window smears a receding surface's edge over several disparities), searched within
+/// rematch_radius_px of the plane. A minimum at the end of that interval (an occluder's edge, a
+/// plane too far off) leaves the point unmatched; the confidence is the minimum over the larger
+/// end cost. Points of regions without a plane, and border points, stay unmatched.
+std::vector<PointMatch> RematchAlongPlanes(const cv::Mat3b& left, const cv::Mat3b& right,
+                                           const Segmentation& seg,
+                                           const boundary::Boundaries& boundaries,
+                                           const std::vector<std::optional<DisparityPlane>>& plane,
+                                           const MatchOptions& options);
 
 }  // namespace stereoplanes::match

@@ -36,6 +36,9 @@ struct PlanesOptions {
   /// occluders' edges without trusting the region's first plane, and this rule on top of it
   /// dropped good points (arm scene bad1 50 % -> 84 %, docs/BENCHMARKS.md).
   int occlusion_ownership_radius_px = 0;
+  /// Passes of slanted re-matching of each region's points along its plane and refitting
+  /// (match::RematchAlongPlanes), [0, 5]; 0 = off.
+  int rematch_passes = 1;
   /// Fitted planes must stay within the search range widened by this over the bounding box of
   /// their region's points (fit::FitOptions::min/max_disparity_px), pixels, >= 0.
   double fit_range_margin_px = 4.0;
