@@ -62,6 +62,13 @@ int Run(PlanesFlags& f) {
   std::printf("%zu regions, %zu interest points (%d reliable matches), %zu planes, %zu relations\n",
               r.segmentation.regions.size(), r.boundaries.points.size(), r.reliable_matches,
               r.scene.planes.size(), r.scene.relations.size());
+  if (r.gain_bias.pixels > 0) {
+    const match::GainBias& g = r.gain_bias;
+    std::printf(
+        "right camera response (B G R) = gain x + bias: gain %.3f %.3f %.3f, bias %.1f "
+        "%.1f %.1f (from %ld ground pixels)\n",
+        g.gain[0], g.gain[1], g.gain[2], g.bias[0], g.bias[1], g.bias[2], g.pixels);
+  }
   PrintPlaneTable(r.scene, static_cast<long>(in.left.total()));
   PrintTimings(r.timings, f.out);
   return kExitOk;
@@ -101,6 +108,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--ransac-iterations", o.fit.iterations, "RANSAC samples per region")
       ->capture_default_str();
   c->add_option("--seed", o.fit.seed, "RANSAC seed")->capture_default_str();
+  c->add_option("--compensate-gain", o.match.compensate_gain,
+                "with a ground plane, map the right image into the left camera's response "
+                "(estimated on the ground) before matching")
+      ->capture_default_str();
   c->add_option("--behind-penalty", o.fit.behind_penalty,
                 "RANSAC vote lost per point behind a plane, in tickets (0 = the paper's vote)")
       ->capture_default_str();

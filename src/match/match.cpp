@@ -1,6 +1,7 @@
 #include "stereoplanes/match/match.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -287,6 +288,91 @@ std::vector<PointMatch> RematchAlongPlanes(const cv::Mat3b& left, const cv::Mat3
       }
     }
   });
+  return out;
+}
+
+}  // namespace stereoplanes::match
+
+namespace stereoplanes::match {
+
+GainBias EstimateGainBias(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
+                          const std::vector<bool>& is_ground, const DisparityPlane& ground,
+                          int step) {
+  SP_CHECK(left.size() == right.size() && step >= 1);
+  std::vector<std::array<double, 6>> pairs;  // left B G R, right B G R
+  const int w = left.cols, h = left.rows;
+  for (int y = 1; y + 1 < h; y += step) {
+    for (int x = 1; x + 1 < w; x += step) {
+      const int l = seg.labels(y, x);
+      if (l < 0 || l >= static_cast<int>(is_ground.size()) || !is_ground[l]) continue;
+      // Away from colour edges: the 4 neighbours within 24 grey levels (sum over channels).
+      const cv::Vec3b& c = left(y, x);
+      bool flat = true;
+      for (const cv::Point o :
+           {cv::Point(1, 0), cv::Point(-1, 0), cv::Point(0, 1), cv::Point(0, -1)}) {
+        const cv::Vec3b& q = left(y + o.y, x + o.x);
+        flat &= std::abs(c[0] - q[0]) + std::abs(c[1] - q[1]) + std::abs(c[2] - q[2]) <= 24;
+      }
+      if (!flat) continue;
+      const double xr = x - ground.At(x, y);
+      const int x0 = static_cast<int>(std::floor(xr));
+      if (x0 < 0 || x0 + 1 >= w) continue;
+      const double t = xr - x0;
+      const cv::Vec3b& a = right(y, x0);
+      const cv::Vec3b& b = right(y, x0 + 1);
+      pairs.push_back({double(c[0]), double(c[1]), double(c[2]), (1 - t) * a[0] + t * b[0],
+                       (1 - t) * a[1] + t * b[1], (1 - t) * a[2] + t * b[2]});
+    }
+  }
+  GainBias gb;
+  if (pairs.size() < 500) return gb;
+  for (int ch = 0; ch < 3; ++ch) {
+    double lo = 255, hi = 0;
+    for (const auto& p : pairs) lo = std::min(lo, p[ch]), hi = std::max(hi, p[ch]);
+    if (hi - lo < 10) return GainBias{};
+    double g = 1, o = 0;
+    for (int it = 0; it < 8; ++it) {
+      double sw = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
+      for (const auto& p : pairs) {
+        const double r = p[3 + ch] - (g * p[ch] + o);
+        const double wt = std::abs(r) <= 3.0 ? 1.0 : 3.0 / std::abs(r);
+        sw += wt;
+        sx += wt * p[ch];
+        sy += wt * p[3 + ch];
+        sxx += wt * p[ch] * p[ch];
+        sxy += wt * p[ch] * p[3 + ch];
+      }
+      const double den = sw * sxx - sx * sx;
+      if (!(den > 1e-9)) return GainBias{};
+      g = (sw * sxy - sx * sy) / den;
+      o = (sy - g * sx) / sw;
+    }
+    if (!(g > 0.5 && g < 2.0)) return GainBias{};
+    gb.gain[ch] = g;
+    gb.bias[ch] = o;
+  }
+  gb.pixels = static_cast<long>(pairs.size());
+  return gb;
+}
+
+cv::Mat3b CompensateGainBias(const cv::Mat3b& right, const GainBias& gb) {
+  uchar lut[3][256];
+  for (int c = 0; c < 3; ++c) {
+    const double g = gb.gain[c] > 1e-3 ? gb.gain[c] : 1.0;
+    for (int v = 0; v < 256; ++v) {
+      lut[c][v] = cv::saturate_cast<uchar>(std::lround((v - gb.bias[c]) / g));
+    }
+  }
+  cv::Mat3b out(right.size());
+  for (int y = 0; y < right.rows; ++y) {
+    const uchar* r = right.ptr<uchar>(y);
+    uchar* o = out.ptr<uchar>(y);
+    for (int x = 0; x < 3 * right.cols; x += 3) {
+      o[x] = lut[0][r[x]];
+      o[x + 1] = lut[1][r[x + 1]];
+      o[x + 2] = lut[2][r[x + 2]];
+    }
+  }
   return out;
 }
 

@@ -77,7 +77,8 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   }
   PlanesResult res;
   Stopwatch clock(res.timings);
-  const cv::Mat3b left = AsBgr(in.left), right = AsBgr(in.right);
+  const cv::Mat3b left = AsBgr(in.left);
+  cv::Mat3b right = AsBgr(in.right);
   const StereoCalibration& calib = in.calibration;
 
   res.segmentation = segment::SegmentImage(left, o.segment);
@@ -93,6 +94,11 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   if (ground) {
     res.ground_regions =
         match::MatchGround(left, right, seg, res.boundaries, *ground, o.match).is_ground;
+  }
+  if (ground && o.match.compensate_gain) {
+    res.gain_bias = match::EstimateGainBias(left, right, seg, res.ground_regions, *ground,
+                                            o.match.ground_sample_step_px);
+    if (res.gain_bias.pixels > 0) right = match::CompensateGainBias(right, res.gain_bias);
   }
   clock.Lap("ground");
   res.matches = match::MatchPoints(left, right, seg, res.boundaries, res.ground_regions, o.match);

@@ -1,5 +1,6 @@
 #include "stereoplanes/match/match.h"
 
+#include <algorithm>
 #include <map>
 
 #include <gtest/gtest.h>
@@ -176,6 +177,77 @@ TEST(Match, RematchAlongASlantedPlaneFindsTheTrueDisparity) {
   }
   ASSERT_GT(tried, 100);
   EXPECT_LT(matched, 0.1 * tried);
+}
+
+}  // namespace
+}  // namespace stereoplanes::match
+
+namespace stereoplanes::match {
+namespace {
+
+// The right camera of the synthetic rig answers 1.03 x + (-2) (plus noise): estimated on the
+// ground regions under the known ground plane, and undone by CompensateGainBias. A rig without
+// a response difference gives the identity.
+TEST(Match, GainAndBiasOfTheRightCameraAreEstimatedOnTheGround) {
+  for (const double gain : {1.03, 1.0}) {
+    synth::SynthOptions o;
+    o.width = 320;
+    o.height = 240;
+    o.fx = 250;
+    o.supersample = 2;
+    o.right_gain = gain;
+    o.right_bias = gain == 1.0 ? 0.0 : -2.0;
+    const auto f = synth::RenderFrame(synth::MakeScene(o), 0);
+    const Segmentation seg = segment::SegmentImage(f.left, segment::SegmentOptions{});
+    const int floor = FloorId(f.scene);
+    const DisparityPlane g = f.scene.FindPlane(floor)->disparity;
+    std::vector<bool> is_ground(seg.regions.size(), false);
+    std::vector<int> on_floor(seg.regions.size(), 0);
+    for (int i = 0; i < static_cast<int>(seg.labels.total()); ++i) {
+      on_floor[seg.labels(i)] += f.scene.plane_labels(i) == floor;
+    }
+    for (std::size_t r = 0; r < seg.regions.size(); ++r) {
+      is_ground[r] = on_floor[r] > 0.99 * seg.regions[r].area_px;
+    }
+    const GainBias gb = EstimateGainBias(f.left, f.right, seg, is_ground, g, 2);
+    ASSERT_GT(gb.pixels, 500);
+    // The response is right over the floor's grey levels (gain and bias trade off over a
+    // narrow range; the mapping is what matters).
+    for (int c = 0; c < 3; ++c) {
+      std::vector<int> v;
+      for (int i = 0; i < static_cast<int>(f.left.total()); i += 7) {
+        if (f.scene.plane_labels(i) == floor) v.push_back(f.left(i)[c]);
+      }
+      std::sort(v.begin(), v.end());
+      for (const double q : {0.1, 0.5, 0.9}) {
+        const double x = v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+        EXPECT_NEAR(gb.gain[c] * x + gb.bias[c], gain * x + o.right_bias, 0.6) << c << " " << x;
+      }
+    }
+    // Compensated, the right image's floor matches the left one's without an offset.
+    const cv::Mat3b comp = CompensateGainBias(f.right, gb);
+    double before = 0, after = 0;
+    long n = 0;
+    for (int y = 120; y < 240; y += 3) {
+      for (int x = 100; x < 320; x += 3) {
+        if (f.scene.plane_labels(y, x) != floor) continue;
+        const int xr = static_cast<int>(std::lround(x - g.At(x, y)));
+        if (xr < 0) continue;
+        for (int c = 0; c < 3; ++c) {
+          before += f.right(y, xr)[c] - f.left(y, x)[c];
+          after += comp(y, xr)[c] - f.left(y, x)[c];
+        }
+        n += 3;
+      }
+    }
+    ASSERT_GT(n, 1000);
+    EXPECT_LT(std::abs(after / n), 0.3) << "mean offset after compensation";
+    if (gain != 1.0) {
+      // 1.03 x - 2 on a floor of grey levels near 100: about +1 before.
+      EXPECT_GT(std::abs(before / n), 0.8) << "the rig offset before it";
+      EXPECT_LT(std::abs(after), 0.3 * std::abs(before));
+    }
+  }
 }
 
 }  // namespace

@@ -34,6 +34,9 @@ struct MatchOptions {
   double ground_max_mean_sad = 9.0;
   double min_ground_fraction = 0.9;
   int ground_sample_step_px = 2;  ///< pixel stride of the region sampling, >= 1
+  /// With a ground plane, the pipeline maps the right image into the left camera's response
+  /// (EstimateGainBias on the ground regions, CompensateGainBias) before the local matching.
+  bool compensate_gain = true;
   /// Re-matching along a plane (RematchAlongPlanes): the window is slanted by the plane's
   /// disparity gradient and searched this far either side of the plane's disparity, pixels, > 0,
   double rematch_radius_px = 2.0;
@@ -42,6 +45,27 @@ struct MatchOptions {
 
   void Check() const;
 };
+
+/// The right camera's response relative to the left, per channel (B, G, R): right = gain * left
+/// + bias. Real pairs differ by a few percent (exposure, vignetting, auto-gain), and on shaded
+/// textureless surfaces such a difference is matched as a shift of a pixel or more.
+struct GainBias {
+  double gain[3] = {1, 1, 1};
+  double bias[3] = {0, 0, 0};
+  long pixels = 0;  ///< pixel pairs behind the estimate; 0 = none (identity)
+};
+
+/// Estimated from pixel pairs whose correspondence is known: the pixels of the ground regions
+/// (`is_ground`, per label) paired with the right image under the ground's disparity plane
+/// (bilinear), every `step` pixels; per channel a Huber-weighted line right = g left + o. Pixels
+/// next to a colour edge are left out (a sub-pixel misalignment there is not a response
+/// difference). Identity when fewer than 500 pairs or a spread below 10 grey levels.
+GainBias EstimateGainBias(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
+                          const std::vector<bool>& is_ground, const DisparityPlane& ground,
+                          int step);
+
+/// The right image mapped into the left camera's response: (right - bias) / gain, rounded.
+cv::Mat3b CompensateGainBias(const cv::Mat3b& right, const GainBias& gb);
 
 /// Where the ground plane is: per region, whether it is ground and its mean SAD.
 struct GroundMatch {

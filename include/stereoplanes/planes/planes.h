@@ -67,8 +67,11 @@ struct PlanesResult {
   boundary::Boundaries boundaries;
   std::vector<match::PointMatch> matches;
   std::vector<bool> ground_regions;  ///< per region: labelled ground by the global match
-  cv::Mat1f disparity_px;            ///< from the planes; +inf where no plane
-  cv::Mat1f depth_m;                 ///< from the planes; +inf where no plane
+  /// The right camera's response estimated on the ground and compensated before the local match
+  /// (identity without a ground plane).
+  match::GainBias gain_bias;
+  cv::Mat1f disparity_px;  ///< from the planes; +inf where no plane
+  cv::Mat1f depth_m;       ///< from the planes; +inf where no plane
   std::vector<StageTime> timings;
   int reliable_matches = 0;
 };
