@@ -45,6 +45,7 @@ bench: build
 	$(BUILD)/bench/bench_planes --runs 5
 	$(BUILD)/bench/bench_range --runs 7
 	$(BUILD)/bench/bench_patches --runs 5
+	$(BUILD)/bench/bench_register --frames 30 --runs 3
 
 format:
 	clang-format -i $$(git ls-files '*.h' '*.cpp')

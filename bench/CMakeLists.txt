@@ -13,3 +13,6 @@ target_link_libraries(bench_range PRIVATE stereoplanes::stereoplanes opencv_cali
 
 add_executable(bench_patches bench_patches.cpp)
 target_link_libraries(bench_patches PRIVATE stereoplanes::stereoplanes stereoplanes_warnings)
+
+add_executable(bench_register bench_register.cpp)
+target_link_libraries(bench_register PRIVATE stereoplanes::stereoplanes stereoplanes_warnings)

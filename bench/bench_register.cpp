@@ -1,0 +1,129 @@
+// Plane-based registration of consecutive views (issue 4 part 2; seed 001, section V).
+//   build/bench/bench_register [--frames N] [--runs N]
+// Synthetic sequences of `stereoplanes synth` (640x480, fx 500, robot-height camera, 5 cm
+// forward and 0.5 deg of yaw a frame): a textured room and a textureless corridor. Each frame's
+// planar patches come from `patches` on the frame's image and range — the exact rendered depth
+// (an RGB-D sensor) and the issue's sparse case (10 % of the pixels kept, 5 % of those outliers).
+// Per sequence: frame-to-frame registration (3 DOF with the ground the robot knows; 6 DOF
+// without), the paper's registration error, the rotation and translation error against the
+// true motion, the chained trajectory's final drift as a share of the path length, and the
+// median time a registration takes (patches not included).
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "bench_util.h"
+#include "stereoplanes/eval/trajectory_eval.h"
+#include "stereoplanes/patches/patches.h"
+#include "stereoplanes/registration/registration.h"
+#include "stereoplanes/synth/synth.h"
+
+namespace {
+
+using namespace stereoplanes;
+using bench::Median;
+using bench::Ms;
+
+struct Case {
+  const char* name;
+  synth::SceneFamily family;
+  synth::TextureMode texture;
+  bool sparse;
+  bool ground;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int frames = 30, runs = 3;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--frames")) frames = std::max(2, std::atoi(argv[i + 1]));
+    if (!std::strcmp(argv[i], "--runs")) runs = std::max(1, std::atoi(argv[i + 1]));
+  }
+  bench::SetUpProcess();
+  const Case cases[] = {
+      {"room/mixed", synth::SceneFamily::kRoom, synth::TextureMode::kMixed, false, true},
+      {"room/mixed", synth::SceneFamily::kRoom, synth::TextureMode::kMixed, true, true},
+      {"room/mixed", synth::SceneFamily::kRoom, synth::TextureMode::kMixed, false, false},
+      {"corridor/none", synth::SceneFamily::kCorridor, synth::TextureMode::kNone, false, true},
+      {"corridor/none", synth::SceneFamily::kCorridor, synth::TextureMode::kNone, true, true},
+      {"corridor/none", synth::SceneFamily::kCorridor, synth::TextureMode::kNone, false, false},
+  };
+  std::printf("%d frames a sequence, 640x480; errors per registered frame pair\n", frames);
+  std::printf("%-14s %-22s %3s %6s %9s %9s %9s %9s %9s %8s %7s\n", "sequence", "range", "dof",
+              "reg'd", "regerr_mm", "max_mm", "rot_deg", "max_deg", "trans_mm", "drift%", "ms");
+  for (const Case& c : cases) {
+    synth::SynthOptions so;
+    so.family = c.family;
+    so.texture = c.texture;
+    so.frames = frames;
+    const synth::SynthScene scene = synth::MakeScene(so);
+    std::vector<registration::View> views;
+    std::vector<Pose> gt;
+    for (int k = 0; k < frames; ++k) {
+      const synth::RenderedFrame f = synth::RenderFrame(scene, k);
+      patches::PatchesInput in;
+      in.image = f.left;
+      in.depth_m = c.sparse ? synth::SparsifyDepth(f.depth_m, 0.1, 0.05, 100 + k) : f.depth_m;
+      in.calibration = f.scene.calibration;
+      for (const auto& p : f.scene.planes) {
+        if (p.name == "floor") in.ground_in_cam = p.plane_in_cam;
+      }
+      const patches::PatchesResult r = patches::EstimatePatches(in, patches::PatchesOptions{});
+      registration::View v;
+      v.scene = r.scene;
+      v.image = f.left;
+      v.depth_m = in.depth_m;  // the measured range, as a user has it
+      if (c.ground) v.ground_in_cam = in.ground_in_cam;
+      views.push_back(std::move(v));
+      gt.push_back(f.world_from_cam);
+    }
+    std::vector<double> reg_err, rot_err, trans_err, ms;
+    std::vector<Pose> est{gt.front()};  // chained, started at the true first pose
+    std::vector<double> times;
+    int ok = 0;
+    std::string first_failure;
+    for (int k = 0; k + 1 < frames; ++k) {
+      registration::RegisterResult r;
+      std::vector<double> t;
+      for (int run = 0; run < runs; ++run) {
+        const auto start = std::chrono::steady_clock::now();
+        r = registration::RegisterViews(views[k], views[k + 1], registration::RegisterOptions{});
+        t.push_back(Ms(start));
+      }
+      ms.push_back(Median(t));
+      if (!r.success) {
+        if (first_failure.empty()) first_failure = r.failure;
+        est.push_back(est.back());  // a failed registration keeps the last pose
+        continue;
+      }
+      ++ok;
+      const Pose truth = gt[k + 1].Inverse() * gt[k];
+      const Pose delta = truth.Inverse() * r.b_from_a;
+      rot_err.push_back(delta.RotationAngleDeg());
+      trans_err.push_back(1000 * delta.translation.norm());
+      if (std::isfinite(r.registration_error_m)) reg_err.push_back(1000 * r.registration_error_m);
+      est.push_back(est.back() * r.b_from_a.Inverse());
+    }
+    for (int k = 0; k < frames; ++k) times.push_back(k);
+    const eval::TrajectoryReport tr =
+        eval::EvaluateTrajectory(times, gt, times, est, eval::TrajectoryEvalOptions{});
+    auto mean = [](const std::vector<double>& v) {
+      double s = 0;
+      for (double x : v) s += x;
+      return v.empty() ? 0.0 : s / static_cast<double>(v.size());
+    };
+    auto max = [](const std::vector<double>& v) {
+      return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end());
+    };
+    std::printf("%-14s %-22s %3d %3d/%-2d %9.2f %9.2f %9.3f %9.3f %9.2f %8.3f %7.2f\n", c.name,
+                c.sparse ? "10 %, 5 % outliers" : "dense", c.ground ? 3 : 6, ok, frames - 1,
+                mean(reg_err), max(reg_err), mean(rot_err), max(rot_err), mean(trans_err),
+                tr.final_drift_percent, Median(ms));
+    if (!first_failure.empty()) std::printf("    first failure: %s\n", first_failure.c_str());
+  }
+  return 0;
+}

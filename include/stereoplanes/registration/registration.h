@@ -1,0 +1,101 @@
+// Registration of consecutive views by their planar patches (seed 001, section V; issue 4
+// part 2). Given the planes of views a and b (from `planes` or `patches`):
+// - candidate correspondences are pairs of planes with similar colour distributions;
+// - with the ground known in both views the motion reduces to a rotation about the ground
+//   normal and a translation in the ground plane (3 DOF), as the paper does; a hypothesis comes
+//   from each pair of candidate pairs whose normals are not parallel;
+// - beyond the paper, with no ground, full 6 DOF from triples of candidate pairs with
+//   independent normals;
+// - every hypothesis is scored by transforming all planes of a into b, projecting each patch's
+//   centroid into camera b and counting the planes whose parameters agree there (at least
+//   min_agreeing); the most voted motion wins and is refined by least squares over its agreeing
+//   pairs;
+// - a motion the agreeing planes leave unconstrained in some direction (a corridor of parallel
+//   walls) is reported as a failure naming that direction, never returned as a pose;
+// - the paper's registration error: the mean distance between each transformed patch and the
+//   measured 3D points of b inside its counterpart.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "stereoplanes/core/plane.h"
+#include "stereoplanes/core/pose.h"
+#include "stereoplanes/core/scene.h"
+
+namespace stereoplanes::registration {
+
+struct RegisterOptions {
+  int histogram_bins = 6;  ///< colour histogram bins per channel, [2, 16]
+  /// Candidate pairs: Hellinger distance of the colour distributions at most this, [0, 1].
+  double max_colour_distance = 0.35;
+  int min_plane_px = 400;          ///< planes smaller than this take no part, >= 1
+  double max_rotation_deg = 30;    ///< between the views, (0, 180]
+  double max_translation_m = 2;    ///< between the views, > 0
+  double min_pair_angle_deg = 20;  ///< normals of the pairs behind a hypothesis differ this much
+  /// A transformed plane of a agrees with the plane of b under its centroid when their normals
+  /// are within agree_angle_deg and their offsets within agree_offset_m + agree_offset_rel *
+  /// offset.
+  double agree_angle_deg = 3;
+  double agree_offset_m = 0.03;
+  double agree_offset_rel = 0.02;
+  int min_agreeing = 2;  ///< agreeing pairs a motion needs (the paper: more than two), >= 2
+  /// A direction is unconstrained when the agreeing normals' scatter matrix has an eigenvalue
+  /// below this share of its trace (in the ground plane for 3 DOF), (0, 1).
+  double min_constraint = 0.02;
+  int error_step_px = 2;  ///< pixel stride of the registration error, >= 1
+  void Check() const;
+};
+
+/// One view: its planes (with plane_labels and calibration), optionally its image (for colour
+/// distributions; without it every pair of planes is a candidate), its measured depth (for the
+/// registration error) and its ground plane (both views' grounds given = 3 DOF).
+struct View {
+  PlanarScene scene;
+  cv::Mat image;      ///< 8-bit BGR or grey, the size of scene.plane_labels; may be empty
+  cv::Mat1f depth_m;  ///< measured depth, metres (<= 0 or non-finite = none); may be empty
+  std::optional<Plane> ground_in_cam;
+};
+
+struct PlanePair {
+  int a = -1, b = -1;    ///< ScenePlane ids
+  double angle_deg = 0;  ///< between the transformed plane of a and the plane of b
+  double offset_m = 0;   ///< |offset difference|
+};
+
+struct RegisterResult {
+  bool success = false;
+  std::string failure;  ///< why not, when !success
+  int dof = 0;          ///< 3 (ground known) or 6
+  Pose b_from_a;        ///< maps points of view a into view b
+  int candidates = 0;   ///< candidate pairs by colour
+  int hypotheses = 0;
+  int votes = 0;                 ///< agreeing pairs of the winning motion
+  std::vector<PlanePair> pairs;  ///< the agreeing pairs after refinement
+  /// Eigenvector of the weakest constraint (unit, camera a frame) and its share of the trace;
+  /// when the registration fails for it, the direction the planes leave free.
+  Eigen::Vector3d weakest_direction = Eigen::Vector3d::Zero();
+  double weakest_share = 0;
+  /// Mean distance between the transformed patches of a and b's measured points inside their
+  /// counterparts, metres (NaN without b's depth); over `error_points` points.
+  double registration_error_m = 0;
+  long error_points = 0;
+};
+
+/// Throws Error(kBadInput) when a view's plane_labels are missing or its image has another size;
+/// Error(kInvalidArgument) for bad options. A motion that cannot be found or is not determined
+/// is a result with success = false and a reason, not an exception.
+RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions& options);
+
+/// The paper's registration error of a motion over given pairs (a-id, b-id): mean distance of
+/// b's measured points inside plane b-id to plane a-id moved into b. Points of b's patch farther
+/// than max(2 cm, 2 % of their depth) from b's own plane are not on the patch (its region took
+/// them from another surface) and do not count. NaN when no point.
+double RegistrationError(const View& a, const View& b, const Pose& b_from_a,
+                         const std::vector<PlanePair>& pairs, int step_px, long* points = nullptr);
+
+}  // namespace stereoplanes::registration

@@ -1,0 +1,500 @@
+#include "stereoplanes/registration/registration.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <map>
+#include <numbers>
+
+#include <Eigen/Dense>
+#include <Eigen/Geometry>
+
+#include "stereoplanes/core/error.h"
+
+namespace stereoplanes::registration {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+// What registration needs of one plane of a view.
+struct Patch {
+  int id = -1;
+  Plane plane;               // camera frame
+  Eigen::Vector3d centroid;  // camera frame
+  std::vector<double> hist;  // normalised colour histogram (empty without an image)
+};
+
+std::vector<Patch> Patches(const View& v, const RegisterOptions& o, const char* name) {
+  const PlanarScene& s = v.scene;
+  if (s.plane_labels.empty()) {
+    ThrowBadInput(std::string("register: view ") + name + " has no plane labels");
+  }
+  if (!v.image.empty() && (v.image.size() != s.plane_labels.size() || v.image.depth() != CV_8U ||
+                           (v.image.channels() != 1 && v.image.channels() != 3))) {
+    ThrowBadInput(std::string("register: the image of view ") + name +
+                  " is not 8-bit or not the size of its plane labels");
+  }
+  if (!v.depth_m.empty() && v.depth_m.size() != s.plane_labels.size()) {
+    ThrowBadInput(std::string("register: the depth of view ") + name +
+                  " is not the size of its plane labels");
+  }
+  std::map<int, int> index;
+  std::vector<Patch> out;
+  for (const ScenePlane& p : s.planes) {
+    if (p.area_px < o.min_plane_px) continue;
+    index[p.id] = static_cast<int>(out.size());
+    out.push_back({p.id, p.plane_in_cam, p.centroid_in_cam, {}});
+  }
+  if (v.image.empty()) return out;
+  const int b = o.histogram_bins, bins = b * b * b, ch = v.image.channels();
+  std::vector<std::vector<double>> h(out.size(), std::vector<double>(bins, 0.0));
+  for (int y = 0; y < s.plane_labels.rows; y += 2) {
+    const int* lab = s.plane_labels[y];
+    const uchar* px = v.image.ptr<uchar>(y);
+    for (int x = 0; x < s.plane_labels.cols; x += 2) {
+      const auto it = index.find(lab[x]);
+      if (it == index.end()) continue;
+      const uchar* c = px + ch * x;
+      const int c0 = c[0] * b / 256, c1 = c[ch > 1 ? 1 : 0] * b / 256,
+                c2 = c[ch > 1 ? 2 : 0] * b / 256;
+      h[it->second][(c0 * b + c1) * b + c2] += 1;
+    }
+  }
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    double sum = 0;
+    for (double v2 : h[i]) sum += v2;
+    if (sum > 0) {
+      for (double& v2 : h[i]) v2 /= sum;
+    }
+    out[i].hist = std::move(h[i]);
+  }
+  return out;
+}
+
+double Hellinger(const std::vector<double>& p, const std::vector<double>& q) {
+  if (p.empty() || q.empty()) return 0;
+  double bc = 0;
+  for (std::size_t k = 0; k < p.size(); ++k) bc += std::sqrt(p[k] * q[k]);
+  return std::sqrt(std::max(0.0, 1.0 - bc));
+}
+
+// The ground frame of a view: origin at the camera's foot on the ground, z up (the ground
+// normal, which points to the camera side), x along the camera's x axis projected on the ground.
+Pose CamFromGround(const Plane& g) {
+  const Eigen::Vector3d z = g.normal.normalized();
+  Eigen::Vector3d x = Eigen::Vector3d::UnitX() - z * z.x();
+  if (x.norm() < 1e-6) x = Eigen::Vector3d::UnitZ() - z * z.z();
+  x.normalize();
+  const Eigen::Vector3d y = z.cross(x);
+  Eigen::Matrix3d r;
+  r.col(0) = x;
+  r.col(1) = y;
+  r.col(2) = z;
+  return Pose::FromRotationTranslation(r, -g.offset_m * z);
+}
+
+Pose PlanarMotion(double theta, double tx, double ty) {
+  return Pose::FromRotationTranslation(
+      Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+      Eigen::Vector3d(tx, ty, 0));
+}
+
+// Projects a camera-frame point; false when behind the camera or outside the image.
+bool Project(const StereoCalibration& c, const cv::Size& size, const Eigen::Vector3d& p,
+             cv::Point* px) {
+  if (!(p.z() > 1e-6)) return false;
+  const double x = c.fx * p.x() / p.z() + c.cx, y = c.fy * p.y() / p.z() + c.cy;
+  if (!(x >= 0 && y >= 0 && x <= size.width - 1 && y <= size.height - 1)) return false;
+  *px = cv::Point(static_cast<int>(std::lround(x)), static_cast<int>(std::lround(y)));
+  return true;
+}
+
+struct Context {
+  const View& a;
+  const View& b;
+  const RegisterOptions& o;
+  std::vector<Patch> pa, pb;
+  std::map<int, int> b_index;  // ScenePlane id -> index in pb
+};
+
+bool Agrees(const Plane& moved, const Plane& target, const RegisterOptions& o, PlanePair* pair) {
+  const double angle = moved.AngleToDeg(target);
+  const double doff = std::abs(moved.offset_m - target.offset_m);
+  if (pair) {
+    pair->angle_deg = angle;
+    pair->offset_m = doff;
+  }
+  return angle <= o.agree_angle_deg &&
+         doff <= o.agree_offset_m + o.agree_offset_rel * target.offset_m;
+}
+
+// Every plane of a moved into b, its centroid projected into camera b: the plane of b under it,
+// when their parameters agree. One-to-one (the better agreement keeps a plane of b).
+std::vector<PlanePair> Agreeing(const Context& c, const Pose& b_from_a) {
+  std::map<int, PlanePair> by_b;
+  const cv::Mat1i& lb = c.b.scene.plane_labels;
+  for (const Patch& p : c.pa) {
+    const Plane moved = p.plane.Transformed(b_from_a);
+    cv::Point px;
+    if (!Project(c.b.scene.calibration, lb.size(), b_from_a * p.centroid, &px)) continue;
+    const auto it = c.b_index.find(lb(px));
+    if (it == c.b_index.end()) continue;
+    PlanePair pair{p.id, it->first, 0, 0};
+    if (!Agrees(moved, c.pb[it->second].plane, c.o, &pair)) continue;
+    auto [slot, inserted] = by_b.try_emplace(pair.b, pair);
+    if (!inserted && pair.angle_deg < slot->second.angle_deg) slot->second = pair;
+  }
+  std::vector<PlanePair> out;
+  for (const auto& [id, pr] : by_b) out.push_back(pr);
+  return out;
+}
+
+const Patch& FindA(const Context& c, int id) {
+  for (const Patch& p : c.pa) {
+    if (p.id == id) return p;
+  }
+  SP_CHECK(false);
+  return c.pa.front();
+}
+
+// Sum of squared residuals of a motion over pairs: the normal difference (1 rad ~ 1 m) and the
+// offset difference.
+Eigen::VectorXd Residuals(const Context& c, const std::vector<PlanePair>& pairs,
+                          const Pose& b_from_a) {
+  Eigen::VectorXd r(4 * static_cast<int>(pairs.size()));
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    const Plane moved = FindA(c, pairs[k].a).plane.Transformed(b_from_a);
+    const Plane& t = c.pb[c.b_index.at(pairs[k].b)].plane;
+    r.segment<3>(4 * static_cast<int>(k)) = moved.normal - t.normal;
+    r[4 * static_cast<int>(k) + 3] = moved.offset_m - t.offset_m;
+  }
+  return r;
+}
+
+// Robust (Cauchy-weighted) Gauss-Newton with a numeric Jacobian over a parametrised motion: a
+// pair that passed the voting gate but agrees worse than the rest (a door 3 cm in front of its
+// wall) loses its weight instead of pulling the motion. Residual scale 0.3 degrees / 5 mm.
+template <typename MotionOf>
+Eigen::VectorXd Refine(const Context& c, const std::vector<PlanePair>& pairs, Eigen::VectorXd p,
+                       MotionOf motion) {
+  const int n = static_cast<int>(p.size());
+  constexpr double kScale = 0.005;
+  for (int it = 0; it < 15; ++it) {
+    Eigen::VectorXd r0 = Residuals(c, pairs, motion(p));
+    Eigen::VectorXd w(r0.size());
+    for (int k = 0; k < static_cast<int>(pairs.size()); ++k) {
+      const double e2 = r0.segment<4>(4 * k).squaredNorm() / (kScale * kScale);
+      w.segment<4>(4 * k).setConstant(std::sqrt(1.0 / (1.0 + e2 / 9.0)));
+    }
+    r0 = r0.cwiseProduct(w);
+    Eigen::MatrixXd j(r0.size(), n);
+    for (int k = 0; k < n; ++k) {
+      Eigen::VectorXd q = p;
+      q[k] += 1e-6;
+      j.col(k) = (Residuals(c, pairs, motion(q)).cwiseProduct(w) - r0) / 1e-6;
+    }
+    Eigen::MatrixXd h = j.transpose() * j;
+    // Damping keeps a direction the pairs do not constrain where it is (it is reported).
+    h.diagonal().array() += 1e-6 * (h.trace() / n + 1e-12);
+    const Eigen::VectorXd step = -h.ldlt().solve(j.transpose() * r0);
+    if (!step.allFinite()) break;
+    p += step;
+    if (step.norm() < 1e-10) break;
+  }
+  return p;
+}
+
+// Eigen-analysis of the agreeing normals (in `frame`'s coordinates, 2D for 3 DOF).
+void Constraint(const std::vector<Eigen::Vector3d>& normals, bool planar,
+                const Eigen::Matrix3d& to_a, RegisterResult* res) {
+  if (planar) {
+    Eigen::Matrix2d s = Eigen::Matrix2d::Zero();
+    for (const auto& n : normals) s += n.head<2>() * n.head<2>().transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(s);
+    const double tr = s.trace();
+    res->weakest_share = tr > 0 ? es.eigenvalues()[0] / tr : 0;
+    Eigen::Vector3d d(es.eigenvectors()(0, 0), es.eigenvectors()(1, 0), 0);
+    res->weakest_direction = (to_a * d).normalized();
+  } else {
+    Eigen::Matrix3d s = Eigen::Matrix3d::Zero();
+    for (const auto& n : normals) s += n * n.transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(s);
+    const double tr = s.trace();
+    res->weakest_share = tr > 0 ? es.eigenvalues()[0] / tr : 0;
+    res->weakest_direction = (to_a * es.eigenvectors().col(0)).normalized();
+  }
+}
+
+}  // namespace
+
+void RegisterOptions::Check() const {
+  CheckOption(histogram_bins >= 2 && histogram_bins <= 16, "RegisterOptions.histogram_bins",
+              histogram_bins, "must be in [2, 16]");
+  CheckOption(max_colour_distance >= 0 && max_colour_distance <= 1,
+              "RegisterOptions.max_colour_distance", max_colour_distance, "must be in [0, 1]");
+  CheckOption(min_plane_px >= 1, "RegisterOptions.min_plane_px", min_plane_px, "must be >= 1");
+  CheckOption(max_rotation_deg > 0 && max_rotation_deg <= 180, "RegisterOptions.max_rotation_deg",
+              max_rotation_deg, "must be in (0, 180]");
+  CheckOption(max_translation_m > 0, "RegisterOptions.max_translation_m", max_translation_m,
+              "must be > 0");
+  CheckOption(min_pair_angle_deg > 0 && min_pair_angle_deg < 90,
+              "RegisterOptions.min_pair_angle_deg", min_pair_angle_deg, "must be in (0, 90)");
+  CheckOption(agree_angle_deg > 0, "RegisterOptions.agree_angle_deg", agree_angle_deg,
+              "must be > 0");
+  CheckOption(agree_offset_m > 0, "RegisterOptions.agree_offset_m", agree_offset_m, "must be > 0");
+  CheckOption(agree_offset_rel >= 0, "RegisterOptions.agree_offset_rel", agree_offset_rel,
+              "must be >= 0");
+  CheckOption(min_agreeing >= 2, "RegisterOptions.min_agreeing", min_agreeing, "must be >= 2");
+  CheckOption(min_constraint > 0 && min_constraint < 1, "RegisterOptions.min_constraint",
+              min_constraint, "must be in (0, 1)");
+  CheckOption(error_step_px >= 1, "RegisterOptions.error_step_px", error_step_px, "must be >= 1");
+}
+
+double RegistrationError(const View& a, const View& b, const Pose& b_from_a,
+                         const std::vector<PlanePair>& pairs, int step, long* points) {
+  long n = 0;
+  double sum = 0;
+  const cv::Mat1i& lb = b.scene.plane_labels;
+  const StereoCalibration& c = b.scene.calibration;
+  if (!b.depth_m.empty() && !lb.empty()) {
+    std::map<int, std::pair<Plane, Plane>> moved;  // b id -> (a's plane moved, b's plane)
+    for (const PlanePair& p : pairs) {
+      const ScenePlane* sa = a.scene.FindPlane(p.a);
+      const ScenePlane* sb = b.scene.FindPlane(p.b);
+      if (sa && sb) moved[p.b] = {sa->plane_in_cam.Transformed(b_from_a), sb->plane_in_cam};
+    }
+    for (int y = 0; y < lb.rows; y += step) {
+      for (int x = 0; x < lb.cols; x += step) {
+        const auto it = moved.find(lb(y, x));
+        if (it == moved.end()) continue;
+        const double z = b.depth_m(y, x);
+        if (!(z > 0) || !std::isfinite(z)) continue;
+        const Eigen::Vector3d X((x - c.cx) * z / c.fx, (y - c.cy) * z / c.fy, z);
+        // Points of the patch only: pixels its region took from another surface do not count.
+        if (std::abs(it->second.second.SignedDistance(X)) > std::max(0.02, 0.02 * z)) continue;
+        sum += std::abs(it->second.first.SignedDistance(X));
+        ++n;
+      }
+    }
+  }
+  if (points) *points = n;
+  return n ? sum / static_cast<double>(n) : std::numeric_limits<double>::quiet_NaN();
+}
+
+RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions& o) {
+  o.Check();
+  Context c{a, b, o, Patches(a, o, "a"), Patches(b, o, "b"), {}};
+  for (std::size_t j = 0; j < c.pb.size(); ++j) c.b_index[c.pb[j].id] = static_cast<int>(j);
+  RegisterResult res;
+  const bool planar = a.ground_in_cam && b.ground_in_cam;
+  res.dof = planar ? 3 : 6;
+  // Candidate pairs by colour distribution.
+  std::vector<std::pair<int, int>> cand;  // indices into pa, pb
+  for (std::size_t i = 0; i < c.pa.size(); ++i) {
+    for (std::size_t j = 0; j < c.pb.size(); ++j) {
+      if (Hellinger(c.pa[i].hist, c.pb[j].hist) <= o.max_colour_distance) {
+        cand.emplace_back(static_cast<int>(i), static_cast<int>(j));
+      }
+    }
+  }
+  res.candidates = static_cast<int>(cand.size());
+  const double cos_pair = std::cos(o.min_pair_angle_deg * kDeg);
+  Pose best;
+  std::vector<PlanePair> best_pairs;
+  auto consider = [&](const Pose& m) {
+    if (m.RotationAngleDeg() > o.max_rotation_deg || m.translation.norm() > o.max_translation_m) {
+      return;
+    }
+    ++res.hypotheses;
+    std::vector<PlanePair> pairs = Agreeing(c, m);
+    if (pairs.size() > best_pairs.size()) {
+      best_pairs = std::move(pairs);
+      best = m;
+    }
+  };
+  Pose cam_b_from_ground_b, ground_a_from_cam_a;
+  std::vector<Plane> ga, gb;  // planes in the ground frames (3 DOF)
+  if (planar) {
+    cam_b_from_ground_b = CamFromGround(*b.ground_in_cam);
+    ground_a_from_cam_a = CamFromGround(*a.ground_in_cam).Inverse();
+    const Pose ground_b_from_cam_b = cam_b_from_ground_b.Inverse();
+    for (const Patch& p : c.pa) ga.push_back(p.plane.Transformed(ground_a_from_cam_a));
+    for (const Patch& p : c.pb) gb.push_back(p.plane.Transformed(ground_b_from_cam_b));
+    auto motion = [&](double th, double tx, double ty) {
+      return cam_b_from_ground_b * PlanarMotion(th, tx, ty) * ground_a_from_cam_a;
+    };
+    // Vertical-ish planes only give a yaw and a translation.
+    std::vector<std::pair<int, int>> vc;
+    std::vector<double> yaw;
+    for (const auto& [i, j] : cand) {
+      const Eigen::Vector3d na = ga[i].normal, nb = gb[j].normal;
+      if (std::abs(na.z()) > 0.5 || std::abs(nb.z()) > 0.5) continue;
+      const double th =
+          std::atan2(na.x() * nb.y() - na.y() * nb.x(), na.head<2>().dot(nb.head<2>()));
+      if (std::abs(th) > o.max_rotation_deg * kDeg) continue;
+      vc.emplace_back(i, j);
+      yaw.push_back(th);
+    }
+    for (std::size_t p = 0; p < vc.size(); ++p) {
+      for (std::size_t q = p + 1; q < vc.size(); ++q) {
+        if (vc[p].first == vc[q].first || vc[p].second == vc[q].second) continue;
+        if (std::abs(yaw[p] - yaw[q]) > 2 * o.agree_angle_deg * kDeg) continue;
+        const Eigen::Vector2d n1 = gb[vc[p].second].normal.head<2>().normalized(),
+                              n2 = gb[vc[q].second].normal.head<2>().normalized();
+        if (std::abs(n1.dot(n2)) > cos_pair) continue;
+        const double th = 0.5 * (yaw[p] + yaw[q]);
+        // n' . t = d_a - d_b for both pairs, n' = R n_a (horizontal part).
+        const Eigen::Rotation2Dd r(th);
+        Eigen::Matrix2d m;
+        Eigen::Vector2d rhs;
+        const std::size_t k[2] = {p, q};
+        for (int e = 0; e < 2; ++e) {
+          const Eigen::Vector2d nn = r * ga[vc[k[e]].first].normal.head<2>();
+          m.row(e) = nn.transpose();
+          rhs[e] = ga[vc[k[e]].first].offset_m - gb[vc[k[e]].second].offset_m;
+        }
+        const Eigen::Vector2d t = m.colPivHouseholderQr().solve(rhs);
+        if (!t.allFinite()) continue;
+        consider(motion(th, t.x(), t.y()));
+      }
+    }
+    if (res.hypotheses == 0) {
+      // No two pairs with independent normals (parallel walls): single pairs, translated along
+      // their normal only, so that the missing constraint is found and reported below.
+      for (std::size_t p = 0; p < vc.size(); ++p) {
+        const Eigen::Vector2d nn = Eigen::Rotation2Dd(yaw[p]) * ga[vc[p].first].normal.head<2>();
+        const Eigen::Vector2d t =
+            nn * (ga[vc[p].first].offset_m - gb[vc[p].second].offset_m) / nn.squaredNorm();
+        consider(motion(yaw[p], t.x(), t.y()));
+      }
+    }
+    if (static_cast<int>(best_pairs.size()) >= o.min_agreeing) {
+      // Least squares over the agreeing pairs, then the agreement once more.
+      const Pose g = cam_b_from_ground_b.Inverse() * best * ground_a_from_cam_a.Inverse();
+      const double th0 = std::atan2(g.RotationMatrix()(1, 0), g.RotationMatrix()(0, 0));
+      Eigen::VectorXd p0(3);
+      p0 << th0, g.translation.x(), g.translation.y();
+      auto of = [&](const Eigen::VectorXd& v) { return motion(v[0], v[1], v[2]); };
+      for (int round = 0; round < 2; ++round) {
+        p0 = Refine(c, best_pairs, p0, of);
+        std::vector<PlanePair> again = Agreeing(c, of(p0));
+        if (again.size() < best_pairs.size()) break;
+        best_pairs = std::move(again);
+      }
+      best = of(p0);
+    }
+  } else {
+    std::vector<std::array<int, 3>> triples;
+    for (std::size_t p = 0; p < cand.size(); ++p) {
+      for (std::size_t q = p + 1; q < cand.size(); ++q) {
+        for (std::size_t s = q + 1; s < cand.size(); ++s) {
+          const auto& A = cand[p];
+          const auto& B = cand[q];
+          const auto& C = cand[s];
+          if (A.first == B.first || A.first == C.first || B.first == C.first ||
+              A.second == B.second || A.second == C.second || B.second == C.second) {
+            continue;
+          }
+          Eigen::Matrix3d na, nb;
+          na << c.pa[A.first].plane.normal, c.pa[B.first].plane.normal, c.pa[C.first].plane.normal;
+          nb << c.pb[A.second].plane.normal, c.pb[B.second].plane.normal,
+              c.pb[C.second].plane.normal;
+          const double s2 = std::sin(o.min_pair_angle_deg * kDeg);
+          if (std::abs(na.determinant()) < s2 * s2 * s2 ||
+              std::abs(nb.determinant()) < s2 * s2 * s2) {
+            continue;
+          }
+          // Rotation by Kabsch on the normals, translation from the offsets.
+          const Eigen::JacobiSVD<Eigen::Matrix3d> svd(nb * na.transpose(),
+                                                      Eigen::ComputeFullU | Eigen::ComputeFullV);
+          Eigen::Matrix3d r = svd.matrixU() * svd.matrixV().transpose();
+          if (r.determinant() < 0) {
+            Eigen::Matrix3d u = svd.matrixU();
+            u.col(2) *= -1;
+            r = u * svd.matrixV().transpose();
+          }
+          bool consistent = true;
+          for (int e = 0; e < 3; ++e) {
+            consistent &= (r * na.col(e)).dot(nb.col(e)) >= std::cos(2 * o.agree_angle_deg * kDeg);
+          }
+          if (!consistent) continue;
+          Eigen::Matrix3d m;
+          Eigen::Vector3d rhs;
+          const std::pair<int, int>* trip[3] = {&A, &B, &C};
+          for (int e = 0; e < 3; ++e) {
+            m.row(e) = (r * na.col(e)).transpose();
+            rhs[e] = c.pa[trip[e]->first].plane.offset_m - c.pb[trip[e]->second].plane.offset_m;
+          }
+          const Eigen::Vector3d t = m.colPivHouseholderQr().solve(rhs);
+          if (!t.allFinite()) continue;
+          consider(Pose::FromRotationTranslation(r, t));
+        }
+      }
+    }
+    if (static_cast<int>(best_pairs.size()) >= o.min_agreeing) {
+      const Pose start = best;
+      auto of = [&](const Eigen::VectorXd& v) {
+        const Eigen::Vector3d w = v.head<3>();
+        const Eigen::Matrix3d dr =
+            w.norm() > 0 ? Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix()
+                         : Eigen::Matrix3d::Identity();
+        return Pose::FromRotationTranslation(dr * start.RotationMatrix(), v.tail<3>());
+      };
+      Eigen::VectorXd p0(6);
+      p0 << 0, 0, 0, start.translation;
+      for (int round = 0; round < 2; ++round) {
+        p0 = Refine(c, best_pairs, p0, of);
+        std::vector<PlanePair> again = Agreeing(c, of(p0));
+        if (again.size() < best_pairs.size()) break;
+        best_pairs = std::move(again);
+      }
+      best = of(p0);
+    }
+  }
+  res.votes = static_cast<int>(best_pairs.size());
+  if (res.hypotheses == 0) {
+    res.failure = planar ? "no pair of planes seen in both views stands off the ground"
+                         : "fewer than three planes with independent normals are seen in both "
+                           "views: the motion is not determined";
+    return res;
+  }
+  if (res.votes < o.min_agreeing) {
+    res.failure = "no motion is supported by " + std::to_string(o.min_agreeing) +
+                  " agreeing planes (" + std::to_string(res.hypotheses) + " hypotheses from " +
+                  std::to_string(res.candidates) + " candidate pairs; best " +
+                  std::to_string(res.votes) + ")";
+    return res;
+  }
+  // Is every direction of the translation constrained by the agreeing planes?
+  std::vector<Eigen::Vector3d> normals;
+  for (const PlanePair& p : best_pairs) {
+    const Plane& t = c.pb[c.b_index.at(p.b)].plane;
+    normals.push_back(planar ? t.Transformed(cam_b_from_ground_b.Inverse()).normal : t.normal);
+  }
+  const Eigen::Matrix3d to_a = planar ? (best.Inverse() * cam_b_from_ground_b).RotationMatrix()
+                                      : best.Inverse().RotationMatrix();
+  Constraint(normals, planar, to_a, &res);
+  res.b_from_a = best;
+  res.pairs = best_pairs;
+  for (PlanePair& p : res.pairs) {
+    Agrees(FindA(c, p.a).plane.Transformed(best), c.pb[c.b_index.at(p.b)].plane, o, &p);
+  }
+  if (res.weakest_share < o.min_constraint) {
+    const Eigen::Vector3d& d = res.weakest_direction;
+    char buf[160];
+    std::snprintf(buf, sizeof buf,
+                  "the planes leave the motion along (%.2f, %.2f, %.2f) in camera a "
+                  "unconstrained (share %.3f of the constraint)",
+                  d.x(), d.y(), d.z(), res.weakest_share);
+    res.failure = buf;
+    return res;
+  }
+  res.registration_error_m =
+      RegistrationError(a, b, best, res.pairs, o.error_step_px, &res.error_points);
+  res.success = true;
+  return res;
+}
+
+}  // namespace stereoplanes::registration
