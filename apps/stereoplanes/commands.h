@@ -19,5 +19,7 @@ void AddPatchesCommand(CLI::App& app, std::function<int()>* run);
 void AddRangeCommand(CLI::App& app, std::function<int()>* run);
 /// Registers `stereoplanes calib`.
 void AddCalibCommand(CLI::App& app, std::function<int()>* run);
+/// stereoplanes register: the motion between two views from their planar patches.
+void AddRegisterCommand(CLI::App& app, std::function<int()>* run);
 
 }  // namespace stereoplanes::cli

@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   AddCalibCommand(app, &run);
   AddRangeCommand(app, &run);
   AddPatchesCommand(app, &run);
+  AddRegisterCommand(app, &run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

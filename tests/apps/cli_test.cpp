@@ -339,3 +339,52 @@ TEST(Cli, PatchesFromImageAndDepth) {
 }
 
 }  // namespace
+
+namespace {
+
+// Two frames of a room (5 cm forward, 0.5 deg of yaw), patches from their depth, registered:
+// the motion within 1 cm and 0.2 deg of the synthetic trajectory, the same bytes twice.
+TEST(Cli, RegisterTwoViewsOfARoom) {
+  TempDir dir;
+  const std::string s = dir / "s";
+  ASSERT_EQ(RunCli(dir, "synth --scene room --frames 2 --out " + s + " " + kSmall).code, 0);
+  for (const char* k : {"0", "1"}) {
+    const std::string f = s + "/frame_00000" + k;
+    const Result r = RunCli(dir, "patches --image " + f + "/left.png --range " + f +
+                                     "/depth.png --calib " + s + "/calib.txt --ground-height " +
+                                     "0.25 --out " + (dir / (std::string("p") + k)));
+    ASSERT_EQ(r.code, 0) << r.err;
+  }
+  const std::string args = "register --a " + (dir / "p0") + " --b " + (dir / "p1") + " --image-a " +
+                           s + "/frame_000000/left.png --image-b " + s +
+                           "/frame_000001/left.png --ground-height 0.25 --out ";
+  Result r = RunCli(dir, args + (dir / "pose.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(Slurp(dir / "pose.json"));
+  EXPECT_EQ(j["schema"], "stereoplanes.registration");
+  EXPECT_EQ(j["dof"], 3);
+  // The camera moved 5 cm forward (-z in the frame of the second view) and turned 0.5 deg.
+  const auto t = j["b_from_a"]["translation_m"];
+  EXPECT_NEAR(t[0].get<double>(), 0.0, 0.01);
+  EXPECT_NEAR(t[1].get<double>(), 0.0, 0.01);
+  EXPECT_NEAR(t[2].get<double>(), -0.05, 0.01);
+  EXPECT_NEAR(j["rotation_deg"].get<double>(), 0.5, 0.2);
+  EXPECT_LT(j["registration_error_m"].get<double>(), 0.01);
+  r = RunCli(dir, args + (dir / "again.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(Slurp(dir / "pose.json"), Slurp(dir / "again.json"));
+  const std::string json = dir / "none.json";
+  ExpectCleanFailures(
+      dir,
+      {{"missing view",
+        "register --a " + (dir / "p0") + " --b " + (dir / "nowhere") + " --out " + json,
+        "nowhere/planes.json", 3},
+       {"image of another size",
+        "register --a " + (dir / "p0") + " --b " + (dir / "p1") + " --image-a " + (dir / "p0") +
+            "/depth_color.png --image-b " + s + "/frame_000001/right.png --min-plane 0 --out " +
+            json,
+        "min_plane_px", 2}},
+      json);
+}
+
+}  // namespace

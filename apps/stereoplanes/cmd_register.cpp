@@ -1,0 +1,161 @@
+// stereoplanes register: the motion between two views from their planar patches (seed 001).
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "cli_common.h"
+#include "commands.h"
+#include "stereoplanes/core/error.h"
+#include "stereoplanes/io/atomic_file.h"
+#include "stereoplanes/io/disparity_io.h"
+#include "stereoplanes/io/image_io.h"
+#include "stereoplanes/io/json_io.h"
+#include "stereoplanes/registration/registration.h"
+
+namespace stereoplanes::cli {
+namespace {
+
+struct RegisterFlags {
+  std::string a, b, image_a, image_b, depth_b, out;
+  GroundFlags ground;
+  registration::RegisterOptions options;
+};
+
+// A view from an output folder of `planes` or `patches`: planes.json and plane_id.png.
+registration::View LoadView(const std::string& dir, const std::string& image) {
+  registration::View v;
+  const std::string planes = Join(dir, "planes.json"), labels = Join(dir, "plane_id.png");
+  v.scene = io::SceneFromJson(io::ReadJson(planes), planes);
+  v.scene.plane_labels = io::ReadLabelImage(labels);
+  if (v.scene.plane_labels.cols != v.scene.calibration.width ||
+      v.scene.plane_labels.rows != v.scene.calibration.height) {
+    ThrowBadInput(labels + ": " + std::to_string(v.scene.plane_labels.cols) + "x" +
+                  std::to_string(v.scene.plane_labels.rows) + " differs from the " +
+                  std::to_string(v.scene.calibration.width) + "x" +
+                  std::to_string(v.scene.calibration.height) + " of " + planes);
+  }
+  if (!image.empty()) {
+    v.image = io::ReadImage(image);
+    if (v.image.size() != v.scene.plane_labels.size()) {
+      ThrowBadInput(image + ": not the size of " + labels);
+    }
+  }
+  return v;
+}
+
+// The measured depth of view b: --depth-b, else the filled depth `patches` wrote, else the
+// planes' depth `planes` wrote (then the error measures the planes against themselves).
+cv::Mat1f LoadDepth(const RegisterFlags& f, const cv::Size& size) {
+  std::string path = f.depth_b;
+  if (path.empty()) {
+    for (const char* name : {"depth_filled.png", "depth.png"}) {
+      if (std::filesystem::exists(Join(f.b, name))) {
+        path = Join(f.b, name);
+        break;
+      }
+    }
+  }
+  if (path.empty()) return {};
+  cv::Mat1f d = io::LowerExtension(path) == "pfm" ? io::ReadPfm(path) : io::ReadDepthPngMm(path);
+  if (d.size() != size) ThrowBadInput(path + ": not the size of view b's plane labels");
+  return d;
+}
+
+nlohmann::json ToJson(const registration::RegisterResult& r) {
+  const Eigen::Quaterniond q = r.b_from_a.rotation.normalized();
+  nlohmann::json pairs = nlohmann::json::array();
+  for (const auto& p : r.pairs) {
+    pairs.push_back({{"a", p.a}, {"b", p.b}, {"angle_deg", p.angle_deg}, {"offset_m", p.offset_m}});
+  }
+  const Eigen::Matrix4d m = r.b_from_a.Matrix4();
+  nlohmann::json rows = nlohmann::json::array();
+  for (int i = 0; i < 4; ++i) rows.push_back({m(i, 0), m(i, 1), m(i, 2), m(i, 3)});
+  nlohmann::json j = {
+      {"schema", "stereoplanes.registration"},
+      {"version", 1},
+      {"dof", r.dof},
+      {"b_from_a",
+       {{"rotation_wxyz", {q.w(), q.x(), q.y(), q.z()}},
+        {"translation_m",
+         {r.b_from_a.translation.x(), r.b_from_a.translation.y(), r.b_from_a.translation.z()}},
+        {"matrix", rows}}},
+      {"rotation_deg", r.b_from_a.RotationAngleDeg()},
+      {"candidates", r.candidates},
+      {"hypotheses", r.hypotheses},
+      {"votes", r.votes},
+      {"pairs", pairs},
+      {"weakest_direction_in_a",
+       {r.weakest_direction.x(), r.weakest_direction.y(), r.weakest_direction.z()}},
+      {"weakest_share", r.weakest_share},
+      {"error_points", r.error_points}};
+  j["registration_error_m"] = std::isfinite(r.registration_error_m)
+                                  ? nlohmann::json(r.registration_error_m)
+                                  : nlohmann::json(nullptr);
+  return j;
+}
+
+int Run(RegisterFlags& f) {
+  f.options.Check();
+  registration::View a = LoadView(f.a, f.image_a), b = LoadView(f.b, f.image_b);
+  b.depth_m = LoadDepth(f, b.scene.plane_labels.size());
+  if (const auto g = f.ground.Get()) {
+    // A robot's camera rides at a fixed height and attitude: the same ground in both views.
+    a.ground_in_cam = b.ground_in_cam = *g;
+  }
+  const registration::RegisterResult r = registration::RegisterViews(a, b, f.options);
+  if (!r.success) ThrowRuntime("views " + f.a + " and " + f.b + ": " + r.failure);
+  io::WriteJson(f.out, ToJson(r));
+  const Eigen::Vector3d& t = r.b_from_a.translation;
+  std::printf(
+      "b_from_a (%d DOF): translation (%.4f, %.4f, %.4f) m, rotation %.3f deg; %d agreeing "
+      "planes of %d candidate pairs\n",
+      r.dof, t.x(), t.y(), t.z(), r.b_from_a.RotationAngleDeg(), r.votes, r.candidates);
+  if (std::isfinite(r.registration_error_m)) {
+    std::printf("registration error %.2f mm over %ld points\n", 1000 * r.registration_error_m,
+                r.error_points);
+  }
+  std::printf("wrote %s\n", f.out.c_str());
+  return kExitOk;
+}
+
+}  // namespace
+
+void AddRegisterCommand(CLI::App& app, std::function<int()>* run) {
+  auto f = std::make_shared<RegisterFlags>();
+  CLI::App* c = app.add_subcommand(
+      "register", "the motion between two views from their planar patches (seed 001)");
+  registration::RegisterOptions& o = f->options;
+  c->add_option("--a", f->a, "output folder of `planes` or `patches` for view a")->required();
+  c->add_option("--b", f->b, "output folder of `planes` or `patches` for view b")->required();
+  c->add_option("--image-a", f->image_a, "view a's image (colour candidates; else geometry only)");
+  c->add_option("--image-b", f->image_b, "view b's image");
+  c->add_option("--depth-b", f->depth_b,
+                "view b's measured depth for the registration error (16-bit PNG in mm or PFM "
+                "in m; default: the folder's depth_filled.png or depth.png)");
+  c->add_option("--out", f->out, "the motion, JSON (stereoplanes.registration)")->required();
+  f->ground.Add(*c);
+  c->add_option("--colour-distance", o.max_colour_distance,
+                "largest Hellinger distance of candidate colour distributions")
+      ->capture_default_str();
+  c->add_option("--min-plane", o.min_plane_px, "smallest plane used, px")->capture_default_str();
+  c->add_option("--max-rotation", o.max_rotation_deg, "largest rotation between the views, deg")
+      ->capture_default_str();
+  c->add_option("--max-translation", o.max_translation_m,
+                "largest translation between the views, m")
+      ->capture_default_str();
+  c->add_option("--agree-angle", o.agree_angle_deg, "agreeing planes: normals within, deg")
+      ->capture_default_str();
+  c->add_option("--agree-offset", o.agree_offset_m, "agreeing planes: offsets within, m")
+      ->capture_default_str();
+  c->add_option("--min-agreeing", o.min_agreeing, "agreeing planes a motion needs")
+      ->capture_default_str();
+  c->add_option("--min-constraint", o.min_constraint,
+                "weakest constraint share under which the motion is not determined")
+      ->capture_default_str();
+  c->callback([f, run] { *run = [f] { return RunGuarded("register", [&] { Run(*f); }); }; });
+}
+
+}  // namespace stereoplanes::cli
