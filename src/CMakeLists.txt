@@ -81,6 +81,10 @@ sp_add_stage(registration
   SOURCES registration/registration.cpp
   PUBLIC_DEPS stereoplanes_core)
 
+sp_add_stage(mapping
+  SOURCES mapping/map.cpp
+  PUBLIC_DEPS stereoplanes_registration)
+
 sp_add_stage(viz
   SOURCES viz/viz.cpp
   PUBLIC_DEPS stereoplanes_io stereoplanes_range
@@ -92,5 +96,6 @@ add_library(stereoplanes::stereoplanes ALIAS stereoplanes)
 target_link_libraries(stereoplanes INTERFACE
   stereoplanes_core stereoplanes_io stereoplanes_synth stereoplanes_eval stereoplanes_segment
   stereoplanes_boundary stereoplanes_match stereoplanes_fit stereoplanes_merge stereoplanes_planes
-  stereoplanes_range stereoplanes_patches stereoplanes_registration stereoplanes_viz)
+  stereoplanes_range stereoplanes_patches stereoplanes_registration stereoplanes_mapping
+  stereoplanes_viz)
 install(TARGETS stereoplanes EXPORT stereoplanesTargets)

@@ -32,6 +32,7 @@ sp_add_test(eval disparity_eval)
 sp_add_test(eval plane_eval)
 sp_add_test(eval trajectory_eval)
 sp_add_test(registration registration)
+sp_add_test(mapping map)
 sp_add_test(apps cli opencv_imgcodecs)
 add_dependencies(test_apps_cli stereoplanes_cli)
 

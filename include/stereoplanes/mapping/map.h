@@ -1,0 +1,61 @@
+// A planar map of a sequence (issue 4 part 3, beyond seed 001's two-view registration): each
+// frame's planes registered to the previous frame's (registration::RegisterViews), the motions
+// chained into a trajectory (the first frame at the identity), and every plane put into one map
+// in the first frame's coordinates, where a plane seen again — same orientation and offset within
+// the merge tolerances, extents overlapping or within merge_gap_m — is merged with its earlier
+// observation (parameters re-estimated, extent grown) instead of duplicated.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "stereoplanes/core/plane.h"
+#include "stereoplanes/core/pose.h"
+#include "stereoplanes/core/scene.h"
+#include "stereoplanes/registration/registration.h"
+
+namespace stereoplanes::mapping {
+
+struct MapOptions {
+  registration::RegisterOptions registration;
+  int min_plane_px = 400;  ///< planes smaller than this stay out of the map, >= 1
+  /// An observation merges with a map plane when their normals are within merge_angle_deg, their
+  /// offsets within merge_offset_m and their extents overlap or come within merge_gap_m.
+  double merge_angle_deg = 3;
+  double merge_offset_m = 0.04;
+  double merge_gap_m = 0.3;
+  void Check() const;
+};
+
+struct Observation {
+  int frame = -1;
+  int plane_id = -1;  ///< ScenePlane id in that frame
+};
+
+struct MapPlane {
+  int id = -1;
+  Plane plane_in_world;  ///< world = the first frame's camera frame
+  PlaneClass plane_class = PlaneClass::kUnknown;
+  /// The extent: the convex hull of every observation's boundary, on the plane, world frame.
+  std::vector<Eigen::Vector3d> hull_in_world;
+  double area_m2 = 0;  ///< of the hull
+  double weight = 0;   ///< pixels behind the parameters (sum over observations)
+  std::vector<Observation> observations;
+};
+
+struct MapResult {
+  std::vector<Pose> world_from_cam;   ///< one per frame; the first is the identity
+  std::vector<bool> registered;       ///< per frame: registered to the previous one (frame 0: true)
+  std::vector<std::string> failures;  ///< per frame: why not ("" when registered)
+  std::vector<registration::RegisterResult> registrations;  ///< per frame > 0
+  std::vector<MapPlane> planes;
+};
+
+/// Builds the map. A frame that does not register to its predecessor keeps the predecessor's
+/// pose (reported in `registered` and `failures`) and adds nothing to the map; the next frame is
+/// registered to the last frame that did. Error(kBadInput) for views without plane labels.
+MapResult BuildMap(const std::vector<registration::View>& views, const MapOptions& options);
+
+}  // namespace stereoplanes::mapping

@@ -1,0 +1,217 @@
+#include "stereoplanes/mapping/map.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Dense>
+
+#include "stereoplanes/core/error.h"
+
+namespace stereoplanes::mapping {
+namespace {
+
+// An orthonormal basis (u, v) of a plane, and the 2D coordinates of points on it.
+struct Basis {
+  Eigen::Vector3d origin, u, v;
+  explicit Basis(const Plane& p) {
+    origin = -p.offset_m * p.normal;
+    const Eigen::Vector3d a =
+        std::abs(p.normal.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+    u = p.normal.cross(a).normalized();
+    v = p.normal.cross(u);
+  }
+  Eigen::Vector2d To(const Eigen::Vector3d& x) const {
+    return {(x - origin).dot(u), (x - origin).dot(v)};
+  }
+  Eigen::Vector3d From(const Eigen::Vector2d& q) const { return origin + q.x() * u + q.y() * v; }
+};
+
+double Cross(const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  return (a - o).x() * (b - o).y() - (a - o).y() * (b - o).x();
+}
+
+// Andrew's monotone chain, counter-clockwise, no repeated points.
+std::vector<Eigen::Vector2d> Hull(std::vector<Eigen::Vector2d> p) {
+  std::sort(p.begin(), p.end(), [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+    return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
+  });
+  if (p.size() < 3) return p;
+  std::vector<Eigen::Vector2d> h(2 * p.size());
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    while (k >= 2 && Cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
+    h[k++] = p[i];
+  }
+  for (std::size_t i = p.size() - 1, t = k + 1; i > 0; --i) {
+    while (k >= t && Cross(h[k - 2], h[k - 1], p[i - 1]) <= 0) --k;
+    h[k++] = p[i - 1];
+  }
+  h.resize(k - 1);
+  return h;
+}
+
+double Area(const std::vector<Eigen::Vector2d>& h) {
+  double a = 0;
+  for (std::size_t i = 0; i < h.size(); ++i) {
+    const auto& p = h[i];
+    const auto& q = h[(i + 1) % h.size()];
+    a += p.x() * q.y() - q.x() * p.y();
+  }
+  return 0.5 * std::abs(a);
+}
+
+bool Inside(const std::vector<Eigen::Vector2d>& h, const Eigen::Vector2d& p) {
+  if (h.size() < 3) return false;
+  for (std::size_t i = 0; i < h.size(); ++i) {
+    if (Cross(h[i], h[(i + 1) % h.size()], p) < 0) return false;
+  }
+  return true;
+}
+
+double SegmentDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
+                       const Eigen::Vector2d& b) {
+  const Eigen::Vector2d ab = b - a;
+  const double t =
+      ab.squaredNorm() > 0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+  return (a + t * ab - p).norm();
+}
+
+// Gap between two convex polygons: 0 when they overlap.
+double Gap(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b) {
+  for (const auto& p : a) {
+    if (Inside(b, p)) return 0;
+  }
+  for (const auto& p : b) {
+    if (Inside(a, p)) return 0;
+  }
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& p : a) {
+    for (std::size_t i = 0; i < b.size(); ++i) {
+      best = std::min(best, SegmentDistance(p, b[i], b[(i + 1) % b.size()]));
+    }
+  }
+  for (const auto& p : b) {
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      best = std::min(best, SegmentDistance(p, a[i], a[(i + 1) % a.size()]));
+    }
+  }
+  return best;
+}
+
+// The boundary of a frame's plane in the world, on the plane.
+std::vector<Eigen::Vector3d> BoundaryInWorld(const ScenePlane& p, const Pose& world_from_cam) {
+  std::vector<Eigen::Vector3d> out;
+  for (const auto& x : p.boundary_in_cam) out.push_back(world_from_cam * x);
+  if (out.empty()) out.push_back(world_from_cam * p.centroid_in_cam);
+  return out;
+}
+
+void SetHull(MapPlane& m, const std::vector<Eigen::Vector3d>& points) {
+  const Basis basis(m.plane_in_world);
+  std::vector<Eigen::Vector2d> q;
+  for (const auto& x : points) q.push_back(basis.To(x));
+  const std::vector<Eigen::Vector2d> h = Hull(q);
+  m.hull_in_world.clear();
+  for (const auto& p : h) m.hull_in_world.push_back(basis.From(p));
+  m.area_m2 = Area(h);
+}
+
+// Adds one observed plane to the map: merged with the best-fitting map plane, or new.
+void Add(std::vector<MapPlane>& map, const ScenePlane& sp, int frame, const Pose& world_from_cam,
+         const MapOptions& o) {
+  const Plane w = sp.plane_in_cam.Transformed(world_from_cam);
+  const std::vector<Eigen::Vector3d> boundary = BoundaryInWorld(sp, world_from_cam);
+  int best = -1;
+  double best_score = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < map.size(); ++k) {
+    const MapPlane& m = map[k];
+    const double angle = w.AngleToDeg(m.plane_in_world);
+    const double doff = std::abs(w.offset_m - m.plane_in_world.offset_m);
+    if (angle > o.merge_angle_deg || doff > o.merge_offset_m) continue;
+    const Basis basis(m.plane_in_world);
+    std::vector<Eigen::Vector2d> a, b;
+    for (const auto& x : m.hull_in_world) a.push_back(basis.To(x));
+    for (const auto& x : boundary) b.push_back(basis.To(x));
+    const double gap = Gap(Hull(a), Hull(b));
+    if (gap > o.merge_gap_m) continue;
+    const double score = angle / o.merge_angle_deg + doff / o.merge_offset_m + gap / o.merge_gap_m;
+    if (score < best_score) {
+      best_score = score;
+      best = static_cast<int>(k);
+    }
+  }
+  const double weight = std::max(1, sp.area_px);
+  if (best < 0) {
+    MapPlane m;
+    m.id = static_cast<int>(map.size());
+    m.plane_in_world = w;
+    m.plane_class = sp.plane_class;
+    m.weight = weight;
+    m.observations.push_back({frame, sp.id});
+    SetHull(m, boundary);
+    map.push_back(std::move(m));
+    return;
+  }
+  MapPlane& m = map[best];
+  // Parameters: the weighted mean of the observations' normals and offsets (same side).
+  const Eigen::Vector3d n = m.weight * m.plane_in_world.normal + weight * w.normal;
+  const double d =
+      (m.weight * m.plane_in_world.offset_m + weight * w.offset_m) / (m.weight + weight);
+  if (auto p = Plane::FromNormalOffset(n, d * n.norm())) {
+    m.plane_in_world = *p;
+  }
+  m.weight += weight;
+  m.observations.push_back({frame, sp.id});
+  std::vector<Eigen::Vector3d> points = m.hull_in_world;
+  points.insert(points.end(), boundary.begin(), boundary.end());
+  SetHull(m, points);
+}
+
+}  // namespace
+
+void MapOptions::Check() const {
+  registration.Check();
+  CheckOption(min_plane_px >= 1, "MapOptions.min_plane_px", min_plane_px, "must be >= 1");
+  CheckOption(merge_angle_deg > 0, "MapOptions.merge_angle_deg", merge_angle_deg, "must be > 0");
+  CheckOption(merge_offset_m > 0, "MapOptions.merge_offset_m", merge_offset_m, "must be > 0");
+  CheckOption(merge_gap_m >= 0, "MapOptions.merge_gap_m", merge_gap_m, "must be >= 0");
+}
+
+MapResult BuildMap(const std::vector<registration::View>& views, const MapOptions& o) {
+  o.Check();
+  MapResult res;
+  if (views.empty()) return res;
+  int last = 0;  // the last frame that registered
+  for (std::size_t k = 0; k < views.size(); ++k) {
+    if (views[k].scene.plane_labels.empty()) {
+      ThrowBadInput("map: frame " + std::to_string(k) + " has no plane labels");
+    }
+    if (k == 0) {
+      res.world_from_cam.push_back(Pose::Identity());
+      res.registered.push_back(true);
+      res.failures.emplace_back();
+    } else {
+      registration::RegisterResult r =
+          registration::RegisterViews(views[last], views[k], o.registration);
+      if (r.success) {
+        res.world_from_cam.push_back(res.world_from_cam[last] * r.b_from_a.Inverse());
+        res.registered.push_back(true);
+        res.failures.emplace_back();
+        last = static_cast<int>(k);
+      } else {
+        res.world_from_cam.push_back(res.world_from_cam[last]);
+        res.registered.push_back(false);
+        res.failures.push_back(r.failure);
+      }
+      res.registrations.push_back(std::move(r));
+      if (!res.registered.back()) continue;
+    }
+    for (const ScenePlane& sp : views[k].scene.planes) {
+      if (sp.area_px < o.min_plane_px) continue;
+      Add(res.planes, sp, static_cast<int>(k), res.world_from_cam[k], o);
+    }
+  }
+  return res;
+}
+
+}  // namespace stereoplanes::mapping

@@ -1,0 +1,126 @@
+#include "stereoplanes/mapping/map.h"
+
+#include <map>
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "stereoplanes/core/error.h"
+#include "stereoplanes/patches/patches.h"
+#include "stereoplanes/synth/synth.h"
+
+namespace stereoplanes::mapping {
+namespace {
+
+// Six frames of a room (5 cm forward, 0.5 deg of yaw a frame), planes from each frame's depth:
+// the chained trajectory follows the true one, and a plane seen in every frame (the floor, the
+// far wall) ends as one plane of the map, not six.
+TEST(Map, ChainsTheFramesAndMergesPlanesSeenAgain) {
+  synth::SynthOptions so;
+  so.width = 320;
+  so.height = 240;
+  so.fx = 250;
+  so.supersample = 2;
+  so.frames = 6;
+  const synth::SynthScene scene = synth::MakeScene(so);
+  std::vector<registration::View> views;
+  std::vector<synth::RenderedFrame> frames;
+  for (int k = 0; k < so.frames; ++k) {
+    frames.push_back(synth::RenderFrame(scene, k));
+    const synth::RenderedFrame& f = frames.back();
+    patches::PatchesInput in{f.left, f.depth_m, f.scene.calibration, std::nullopt};
+    for (const auto& p : f.scene.planes) {
+      if (p.name == "floor") in.ground_in_cam = p.plane_in_cam;
+    }
+    const patches::PatchesResult r = patches::EstimatePatches(in, patches::PatchesOptions{});
+    registration::View v;
+    v.scene = r.scene;
+    v.image = f.left;
+    v.depth_m = f.depth_m;
+    v.ground_in_cam = in.ground_in_cam;
+    views.push_back(std::move(v));
+  }
+  const MapResult m = BuildMap(views, MapOptions{});
+  ASSERT_EQ(m.world_from_cam.size(), 6u);
+  for (int k = 0; k < so.frames; ++k) {
+    ASSERT_TRUE(m.registered[k]) << k << ": " << m.failures[k];
+    const Pose truth = frames[0].world_from_cam.Inverse() * frames[k].world_from_cam;
+    const Pose delta = truth.Inverse() * m.world_from_cam[k];
+    EXPECT_LT(delta.translation.norm(), 0.01) << k;
+    EXPECT_LT(delta.RotationAngleDeg(), 0.3) << k;
+  }
+  EXPECT_TRUE(m.world_from_cam[0].IsApprox(Pose::Identity(), 0, 0));
+  // Which ground-truth plane each map plane observed (majority of its pixels, all frames).
+  std::map<std::string, std::vector<int>> map_planes_of;
+  for (const MapPlane& p : m.planes) {
+    std::map<int, long> votes;
+    for (const Observation& ob : p.observations) {
+      const cv::Mat1i& est = views[ob.frame].scene.plane_labels;
+      const cv::Mat1i& gt = frames[ob.frame].scene.plane_labels;
+      for (int i = 0; i < static_cast<int>(est.total()); ++i) {
+        if (est(i) == ob.plane_id) ++votes[gt(i)];
+      }
+    }
+    int best = -1;
+    long n = 0;
+    for (const auto& [id, c] : votes) {
+      if (c > n) n = c, best = id;
+    }
+    const ScenePlane* g = frames[0].scene.FindPlane(best);
+    if (g) map_planes_of[g->name].push_back(p.id);
+  }
+  for (const char* name : {"floor", "wall_north", "ceiling"}) {
+    ASSERT_EQ(map_planes_of[name].size(), 1u) << name;
+    const MapPlane& p = m.planes[map_planes_of[name].front()];
+    // Seen in every frame (a wall cut by a door is two patches a frame, both merged).
+    std::set<int> seen;
+    for (const Observation& ob : p.observations) seen.insert(ob.frame);
+    EXPECT_EQ(seen.size(), 6u) << name;
+  }
+  const ScenePlane* floor = nullptr;
+  for (const auto& p : frames[0].scene.planes) {
+    if (p.name == "floor") floor = &p;
+  }
+  ASSERT_NE(floor, nullptr);
+  const MapPlane& mf = m.planes[map_planes_of["floor"].front()];
+  EXPECT_LT(mf.plane_in_world.AngleToDeg(floor->plane_in_cam), 0.1);
+  EXPECT_NEAR(mf.plane_in_world.offset_m, floor->plane_in_cam.offset_m, 0.005);
+  EXPECT_GT(mf.area_m2, 1.0);
+  EXPECT_GE(mf.hull_in_world.size(), 3u);
+}
+
+TEST(Map, AFrameThatDoesNotRegisterKeepsThePreviousPose) {
+  // Two identical corridor views of parallel walls: the second cannot be registered.
+  registration::View v;
+  StereoCalibration& c = v.scene.calibration;
+  c.fx = c.fy = 250;
+  c.cx = 159.5;
+  c.cy = 119.5;
+  c.width = 320;
+  c.height = 240;
+  c.baseline_m = 0.12;
+  v.scene.plane_labels = cv::Mat1i(240, 320, -1);
+  v.scene.plane_labels(cv::Rect(0, 0, 110, 240)).setTo(0);
+  v.scene.plane_labels(cv::Rect(210, 0, 110, 240)).setTo(1);
+  for (int id : {0, 1}) {
+    ScenePlane p;
+    p.id = id;
+    p.plane_in_cam.normal = Eigen::Vector3d(id == 0 ? 1 : -1, 0, 0);
+    p.plane_in_cam.offset_m = 1;
+    p.centroid_in_cam = Eigen::Vector3d(id == 0 ? -1 : 1, 0, 4);
+    p.area_px = 110 * 240;
+    v.scene.planes.push_back(p);
+  }
+  const MapResult m = BuildMap({v, v}, MapOptions{});
+  ASSERT_EQ(m.registered.size(), 2u);
+  EXPECT_FALSE(m.registered[1]);
+  EXPECT_FALSE(m.failures[1].empty());
+  EXPECT_TRUE(m.world_from_cam[1].IsApprox(m.world_from_cam[0], 0, 0));
+  EXPECT_EQ(m.planes.size(), 2u) << "the unregistered frame adds nothing";
+  MapOptions bad;
+  bad.merge_angle_deg = 0;
+  EXPECT_THROW(BuildMap({v}, bad), Error);
+}
+
+}  // namespace
+}  // namespace stereoplanes::mapping
