@@ -21,5 +21,7 @@ void AddRangeCommand(CLI::App& app, std::function<int()>* run);
 void AddCalibCommand(CLI::App& app, std::function<int()>* run);
 /// stereoplanes register: the motion between two views from their planar patches.
 void AddRegisterCommand(CLI::App& app, std::function<int()>* run);
+/// Registers `stereoplanes map`: a planar map and the trajectory of a sequence.
+void AddMapCommand(CLI::App& app, std::function<int()>* run);
 
 }  // namespace stereoplanes::cli

@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   AddRangeCommand(app, &run);
   AddPatchesCommand(app, &run);
   AddRegisterCommand(app, &run);
+  AddMapCommand(app, &run);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

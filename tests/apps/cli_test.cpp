@@ -6,9 +6,13 @@
 #include <fstream>
 #include <sstream>
 
+#include <set>
+
 #include <gtest/gtest.h>
+
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include "stereoplanes/io/ply_io.h"
 
 #include "test_util.h"
 
@@ -384,6 +388,55 @@ TEST(Cli, RegisterTwoViewsOfARoom) {
             "/depth_color.png --image-b " + s + "/frame_000001/right.png --min-plane 0 --out " +
             json,
         "min_plane_px", 2}},
+      json);
+}
+
+}  // namespace
+
+namespace {
+
+// A four-frame synthetic sequence as image + depth frames: every frame registered, a trajectory
+// per frame in both formats, a map whose planes are fewer than the frames' planes put together.
+TEST(Cli, MapOfAnRgbdSequence) {
+  TempDir dir;
+  const std::string s = dir / "s";
+  ASSERT_EQ(RunCli(dir, "synth --scene room --frames 4 --out " + s +
+                            " --width 320 --height 240 --fx 250 --supersample 2")
+                .code,
+            0);
+  Result r = RunCli(dir, "map --rgbd " + s + " --ground-height 0.25 --out " + (dir / "m"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("4 frames, 4 registered"), std::string::npos) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(Slurp(dir / "m/map.json"));
+  EXPECT_EQ(j["schema"], "stereoplanes.map");
+  ASSERT_EQ(j["frames"].size(), 4u);
+  std::size_t seen_in_all = 0;
+  for (const auto& p : j["planes"]) {
+    std::set<int> frames;
+    for (const auto& o : p["observations"]) frames.insert(o["frame"].get<int>());
+    seen_in_all += frames.size() == 4;
+  }
+  EXPECT_GE(seen_in_all, 3u) << "floor, far wall, ceiling at least";
+  EXPECT_EQ(Lines(Slurp(dir / "m/trajectory_kitti.txt")), 4);
+  // The trajectory is the synthetic one (after aligning the first frames).
+  r = RunCli(dir, "eval trajectory --gt " + s + "/poses.txt --est " + (dir / "m/trajectory.txt") +
+                      " --align");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("poses 4"), std::string::npos) << r.out;
+  const stereoplanes::io::PointCloud mesh = stereoplanes::io::ReadPly(dir / "m/map.ply");
+  EXPECT_EQ(mesh.faces.size(), j["planes"].size()) << "one polygon per map plane";
+  // Same input, same bytes.
+  r = RunCli(dir, "map --rgbd " + s + " --ground-height 0.25 --out " + (dir / "m2"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(Slurp(dir / "m/map.json"), Slurp(dir / "m2/map.json"));
+  EXPECT_EQ(Slurp(dir / "m/trajectory.txt"), Slurp(dir / "m2/trajectory.txt"));
+  const std::string json = dir / "none.json";
+  ExpectCleanFailures(
+      dir,
+      {{"no frames", "map --rgbd " + (dir / "m") + " --out " + (dir / "x"), "no frames", 3},
+       {"no layout", "map --out " + (dir / "x"), "--rgbd", 2},
+       {"missing folder", "map --rgbd " + (dir / "nowhere") + " --out " + (dir / "x"),
+        "not a folder", 3}},
       json);
 }
 
