@@ -7,16 +7,20 @@
 // Per sequence: frame-to-frame registration (3 DOF with the ground the robot knows; 6 DOF
 // without), the paper's registration error, the rotation and translation error against the
 // true motion, the chained trajectory's final drift as a share of the path length, and the
-// median time a registration takes (patches not included).
+// median time a registration takes (patches not included); then the map of the sequence
+// (mapping::BuildMap): how many of the ground-truth planes seen in every frame end as one map
+// plane.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <map>
 #include <string>
 #include <vector>
 
 #include "bench_util.h"
 #include "stereoplanes/eval/trajectory_eval.h"
+#include "stereoplanes/mapping/map.h"
 #include "stereoplanes/patches/patches.h"
 #include "stereoplanes/registration/registration.h"
 #include "stereoplanes/synth/synth.h"
@@ -63,6 +67,10 @@ int main(int argc, char** argv) {
     const synth::SynthScene scene = synth::MakeScene(so);
     std::vector<registration::View> views;
     std::vector<Pose> gt;
+    std::vector<cv::Mat1i> gt_labels;
+    std::vector<std::map<int, std::string>> gt_names;
+    std::map<std::string, Plane> gt_world;
+    std::map<std::string, int> frames_seen;  // GT planes > 1 % of the image: in how many frames
     for (int k = 0; k < frames; ++k) {
       const synth::RenderedFrame f = synth::RenderFrame(scene, k);
       patches::PatchesInput in;
@@ -80,6 +88,15 @@ int main(int argc, char** argv) {
       if (c.ground) v.ground_in_cam = in.ground_in_cam;
       views.push_back(std::move(v));
       gt.push_back(f.world_from_cam);
+      gt_labels.push_back(f.scene.plane_labels);
+      if (k == 0) {
+        for (const auto& p : f.scene.planes) gt_world[p.name] = p.plane_in_cam;
+      }
+      gt_names.emplace_back();
+      for (const auto& p : f.scene.planes) {
+        gt_names.back()[p.id] = p.name;
+        if (p.area_px > 0.01 * static_cast<double>(f.left.total())) ++frames_seen[p.name];
+      }
     }
     std::vector<double> reg_err, rot_err, trans_err, ms;
     std::vector<Pose> est{gt.front()};  // chained, started at the true first pose
@@ -124,6 +141,51 @@ int main(int argc, char** argv) {
                 mean(reg_err), max(reg_err), mean(rot_err), max(rot_err), mean(trans_err),
                 tr.final_drift_percent, Median(ms));
     if (!first_failure.empty()) std::printf("    first failure: %s\n", first_failure.c_str());
+    // The map: planes seen (above 1 % of the image) in every frame should end as one plane each.
+    const mapping::MapResult m = mapping::BuildMap(views, mapping::MapOptions{});
+    std::map<std::string, int> map_planes_of, fragments_of;
+
+    for (const mapping::MapPlane& p : m.planes) {
+      std::map<std::string, long> votes;
+      for (const mapping::Observation& ob : p.observations) {
+        const cv::Mat1i& labels = views[ob.frame].scene.plane_labels;
+        for (int i = 0; i < static_cast<int>(labels.total()); ++i) {
+          if (labels(i) == ob.plane_id) ++votes[gt_names[ob.frame][gt_labels[ob.frame](i)]];
+        }
+      }
+      std::string best;
+      long n = 0;
+      for (const auto& [name, cnt] : votes) {
+        if (cnt > n) n = cnt, best = name;
+      }
+      // Same orientation and offset as the ground-truth plane: a copy of it; else a fragment
+      // (a small region whose plane `patches` got wrong).
+      const auto g = gt_world.find(best);
+      const mapping::MapOptions mo;
+      if (g != gt_world.end() && p.plane_in_world.AngleToDeg(g->second) < mo.merge_angle_deg &&
+          std::abs(p.plane_in_world.offset_m - g->second.offset_m) < mo.merge_offset_m) {
+        ++map_planes_of[best];
+      } else {
+        ++fragments_of[best];
+      }
+    }
+    int always = 0, single = 0, fragments = 0;
+    std::string other;
+    for (const auto& [name, seen] : frames_seen) {
+      if (seen < frames) continue;
+      ++always;
+      fragments += fragments_of[name];
+      if (map_planes_of[name] == 1) {
+        ++single;
+      } else {
+        other += " " + name + "(" + std::to_string(map_planes_of[name]) + ")";
+      }
+    }
+    std::printf(
+        "    map: %zu planes from %d frames; of the %d planes seen in every frame %d are "
+        "one map plane%s%s; %d misfit fragments (other orientation or offset) on them\n",
+        m.planes.size(), frames, always, single, other.empty() ? "" : ", not:", other.c_str(),
+        fragments);
   }
   return 0;
 }

@@ -99,9 +99,14 @@ double Gap(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vecto
 }
 
 // The boundary of a frame's plane in the world, on the plane.
+// Boundary pixels near the horizon of a receding plane meet it very far away: points more than
+// four times the patch centroid's distance from the camera are left out of the extent.
 std::vector<Eigen::Vector3d> BoundaryInWorld(const ScenePlane& p, const Pose& world_from_cam) {
   std::vector<Eigen::Vector3d> out;
-  for (const auto& x : p.boundary_in_cam) out.push_back(world_from_cam * x);
+  const double reach = 4 * std::max(p.centroid_in_cam.norm(), 0.1);
+  for (const auto& x : p.boundary_in_cam) {
+    if (x.norm() <= reach) out.push_back(world_from_cam * x);
+  }
   if (out.empty()) out.push_back(world_from_cam * p.centroid_in_cam);
   return out;
 }
@@ -167,6 +172,47 @@ void Add(std::vector<MapPlane>& map, const ScenePlane& sp, int frame, const Pose
   SetHull(m, points);
 }
 
+// Merges map planes that have become the same plane (two patches of one wall first seen apart,
+// joined by later views), repeatedly; ids stay dense in order of creation.
+void MergeMapPlanes(std::vector<MapPlane>& map, const MapOptions& o) {
+  for (bool merged = true; merged;) {
+    merged = false;
+    for (std::size_t i = 0; i < map.size() && !merged; ++i) {
+      for (std::size_t j = i + 1; j < map.size() && !merged; ++j) {
+        MapPlane& a = map[i];
+        const MapPlane& b = map[j];
+        if (a.plane_in_world.AngleToDeg(b.plane_in_world) > o.merge_angle_deg ||
+            std::abs(a.plane_in_world.offset_m - b.plane_in_world.offset_m) > o.merge_offset_m) {
+          continue;
+        }
+        const Basis basis(a.plane_in_world);
+        std::vector<Eigen::Vector2d> ha, hb;
+        for (const auto& x : a.hull_in_world) ha.push_back(basis.To(x));
+        for (const auto& x : b.hull_in_world) hb.push_back(basis.To(x));
+        if (Gap(Hull(ha), Hull(hb)) > o.merge_gap_m) continue;
+        const Eigen::Vector3d n =
+            a.weight * a.plane_in_world.normal + b.weight * b.plane_in_world.normal;
+        const double d =
+            (a.weight * a.plane_in_world.offset_m + b.weight * b.plane_in_world.offset_m) /
+            (a.weight + b.weight);
+        if (auto p = Plane::FromNormalOffset(n, d * n.norm())) a.plane_in_world = *p;
+        a.weight += b.weight;
+        a.observations.insert(a.observations.end(), b.observations.begin(), b.observations.end());
+        std::sort(a.observations.begin(), a.observations.end(),
+                  [](const Observation& x, const Observation& y) {
+                    return x.frame < y.frame || (x.frame == y.frame && x.plane_id < y.plane_id);
+                  });
+        std::vector<Eigen::Vector3d> points = a.hull_in_world;
+        points.insert(points.end(), b.hull_in_world.begin(), b.hull_in_world.end());
+        SetHull(a, points);
+        map.erase(map.begin() + static_cast<long>(j));
+        merged = true;
+      }
+    }
+  }
+  for (std::size_t k = 0; k < map.size(); ++k) map[k].id = static_cast<int>(k);
+}
+
 }  // namespace
 
 void MapOptions::Check() const {
@@ -210,6 +256,7 @@ MapResult BuildMap(const std::vector<registration::View>& views, const MapOption
       if (sp.area_px < o.min_plane_px) continue;
       Add(res.planes, sp, static_cast<int>(k), res.world_from_cam[k], o);
     }
+    MergeMapPlanes(res.planes, o);
   }
   return res;
 }
