@@ -7,7 +7,6 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
-#include <regex>
 
 #include <nlohmann/json.hpp>
 
@@ -54,12 +53,22 @@ std::vector<FrameFiles> ListFrames(const std::string& dir, bool rgbd, std::strin
   for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
   std::sort(names.begin(), names.end());
   std::vector<FrameFiles> out;
-  static const std::regex synth_frame("frame_[0-9]+"), seven("frame-[0-9]+\\.color\\.png");
+  // "<prefix><digits><suffix>", without std::regex (whose GCC 12 headers warn under -O2).
+  auto numbered = [](const std::string& n, const std::string& prefix, const std::string& suffix) {
+    if (n.size() <= prefix.size() + suffix.size() || n.compare(0, prefix.size(), prefix) != 0 ||
+        n.compare(n.size() - suffix.size(), suffix.size(), suffix) != 0) {
+      return false;
+    }
+    for (std::size_t i = prefix.size(); i < n.size() - suffix.size(); ++i) {
+      if (n[i] < '0' || n[i] > '9') return false;
+    }
+    return true;
+  };
   for (const std::string& n : names) {
     const std::string p = (fs::path(dir) / n).string();
-    if (std::regex_match(n, synth_frame) && fs::is_directory(p)) {
+    if (numbered(n, "frame_", "") && fs::is_directory(p)) {
       out.push_back({p + "/left.png", p + "/depth.png", p + "/right.png"});
-    } else if (rgbd && std::regex_match(n, seven)) {
+    } else if (rgbd && numbered(n, "frame-", ".color.png")) {
       const std::string stem = n.substr(0, n.size() - std::string(".color.png").size());
       out.push_back({p, (fs::path(dir) / (stem + ".depth.png")).string(), ""});
       *intrinsics = (fs::path(dir) / "camera-intrinsics.txt").string();

@@ -159,7 +159,7 @@ const Patch& FindA(const Context& c, int id) {
   return c.pa.front();
 }
 
-// Sum of squared residuals of a motion over pairs: the normal difference (1 rad ~ 1 m) and the
+// Residuals of a motion over pairs, four per pair: the normal difference (1 rad ~ 1 m) and the
 // offset difference.
 Eigen::VectorXd Residuals(const Context& c, const std::vector<PlanePair>& pairs,
                           const Pose& b_from_a) {
@@ -249,6 +249,8 @@ void RegisterOptions::Check() const {
   CheckOption(min_agreeing >= 2, "RegisterOptions.min_agreeing", min_agreeing, "must be >= 2");
   CheckOption(min_constraint > 0 && min_constraint < 1, "RegisterOptions.min_constraint",
               min_constraint, "must be in (0, 1)");
+  CheckOption(max_hypotheses >= 1, "RegisterOptions.max_hypotheses", max_hypotheses,
+              "must be >= 1");
   CheckOption(error_step_px >= 1, "RegisterOptions.error_step_px", error_step_px, "must be >= 1");
 }
 
@@ -292,8 +294,14 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
   res.dof = planar ? 3 : 6;
   // Candidate pairs by colour distribution.
   std::vector<std::pair<int, int>> cand;  // indices into pa, pb
+  // A plane's normal turns by at most the rotation between the views and its offset changes by
+  // at most the translation: pairs beyond are no candidates, whatever their colours.
   for (std::size_t i = 0; i < c.pa.size(); ++i) {
     for (std::size_t j = 0; j < c.pb.size(); ++j) {
+      if (c.pa[i].plane.AngleToDeg(c.pb[j].plane) > o.max_rotation_deg ||
+          std::abs(c.pa[i].plane.offset_m - c.pb[j].plane.offset_m) > o.max_translation_m) {
+        continue;
+      }
       if (Hellinger(c.pa[i].hist, c.pb[j].hist) <= o.max_colour_distance) {
         cand.emplace_back(static_cast<int>(i), static_cast<int>(j));
       }
@@ -304,6 +312,7 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
   Pose best;
   std::vector<PlanePair> best_pairs;
   auto consider = [&](const Pose& m) {
+    if (res.hypotheses >= o.max_hypotheses) return;
     if (m.RotationAngleDeg() > o.max_rotation_deg || m.translation.norm() > o.max_translation_m) {
       return;
     }
@@ -389,7 +398,7 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
     std::vector<std::array<int, 3>> triples;
     for (std::size_t p = 0; p < cand.size(); ++p) {
       for (std::size_t q = p + 1; q < cand.size(); ++q) {
-        for (std::size_t s = q + 1; s < cand.size(); ++s) {
+        for (std::size_t s = q + 1; s < cand.size() && res.hypotheses < o.max_hypotheses; ++s) {
           const auto& A = cand[p];
           const auto& B = cand[q];
           const auto& C = cand[s];

@@ -47,6 +47,9 @@ struct RegisterOptions {
   /// A direction is unconstrained when the agreeing normals' scatter matrix has an eigenvalue
   /// below this share of its trace (in the ground plane for 3 DOF), (0, 1).
   double min_constraint = 0.02;
+  /// Motions scored at most (in a deterministic order), >= 1: bounds the time of the 6 DOF
+  /// search, whose triples of candidate pairs grow with the cube of their number.
+  int max_hypotheses = 200000;
   int error_step_px = 2;  ///< pixel stride of the registration error, >= 1
   void Check() const;
 };
@@ -69,11 +72,11 @@ struct PlanePair {
 
 struct RegisterResult {
   bool success = false;
-  std::string failure;  ///< why not, when !success
-  int dof = 0;          ///< 3 (ground known) or 6
-  Pose b_from_a;        ///< maps points of view a into view b
-  int candidates = 0;   ///< candidate pairs by colour
-  int hypotheses = 0;
+  std::string failure;           ///< why not, when !success
+  int dof = 0;                   ///< 3 (ground known) or 6
+  Pose b_from_a;                 ///< maps points of view a into view b
+  int candidates = 0;            ///< candidate pairs by colour
+  int hypotheses = 0;            ///< motions scored (max_hypotheses at most)
   int votes = 0;                 ///< agreeing pairs of the winning motion
   std::vector<PlanePair> pairs;  ///< the agreeing pairs after refinement
   /// Eigenvector of the weakest constraint (unit, camera a frame) and its share of the trace;
