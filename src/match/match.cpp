@@ -65,6 +65,13 @@ Best FindBest(const std::vector<double>& c) {
   return b;
 }
 
+// Offset of the vertex of the parabola through three equally spaced costs around a minimum, in
+// steps, in [-0.5, 0.5]; 0 when they do not curve upwards.
+double ParabolaVertex(double cm, double c0, double cp) {
+  const double denom = cm - 2 * c0 + cp;
+  return denom > 1e-9 ? std::clamp(0.5 * (cm - cp) / denom, -0.5, 0.5) : 0.0;
+}
+
 // The natural window of region r at point p (eq. 3): the region's pixels within a square of
 // about a third of its smaller side, dilated across its boundary; offsets from p.
 void NaturalWindow(const cv::Mat1i& labels, const cv::Rect& box, int r, cv::Point p,
@@ -134,6 +141,11 @@ void MatchOptions::Check() const {
               "must be > 0");
   CheckOption(rematch_step_px > 0 && rematch_step_px <= rematch_radius_px,
               "MatchOptions.rematch_step_px", rematch_step_px, "must be in (0, rematch_radius_px]");
+  CheckOption(gain_max_edge_contrast >= 0, "MatchOptions.gain_max_edge_contrast",
+              gain_max_edge_contrast, "must be >= 0");
+  CheckOption(gain_min_pixels >= 10, "MatchOptions.gain_min_pixels", gain_min_pixels,
+              "must be >= 10");
+  CheckOption(gain_huber_grey > 0, "MatchOptions.gain_huber_grey", gain_huber_grey, "must be > 0");
   CheckOption(ground_sample_step_px >= 1, "MatchOptions.ground_sample_step_px",
               ground_sample_step_px, "must be >= 1");
 }
@@ -218,9 +230,7 @@ std::vector<PointMatch> MatchPoints(const cv::Mat3b& left, const cv::Mat3b& righ
         double sub = 0;
         if (b.index > 0 && b.index + 1 < static_cast<int>(cost.size()) &&
             std::isfinite(cost[b.index - 1]) && std::isfinite(cost[b.index + 1])) {
-          const double cm = cost[b.index - 1], cp = cost[b.index + 1], c0 = cost[b.index];
-          const double denom = cm - 2 * c0 + cp;
-          if (denom > 1e-9) sub = std::clamp(0.5 * (cm - cp) / denom, -0.5, 0.5);
+          sub = ParabolaVertex(cost[b.index - 1], cost[b.index], cost[b.index + 1]);
         }
         pm.disparity_px = d_int + sub;
         pm.confidence = std::isfinite(b.second) && b.second > 0 ? b.cost / b.second : 1.0;
@@ -277,9 +287,8 @@ std::vector<PointMatch> RematchAlongPlanes(const cv::Mat3b& left, const cv::Mat3
             !std::isfinite(cost[best + 1])) {
           continue;
         }
-        const double cm = cost[best - 1], c0 = cost[best], cp = cost[best + 1];
-        const double denom = cm - 2 * c0 + cp;
-        const double sub = denom > 1e-9 ? std::clamp(0.5 * (cm - cp) / denom, -0.5, 0.5) : 0.0;
+        const double c0 = cost[best];
+        const double sub = ParabolaVertex(cost[best - 1], c0, cost[best + 1]);
         pm.disparity_px = d0 + (best - steps + sub) * o.rematch_step_px;
         // Confidence against the worst end of the interval: how distinct the minimum is.
         const double far = std::max(cost.front(), cost.back());
@@ -297,21 +306,24 @@ namespace stereoplanes::match {
 
 GainBias EstimateGainBias(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
                           const std::vector<bool>& is_ground, const DisparityPlane& ground,
-                          int step) {
-  SP_CHECK(left.size() == right.size() && step >= 1);
+                          const MatchOptions& mo) {
+  mo.Check();
+  SP_CHECK(left.size() == right.size());
+  const int step = mo.ground_sample_step_px;
   std::vector<std::array<double, 6>> pairs;  // left B G R, right B G R
   const int w = left.cols, h = left.rows;
   for (int y = 1; y + 1 < h; y += step) {
     for (int x = 1; x + 1 < w; x += step) {
       const int l = seg.labels(y, x);
       if (l < 0 || l >= static_cast<int>(is_ground.size()) || !is_ground[l]) continue;
-      // Away from colour edges: the 4 neighbours within 24 grey levels (sum over channels).
+      // Away from colour edges: the 4 neighbours within gain_max_edge_contrast.
       const cv::Vec3b& c = left(y, x);
       bool flat = true;
       for (const cv::Point o :
            {cv::Point(1, 0), cv::Point(-1, 0), cv::Point(0, 1), cv::Point(0, -1)}) {
         const cv::Vec3b& q = left(y + o.y, x + o.x);
-        flat &= std::abs(c[0] - q[0]) + std::abs(c[1] - q[1]) + std::abs(c[2] - q[2]) <= 24;
+        flat &= std::abs(c[0] - q[0]) + std::abs(c[1] - q[1]) + std::abs(c[2] - q[2]) <=
+                mo.gain_max_edge_contrast;
       }
       if (!flat) continue;
       const double xr = x - ground.At(x, y);
@@ -325,7 +337,7 @@ GainBias EstimateGainBias(const cv::Mat3b& left, const cv::Mat3b& right, const S
     }
   }
   GainBias gb;
-  if (pairs.size() < 500) return gb;
+  if (static_cast<int>(pairs.size()) < mo.gain_min_pixels) return gb;
   for (int ch = 0; ch < 3; ++ch) {
     double lo = 255, hi = 0;
     for (const auto& p : pairs) lo = std::min(lo, p[ch]), hi = std::max(hi, p[ch]);
@@ -335,7 +347,8 @@ GainBias EstimateGainBias(const cv::Mat3b& left, const cv::Mat3b& right, const S
       double sw = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
       for (const auto& p : pairs) {
         const double r = p[3 + ch] - (g * p[ch] + o);
-        const double wt = std::abs(r) <= 3.0 ? 1.0 : 3.0 / std::abs(r);
+        const double wt =
+            std::abs(r) <= mo.gain_huber_grey ? 1.0 : mo.gain_huber_grey / std::abs(r);
         sw += wt;
         sx += wt * p[ch];
         sy += wt * p[3 + ch];

@@ -96,8 +96,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
         match::MatchGround(left, right, seg, res.boundaries, *ground, o.match).is_ground;
   }
   if (ground && o.match.compensate_gain) {
-    res.gain_bias = match::EstimateGainBias(left, right, seg, res.ground_regions, *ground,
-                                            o.match.ground_sample_step_px);
+    res.gain_bias = match::EstimateGainBias(left, right, seg, res.ground_regions, *ground, o.match);
     if (res.gain_bias.pixels > 0) right = match::CompensateGainBias(right, res.gain_bias);
   }
   clock.Lap("ground");

@@ -1,7 +1,6 @@
 #include "stereoplanes/registration/registration.h"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -206,6 +205,20 @@ Eigen::VectorXd Refine(const Context& c, const std::vector<PlanePair>& pairs, Ei
   return p;
 }
 
+// Refines a motion over its agreeing pairs, then lets the refined motion find its agreeing
+// pairs once more (kept when no fewer), twice. Returns the parameters; `pairs` is updated.
+template <typename MotionOf>
+Eigen::VectorXd RefineAgreeing(const Context& c, std::vector<PlanePair>& pairs, Eigen::VectorXd p,
+                               MotionOf motion) {
+  for (int round = 0; round < 2; ++round) {
+    p = Refine(c, pairs, p, motion);
+    std::vector<PlanePair> again = Agreeing(c, motion(p));
+    if (again.size() < pairs.size()) break;
+    pairs = std::move(again);
+  }
+  return p;
+}
+
 // Eigen-analysis of the agreeing normals (in `frame`'s coordinates, 2D for 3 DOF).
 void Constraint(const std::vector<Eigen::Vector3d>& normals, bool planar,
                 const Eigen::Matrix3d& to_a, RegisterResult* res) {
@@ -386,16 +399,9 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
       Eigen::VectorXd p0(3);
       p0 << th0, g.translation.x(), g.translation.y();
       auto of = [&](const Eigen::VectorXd& v) { return motion(v[0], v[1], v[2]); };
-      for (int round = 0; round < 2; ++round) {
-        p0 = Refine(c, best_pairs, p0, of);
-        std::vector<PlanePair> again = Agreeing(c, of(p0));
-        if (again.size() < best_pairs.size()) break;
-        best_pairs = std::move(again);
-      }
-      best = of(p0);
+      best = of(RefineAgreeing(c, best_pairs, p0, of));
     }
   } else {
-    std::vector<std::array<int, 3>> triples;
     for (std::size_t p = 0; p < cand.size(); ++p) {
       for (std::size_t q = p + 1; q < cand.size(); ++q) {
         for (std::size_t s = q + 1; s < cand.size() && res.hypotheses < o.max_hypotheses; ++s) {
@@ -453,13 +459,7 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
       };
       Eigen::VectorXd p0(6);
       p0 << 0, 0, 0, start.translation;
-      for (int round = 0; round < 2; ++round) {
-        p0 = Refine(c, best_pairs, p0, of);
-        std::vector<PlanePair> again = Agreeing(c, of(p0));
-        if (again.size() < best_pairs.size()) break;
-        best_pairs = std::move(again);
-      }
-      best = of(p0);
+      best = of(RefineAgreeing(c, best_pairs, p0, of));
     }
   }
   res.votes = static_cast<int>(best_pairs.size());

@@ -209,7 +209,7 @@ TEST(Match, GainAndBiasOfTheRightCameraAreEstimatedOnTheGround) {
     for (std::size_t r = 0; r < seg.regions.size(); ++r) {
       is_ground[r] = on_floor[r] > 0.99 * seg.regions[r].area_px;
     }
-    const GainBias gb = EstimateGainBias(f.left, f.right, seg, is_ground, g, 2);
+    const GainBias gb = EstimateGainBias(f.left, f.right, seg, is_ground, g, MatchOptions{});
     ASSERT_GT(gb.pixels, 500);
     // The response is right over the floor's grey levels (gain and bias trade off over a
     // narrow range; the mapping is what matters).

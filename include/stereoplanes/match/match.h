@@ -37,6 +37,12 @@ struct MatchOptions {
   /// With a ground plane, the pipeline maps the right image into the left camera's response
   /// (EstimateGainBias on the ground regions, CompensateGainBias) before the local matching.
   bool compensate_gain = true;
+  /// Ground pixels used for the gain: those whose 4 neighbours differ from them by at most this
+  /// (sum over channels, grey levels, >= 0), at least gain_min_pixels of them (>= 10), with a
+  /// Huber threshold of gain_huber_grey (grey levels, > 0) on the residuals of the fit.
+  double gain_max_edge_contrast = 24;
+  int gain_min_pixels = 500;
+  double gain_huber_grey = 3;
   /// Re-matching along a plane (RematchAlongPlanes): the window is slanted by the plane's
   /// disparity gradient and searched this far either side of the plane's disparity, pixels, > 0,
   double rematch_radius_px = 2.0;
@@ -57,12 +63,13 @@ struct GainBias {
 
 /// Estimated from pixel pairs whose correspondence is known: the pixels of the ground regions
 /// (`is_ground`, per label) paired with the right image under the ground's disparity plane
-/// (bilinear), every `step` pixels; per channel a Huber-weighted line right = g left + o. Pixels
-/// next to a colour edge are left out (a sub-pixel misalignment there is not a response
-/// difference). Identity when fewer than 500 pairs or a spread below 10 grey levels.
+/// (bilinear), every ground_sample_step_px pixels; per channel a Huber-weighted line right =
+/// g left + o. Pixels next to a colour edge are left out (a sub-pixel misalignment there is not a
+/// response difference). Identity when fewer than gain_min_pixels pairs, a spread below 10 grey
+/// levels or a gain outside [0.5, 2].
 GainBias EstimateGainBias(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
                           const std::vector<bool>& is_ground, const DisparityPlane& ground,
-                          int step);
+                          const MatchOptions& options);
 
 /// The right image mapped into the left camera's response: (right - bias) / gain, rounded.
 cv::Mat3b CompensateGainBias(const cv::Mat3b& right, const GainBias& gb);
