@@ -112,6 +112,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "with a ground plane, map the right image into the left camera's response "
                 "(estimated on the ground) before matching")
       ->capture_default_str();
+  c->add_option("--cost-cache-mib", o.match.cost_cache_mib,
+                "memory per thread for the local match's SAD cost rows, MiB (less = slower, "
+                "same result)")
+      ->capture_default_str();
   c->add_option("--behind-penalty", o.fit.behind_penalty,
                 "RANSAC vote lost per point behind a plane, in tickets (0 = the paper's vote)")
       ->capture_default_str();

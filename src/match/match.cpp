@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 #include <opencv2/core/utility.hpp>
@@ -14,36 +16,6 @@ namespace stereoplanes::match {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-// SAD curve of a set of pixels (offsets from p) of `from` against `to` over [d0, d1], the match
-// of x being x - sign * d: cost[d - d0] = mean colour SAD per compared pixel, +inf where fewer
-// than half the pixels compare. Offsets outside, disparities inside: each offset adds to the
-// contiguous range of disparities whose match stays in the image, with no per-pixel bounds test.
-void SadCurve(const cv::Mat3b& from, const cv::Mat3b& to, cv::Point p,
-              const std::vector<cv::Point>& offsets, int d0, int d1, int sign,
-              std::vector<double>& cost, std::vector<int>& sums, std::vector<int>& counts) {
-  const int nd = d1 - d0 + 1, w = from.cols;
-  sums.assign(nd, 0);
-  counts.assign(nd, 0);
-  for (const cv::Point& o : offsets) {
-    const int x = p.x + o.x, y = p.y + o.y;
-    if (x < 0 || x >= w) continue;
-    const uchar* f = from.ptr<uchar>(y) + 3 * x;
-    const uchar* t = to.ptr<uchar>(y);
-    const int lo = sign > 0 ? std::max(d0, x - w + 1) : std::max(d0, -x);
-    const int hi = sign > 0 ? std::min(d1, x) : std::min(d1, w - 1 - x);
-    for (int d = lo; d <= hi; ++d) {
-      const uchar* q = t + 3 * (x - sign * d);
-      sums[d - d0] += std::abs(f[0] - q[0]) + std::abs(f[1] - q[1]) + std::abs(f[2] - q[2]);
-      ++counts[d - d0];
-    }
-  }
-  cost.assign(nd, kInf);
-  const int need = static_cast<int>(offsets.size());
-  for (int k = 0; k < nd; ++k) {
-    if (counts[k] > 0 && 2 * counts[k] >= need) cost[k] = sums[k] / (3.0 * counts[k]);
-  }
-}
 
 struct Best {
   int index = -1;
@@ -72,47 +44,212 @@ double ParabolaVertex(double cm, double c0, double cp) {
   return denom > 1e-9 ? std::clamp(0.5 * (cm - cp) / denom, -0.5, 0.5) : 0.0;
 }
 
-// The natural window of region r at point p (eq. 3): the region's pixels within a square of
-// about a third of its smaller side, dilated across its boundary; offsets from p.
+// The natural window of a region at a point (eq. 3) as runs of pixels, row by row, in image
+// coordinates: the region's pixels within a square of about a third of its smaller side, dilated
+// across the region boundary by mask_dilation_px (a square kernel; pixels outside the square do
+// not dilate into it).
+struct Run {
+  int y, x0, x1;  // inclusive
+};
+struct Window {
+  std::vector<Run> runs;
+  int pixels = 0;
+};
+
 void NaturalWindow(const cv::Mat1i& labels, const cv::Rect& box, int r, cv::Point p,
-                   const MatchOptions& o, const cv::Mat& kernel, std::vector<cv::Point>& offsets) {
+                   const MatchOptions& o, Window& win) {
   int m = std::min(box.width, box.height) / 3;
-  m = std::clamp(m | 1, o.window_min_px, o.window_max_px);
+  m = std::clamp(m | 1, o.window_min_px, o.window_max_px);  // <= 63: a row fits in 64 bits
   const int h = m / 2;
-  const cv::Rect win = cv::Rect(p.x - h, p.y - h, m, m) & cv::Rect(0, 0, labels.cols, labels.rows);
-  cv::Mat1b mask(win.size());
-  for (int y = 0; y < win.height; ++y) {
-    for (int x = 0; x < win.width; ++x) mask(y, x) = labels(win.y + y, win.x + x) == r ? 255 : 0;
+  const cv::Rect sq = cv::Rect(p.x - h, p.y - h, m, m) & cv::Rect(0, 0, labels.cols, labels.rows);
+  win.runs.clear();
+  win.pixels = 0;
+  if (sq.empty()) return;
+  const std::uint64_t full = sq.width == 64 ? ~0ull : (1ull << sq.width) - 1;
+  std::array<std::uint64_t, 64> row{}, dil{};
+  for (int y = 0; y < sq.height; ++y) {
+    const int* lab = labels[sq.y + y] + sq.x;
+    std::uint64_t bits = 0;
+    for (int x = 0; x < sq.width; ++x) bits |= static_cast<std::uint64_t>(lab[x] == r) << x;
+    for (int k = 0; k < o.mask_dilation_px; ++k) bits |= ((bits << 1) | (bits >> 1)) & full;
+    row[y] = bits;
   }
-  if (o.mask_dilation_px > 0) cv::dilate(mask, mask, kernel);
-  offsets.clear();
-  for (int y = 0; y < win.height; ++y) {
-    for (int x = 0; x < win.width; ++x) {
-      if (mask(y, x)) offsets.emplace_back(win.x + x - p.x, win.y + y - p.y);
+  const int dr = o.mask_dilation_px;
+  for (int y = 0; y < sq.height; ++y) {
+    std::uint64_t bits = 0;
+    for (int k = std::max(0, y - dr); k <= std::min(sq.height - 1, y + dr); ++k) bits |= row[k];
+    dil[y] = bits;
+  }
+  for (int y = 0; y < sq.height; ++y) {
+    std::uint64_t bits = dil[y];
+    int x = 0;
+    while (bits) {
+      const int skip = std::countr_zero(bits);
+      x += skip;
+      bits >>= skip;
+      const int len = std::countr_one(bits);
+      win.runs.push_back({sq.y + y, sq.x + x, sq.x + x + len - 1});
+      win.pixels += len;
+      x += len;
+      bits = len == 64 ? 0 : bits >> len;
     }
   }
 }
 
+// Colour SAD of one image row against the other's, as prefix sums along the row per disparity:
+// P(x, k) = sum over x' <= x of |left(x') - right(x' - d)| (3 channels), d = d0 + k, 0 for the
+// x' whose match leaves the image. uint16 with wrap-around: a window row's sum is the difference
+// of two entries, exact while it stays under 2^16 (63 px x 765). Rows are built on demand into a
+// ring of `rows` slots, so points visited by increasing y build each image row once.
+class RowCostCache {
+ public:
+  RowCostCache(const cv::Mat3b& left, const cv::Mat3b& right, int d0, int d1, int rows)
+      : left_(left),
+        right_(right),
+        w_(left.cols),
+        d0_(d0),
+        nd_(d1 - d0 + 1),
+        rows_(rows),
+        tag_(rows, -1),
+        buf_(static_cast<std::size_t>(rows) * w_ * nd_),
+        rev_(3 * w_) {}
+
+  static std::size_t Bytes(int w, int d0, int d1, int rows) {
+    return static_cast<std::size_t>(rows) * w * (d1 - d0 + 1) * sizeof(std::uint16_t);
+  }
+  int nd() const { return nd_; }
+
+  const std::uint16_t* Row(int y) {
+    const int slot = y % rows_;
+    std::uint16_t* out = buf_.data() + static_cast<std::size_t>(slot) * w_ * nd_;
+    if (tag_[slot] != y) {
+      Build(y, out);
+      tag_[slot] = y;
+    }
+    return out;
+  }
+
+ private:
+  void Build(int y, std::uint16_t* out) {
+    const uchar* l = left_.ptr<uchar>(y);
+    const uchar* r = right_.ptr<uchar>(y);
+    // The right row reversed and planar: right(x - d) is rev[w - 1 - x + d], forward in d.
+    uchar* rb = rev_.data();
+    uchar* rg = rb + w_;
+    uchar* rr = rg + w_;
+    for (int j = 0; j < w_; ++j) {
+      const uchar* q = r + 3 * (w_ - 1 - j);
+      rb[j] = q[0], rg[j] = q[1], rr[j] = q[2];
+    }
+    for (int x = 0; x < w_; ++x) {
+      std::uint16_t* cur = out + static_cast<std::size_t>(x) * nd_;
+      const std::uint16_t* prv = x > 0 ? cur - nd_ : nullptr;
+      // d valid when 0 <= x - d <= w - 1.
+      const int klo = std::clamp(x - w_ + 1 - d0_, 0, nd_);
+      const int khi = std::clamp(x - d0_, -1, nd_ - 1);
+      for (int k = 0; k < klo; ++k) cur[k] = prv ? prv[k] : 0;
+      for (int k = std::max(khi + 1, klo); k < nd_; ++k) cur[k] = prv ? prv[k] : 0;
+      if (khi < klo) continue;
+      const int lb = l[3 * x], lg = l[3 * x + 1], lr = l[3 * x + 2];
+      const int j0 = w_ - 1 - x + d0_;
+      const uchar* qb = rb + j0;
+      const uchar* qg = rg + j0;
+      const uchar* qr = rr + j0;
+      if (prv) {
+        for (int k = klo; k <= khi; ++k) {
+          cur[k] = static_cast<std::uint16_t>(prv[k] + std::abs(lb - qb[k]) + std::abs(lg - qg[k]) +
+                                              std::abs(lr - qr[k]));
+        }
+      } else {
+        for (int k = klo; k <= khi; ++k) {
+          cur[k] = static_cast<std::uint16_t>(std::abs(lb - qb[k]) + std::abs(lg - qg[k]) +
+                                              std::abs(lr - qr[k]));
+        }
+      }
+    }
+  }
+
+  const cv::Mat3b& left_;
+  const cv::Mat3b& right_;
+  int w_, d0_, nd_, rows_;
+  std::vector<int> tag_;
+  std::vector<std::uint16_t> buf_;
+  std::vector<uchar> rev_;
+};
+
+// Mean colour SAD per compared pixel and channel over [d0, d1] (cost[k] for d = d0 + k), +inf
+// where fewer than half the window's pixels compare.
+//   forward: the window in the left image at disparity d matches x - d in the right;
+//   backward: the window shifted by -shift (in the right image) matches x + d in the left.
+void CostCurve(RowCostCache& cache, const Window& win, int w, int d0, int shift, bool backward,
+               std::vector<double>& cost, std::vector<int>& sums, std::vector<int>& counts) {
+  const int nd = cache.nd(), d1 = d0 + nd - 1;
+  sums.assign(nd, 0);
+  counts.assign(nd, 0);
+  int full = 0;  // pixels that compare at every disparity
+  for (const Run& run : win.runs) {
+    const std::uint16_t* row = cache.Row(run.y);
+    if (!backward) {
+      const std::uint16_t* pb = row + static_cast<std::size_t>(run.x1) * nd;
+      if (run.x0 > 0) {
+        const std::uint16_t* pa = row + static_cast<std::size_t>(run.x0 - 1) * nd;
+        for (int k = 0; k < nd; ++k) sums[k] += static_cast<std::uint16_t>(pb[k] - pa[k]);
+      } else {
+        for (int k = 0; k < nd; ++k) sums[k] += pb[k];
+      }
+      if (run.x0 >= d1 && run.x1 <= w - 1 + d0) {
+        full += run.x1 - run.x0 + 1;
+      } else {
+        for (int k = 0; k < nd; ++k) {
+          const int d = d0 + k;
+          counts[k] += std::max(0, std::min(run.x1, w - 1 + d) - std::max(run.x0, d) + 1);
+        }
+      }
+    } else {
+      const int a = std::max(run.x0 - shift, 0), b = std::min(run.x1 - shift, w - 1);
+      if (a > b) continue;
+      for (int k = 0; k < nd; ++k) {
+        const int d = d0 + k;
+        const int lo = std::max(a + d, 0), hi = std::min(b + d, w - 1);
+        if (lo > hi) continue;
+        const std::uint16_t vb = row[static_cast<std::size_t>(hi) * nd + k];
+        const std::uint16_t va = lo > 0 ? row[static_cast<std::size_t>(lo - 1) * nd + k] : 0;
+        sums[k] += static_cast<std::uint16_t>(vb - va);
+        counts[k] += hi - lo + 1;
+      }
+    }
+  }
+  cost.assign(nd, kInf);
+  for (int k = 0; k < nd; ++k) {
+    const int c = counts[k] + full;
+    if (c > 0 && 2 * c >= win.pixels) cost[k] = sums[k] / (3.0 * c);
+  }
+}
+
 // Mean colour SAD of the window at p under a slanted disparity d + a ox + b oy (bilinear along
-// the row of the right image); +inf when fewer than half the offsets compare.
-double SlantedSad(const cv::Mat3b& left, const cv::Mat3b& right, cv::Point p,
-                  const std::vector<cv::Point>& offsets, double d, double a, double b) {
+// the row of the right image); +inf when fewer than half its pixels compare.
+double SlantedSad(const cv::Mat3b& left, const cv::Mat3b& right, cv::Point p, const Window& win,
+                  double d, double a, double b) {
   double sum = 0;
   int count = 0;
   const int w = left.cols;
-  for (const cv::Point& o : offsets) {
-    const int x = p.x + o.x, y = p.y + o.y;
-    if (x < 0 || x >= w) continue;
-    const double xr = x - (d + a * o.x + b * o.y);
-    const int x0 = static_cast<int>(std::floor(xr));
-    if (x0 < 0 || x0 + 1 >= w) continue;
-    const double t = xr - x0;
-    const uchar* f = left.ptr<uchar>(y) + 3 * x;
-    const uchar* q0 = right.ptr<uchar>(y) + 3 * x0;
-    for (int c = 0; c < 3; ++c) sum += std::abs((1 - t) * q0[c] + t * q0[c + 3] - f[c]);
-    ++count;
+  for (const Run& run : win.runs) {
+    const int y = run.y, oy = y - p.y;
+    const uchar* lrow = left.ptr<uchar>(y);
+    const uchar* rrow = right.ptr<uchar>(y);
+    for (int x = run.x0; x <= run.x1; ++x) {
+      const int ox = x - p.x;
+      const double xr = x - (d + a * ox + b * oy);
+      const int x0 = static_cast<int>(std::floor(xr));
+      if (x0 < 0 || x0 + 1 >= w) continue;
+      const double t = xr - x0;
+      const uchar* f = lrow + 3 * x;
+      const uchar* q0 = rrow + 3 * x0;
+      for (int c = 0; c < 3; ++c) sum += std::abs((1 - t) * q0[c] + t * q0[c + 3] - f[c]);
+      ++count;
+    }
   }
-  if (count == 0 || 2 * count < static_cast<int>(offsets.size())) return kInf;
+  if (count == 0 || 2 * count < win.pixels) return kInf;
   return sum / (3.0 * count);
 }
 
@@ -146,6 +283,7 @@ void MatchOptions::Check() const {
   CheckOption(gain_min_pixels >= 10, "MatchOptions.gain_min_pixels", gain_min_pixels,
               "must be >= 10");
   CheckOption(gain_huber_grey > 0, "MatchOptions.gain_huber_grey", gain_huber_grey, "must be > 0");
+  CheckOption(cost_cache_mib >= 0, "MatchOptions.cost_cache_mib", cost_cache_mib, "must be >= 0");
   CheckOption(ground_sample_step_px >= 1, "MatchOptions.ground_sample_step_px",
               ground_sample_step_px, "must be >= 1");
 }
@@ -203,26 +341,40 @@ std::vector<PointMatch> MatchPoints(const cv::Mat3b& left, const cv::Mat3b& righ
                                     const std::vector<bool>& skip, const MatchOptions& o) {
   o.Check();
   std::vector<PointMatch> out(bnd.points.size());
-  const cv::Mat1i& labels = seg.labels;
-  const int d0 = o.min_disparity_px, d1 = o.max_disparity_px;
-  cv::parallel_for_(cv::Range(0, static_cast<int>(seg.regions.size())), [&](const cv::Range& rr) {
+  const int d0 = o.min_disparity_px, d1 = o.max_disparity_px, w = left.cols;
+  // The points to match, by image row: the cost rows their windows read are built once.
+  std::vector<std::pair<int, int>> todo;  // (point, region)
+  for (int r = 0; r < static_cast<int>(seg.regions.size()); ++r) {
+    if (!skip.empty() && skip[r]) continue;
+    for (int i = bnd.first_point[r]; i < bnd.first_point[r + 1]; ++i) todo.emplace_back(i, r);
+  }
+  std::stable_sort(todo.begin(), todo.end(), [&](const auto& a, const auto& b) {
+    return bnd.points[a.first].px.y < bnd.points[b.first].px.y;
+  });
+  // A ring holding a window's rows; fewer rows (rebuilt more often, same result) when the
+  // search range and image width make that too large.
+  const std::size_t row_bytes = RowCostCache::Bytes(w, d0, d1, 1);
+  const int ring = static_cast<int>(std::clamp<std::size_t>(
+      (static_cast<std::size_t>(o.cost_cache_mib) << 20) / std::max<std::size_t>(row_bytes, 1), 1,
+      o.window_max_px + 1));
+  const int chunks = std::max(1, std::min(cv::getNumThreads(), static_cast<int>(todo.size())));
+  cv::parallel_for_(cv::Range(0, chunks), [&](const cv::Range& cr) {
     std::vector<double> cost, back;
     std::vector<int> sums, counts;
-    std::vector<cv::Point> offsets;
-    for (int r = rr.start; r < rr.end; ++r) {
-      if (!skip.empty() && skip[r]) continue;
-      // The natural window grows with the region (eq. 3): about a third of its smaller side.
-      const cv::Rect box = seg.regions[r].bbox;
-      const cv::Mat kernel = cv::getStructuringElement(
-          cv::MORPH_RECT, cv::Size(2 * o.mask_dilation_px + 1, 2 * o.mask_dilation_px + 1));
-      for (int i = bnd.first_point[r]; i < bnd.first_point[r + 1]; ++i) {
+    Window win;
+    for (int c = cr.start; c < cr.end; ++c) {
+      RowCostCache cache(left, right, d0, d1, ring);
+      const std::size_t begin = todo.size() * c / chunks, end = todo.size() * (c + 1) / chunks;
+      for (std::size_t t = begin; t < end; ++t) {
+        const auto [i, r] = todo[t];
         const boundary::InterestPoint& ip = bnd.points[i];
         PointMatch& pm = out[i];
         pm.point = i;
         const cv::Point p = ip.px;
-        NaturalWindow(labels, box, r, p, o, kernel, offsets);
-        if (offsets.size() < 5) continue;
-        SadCurve(left, right, p, offsets, d0, d1, +1, cost, sums, counts);
+        // The natural window grows with the region (eq. 3): about a third of its smaller side.
+        NaturalWindow(seg.labels, seg.regions[r].bbox, r, p, o, win);
+        if (win.pixels < 5) continue;
+        CostCurve(cache, win, w, d0, 0, false, cost, sums, counts);
         const Best b = FindBest(cost);
         if (b.index < 0) continue;
         const double d_int = d0 + b.index;
@@ -235,8 +387,7 @@ std::vector<PointMatch> MatchPoints(const cv::Mat3b& left, const cv::Mat3b& righ
         pm.disparity_px = d_int + sub;
         pm.confidence = std::isfinite(b.second) && b.second > 0 ? b.cost / b.second : 1.0;
         // Cross-check: the right patch at x - d searched back into the left image.
-        const cv::Point pr(p.x - static_cast<int>(d_int), p.y);
-        SadCurve(right, left, pr, offsets, d0, d1, -1, back, sums, counts);
+        CostCurve(cache, win, w, d0, static_cast<int>(d_int), true, back, sums, counts);
         const Best bb = FindBest(back);
         const bool consistent =
             bb.index >= 0 && std::abs(bb.index - b.index) <= o.cross_check_tolerance_px;
@@ -260,10 +411,8 @@ std::vector<PointMatch> RematchAlongPlanes(const cv::Mat3b& left, const cv::Mat3
   std::vector<PointMatch> out(bnd.points.size());
   const int steps = static_cast<int>(std::ceil(o.rematch_radius_px / o.rematch_step_px));
   cv::parallel_for_(cv::Range(0, static_cast<int>(seg.regions.size())), [&](const cv::Range& rr) {
-    std::vector<cv::Point> offsets;
+    Window win;
     std::vector<double> cost(2 * steps + 1);
-    const cv::Mat kernel = cv::getStructuringElement(
-        cv::MORPH_RECT, cv::Size(2 * o.mask_dilation_px + 1, 2 * o.mask_dilation_px + 1));
     for (int r = rr.start; r < rr.end; ++r) {
       if (!plane[r]) continue;
       const DisparityPlane& pl = *plane[r];
@@ -272,13 +421,13 @@ std::vector<PointMatch> RematchAlongPlanes(const cv::Mat3b& left, const cv::Mat3
         PointMatch& pm = out[i];
         pm.point = i;
         if (ip.on_border) continue;
-        NaturalWindow(seg.labels, seg.regions[r].bbox, r, ip.px, o, kernel, offsets);
-        if (offsets.size() < 5) continue;
+        NaturalWindow(seg.labels, seg.regions[r].bbox, r, ip.px, o, win);
+        if (win.pixels < 5) continue;
         const double d0 = pl.At(ip.px.x, ip.px.y);
         int best = -1;
         for (int k = 0; k <= 2 * steps; ++k) {
-          cost[k] = SlantedSad(left, right, ip.px, offsets, d0 + (k - steps) * o.rematch_step_px,
-                               pl.a, pl.b);
+          cost[k] =
+              SlantedSad(left, right, ip.px, win, d0 + (k - steps) * o.rematch_step_px, pl.a, pl.b);
           if (std::isfinite(cost[k]) && (best < 0 || cost[k] < cost[best])) best = k;
         }
         // A minimum at the end of the searched interval is not a match near the plane (an

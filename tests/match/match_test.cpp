@@ -4,6 +4,8 @@
 #include <map>
 
 #include <gtest/gtest.h>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "stereoplanes/segment/segment.h"
 #include "stereoplanes/synth/synth.h"
@@ -248,6 +250,139 @@ TEST(Match, GainAndBiasOfTheRightCameraAreEstimatedOnTheGround) {
       EXPECT_LT(std::abs(after), 0.3 * std::abs(before));
     }
   }
+}
+
+}  // namespace
+}  // namespace stereoplanes::match
+
+namespace stereoplanes::match {
+namespace {
+
+// The spec of the local match, written out pixel by pixel: the natural window (the region's
+// pixels in a square of a third of its smaller side, dilated by a square kernel inside that
+// square), the mean colour SAD per compared pixel over the search range (+inf when fewer than
+// half the window compares), best and second best, sub-pixel vertex, the cross-check from the
+// right image.
+PointMatch ReferenceMatch(const cv::Mat3b& l, const cv::Mat3b& r, const Segmentation& seg,
+                          const boundary::InterestPoint& ip, const MatchOptions& o) {
+  const cv::Rect box = seg.regions[ip.region].bbox;
+  const int m =
+      std::clamp((std::min(box.width, box.height) / 3) | 1, o.window_min_px, o.window_max_px);
+  const cv::Rect sq =
+      cv::Rect(ip.px.x - m / 2, ip.px.y - m / 2, m, m) & cv::Rect(0, 0, l.cols, l.rows);
+  std::vector<cv::Point> win;
+  for (int y = sq.y; y < sq.br().y; ++y) {
+    for (int x = sq.x; x < sq.br().x; ++x) {
+      bool in = false;
+      for (int dy = -o.mask_dilation_px; dy <= o.mask_dilation_px; ++dy) {
+        for (int dx = -o.mask_dilation_px; dx <= o.mask_dilation_px; ++dx) {
+          in |= sq.contains({x + dx, y + dy}) && seg.labels(y + dy, x + dx) == ip.region;
+        }
+      }
+      if (in) win.emplace_back(x, y);
+    }
+  }
+  auto curve = [&](const cv::Mat3b& from, const cv::Mat3b& to, int shift, int sign) {
+    std::vector<double> c;
+    for (int d = o.min_disparity_px; d <= o.max_disparity_px; ++d) {
+      long sum = 0, n = 0;
+      for (const cv::Point& q : win) {
+        const int x = q.x - shift, xt = x - sign * d;
+        if (x < 0 || x >= l.cols || xt < 0 || xt >= l.cols) continue;
+        for (int ch = 0; ch < 3; ++ch) sum += std::abs(from(q.y, x)[ch] - to(q.y, xt)[ch]);
+        ++n;
+      }
+      c.push_back(n > 0 && 2 * n >= static_cast<long>(win.size())
+                      ? static_cast<double>(sum) / (3.0 * static_cast<double>(n))
+                      : std::numeric_limits<double>::infinity());
+    }
+    return c;
+  };
+  auto best = [](const std::vector<double>& c) {
+    int b = 0;
+    for (int i = 1; i < static_cast<int>(c.size()); ++i) b = c[i] < c[b] ? i : b;
+    double second = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < static_cast<int>(c.size()); ++i) {
+      if (std::abs(i - b) >= 2) second = std::min(second, c[i]);
+    }
+    return std::make_pair(b, second);
+  };
+  PointMatch pm;
+  if (win.size() < 5) return pm;
+  const std::vector<double> c = curve(l, r, 0, +1);
+  const auto [b, second] = best(c);
+  if (!std::isfinite(c[b])) return pm;
+  double sub = 0;
+  if (b > 0 && b + 1 < static_cast<int>(c.size()) && std::isfinite(c[b - 1]) &&
+      std::isfinite(c[b + 1])) {
+    const double den = c[b - 1] - 2 * c[b] + c[b + 1];
+    sub = den > 1e-9 ? std::clamp(0.5 * (c[b - 1] - c[b + 1]) / den, -0.5, 0.5) : 0.0;
+  }
+  pm.disparity_px = o.min_disparity_px + b + sub;
+  pm.confidence = std::isfinite(second) && second > 0 ? c[b] / second : 1.0;
+  const std::vector<double> back = curve(r, l, o.min_disparity_px + b, -1);
+  const int bb = best(back).first;
+  pm.reliable = std::isfinite(back[bb]) && std::abs(bb - b) <= o.cross_check_tolerance_px &&
+                pm.confidence <= o.max_confidence_ratio && !ip.on_border;
+  return pm;
+}
+
+// Random colours, the right image the left shifted by 6 px; a disc and a bar as regions, points
+// on them near the left and right image edges too (part of the range leaves the image) and a
+// negative start of the search range. The cached cost rows (any cache size, any thread count)
+// give exactly the reference's costs.
+TEST(Match, LocalMatchEqualsThePixelByPixelReference) {
+  cv::RNG rng(7);
+  cv::Mat3b l(70, 120), r(70, 120);
+  rng.fill(l, cv::RNG::UNIFORM, 0, 256);
+  for (int y = 0; y < r.rows; ++y) {
+    for (int x = 0; x < r.cols; ++x) r(y, x) = l(y, std::min(x + 6, l.cols - 1));
+  }
+  cv::Mat1i labels(l.size(), 0);
+  cv::circle(labels, {60, 35}, 22, cv::Scalar(1), cv::FILLED);
+  cv::rectangle(labels, cv::Rect(0, 5, 9, 60), cv::Scalar(2), cv::FILLED);
+  cv::rectangle(labels, cv::Rect(112, 5, 8, 60), cv::Scalar(3), cv::FILLED);
+  const Segmentation seg = BuildSegmentation(labels, l);
+  boundary::Boundaries bnd;
+  bnd.first_point.push_back(0);
+  for (int reg = 0; reg < 4; ++reg) {
+    for (const cv::Point p : {cv::Point(60, 13), cv::Point(82, 35), cv::Point(44, 50),
+                              cv::Point(4, 20), cv::Point(0, 40), cv::Point(8, 60),
+                              cv::Point(115, 30), cv::Point(119, 8), cv::Point(3, 2)}) {
+      if (labels(p) != reg) continue;
+      boundary::InterestPoint ip;
+      ip.px = p;
+      ip.region = reg;
+      ip.on_border = p.x == 0 || p.x == 119;
+      bnd.points.push_back(ip);
+    }
+    bnd.first_point.push_back(static_cast<int>(bnd.points.size()));
+  }
+  ASSERT_GE(bnd.points.size(), 7u);
+  MatchOptions o;
+  o.min_disparity_px = -3;
+  o.max_disparity_px = 20;
+  o.window_max_px = 15;
+  const int threads = cv::getNumThreads();
+  for (int mib : {128, 0}) {
+    for (int t : {1, 2}) {
+      o.cost_cache_mib = mib;
+      o.cross_check_tolerance_px = t == 1 ? 1.0 : 0.0;
+      cv::setNumThreads(t);
+      const std::vector<PointMatch> got = MatchPoints(l, r, seg, bnd, {}, o);
+      ASSERT_EQ(got.size(), bnd.points.size());
+      int found = 0;
+      for (std::size_t i = 0; i < got.size(); ++i) {
+        const PointMatch ref = ReferenceMatch(l, r, seg, bnd.points[i], o);
+        EXPECT_EQ(got[i].disparity_px, ref.disparity_px) << "point " << i << " mib " << mib;
+        EXPECT_EQ(got[i].confidence, ref.confidence) << "point " << i << " mib " << mib;
+        EXPECT_EQ(got[i].reliable, ref.reliable) << "point " << i << " mib " << mib;
+        found += std::abs(got[i].disparity_px - 6) < 0.5;
+      }
+      EXPECT_GE(found, 5);
+    }
+  }
+  cv::setNumThreads(threads);
 }
 
 }  // namespace

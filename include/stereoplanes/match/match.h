@@ -48,6 +48,10 @@ struct MatchOptions {
   double rematch_radius_px = 2.0;
   /// in steps of this, pixels, in (0, rematch_radius_px].
   double rematch_step_px = 0.5;
+  /// Memory per worker thread for the rows of SAD costs the local match reads, MiB (>= 0): a
+  /// ring of window_max_px + 1 image rows, fewer when that exceeds this; fewer rows only means
+  /// rows computed again (same result).
+  int cost_cache_mib = 128;
 
   void Check() const;
 };
