@@ -1,5 +1,6 @@
 // Accuracy and speed of `stereoplanes planes` (issue 3's "must reach" figures).
-//   build/bench/bench_planes [--runs N] [--data ../shared/data] [--refine ITERATIONS]
+//   build/bench/bench_planes [--runs N] [--data ../shared/data] [--refine ITERATIONS] [--speed-only
+//   1]
 // 1. Synthetic scenes (640x480, fx 500, 12 cm baseline): per scene the ground-truth planes larger
 //    than 1% of the image, how many were found (IoU >= 0.5), how many within 1 degree and 1% of
 //    their depth, the worst errors, and bad-1px (nonocc) of the dense disparity.
@@ -56,11 +57,13 @@ struct SceneCase {
 
 int main(int argc, char** argv) {
   int runs = 5, refine = 0;
+  bool speed_only = false;  // only the speed section (for profiling)
   std::string data = "../shared/data";
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--runs")) runs = std::max(1, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--data")) data = argv[i + 1];
     if (!std::strcmp(argv[i], "--refine")) refine = std::max(0, std::atoi(argv[i + 1]));
+    if (!std::strcmp(argv[i], "--speed-only")) speed_only = std::atoi(argv[i + 1]) != 0;
   }
   cv::setNumThreads(1);
   const SceneCase cases[] = {
@@ -77,6 +80,10 @@ int main(int argc, char** argv) {
   std::map<std::string, std::vector<double>> stage_ms;
   std::vector<double> ours_ms, sgbm_ms;
   for (const SceneCase& c : cases) {
+    if (speed_only &&
+        (c.family != synth::SceneFamily::kRoom || c.texture != synth::TextureMode::kMixed)) {
+      continue;
+    }
     synth::SynthOptions so;
     so.family = c.family;
     so.texture = c.texture;

@@ -183,13 +183,23 @@ class RowCostCache {
 //   backward: the window shifted by -shift (in the right image) matches x + d in the left.
 void CostCurve(RowCostCache& cache, const Window& win, int w, int d0, int shift, bool backward,
                std::vector<double>& cost, std::vector<int>& sums, std::vector<int>& counts) {
-  const int nd = cache.nd(), d1 = d0 + nd - 1;
+  const int nd = cache.nd();
   sums.assign(nd, 0);
-  counts.assign(nd, 0);
-  int full = 0;  // pixels that compare at every disparity
+  counts.assign(nd + 1, 0);  // as differences: counts[k] - counts[k - 1]
+  // Pixels [x0, x1] compare at every disparity of [k0, k1]: added to the count differences.
+  const auto add_span = [&](int k0, int k1, int len) {
+    k0 = std::max(k0, 0);
+    k1 = std::min(k1, nd - 1);
+    if (k0 > k1) return std::make_pair(0, -1);
+    counts[k0] += len;
+    counts[k1 + 1] -= len;
+    return std::make_pair(k0, k1);
+  };
   for (const Run& run : win.runs) {
     const std::uint16_t* row = cache.Row(run.y);
     if (!backward) {
+      // left x in [x0, x1] against right x - d: every pixel's match stays in the image when
+      // x1 - w + 1 <= d <= x0; entries whose match leaves it are 0 in the prefix rows.
       const std::uint16_t* pb = row + static_cast<std::size_t>(run.x1) * nd;
       if (run.x0 > 0) {
         const std::uint16_t* pa = row + static_cast<std::size_t>(run.x0 - 1) * nd;
@@ -197,18 +207,30 @@ void CostCurve(RowCostCache& cache, const Window& win, int w, int d0, int shift,
       } else {
         for (int k = 0; k < nd; ++k) sums[k] += pb[k];
       }
-      if (run.x0 >= d1 && run.x1 <= w - 1 + d0) {
-        full += run.x1 - run.x0 + 1;
-      } else {
-        for (int k = 0; k < nd; ++k) {
-          const int d = d0 + k;
-          counts[k] += std::max(0, std::min(run.x1, w - 1 + d) - std::max(run.x0, d) + 1);
-        }
+      const auto [k0, k1] = add_span(run.x1 - w + 1 - d0, run.x0 - d0, run.x1 - run.x0 + 1);
+      for (int k = 0; k < nd; ++k) {
+        if (k == k0) k = k1 + 1;
+        if (k >= nd) break;
+        const int d = d0 + k, n = std::min(run.x1, w - 1 + d) - std::max(run.x0, d) + 1;
+        if (n > 0) counts[k] += n, counts[k + 1] -= n;
       }
     } else {
+      // right x in [a, b] against left x + d, the left prefix entries on the diagonal
+      // (x + d, d): those of [a + d, b + d] clipped to the image.
       const int a = std::max(run.x0 - shift, 0), b = std::min(run.x1 - shift, w - 1);
       if (a > b) continue;
+      const auto [k0, k1] = add_span(1 - a - d0, w - 1 - b - d0, b - a + 1);
+      if (k0 <= k1) {
+        const std::size_t stride = static_cast<std::size_t>(nd) + 1;
+        const std::uint16_t* pb = row + static_cast<std::size_t>(b + d0) * nd;
+        const std::uint16_t* pa = row + static_cast<std::size_t>(a + d0 - 1) * nd;
+        for (int k = k0; k <= k1; ++k) {
+          sums[k] += static_cast<std::uint16_t>(pb[k * stride] - pa[k * stride]);
+        }
+      }
       for (int k = 0; k < nd; ++k) {
+        if (k == k0) k = k1 + 1;
+        if (k >= nd) break;
         const int d = d0 + k;
         const int lo = std::max(a + d, 0), hi = std::min(b + d, w - 1);
         if (lo > hi) continue;
@@ -216,41 +238,58 @@ void CostCurve(RowCostCache& cache, const Window& win, int w, int d0, int shift,
         const std::uint16_t va = lo > 0 ? row[static_cast<std::size_t>(lo - 1) * nd + k] : 0;
         sums[k] += static_cast<std::uint16_t>(vb - va);
         counts[k] += hi - lo + 1;
+        counts[k + 1] -= hi - lo + 1;
       }
     }
   }
   cost.assign(nd, kInf);
+  int c = 0;
   for (int k = 0; k < nd; ++k) {
-    const int c = counts[k] + full;
+    c += counts[k];
     if (c > 0 && 2 * c >= win.pixels) cost[k] = sums[k] / (3.0 * c);
   }
 }
 
-// Mean colour SAD of the window at p under a slanted disparity d + a ox + b oy (bilinear along
-// the row of the right image); +inf when fewer than half its pixels compare.
-double SlantedSad(const cv::Mat3b& left, const cv::Mat3b& right, cv::Point p, const Window& win,
-                  double d, double a, double b) {
-  double sum = 0;
-  int count = 0;
-  const int w = left.cols;
+// Mean colour SAD of the window at p under the slanted disparities d_k + a ox + b oy, d_k = first
+// + k step for k < n (bilinear along the row of the right image), all in one pass over the
+// window; +inf where fewer than half its pixels compare.
+void SlantedCurve(const cv::Mat3b& left, const cv::Mat3b& right, cv::Point p, const Window& win,
+                  double first, double step, double a, double b, std::vector<double>& cost,
+                  std::vector<double>& sums, std::vector<int>& counts) {
+  const int n = static_cast<int>(cost.size());
+  sums.assign(n, 0.0);
+  counts.assign(n, 0);
+  const float w1 = static_cast<float>(left.cols - 1);
   for (const Run& run : win.runs) {
-    const int y = run.y, oy = y - p.y;
-    const uchar* lrow = left.ptr<uchar>(y);
-    const uchar* rrow = right.ptr<uchar>(y);
-    for (int x = run.x0; x <= run.x1; ++x) {
-      const int ox = x - p.x;
-      const double xr = x - (d + a * ox + b * oy);
-      const int x0 = static_cast<int>(std::floor(xr));
-      if (x0 < 0 || x0 + 1 >= w) continue;
-      const double t = xr - x0;
-      const uchar* f = lrow + 3 * x;
-      const uchar* q0 = rrow + 3 * x0;
-      for (int c = 0; c < 3; ++c) sum += std::abs((1 - t) * q0[c] + t * q0[c + 3] - f[c]);
-      ++count;
+    const int oy = run.y - p.y;
+    const uchar* lrow = left.ptr<uchar>(run.y);
+    const uchar* rrow = right.ptr<uchar>(run.y);
+    for (int k = 0; k < n; ++k) {
+      // xr = x - (d_k + a ox + b oy) steps by 1 - a along the run.
+      const double xr0 = run.x0 - (first + k * step + a * (run.x0 - p.x) + b * oy);
+      const float dx = static_cast<float>(1 - a);
+      float sum = 0;
+      int count = 0;
+      for (int x = run.x0; x <= run.x1; ++x) {
+        const float xr = static_cast<float>(xr0) + static_cast<float>(x - run.x0) * dx;
+        if (!(xr >= 0 && xr < w1)) continue;
+        const int x0 = static_cast<int>(xr);
+        const float t = xr - static_cast<float>(x0);
+        const uchar* f = lrow + 3 * x;
+        const uchar* q = rrow + 3 * x0;
+        for (int c = 0; c < 3; ++c) {
+          sum += std::abs(static_cast<float>(q[c]) + t * static_cast<float>(q[c + 3] - q[c]) -
+                          static_cast<float>(f[c]));
+        }
+        ++count;
+      }
+      sums[k] += static_cast<double>(sum);
+      counts[k] += count;
     }
   }
-  if (count == 0 || 2 * count < win.pixels) return kInf;
-  return sum / (3.0 * count);
+  for (int k = 0; k < n; ++k) {
+    cost[k] = counts[k] > 0 && 2 * counts[k] >= win.pixels ? sums[k] / (3.0 * counts[k]) : kInf;
+  }
 }
 
 }  // namespace
@@ -412,7 +451,8 @@ std::vector<PointMatch> RematchAlongPlanes(const cv::Mat3b& left, const cv::Mat3
   const int steps = static_cast<int>(std::ceil(o.rematch_radius_px / o.rematch_step_px));
   cv::parallel_for_(cv::Range(0, static_cast<int>(seg.regions.size())), [&](const cv::Range& rr) {
     Window win;
-    std::vector<double> cost(2 * steps + 1);
+    std::vector<double> cost(2 * steps + 1), sums;
+    std::vector<int> counts;
     for (int r = rr.start; r < rr.end; ++r) {
       if (!plane[r]) continue;
       const DisparityPlane& pl = *plane[r];
@@ -424,10 +464,10 @@ std::vector<PointMatch> RematchAlongPlanes(const cv::Mat3b& left, const cv::Mat3
         NaturalWindow(seg.labels, seg.regions[r].bbox, r, ip.px, o, win);
         if (win.pixels < 5) continue;
         const double d0 = pl.At(ip.px.x, ip.px.y);
+        SlantedCurve(left, right, ip.px, win, d0 - steps * o.rematch_step_px, o.rematch_step_px,
+                     pl.a, pl.b, cost, sums, counts);
         int best = -1;
         for (int k = 0; k <= 2 * steps; ++k) {
-          cost[k] =
-              SlantedSad(left, right, ip.px, win, d0 + (k - steps) * o.rematch_step_px, pl.a, pl.b);
           if (std::isfinite(cost[k]) && (best < 0 || cost[k] < cost[best])) best = k;
         }
         // A minimum at the end of the searched interval is not a match near the plane (an
