@@ -17,6 +17,13 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+// The SAD loops are compiled twice, for AVX2 and for the baseline, picked at load time.
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__)
+#define SP_SIMD_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define SP_SIMD_CLONES
+#endif
+
 struct Best {
   int index = -1;
   double cost = kInf, second = kInf;
@@ -130,7 +137,7 @@ class RowCostCache {
   }
 
  private:
-  void Build(int y, std::uint16_t* out) {
+  SP_SIMD_CLONES void Build(int y, std::uint16_t* out) {
     const uchar* l = left_.ptr<uchar>(y);
     const uchar* r = right_.ptr<uchar>(y);
     // The right row reversed and planar: right(x - d) is rev[w - 1 - x + d], forward in d.
@@ -181,8 +188,9 @@ class RowCostCache {
 // where fewer than half the window's pixels compare.
 //   forward: the window in the left image at disparity d matches x - d in the right;
 //   backward: the window shifted by -shift (in the right image) matches x + d in the left.
-void CostCurve(RowCostCache& cache, const Window& win, int w, int d0, int shift, bool backward,
-               std::vector<double>& cost, std::vector<int>& sums, std::vector<int>& counts) {
+SP_SIMD_CLONES void CostCurve(RowCostCache& cache, const Window& win, int w, int d0, int shift,
+                              bool backward, std::vector<double>& cost, std::vector<int>& sums,
+                              std::vector<int>& counts) {
   const int nd = cache.nd();
   sums.assign(nd, 0);
   counts.assign(nd + 1, 0);  // as differences: counts[k] - counts[k - 1]
@@ -253,9 +261,10 @@ void CostCurve(RowCostCache& cache, const Window& win, int w, int d0, int shift,
 // Mean colour SAD of the window at p under the slanted disparities d_k + a ox + b oy, d_k = first
 // + k step for k < n (bilinear along the row of the right image), all in one pass over the
 // window; +inf where fewer than half its pixels compare.
-void SlantedCurve(const cv::Mat3b& left, const cv::Mat3b& right, cv::Point p, const Window& win,
-                  double first, double step, double a, double b, std::vector<double>& cost,
-                  std::vector<double>& sums, std::vector<int>& counts) {
+SP_SIMD_CLONES void SlantedCurve(const cv::Mat3b& left, const cv::Mat3b& right, cv::Point p,
+                                 const Window& win, double first, double step, double a, double b,
+                                 std::vector<double>& cost, std::vector<double>& sums,
+                                 std::vector<int>& counts) {
   const int n = static_cast<int>(cost.size());
   sums.assign(n, 0.0);
   counts.assign(n, 0);
