@@ -29,7 +29,7 @@ sp_add_stage(range
 
 sp_add_stage(io
   SOURCES io/atomic_file.cpp io/image_io.cpp io/disparity_io.cpp io/calib_io.cpp io/ply_io.cpp
-          io/json_io.cpp io/trajectory_io.cpp io/range_io.cpp
+          io/json_io.cpp io/trajectory_io.cpp io/range_io.cpp io/sequence_io.cpp
   PUBLIC_DEPS stereoplanes_core stereoplanes_range nlohmann_json::nlohmann_json opencv_imgproc
   PRIVATE_DEPS opencv_imgcodecs opencv_calib3d)
 

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 
 #include <nlohmann/json.hpp>
@@ -18,6 +17,7 @@
 #include "stereoplanes/io/image_io.h"
 #include "stereoplanes/io/json_io.h"
 #include "stereoplanes/io/ply_io.h"
+#include "stereoplanes/io/sequence_io.h"
 #include "stereoplanes/io/trajectory_io.h"
 #include "stereoplanes/mapping/map.h"
 #include "stereoplanes/patches/patches.h"
@@ -26,107 +26,73 @@
 namespace stereoplanes::cli {
 namespace {
 
-namespace fs = std::filesystem;
-
 struct MapFlags {
   std::string rgbd, stereo, out;
   int max_frames = 0;
+  int max_disparity = -1;  // stereo: search range end; -1 = the calibration's ndisp - 1
   bool progress = true;
   CalibFlags calib;
   GroundFlags ground;
   mapping::MapOptions options;
 };
 
-// One frame of a sequence: the files it is made of.
-struct FrameFiles {
-  std::string image, depth, right;
-};
-
-// The sequence layouts `map` reads:
-// - the layout `stereoplanes synth --frames N` writes: frame_NNNNNN/left.png, right.png,
-//   depth.png (16-bit mm) and calib.txt in the folder;
-// - 7-Scenes: frame-NNNNNN.color.png, frame-NNNNNN.depth.png (16-bit mm, 65535 = none) and
-//   camera-intrinsics.txt (the 3x3 camera matrix) — RGB-D only.
-std::vector<FrameFiles> ListFrames(const std::string& dir, bool rgbd, std::string* intrinsics) {
-  if (!fs::is_directory(dir)) ThrowBadInput(dir + ": not a folder");
-  std::vector<std::string> names;
-  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
-  std::sort(names.begin(), names.end());
-  std::vector<FrameFiles> out;
-  // "<prefix><digits><suffix>", without std::regex (whose GCC 12 headers warn under -O2).
-  auto numbered = [](const std::string& n, const std::string& prefix, const std::string& suffix) {
-    if (n.size() <= prefix.size() + suffix.size() || n.compare(0, prefix.size(), prefix) != 0 ||
-        n.compare(n.size() - suffix.size(), suffix.size(), suffix) != 0) {
-      return false;
-    }
-    for (std::size_t i = prefix.size(); i < n.size() - suffix.size(); ++i) {
-      if (n[i] < '0' || n[i] > '9') return false;
-    }
-    return true;
-  };
-  for (const std::string& n : names) {
-    const std::string p = (fs::path(dir) / n).string();
-    if (numbered(n, "frame_", "") && fs::is_directory(p)) {
-      out.push_back({p + "/left.png", p + "/depth.png", p + "/right.png"});
-    } else if (rgbd && numbered(n, "frame-", ".color.png")) {
-      const std::string stem = n.substr(0, n.size() - std::string(".color.png").size());
-      out.push_back({p, (fs::path(dir) / (stem + ".depth.png")).string(), ""});
-      *intrinsics = (fs::path(dir) / "camera-intrinsics.txt").string();
-    }
+// A calibration file without an image size (KITTI's) is for the sequence's images.
+StereoCalibration Sized(StereoCalibration c, cv::Size size) {
+  if (c.width <= 0 || c.height <= 0) {
+    c.width = size.width;
+    c.height = size.height;
   }
-  if (out.empty()) {
-    ThrowBadInput(dir +
-                  ": no frames (frame_NNNNNN/ folders, or frame-NNNNNN.color.png with "
-                  "--rgbd)");
-  }
-  return out;
+  return c;
 }
 
-StereoCalibration Intrinsics(const MapFlags& f, const std::string& dir,
-                             const std::string& intrinsics, cv::Size size) {
+StereoCalibration Intrinsics(const MapFlags& f, const io::Sequence& seq, cv::Size size) {
   if (f.calib.Given()) {
     const io::CalibrationFile cf = f.calib.Load(size);
     if (!cf.rectified) ThrowBadInput(f.calib.file + ": a rectified calibration is needed");
-    return *cf.rectified;
+    return Sized(*cf.rectified, size);
   }
-  if (!intrinsics.empty()) {
-    std::ifstream in(intrinsics);
-    std::vector<double> k;
-    for (double v; in >> v;) k.push_back(v);
-    if (k.size() < 9) ThrowBadInput(intrinsics + ": expected the 3x3 camera matrix");
+  if (!f.rgbd.empty() && !seq.intrinsics_file.empty()) {
+    const io::CameraMatrix k = io::ReadCameraMatrix(seq.intrinsics_file);
     StereoCalibration c;
-    c.fx = k[0];
-    c.fy = k[4];
-    c.cx = k[2];
-    c.cy = k[5];
+    c.fx = k.fx;
+    c.fy = k.fy;
+    c.cx = k.cx;
+    c.cy = k.cy;
     c.width = size.width;
     c.height = size.height;
     c.baseline_m = 0.1;  // nominal: RGB-D frames have no baseline; only disparity forms use it
-    c.Check(intrinsics.c_str());
+    c.Check(seq.intrinsics_file.c_str());
     return c;
   }
-  const std::string calib = (fs::path(dir) / "calib.txt").string();
-  if (!fs::exists(calib)) ThrowBadInput(dir + ": no calib.txt (or give --calib)");
+  if (seq.calibration_file.empty()) {
+    ThrowBadInput((f.rgbd.empty() ? f.stereo : f.rgbd) +
+                  ": the sequence has no calibration (calib.txt or camera-intrinsics.txt): give "
+                  "--calib or --fx/--baseline");
+  }
   CalibFlags cf;
-  cf.file = calib;
+  cf.file = seq.calibration_file;
+  cf.kitti_left_camera =
+      f.calib.kitti_left_camera >= 0 ? f.calib.kitti_left_camera : seq.kitti_left_camera;
   const io::CalibrationFile file = cf.Load(size);
-  if (!file.rectified) ThrowBadInput(calib + ": a rectified calibration is needed");
-  return *file.rectified;
+  if (!file.rectified) ThrowBadInput(seq.calibration_file + ": a rectified calibration is needed");
+  return Sized(*file.rectified, size);
 }
 
-registration::View FrameView(const MapFlags& f, const FrameFiles& ff,
-                             const StereoCalibration& calib) {
+registration::View FrameView(const MapFlags& f, const io::Sequence& seq,
+                             const io::SequenceFrame& ff, const StereoCalibration& calib) {
   registration::View v;
   const cv::Mat image = io::ReadImage(ff.image);
   if (image.cols != calib.width || image.rows != calib.height) {
-    ThrowBadInput(ff.image + ": not the calibration's image size");
+    ThrowBadInput(ff.image + ": image is " + std::to_string(image.cols) + "x" +
+                  std::to_string(image.rows) + " but the calibration is for " +
+                  std::to_string(calib.width) + "x" + std::to_string(calib.height));
   }
   v.image = image;
   const std::optional<Plane> ground = f.ground.Get();
   if (!f.rgbd.empty()) {
     patches::PatchesInput in;
     in.image = image;
-    in.depth_m = io::ReadDepthPngMm(ff.depth);
+    in.depth_m = io::ReadDepthPng(ff.depth, seq.depth_units_per_m);
     if (in.depth_m.size() != image.size()) ThrowBadInput(ff.depth + ": not the image's size");
     in.calibration = calib;
     in.ground_in_cam = ground;
@@ -142,7 +108,7 @@ registration::View FrameView(const MapFlags& f, const FrameFiles& ff,
     in.calibration = calib;
     in.ground_in_cam = ground;
     planes::PlanesOptions po;
-    if (calib.ndisp > 0) po.match.max_disparity_px = calib.ndisp - 1;
+    po.match.max_disparity_px = f.max_disparity >= 0 ? f.max_disparity : calib.ndisp - 1;
     const planes::PlanesResult r = planes::EstimatePlanes(in, po);
     v.scene = r.scene;
     v.depth_m = r.depth_m;
@@ -204,8 +170,8 @@ int Run(MapFlags& f) {
     ThrowInvalidArgument("give one of --rgbd DIR (image + depth frames) or --stereo DIR (pairs)");
   }
   const std::string dir = f.rgbd.empty() ? f.stereo : f.rgbd;
-  std::string intrinsics;
-  std::vector<FrameFiles> frames = ListFrames(dir, !f.rgbd.empty(), &intrinsics);
+  io::Sequence seq = f.rgbd.empty() ? io::ListStereoSequence(dir) : io::ListRgbdSequence(dir);
+  std::vector<io::SequenceFrame>& frames = seq.frames;
   if (f.max_frames > 0 && static_cast<int>(frames.size()) > f.max_frames) {
     frames.resize(static_cast<std::size_t>(f.max_frames));
   }
@@ -214,26 +180,27 @@ int Run(MapFlags& f) {
     if (!s) ThrowBadInput(frames.front().image + ": cannot read the image size");
     return *s;
   }();
-  const StereoCalibration calib = Intrinsics(f, dir, intrinsics, size);
+  const StereoCalibration calib = Intrinsics(f, seq, size);
+  if (f.rgbd.empty() && f.max_disparity < 0 && calib.ndisp <= 0) {
+    ThrowInvalidArgument("no disparity range: give --max-disparity (the calibration has no ndisp)");
+  }
   const bool bar = f.progress && isatty(fileno(stderr));
   std::vector<registration::View> views;
   for (std::size_t k = 0; k < frames.size(); ++k) {
     if (bar) std::fprintf(stderr, "\rmap: frame %zu of %zu", k + 1, frames.size());
-    views.push_back(FrameView(f, frames[k], calib));
+    views.push_back(FrameView(f, seq, frames[k], calib));
   }
   if (bar) std::fprintf(stderr, "\rmap: registering %zu frames      \n", frames.size());
   const mapping::MapResult m = mapping::BuildMap(views, f.options);
 
   EnsureDirectory(f.out);
-  // Timestamps: those of the folder's poses.txt (what synth writes) when it lists every frame,
-  // else the frame index.
-  std::vector<double> stamps;
-  if (const std::string poses = (fs::path(dir) / "poses.txt").string(); fs::exists(poses)) {
-    stamps = io::ReadTumTrajectory(poses).timestamps_s;
-  }
+  // Timestamps: the sequence's (synth's poses.txt, KITTI's times.txt, TUM's rgb.txt, a list
+  // file's) when every frame has one, else the frame index.
+  const bool stamped = std::all_of(frames.begin(), frames.end(),
+                                   [](const io::SequenceFrame& fr) { return fr.timestamp_s; });
   io::Trajectory t;
   for (std::size_t k = 0; k < m.world_from_cam.size(); ++k) {
-    t.timestamps_s.push_back(stamps.size() >= frames.size() ? stamps[k] : static_cast<double>(k));
+    t.timestamps_s.push_back(stamped ? *frames[k].timestamp_s : static_cast<double>(k));
     t.world_from_cam.push_back(m.world_from_cam[k]);
   }
   io::WriteJson(Join(f.out, "map.json"), MapToJson(m));
@@ -242,8 +209,8 @@ int Run(MapFlags& f) {
   io::WriteKittiTrajectory(Join(f.out, "trajectory_kitti.txt"), t);
   int registered = 0;
   for (bool r : m.registered) registered += r;
-  std::printf("%zu frames, %d registered; %zu map planes\n", frames.size(), registered,
-              m.planes.size());
+  std::printf("%zu frames (%s layout), %d registered; %zu map planes\n", frames.size(),
+              io::ToString(seq.layout), registered, m.planes.size());
   for (std::size_t k = 0; k < m.failures.size(); ++k) {
     if (!m.failures[k].empty())
       std::printf("frame %zu not registered: %s\n", k, m.failures[k].c_str());
@@ -259,9 +226,14 @@ void AddMapCommand(CLI::App& app, std::function<int()>* run) {
   CLI::App* c = app.add_subcommand(
       "map", "a planar map and the trajectory of a sequence (frames registered by their planes)");
   c->add_option("--rgbd", f->rgbd,
-                "folder of image + depth frames (synth's frame_NNNNNN/ or 7-Scenes' "
-                "frame-NNNNNN.color/.depth.png)");
-  c->add_option("--stereo", f->stereo, "folder of stereo frames (synth's frame_NNNNNN/)");
+                "folder of image + depth frames: synth's frame_NNNNNN/, 7-Scenes' "
+                "frame-NNNNNN.color/.depth.png, or TUM RGB-D's rgb.txt + depth.txt");
+  c->add_option("--stereo", f->stereo,
+                "stereo frames: synth's frame_NNNNNN/, a KITTI odometry sequence (image_0/ + "
+                "image_1/ or image_2/ + image_3/, calib.txt, times.txt), left/ + right/ folders, "
+                "or a list file of \"[timestamp] left right\" lines");
+  c->add_option("--max-disparity", f->max_disparity,
+                "stereo: search range end, px (default: the calibration's ndisp - 1)");
   c->add_option("--out", f->out, "output folder")->required();
   c->add_option("--frames", f->max_frames, "use the first N frames (0 = all)")
       ->capture_default_str();

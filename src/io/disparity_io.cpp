@@ -159,10 +159,15 @@ void WriteKittiDisparity(const std::string& path, const cv::Mat1f& disparity) {
   WriteScaledDisparity(path, disparity, 256.0);
 }
 
-cv::Mat1f ReadDepthPngMm(const std::string& path) {
+cv::Mat1f ReadDepthPngMm(const std::string& path) { return ReadDepthPng(path, 1000.0); }
+
+cv::Mat1f ReadDepthPng(const std::string& path, double units_per_m) {
+  if (!(units_per_m > 0)) ThrowInvalidArgument(path + ": depth units per metre must be > 0");
   const cv::Mat img = ReadIntegerImage(path);
-  if (img.depth() != CV_16U) ThrowBadInput(path + ": a millimetre depth PNG must be 16-bit");
-  return Scaled(img, 1000.0, true);
+  if (img.depth() != CV_16U || img.channels() != 1) {
+    ThrowBadInput(path + ": a depth PNG must be 16-bit, one channel");
+  }
+  return Scaled(img, units_per_m, true);
 }
 
 void WriteDepthPngMm(const std::string& path, const cv::Mat1f& depth_m) {

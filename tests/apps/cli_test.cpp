@@ -217,7 +217,10 @@ TEST(Cli, BadInputGivesOneClearLineAndExitCode) {
 
 namespace {
 
-void WriteText(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
+void WriteText(const std::string& path, const std::string& text) {
+  std::filesystem::create_directories(std::filesystem::path(path).parent_path());
+  std::ofstream(path) << text;
+}
 
 // `range collect` -> `range calibrate` -> `range measure` on synthetic ranging views.
 TEST(Cli, RangeCollectCalibrateMeasure) {
@@ -406,7 +409,7 @@ TEST(Cli, MapOfAnRgbdSequence) {
             0);
   Result r = RunCli(dir, "map --rgbd " + s + " --ground-height 0.25 --out " + (dir / "m"));
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("4 frames, 4 registered"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("4 frames (synth layout), 4 registered"), std::string::npos) << r.out;
   const nlohmann::json j = nlohmann::json::parse(Slurp(dir / "m/map.json"));
   EXPECT_EQ(j["schema"], "stereoplanes.map");
   ASSERT_EQ(j["frames"].size(), 4u);
@@ -433,10 +436,101 @@ TEST(Cli, MapOfAnRgbdSequence) {
   const std::string json = dir / "none.json";
   ExpectCleanFailures(
       dir,
-      {{"no frames", "map --rgbd " + (dir / "m") + " --out " + (dir / "x"), "no frames", 3},
+      {{"no frames", "map --rgbd " + (dir / "m") + " --out " + (dir / "x"),
+        "no image + depth sequence", 3},
        {"no layout", "map --out " + (dir / "x"), "--rgbd", 2},
        {"missing folder", "map --rgbd " + (dir / "nowhere") + " --out " + (dir / "x"),
-        "not a folder", 3}},
+        "no such folder", 3}},
+      json);
+}
+
+}  // namespace
+
+namespace {
+
+// One synthetic sequence laid out as synth writes it, as a KITTI odometry sequence, as a list
+// file and (image + depth) as a TUM RGB-D folder: the same frames give the same trajectory
+// whatever the layout, with the layout's timestamps.
+TEST(Cli, MapReadsKittiListAndTumLayouts) {
+  namespace fs = std::filesystem;
+  TempDir dir;
+  const std::string s = dir / "s";
+  ASSERT_EQ(RunCli(dir, "synth --scene room --frames 3 --out " + s +
+                            " --width 320 --height 240 --fx 250 --supersample 2")
+                .code,
+            0);
+  const std::string k = dir / "k", t = dir / "t";
+  std::string list, rgb = "# colour\n", depth = "# depth\n", times;
+  for (int i = 0; i < 3; ++i) {
+    const std::string frame = s + "/frame_00000" + std::to_string(i);
+    const std::string name = "00000" + std::to_string(i) + ".png";
+    fs::create_directories(k + "/image_2");
+    fs::create_directories(k + "/image_3");
+    fs::copy_file(frame + "/left.png", k + "/image_2/" + name);
+    fs::copy_file(frame + "/right.png", k + "/image_3/" + name);
+    times += std::to_string(0.125 + 0.25 * i) + "\n";
+    list += std::to_string(10 + i) + " frame_00000" + std::to_string(i) + "/left.png frame_00000" +
+            std::to_string(i) + "/right.png\n";
+    // TUM: depth in 1/5000 m, stamps a little apart as a real sensor's.
+    fs::create_directories(t + "/rgb");
+    fs::create_directories(t + "/depth");
+    fs::copy_file(frame + "/left.png", t + "/rgb/" + name);
+    cv::Mat d = cv::imread(frame + "/depth.png", cv::IMREAD_UNCHANGED);
+    d.convertTo(d, CV_16U, 5.0);
+    cv::imwrite(t + "/depth/" + name, d);
+    rgb += std::to_string(100 + i) + ".000 rgb/" + name + "\n";
+    depth += std::to_string(100 + i) + ".010 depth/" + name + "\n";
+  }
+  // Cameras 2 and 3 of a rectified pair, 12 cm apart: P3(0,3) = -fx b.
+  WriteText(k + "/calib.txt",
+            "P0: 250 0 159.5 0 0 250 119.5 0 0 0 1 0\nP1: 250 0 159.5 -30 0 250 119.5 0 0 0 1 0\n"
+            "P2: 250 0 159.5 0 0 250 119.5 0 0 0 1 0\nP3: 250 0 159.5 -30 0 250 119.5 0 0 0 1 0\n");
+  WriteText(k + "/times.txt", times);
+  fs::create_directories(dir / "lr/left");
+  fs::create_directories(dir / "lr/right");
+  fs::copy_file(k + "/image_2/000000.png", dir / "lr/left/a.png");
+  fs::copy_file(k + "/image_3/000000.png", dir / "lr/right/a.png");
+  WriteText(s + "/list.txt", list);
+  WriteText(t + "/rgb.txt", rgb);
+  WriteText(t + "/depth.txt", depth);
+  WriteText(t + "/camera-intrinsics.txt", "250 0 159.5\n0 250 119.5\n0 0 1\n");
+  const std::string g = " --ground-height 0.25 --no-progress --out ";
+
+  Result r = RunCli(dir, "map --stereo " + s + g + (dir / "ms"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("3 frames (synth layout)"), std::string::npos) << r.out;
+  r = RunCli(dir, "map --stereo " + k + " --max-disparity 79" + g + (dir / "mk"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("3 frames (kitti-odometry layout)"), std::string::npos) << r.out;
+  r = RunCli(dir, "map --stereo " + s + "/list.txt" + g + (dir / "ml"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("3 frames (list-file layout)"), std::string::npos) << r.out;
+  const std::string poses = Slurp(dir / "ms/trajectory_kitti.txt");
+  EXPECT_EQ(Lines(poses), 3);
+  EXPECT_EQ(Slurp(dir / "mk/trajectory_kitti.txt"), poses);
+  EXPECT_EQ(Slurp(dir / "ml/trajectory_kitti.txt"), poses);
+  // Timestamps from times.txt and from the list.
+  EXPECT_NE(Slurp(dir / "mk/trajectory.txt").find("\n0.375 "), std::string::npos)
+      << Slurp(dir / "mk/trajectory.txt");
+  EXPECT_NE(Slurp(dir / "ml/trajectory.txt").find("\n12 "), std::string::npos)
+      << Slurp(dir / "ml/trajectory.txt");
+
+  r = RunCli(dir, "map --rgbd " + s + g + (dir / "rs"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = RunCli(dir, "map --rgbd " + t + g + (dir / "rt"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("3 frames (tum-rgbd layout), 3 registered"), std::string::npos) << r.out;
+  EXPECT_EQ(Slurp(dir / "rt/trajectory_kitti.txt"), Slurp(dir / "rs/trajectory_kitti.txt"));
+  EXPECT_NE(Slurp(dir / "rt/trajectory.txt").find("\n101 "), std::string::npos)
+      << Slurp(dir / "rt/trajectory.txt");
+
+  const std::string json = dir / "none.json";
+  ExpectCleanFailures(
+      dir,
+      {{"no range", "map --stereo " + k + g + (dir / "x"), "--max-disparity", 2},
+       {"not a sequence", "map --stereo " + k + "/image_2" + g + (dir / "x"), "no stereo sequence",
+        3},
+       {"no calibration", "map --stereo " + (dir / "lr") + g + (dir / "x"), "no calibration", 3}},
       json);
 }
 

@@ -35,9 +35,11 @@ void WriteScaledDisparity(const std::string& path, const cv::Mat1f& disparity, d
 cv::Mat1f ReadKittiDisparity(const std::string& path);
 void WriteKittiDisparity(const std::string& path, const cv::Mat1f& disparity);
 
-/// Depth in millimetres in a 16-bit PNG (7-Scenes, TUM with factor 1000), 0 = invalid; returns
-/// metres. Values of 65535 are treated as invalid (7-Scenes marks missing depth so).
+/// Depth in millimetres in a 16-bit PNG (7-Scenes), 0 = invalid; returns metres. Values of 65535
+/// are treated as invalid (7-Scenes marks missing depth so).
 cv::Mat1f ReadDepthPngMm(const std::string& path);
+/// The same with `units_per_m` units a metre (1000 = mm; TUM RGB-D: 5000), > 0.
+cv::Mat1f ReadDepthPng(const std::string& path, double units_per_m);
 /// Writes depth in metres as 16-bit millimetres; invalid or beyond 65.534 m -> 0.
 void WriteDepthPngMm(const std::string& path, const cv::Mat1f& depth_m);
 
