@@ -6,7 +6,7 @@ JOBS ?= 2
 DEMO_OUT ?= out/demo
 CLI = $(BUILD)/apps/stereoplanes
 
-.PHONY: all deps build demo test test-asan bench format clean
+.PHONY: all deps build demo test test-asan bench peers format clean
 
 all: build
 
@@ -46,6 +46,11 @@ bench: build
 	$(BUILD)/bench/bench_range --runs 7
 	$(BUILD)/bench/bench_patches --runs 5
 	$(BUILD)/bench/bench_register --frames 30 --runs 3
+
+# Comparisons with peers that ship as Debian Python packages (Open3D's ICP); installs them.
+peers: build
+	@scripts/install-deps.sh --peers
+	/usr/bin/python3 bench/peer_open3d.py --cli $(CLI) --frames 30
 
 format:
 	clang-format -i $$(git ls-files '*.h' '*.cpp')

@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
 # Installs exactly the Debian 12 packages stereoplanes builds, tests and benchmarks with.
 # Idempotent: does nothing when every package is already installed. Needs root (or sudo).
+#   scripts/install-deps.sh           build, tests, C++ benchmarks
+#   scripts/install-deps.sh --peers   also the Python peers the benchmarks compare against
+#                                     (Open3D's ICP, OpenCV's Python SGBM/BM): make peers
 set -euo pipefail
 
 packages=(
@@ -9,6 +12,9 @@ packages=(
   libeigen3-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )
+if [ "${1:-}" = "--peers" ]; then
+  packages+=(python3-open3d python3-opencv python3-numpy)
+fi
 
 missing=()
 for p in "${packages[@]}"; do

@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "stereoplanes/core/calibration.h"
+
 namespace stereoplanes::testing {
 
 class TempDir {
@@ -39,5 +41,17 @@ class TempDir {
  private:
   std::filesystem::path path_;
 };
+
+/// The small synthetic frames' rectified rig: 320x240, fx = fy = 250, centred, 12 cm baseline.
+inline StereoCalibration SmallCalibration() {
+  StereoCalibration c;
+  c.fx = c.fy = 250;
+  c.cx = 159.5;
+  c.cy = 119.5;
+  c.width = 320;
+  c.height = 240;
+  c.baseline_m = 0.12;
+  return c;
+}
 
 }  // namespace stereoplanes::testing

@@ -5,6 +5,7 @@
 #include <functional>
 
 #include <CLI/CLI.hpp>
+#include <opencv2/core/utility.hpp>
 
 #include "cli_common.h"
 #include "commands.h"
@@ -17,7 +18,13 @@ int main(int argc, char** argv) {
   mallopt(M_TRIM_THRESHOLD, 512 << 20);
   CLI::App app{"stereoplanes: planar scene models and dense depth from stereo pairs"};
   app.require_subcommand(1);
+  app.fallthrough();  // --threads after the subcommand too
   app.set_version_flag("--version", "stereoplanes 0.1.0");
+  int threads = 0;
+  app.add_option("--threads", threads,
+                 "worker threads for the parallel stages (0 = OpenCV's default, all cores)")
+      ->check(CLI::Range(0, 1024))
+      ->capture_default_str();
   std::function<int()> run;
   AddPlanesCommand(app, &run);
   AddSynthCommand(app, &run);
@@ -40,5 +47,6 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
   if (!run) return kExitUsage;
+  if (threads > 0) cv::setNumThreads(threads);
   return run();
 }

@@ -23,7 +23,12 @@ struct Patch {
   Plane plane;               // camera frame
   Eigen::Vector3d centroid;  // camera frame
   std::vector<double> hist;  // normalised colour histogram (empty without an image)
+  // Points of the plane at pixels spread over its region (camera frame): where the patch is
+  // seen, for finding the plane of the other view under it.
+  std::vector<Eigen::Vector3d> samples;
 };
+
+constexpr int kSamplesPerPatch = 48;
 
 std::vector<Patch> Patches(const View& v, const RegisterOptions& o, const char* name) {
   const PlanarScene& s = v.scene;
@@ -44,7 +49,26 @@ std::vector<Patch> Patches(const View& v, const RegisterOptions& o, const char* 
   for (const ScenePlane& p : s.planes) {
     if (p.area_px < o.min_plane_px) continue;
     index[p.id] = static_cast<int>(out.size());
-    out.push_back({p.id, p.plane_in_cam, p.centroid_in_cam, {}});
+    out.push_back({p.id, p.plane_in_cam, p.centroid_in_cam, {}, {}});
+  }
+  // Sample pixels: every 4th pixel of every 4th row, then evenly thinned to kSamplesPerPatch.
+  std::vector<std::vector<cv::Point>> spots(out.size());
+  for (int y = 0; y < s.plane_labels.rows; y += 4) {
+    const int* lab = s.plane_labels[y];
+    for (int x = 0; x < s.plane_labels.cols; x += 4) {
+      if (const auto it = index.find(lab[x]); it != index.end()) {
+        spots[it->second].emplace_back(x, y);
+      }
+    }
+  }
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const std::size_t n = spots[i].size(), keep = std::min<std::size_t>(n, kSamplesPerPatch);
+    for (std::size_t k = 0; k < keep; ++k) {
+      const cv::Point q = spots[i][k * n / keep];
+      if (const auto z = out[i].plane.DepthAtPixel(s.calibration, q.x, q.y)) {
+        out[i].samples.push_back(s.calibration.BackProject(q.x, q.y, *z));
+      }
+    }
   }
   if (v.image.empty()) return out;
   const int b = o.histogram_bins, bins = b * b * b, ch = v.image.channels();
@@ -129,24 +153,35 @@ bool Agrees(const Plane& moved, const Plane& target, const RegisterOptions& o, P
          doff <= o.agree_offset_m + o.agree_offset_rel * target.offset_m;
 }
 
-// Every plane of a moved into b, its centroid projected into camera b: the plane of b under it,
-// when their parameters agree. One-to-one (the better agreement keeps a plane of b).
+// Every plane of a moved into b, its sample points projected into camera b: the plane of b
+// under most of them, when their parameters agree. One-to-one: the better agreement (angle and
+// offset, each over its tolerance) keeps a plane of b — a door a few cm in front of its wall and
+// merged with it in b does not take the wall's pair.
 std::vector<PlanePair> Agreeing(const Context& c, const Pose& b_from_a) {
-  std::map<int, PlanePair> by_b;
+  std::map<int, std::pair<PlanePair, double>> by_b;
   const cv::Mat1i& lb = c.b.scene.plane_labels;
+  std::map<int, int> hits;
   for (const Patch& p : c.pa) {
+    hits.clear();
+    for (const Eigen::Vector3d& q : p.samples) {
+      cv::Point px;
+      if (!Project(c.b.scene.calibration, lb.size(), b_from_a * q, &px)) continue;
+      if (c.b_index.count(lb(px))) ++hits[lb(px)];
+    }
+    int label = -1, most = 0;
+    for (const auto& [l, n] : hits) {
+      if (n > most) label = l, most = n;
+    }
+    if (label < 0) continue;
     const Plane moved = p.plane.Transformed(b_from_a);
-    cv::Point px;
-    if (!Project(c.b.scene.calibration, lb.size(), b_from_a * p.centroid, &px)) continue;
-    const auto it = c.b_index.find(lb(px));
-    if (it == c.b_index.end()) continue;
-    PlanePair pair{p.id, it->first, 0, 0};
-    if (!Agrees(moved, c.pb[it->second].plane, c.o, &pair)) continue;
-    auto [slot, inserted] = by_b.try_emplace(pair.b, pair);
-    if (!inserted && pair.angle_deg < slot->second.angle_deg) slot->second = pair;
+    PlanePair pair{p.id, label, 0, 0};
+    if (!Agrees(moved, c.pb[c.b_index.at(label)].plane, c.o, &pair)) continue;
+    const double score = pair.angle_deg / c.o.agree_angle_deg + pair.offset_m / c.o.agree_offset_m;
+    auto [slot, inserted] = by_b.try_emplace(pair.b, pair, score);
+    if (!inserted && score < slot->second.second) slot->second = {pair, score};
   }
   std::vector<PlanePair> out;
-  for (const auto& [id, pr] : by_b) out.push_back(pr);
+  for (const auto& [id, pr] : by_b) out.push_back(pr.first);
   return out;
 }
 

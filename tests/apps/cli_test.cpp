@@ -132,9 +132,9 @@ TEST(Cli, PlanesWritesItsOutputsAndRefusesAnAllBlackImage) {
                         "depth_color.png", "cloud.ply", "overlay.png"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / ("p/" + std::string(f)))) << f;
   }
-  // Same input and options: byte-identical outputs.
+  // Same input and options: byte-identical outputs, whatever the number of threads.
   ASSERT_EQ(RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " +
-                            s + "/calib.txt --ground-height 0.25 --out " + (dir / "p2"))
+                            s + "/calib.txt --ground-height 0.25 --threads 1 --out " + (dir / "p2"))
                 .code,
             0);
   for (const char* f : {"planes.json", "plane_id.png", "disparity.pfm", "cloud.ply"}) {

@@ -8,6 +8,7 @@
 #include "stereoplanes/core/error.h"
 #include "stereoplanes/patches/patches.h"
 #include "stereoplanes/synth/synth.h"
+#include "test_util.h"
 
 namespace stereoplanes::mapping {
 namespace {
@@ -92,13 +93,7 @@ TEST(Map, ChainsTheFramesAndMergesPlanesSeenAgain) {
 TEST(Map, AFrameThatDoesNotRegisterKeepsThePreviousPose) {
   // Two identical corridor views of parallel walls: the second cannot be registered.
   registration::View v;
-  StereoCalibration& c = v.scene.calibration;
-  c.fx = c.fy = 250;
-  c.cx = 159.5;
-  c.cy = 119.5;
-  c.width = 320;
-  c.height = 240;
-  c.baseline_m = 0.12;
+  v.scene.calibration = stereoplanes::testing::SmallCalibration();
   v.scene.plane_labels = cv::Mat1i(240, 320, -1);
   v.scene.plane_labels(cv::Rect(0, 0, 110, 240)).setTo(0);
   v.scene.plane_labels(cv::Rect(210, 0, 110, 240)).setTo(1);

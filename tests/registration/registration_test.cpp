@@ -1,10 +1,13 @@
 #include "stereoplanes/registration/registration.h"
 
+#include <numbers>
+
 #include <gtest/gtest.h>
 
 #include "stereoplanes/core/error.h"
 #include "stereoplanes/patches/patches.h"
 #include "stereoplanes/synth/synth.h"
+#include "test_util.h"
 
 namespace stereoplanes::registration {
 namespace {
@@ -94,13 +97,7 @@ TEST(Register, SixDofWithoutTheGround) {
 // along it explains them. The registration says so instead of returning a pose.
 TEST(Register, ACorridorOfParallelWallsIsReportedUnconstrained) {
   View v;
-  StereoCalibration& c = v.scene.calibration;
-  c.fx = c.fy = 250;
-  c.cx = 159.5;
-  c.cy = 119.5;
-  c.width = 320;
-  c.height = 240;
-  c.baseline_m = 0.12;
+  v.scene.calibration = stereoplanes::testing::SmallCalibration();
   v.scene.plane_labels = cv::Mat1i(240, 320, -1);
   v.scene.plane_labels(cv::Rect(0, 0, 110, 240)).setTo(0);
   v.scene.plane_labels(cv::Rect(210, 0, 110, 240)).setTo(1);
@@ -130,6 +127,66 @@ TEST(Register, ACorridorOfParallelWallsIsReportedUnconstrained) {
   const RegisterResult r6 = RegisterViews(v6, w6, RegisterOptions{});
   EXPECT_FALSE(r6.success);
   EXPECT_NE(r6.failure.find("not determined"), std::string::npos) << r6.failure;
+}
+
+// A door 2 cm in front of its wall is a plane of its own in view a and merged into the wall in
+// view b (both happen with real segmentations). Both planes of a lie under b's wall and agree with
+// it within the tolerance: the wall keeps the pair (the better agreement), and the door does not
+// pull the motion 2 cm towards it. Found on the synthetic corridor, where it cost 12 mm.
+TEST(Register, ADoorMergedIntoItsWallInOneViewDoesNotTakeTheWallsPair) {
+  View a;
+  a.scene.calibration = stereoplanes::testing::SmallCalibration();
+  const StereoCalibration& c = a.scene.calibration;
+  cv::Mat1i& la = a.scene.plane_labels;
+  la = cv::Mat1i(240, 320, -1);
+  la(cv::Rect(0, 0, 110, 240)).setTo(0);      // left wall
+  la(cv::Rect(110, 0, 100, 130)).setTo(1);    // end wall
+  la(cv::Rect(110, 130, 100, 110)).setTo(2);  // floor
+  la(cv::Rect(210, 0, 110, 240)).setTo(4);    // right wall
+  la(cv::Rect(225, 20, 80, 200)).setTo(3);    // the door in it (most of the wall's image)
+  const Eigen::Vector3d normals[5] = {{1, 0, 0}, {0, 0, -1}, {0, -1, 0}, {-1, 0, 0}, {-1, 0, 0}};
+  const double offsets[5] = {1.0, 6.0, 0.5, 0.98, 1.0};
+  for (int id = 0; id < 5; ++id) {
+    ScenePlane p;
+    p.id = id;
+    p.plane_in_cam.normal = normals[id];
+    p.plane_in_cam.offset_m = offsets[id];
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (int y = 0; y < 240; ++y) {
+      for (int x = 0; x < 320; ++x) {
+        if (la(y, x) != id) continue;
+        ++p.area_px;
+        sum += c.BackProject(x, y, *p.plane_in_cam.DepthAtPixel(c, x, y));
+      }
+    }
+    p.centroid_in_cam = sum / p.area_px;
+    a.scene.planes.push_back(p);
+  }
+  a.ground_in_cam = a.scene.planes[2].plane_in_cam;
+  // b: 5 cm forward, 1 cm sideways, 0.5 deg of yaw; the door's pixels labelled as the wall.
+  const Pose b_from_a = Pose::FromRotationTranslation(
+      Eigen::AngleAxisd(0.5 * std::numbers::pi / 180, Eigen::Vector3d::UnitY()).toRotationMatrix(),
+      Eigen::Vector3d(-0.01, 0, -0.05));
+  View b = a;
+  b.scene.plane_labels.setTo(4, b.scene.plane_labels == 3);
+  b.scene.planes.erase(b.scene.planes.begin() + 3);
+  for (ScenePlane& p : b.scene.planes) {
+    p.plane_in_cam = p.plane_in_cam.Transformed(b_from_a);
+    p.centroid_in_cam = b_from_a * p.centroid_in_cam;
+  }
+  b.ground_in_cam = b.scene.planes[2].plane_in_cam;
+  for (const bool ground : {true, false}) {
+    View va = a, vb = b;
+    if (!ground) va.ground_in_cam.reset(), vb.ground_in_cam.reset();
+    const RegisterResult r = RegisterViews(va, vb, RegisterOptions{});
+    ASSERT_TRUE(r.success) << r.failure;
+    for (const PlanePair& p : r.pairs) {
+      if (p.b == 4) {
+        EXPECT_EQ(p.a, 4) << "the wall's pair, not the door's";
+      }
+    }
+    ExpectNear(r.b_from_a, b_from_a, 0.002, 0.05);
+  }
 }
 
 TEST(Register, RefusesViewsWithoutLabelsAndBadOptions) {
