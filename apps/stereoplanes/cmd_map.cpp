@@ -5,13 +5,16 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <memory>
+#include <string>
 
 #include <nlohmann/json.hpp>
 
 #include "cli_common.h"
 #include "commands.h"
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/core/timing.h"
 #include "stereoplanes/io/atomic_file.h"
 #include "stereoplanes/io/disparity_io.h"
 #include "stereoplanes/io/image_io.h"
@@ -78,9 +81,12 @@ StereoCalibration Intrinsics(const MapFlags& f, const io::Sequence& seq, cv::Siz
   return Sized(*file.rectified, size);
 }
 
+// One frame's planes; `times` gets "read" and the pipeline's stages.
 registration::View FrameView(const MapFlags& f, const io::Sequence& seq,
-                             const io::SequenceFrame& ff, const StereoCalibration& calib) {
+                             const io::SequenceFrame& ff, const StereoCalibration& calib,
+                             std::vector<StageTime>& times) {
   registration::View v;
+  Stopwatch clock(times);
   const cv::Mat image = io::ReadImage(ff.image);
   if (image.cols != calib.width || image.rows != calib.height) {
     ThrowBadInput(ff.image + ": image is " + std::to_string(image.cols) + "x" +
@@ -96,7 +102,9 @@ registration::View FrameView(const MapFlags& f, const io::Sequence& seq,
     if (in.depth_m.size() != image.size()) ThrowBadInput(ff.depth + ": not the image's size");
     in.calibration = calib;
     in.ground_in_cam = ground;
+    clock.Lap("read");
     const patches::PatchesResult r = patches::EstimatePatches(in, patches::PatchesOptions{});
+    times.insert(times.end(), r.timings.begin(), r.timings.end());
     v.scene = r.scene;
     v.depth_m = in.depth_m;
     v.ground_in_cam = r.ground_in_cam;
@@ -109,7 +117,9 @@ registration::View FrameView(const MapFlags& f, const io::Sequence& seq,
     in.ground_in_cam = ground;
     planes::PlanesOptions po;
     po.match.max_disparity_px = f.max_disparity >= 0 ? f.max_disparity : calib.ndisp - 1;
+    clock.Lap("read");
     const planes::PlanesResult r = planes::EstimatePlanes(in, po);
+    times.insert(times.end(), r.timings.begin(), r.timings.end());
     v.scene = r.scene;
     v.depth_m = r.depth_m;
     v.ground_in_cam = ground;
@@ -186,9 +196,10 @@ int Run(MapFlags& f) {
   }
   const bool bar = f.progress && isatty(fileno(stderr));
   std::vector<registration::View> views;
+  std::vector<std::vector<StageTime>> times(frames.size());
   for (std::size_t k = 0; k < frames.size(); ++k) {
     if (bar) std::fprintf(stderr, "\rmap: frame %zu of %zu", k + 1, frames.size());
-    views.push_back(FrameView(f, seq, frames[k], calib));
+    views.push_back(FrameView(f, seq, frames[k], calib, times[k]));
   }
   if (bar) std::fprintf(stderr, "\rmap: registering %zu frames      \n", frames.size());
   const mapping::MapResult m = mapping::BuildMap(views, f.options);
@@ -215,6 +226,36 @@ int Run(MapFlags& f) {
     if (!m.failures[k].empty())
       std::printf("frame %zu not registered: %s\n", k, m.failures[k].c_str());
   }
+  // Median time a frame per stage (in the order of a frame that ran them all) and in total.
+  std::vector<std::vector<StageTime>> all(frames.size());
+  std::size_t longest = 0;
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    all[k] = times[k];
+    if (k < m.timings.size()) all[k].insert(all[k].end(), m.timings[k].begin(), m.timings[k].end());
+    if (all[k].size() > all[longest].size()) longest = k;
+  }
+  std::vector<std::string> order;
+  std::map<std::string, std::vector<double>> per_stage;
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    const std::size_t k = (longest + i) % all.size();
+    std::map<std::string, double> frame_ms;
+    double total = 0;
+    for (const StageTime& st : all[k]) {
+      if (!frame_ms.count(st.stage) && !per_stage.count(st.stage)) order.push_back(st.stage);
+      frame_ms[st.stage] += st.ms;
+      total += st.ms;
+    }
+    for (const auto& [stage, ms] : frame_ms) per_stage[stage].push_back(ms);
+    per_stage["total"].push_back(total);
+  }
+  order.push_back("total");
+  std::printf("time a frame, median ms:");
+  for (const std::string& stage : order) {
+    std::vector<double>& v = per_stage[stage];
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    std::printf(" %s %.1f", stage.c_str(), v[v.size() / 2]);
+  }
+  std::printf("\n");
   std::printf("wrote %s\n", f.out.c_str());
   return kExitOk;
 }

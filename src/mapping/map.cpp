@@ -232,6 +232,8 @@ MapResult BuildMap(const std::vector<registration::View>& views, const MapOption
     if (views[k].scene.plane_labels.empty()) {
       ThrowBadInput("map: frame " + std::to_string(k) + " has no plane labels");
     }
+    res.timings.emplace_back();
+    Stopwatch clock(res.timings.back());
     if (k == 0) {
       res.world_from_cam.push_back(Pose::Identity());
       res.registered.push_back(true);
@@ -250,6 +252,7 @@ MapResult BuildMap(const std::vector<registration::View>& views, const MapOption
         res.failures.push_back(r.failure);
       }
       res.registrations.push_back(std::move(r));
+      clock.Lap("register");
       if (!res.registered.back()) continue;
     }
     for (const ScenePlane& sp : views[k].scene.planes) {
@@ -257,6 +260,7 @@ MapResult BuildMap(const std::vector<registration::View>& views, const MapOption
       Add(res.planes, sp, static_cast<int>(k), res.world_from_cam[k], o);
     }
     MergeMapPlanes(res.planes, o);
+    clock.Lap("map");
   }
   return res;
 }

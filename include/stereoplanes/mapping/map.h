@@ -14,6 +14,7 @@
 #include "stereoplanes/core/plane.h"
 #include "stereoplanes/core/pose.h"
 #include "stereoplanes/core/scene.h"
+#include "stereoplanes/core/timing.h"
 #include "stereoplanes/registration/registration.h"
 
 namespace stereoplanes::mapping {
@@ -51,6 +52,9 @@ struct MapResult {
   std::vector<std::string> failures;  ///< per frame: why not ("" when registered)
   std::vector<registration::RegisterResult> registrations;  ///< per frame > 0
   std::vector<MapPlane> planes;
+  /// Per frame: "register" (frames > 0) and "map" (adding its planes; absent when it did not
+  /// register).
+  std::vector<std::vector<StageTime>> timings;
 };
 
 /// Builds the map. A frame that does not register to its predecessor keeps the predecessor's
