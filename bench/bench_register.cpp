@@ -1,5 +1,5 @@
 // Plane-based registration of consecutive views (issue 4 part 2; seed 001, section V).
-//   build/bench/bench_register [--frames N] [--runs N]
+//   build/bench/bench_register [--frames N] [--runs N] [--point-refine ITERATIONS]
 // Synthetic sequences of `stereoplanes synth` (640x480, fx 500, robot-height camera, 5 cm
 // forward and 0.5 deg of yaw a frame): a textured room and a textureless corridor. Each frame's
 // planar patches come from `patches` on the frame's image and range — the exact rendered depth
@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <cstring>
 #include <map>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -31,30 +32,68 @@ using namespace stereoplanes;
 using bench::Median;
 using bench::Ms;
 
+enum class Range { kExact, kSensor, kSparse };
+
 struct Case {
   const char* name;
   synth::SceneFamily family;
   synth::TextureMode texture;
-  bool sparse;
+  Range range;
   bool ground;
 };
+
+const char* ToString(Range r) {
+  return r == Range::kExact    ? "exact"
+         : r == Range::kSensor ? "sensor noise, mm"
+                               : "10 %, 5 % outliers";
+}
+
+// A structured-light sensor's depth: axial noise sigma = 1.2 mm + 1.9 mm (z - 0.4 m)^2 (Nguyen,
+// Izadi & Lovell 2012, Kinect), seeded, millimetre steps as a 16-bit depth PNG stores them, and
+// nothing beyond 4.5 m (the sensor's range).
+cv::Mat1f SensorDepth(const cv::Mat1f& depth, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> unit(0.0, 1.0);
+  cv::Mat1f out = depth.clone();
+  for (float& z : out) {
+    if (!(z > 0) || !std::isfinite(z)) continue;
+    const double zd = z;
+    if (zd > 4.5) {
+      z = 0;
+      continue;
+    }
+    const double sigma = 0.0012 + 0.0019 * (zd - 0.4) * (zd - 0.4);
+    z = static_cast<float>(std::round((zd + sigma * unit(rng)) * 1000.0) / 1000.0);
+  }
+  return out;
+}
 
 }  // namespace
 
 int main(int argc, char** argv) {
   int frames = 30, runs = 3;
+  registration::RegisterOptions ro;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--frames")) frames = std::max(2, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--runs")) runs = std::max(1, std::atoi(argv[i + 1]));
+    if (!std::strcmp(argv[i], "--point-refine")) {
+      ro.point_refine_iterations = std::max(0, std::atoi(argv[i + 1]));
+    }
   }
   bench::SetUpProcess();
   const Case cases[] = {
-      {"room/mixed", synth::SceneFamily::kRoom, synth::TextureMode::kMixed, false, true},
-      {"room/mixed", synth::SceneFamily::kRoom, synth::TextureMode::kMixed, true, true},
-      {"room/mixed", synth::SceneFamily::kRoom, synth::TextureMode::kMixed, false, false},
-      {"corridor/none", synth::SceneFamily::kCorridor, synth::TextureMode::kNone, false, true},
-      {"corridor/none", synth::SceneFamily::kCorridor, synth::TextureMode::kNone, true, true},
-      {"corridor/none", synth::SceneFamily::kCorridor, synth::TextureMode::kNone, false, false},
+      {"room/mixed", synth::SceneFamily::kRoom, synth::TextureMode::kMixed, Range::kExact, true},
+      {"room/mixed", synth::SceneFamily::kRoom, synth::TextureMode::kMixed, Range::kSensor, true},
+      {"room/mixed", synth::SceneFamily::kRoom, synth::TextureMode::kMixed, Range::kSparse, true},
+      {"room/mixed", synth::SceneFamily::kRoom, synth::TextureMode::kMixed, Range::kExact, false},
+      {"corridor/none", synth::SceneFamily::kCorridor, synth::TextureMode::kNone, Range::kExact,
+       true},
+      {"corridor/none", synth::SceneFamily::kCorridor, synth::TextureMode::kNone, Range::kSensor,
+       true},
+      {"corridor/none", synth::SceneFamily::kCorridor, synth::TextureMode::kNone, Range::kSparse,
+       true},
+      {"corridor/none", synth::SceneFamily::kCorridor, synth::TextureMode::kNone, Range::kExact,
+       false},
   };
   std::printf("%d frames a sequence, 640x480; errors per registered frame pair\n", frames);
   std::printf("%-14s %-22s %3s %6s %9s %9s %9s %9s %9s %8s %7s\n", "sequence", "range", "dof",
@@ -75,7 +114,9 @@ int main(int argc, char** argv) {
       const synth::RenderedFrame f = synth::RenderFrame(scene, k);
       patches::PatchesInput in;
       in.image = f.left;
-      in.depth_m = c.sparse ? synth::SparsifyDepth(f.depth_m, 0.1, 0.05, 100 + k) : f.depth_m;
+      in.depth_m = c.range == Range::kSparse   ? synth::SparsifyDepth(f.depth_m, 0.1, 0.05, 100 + k)
+                   : c.range == Range::kSensor ? SensorDepth(f.depth_m, 200 + k)
+                                               : f.depth_m;
       in.calibration = f.scene.calibration;
       for (const auto& p : f.scene.planes) {
         if (p.name == "floor") in.ground_in_cam = p.plane_in_cam;
@@ -108,7 +149,7 @@ int main(int argc, char** argv) {
       std::vector<double> t;
       for (int run = 0; run < runs; ++run) {
         const auto start = std::chrono::steady_clock::now();
-        r = registration::RegisterViews(views[k], views[k + 1], registration::RegisterOptions{});
+        r = registration::RegisterViews(views[k], views[k + 1], ro);
         t.push_back(Ms(start));
       }
       ms.push_back(Median(t));
@@ -137,12 +178,13 @@ int main(int argc, char** argv) {
       return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end());
     };
     std::printf("%-14s %-22s %3d %3d/%-2d %9.2f %9.2f %9.3f %9.3f %9.2f %8.3f %7.2f\n", c.name,
-                c.sparse ? "10 %, 5 % outliers" : "dense", c.ground ? 3 : 6, ok, frames - 1,
-                mean(reg_err), max(reg_err), mean(rot_err), max(rot_err), mean(trans_err),
-                tr.final_drift_percent, Median(ms));
+                ToString(c.range), c.ground ? 3 : 6, ok, frames - 1, mean(reg_err), max(reg_err),
+                mean(rot_err), max(rot_err), mean(trans_err), tr.final_drift_percent, Median(ms));
     if (!first_failure.empty()) std::printf("    first failure: %s\n", first_failure.c_str());
     // The map: planes seen (above 1 % of the image) in every frame should end as one plane each.
-    const mapping::MapResult m = mapping::BuildMap(views, mapping::MapOptions{});
+    mapping::MapOptions map_options;
+    map_options.registration = ro;
+    const mapping::MapResult m = mapping::BuildMap(views, map_options);
     std::map<std::string, int> map_planes_of, fragments_of;
 
     for (const mapping::MapPlane& p : m.planes) {

@@ -282,6 +282,10 @@ void AddMapCommand(CLI::App& app, std::function<int()>* run) {
   f->calib.Add(*c);
   f->ground.Add(*c);
   mapping::MapOptions& o = f->options;
+  c->add_option("--point-refine", o.registration.point_refine_iterations,
+                "point-to-plane refinement steps of each registration with the frames' depth "
+                "(0 = off)")
+      ->capture_default_str();
   c->add_option("--merge-angle", o.merge_angle_deg, "map planes merge within this angle, deg")
       ->capture_default_str();
   c->add_option("--merge-offset", o.merge_offset_m, "map planes merge within this offset, m")

@@ -19,7 +19,7 @@ namespace stereoplanes::cli {
 namespace {
 
 struct RegisterFlags {
-  std::string a, b, image_a, image_b, depth_b, out;
+  std::string a, b, image_a, image_b, depth_a, depth_b, out;
   GroundFlags ground;
   registration::RegisterOptions options;
 };
@@ -46,21 +46,25 @@ registration::View LoadView(const std::string& dir, const std::string& image) {
   return v;
 }
 
-// The measured depth of view b: --depth-b, else the filled depth `patches` wrote, else the
-// planes' depth `planes` wrote (then the error measures the planes against themselves).
-cv::Mat1f LoadDepth(const RegisterFlags& f, const cv::Size& size) {
-  std::string path = f.depth_b;
+// The measured depth of a view: the flag's file, else the filled depth `patches` wrote in its
+// folder, else the planes' depth `planes` wrote (then the error measures the planes against
+// themselves).
+cv::Mat1f LoadDepth(const std::string& given, const std::string& dir, const char* view,
+                    const cv::Size& size) {
+  std::string path = given;
   if (path.empty()) {
     for (const char* name : {"depth_filled.png", "depth.png"}) {
-      if (std::filesystem::exists(Join(f.b, name))) {
-        path = Join(f.b, name);
+      if (std::filesystem::exists(Join(dir, name))) {
+        path = Join(dir, name);
         break;
       }
     }
   }
   if (path.empty()) return {};
   cv::Mat1f d = io::LowerExtension(path) == "pfm" ? io::ReadPfm(path) : io::ReadDepthPngMm(path);
-  if (d.size() != size) ThrowBadInput(path + ": not the size of view b's plane labels");
+  if (d.size() != size) {
+    ThrowBadInput(path + ": not the size of view " + view + "'s plane labels");
+  }
   return d;
 }
 
@@ -90,7 +94,8 @@ nlohmann::json ToJson(const registration::RegisterResult& r) {
       {"weakest_direction_in_a",
        {r.weakest_direction.x(), r.weakest_direction.y(), r.weakest_direction.z()}},
       {"weakest_share", r.weakest_share},
-      {"error_points", r.error_points}};
+      {"error_points", r.error_points},
+      {"refine_points", r.refine_points}};
   j["registration_error_m"] = std::isfinite(r.registration_error_m)
                                   ? nlohmann::json(r.registration_error_m)
                                   : nlohmann::json(nullptr);
@@ -100,7 +105,8 @@ nlohmann::json ToJson(const registration::RegisterResult& r) {
 int Run(RegisterFlags& f) {
   f.options.Check();
   registration::View a = LoadView(f.a, f.image_a), b = LoadView(f.b, f.image_b);
-  b.depth_m = LoadDepth(f, b.scene.plane_labels.size());
+  a.depth_m = LoadDepth(f.depth_a, f.a, "a", a.scene.plane_labels.size());
+  b.depth_m = LoadDepth(f.depth_b, f.b, "b", b.scene.plane_labels.size());
   if (const auto g = f.ground.Get()) {
     // A robot's camera rides at a fixed height and attitude: the same ground in both views.
     a.ground_in_cam = b.ground_in_cam = *g;
@@ -135,6 +141,8 @@ void AddRegisterCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--depth-b", f->depth_b,
                 "view b's measured depth for the registration error (16-bit PNG in mm or PFM "
                 "in m; default: the folder's depth_filled.png or depth.png)");
+  c->add_option("--depth-a", f->depth_a,
+                "view a's measured depth for the point-to-plane refinement (as --depth-b)");
   c->add_option("--out", f->out, "the motion, JSON (stereoplanes.registration)")->required();
   f->ground.Add(*c);
   c->add_option("--colour-distance", o.max_colour_distance,
@@ -151,6 +159,9 @@ void AddRegisterCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--agree-offset", o.agree_offset_m, "agreeing planes: offsets within, m")
       ->capture_default_str();
   c->add_option("--min-agreeing", o.min_agreeing, "agreeing planes a motion needs")
+      ->capture_default_str();
+  c->add_option("--point-refine", o.point_refine_iterations,
+                "point-to-plane refinement steps with both views' depth (0 = off)")
       ->capture_default_str();
   c->add_option("--min-constraint", o.min_constraint,
                 "weakest constraint share under which the motion is not determined")

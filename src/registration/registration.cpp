@@ -300,7 +300,106 @@ void RegisterOptions::Check() const {
   CheckOption(max_hypotheses >= 1, "RegisterOptions.max_hypotheses", max_hypotheses,
               "must be >= 1");
   CheckOption(error_step_px >= 1, "RegisterOptions.error_step_px", error_step_px, "must be >= 1");
+  CheckOption(point_refine_iterations >= 0, "RegisterOptions.point_refine_iterations",
+              point_refine_iterations, "must be >= 0");
+  CheckOption(point_refine_step_px >= 1, "RegisterOptions.point_refine_step_px",
+              point_refine_step_px, "must be >= 1");
+  CheckOption(point_refine_scale_m > 0, "RegisterOptions.point_refine_scale_m",
+              point_refine_scale_m, "must be > 0");
+  CheckOption(point_refine_max_m > 0, "RegisterOptions.point_refine_max_m", point_refine_max_m,
+              "must be > 0");
 }
+
+namespace {
+
+// Point-to-plane refinement of b_from_a: a's measured points on its paired planes, moved into b,
+// against the paired plane of b when their projection falls on it (points that move onto another
+// plane of b across an occlusion edge are left out). A left perturbation (rotation w about camera
+// b's origin, translation t): r = n . (Y + w x Y + t) + d, so dr/dw = Y x n, dr/dt = n. With
+// the ground (3 DOF) w = theta g and t = u e1 + v e2 (g b's ground normal, e1, e2 its plane):
+// the ground maps onto itself. Returns the points used in the last step (0: too few, nothing
+// done).
+long PointToPlaneRefine(const Context& c, const std::vector<PlanePair>& pairs,
+                        const std::optional<Plane>& ground_b, Pose& b_from_a) {
+  const View& a = c.a;
+  const RegisterOptions& o = c.o;
+  const StereoCalibration& ca = a.scene.calibration;
+  const cv::Mat1i& la = a.scene.plane_labels;
+  const cv::Mat1i& lb = c.b.scene.plane_labels;
+  std::map<int, std::pair<const Plane*, int>> plane_a;  // a id -> (its plane, paired b id)
+  for (const PlanePair& p : pairs) plane_a[p.a] = {&FindA(c, p.a).plane, p.b};
+  std::vector<std::pair<Eigen::Vector3d, int>> pts;  // point of a, paired b id
+  for (int y = 0; y < la.rows; y += o.point_refine_step_px) {
+    for (int x = 0; x < la.cols; x += o.point_refine_step_px) {
+      const auto it = plane_a.find(la(y, x));
+      if (it == plane_a.end()) continue;
+      const double z = a.depth_m(y, x);
+      if (!(z > 0) || !std::isfinite(z)) continue;
+      const Eigen::Vector3d X((x - ca.cx) * z / ca.fx, (y - ca.cy) * z / ca.fy, z);
+      // On its patch: pixels the region took from another surface do not count.
+      if (std::abs(it->second.first->SignedDistance(X)) > std::max(0.02, 0.02 * z)) continue;
+      pts.emplace_back(X, it->second.second);
+    }
+  }
+  const bool planar = ground_b.has_value();
+  const int n = planar ? 3 : 6;
+  Eigen::Vector3d g = Eigen::Vector3d::UnitZ(), e1 = Eigen::Vector3d::UnitX(), e2;
+  if (planar) {
+    g = ground_b->normal.normalized();
+    e1 = (std::abs(g.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY());
+    e1 = (e1 - g * g.dot(e1)).normalized();
+  }
+  e2 = g.cross(e1);
+  constexpr long kMinPoints = 100;
+  long used = 0;
+  for (int it = 0; it < o.point_refine_iterations; ++it) {
+    Eigen::MatrixXd h = Eigen::MatrixXd::Zero(n, n);
+    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(n);
+    used = 0;
+    Eigen::VectorXd j(n);
+    for (const auto& [X, paired] : pts) {
+      const Eigen::Vector3d Y = b_from_a * X;
+      cv::Point px;
+      if (!Project(c.b.scene.calibration, lb.size(), Y, &px) || lb(px) != paired) continue;
+      const auto bi = c.b_index.find(paired);
+      const Plane& pl = c.pb[bi->second].plane;
+      // Against b's measured point there, along b's plane normal (the plane's own fit error
+      // stays out).
+      const double zb = c.b.depth_m(px);
+      if (!(zb > 0) || !std::isfinite(zb)) continue;
+      const StereoCalibration& cb = c.b.scene.calibration;
+      const Eigen::Vector3d Xb((px.x - cb.cx) * zb / cb.fx, (px.y - cb.cy) * zb / cb.fy, zb);
+      const double r = pl.normal.dot(Y - Xb);
+      if (std::abs(r) > o.point_refine_max_m) continue;
+      const Eigen::Vector3d yxn = Y.cross(pl.normal);
+      if (planar) {
+        j << g.dot(yxn), pl.normal.dot(e1), pl.normal.dot(e2);
+      } else {
+        j << yxn, pl.normal;
+      }
+      const double q = r / o.point_refine_scale_m, w = 1.0 / (1.0 + q * q);
+      h += w * j * j.transpose();
+      rhs += w * r * j;
+      ++used;
+    }
+    if (used < kMinPoints) return 0;
+    h.diagonal().array() += 1e-9 * (h.trace() / n + 1e-12);
+    const Eigen::VectorXd d = -h.ldlt().solve(rhs);
+    if (!d.allFinite()) return 0;
+    const Eigen::Vector3d w = planar ? Eigen::Vector3d(d[0] * g) : Eigen::Vector3d(d.head<3>());
+    const Eigen::Vector3d t = planar ? Eigen::Vector3d(d[1] * e1 + d[2] * e2)
+                                     : Eigen::Vector3d(d.tail<3>());
+    const Eigen::Matrix3d dr = w.norm() > 0
+                                   ? Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix()
+                                   : Eigen::Matrix3d::Identity();
+    b_from_a = Pose::FromRotationTranslation(dr * b_from_a.RotationMatrix(),
+                                             dr * b_from_a.translation + t);
+    if (d.norm() < 1e-9) break;
+  }
+  return used;
+}
+
+}  // namespace
 
 double RegistrationError(const View& a, const View& b, const Pose& b_from_a,
                          const std::vector<PlanePair>& pairs, int step, long* points) {
@@ -537,6 +636,23 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
   }
   res.registration_error_m =
       RegistrationError(a, b, best, res.pairs, o.error_step_px, &res.error_points);
+  if (o.point_refine_iterations > 0 && !a.depth_m.empty() && !b.depth_m.empty()) {
+    // Kept when it lowers the paper's error (measured on b's points, which it did not use).
+    Pose refined = best;
+    const long used =
+        PointToPlaneRefine(c, res.pairs, planar ? b.ground_in_cam : std::nullopt, refined);
+    long points = 0;
+    const double err = RegistrationError(a, b, refined, res.pairs, o.error_step_px, &points);
+    if (used > 0 && err < res.registration_error_m) {
+      res.b_from_a = refined;
+      res.registration_error_m = err;
+      res.error_points = points;
+      res.refine_points = used;
+      for (PlanePair& p : res.pairs) {
+        Agrees(FindA(c, p.a).plane.Transformed(refined), c.pb[c.b_index.at(p.b)].plane, o, &p);
+      }
+    }
+  }
   res.success = true;
   return res;
 }

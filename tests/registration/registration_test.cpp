@@ -129,56 +129,83 @@ TEST(Register, ACorridorOfParallelWallsIsReportedUnconstrained) {
   EXPECT_NE(r6.failure.find("not determined"), std::string::npos) << r6.failure;
 }
 
+// A view of planar blocks: plane id k covers the pixels labelled k; its depth is the plane's
+// at every labelled pixel (a perfect range sensor).
+View BlockView(const cv::Mat1i& labels, const std::vector<Plane>& planes) {
+  View v;
+  v.scene.calibration = stereoplanes::testing::SmallCalibration();
+  const StereoCalibration& c = v.scene.calibration;
+  v.scene.plane_labels = labels.clone();
+  v.depth_m = cv::Mat1f(labels.size(), 0.0f);
+  for (int id = 0; id < static_cast<int>(planes.size()); ++id) {
+    ScenePlane p;
+    p.id = id;
+    p.plane_in_cam = planes[id];
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (int y = 0; y < labels.rows; ++y) {
+      for (int x = 0; x < labels.cols; ++x) {
+        if (labels(y, x) != id) continue;
+        const double z = *p.plane_in_cam.DepthAtPixel(c, x, y);
+        ++p.area_px;
+        sum += c.BackProject(x, y, z);
+        v.depth_m(y, x) = static_cast<float>(z);
+      }
+    }
+    if (p.area_px == 0) continue;
+    p.centroid_in_cam = sum / p.area_px;
+    v.scene.planes.push_back(p);
+  }
+  return v;
+}
+
+// Left wall 0, end wall 1, floor 2, right wall 4 (3: a door in it, when given its own plane).
+cv::Mat1i CorridorBlocks(bool door) {
+  cv::Mat1i l(240, 320, -1);
+  l(cv::Rect(0, 0, 110, 240)).setTo(0);
+  l(cv::Rect(110, 0, 100, 130)).setTo(1);
+  l(cv::Rect(110, 130, 100, 110)).setTo(2);
+  l(cv::Rect(210, 0, 110, 240)).setTo(4);
+  if (door) l(cv::Rect(225, 20, 80, 200)).setTo(3);  // most of the right wall's image
+  return l;
+}
+
+std::vector<Plane> CorridorPlanes(double door_offset) {
+  const Eigen::Vector3d n[5] = {{1, 0, 0}, {0, 0, -1}, {0, -1, 0}, {-1, 0, 0}, {-1, 0, 0}};
+  const double d[5] = {1.0, 6.0, 0.5, door_offset, 1.0};
+  std::vector<Plane> out;
+  for (int k = 0; k < 5; ++k) out.push_back(Plane{n[k], d[k]});
+  return out;
+}
+
+std::vector<Plane> Moved(std::vector<Plane> planes, const Pose& b_from_a) {
+  for (Plane& p : planes) p = p.Transformed(b_from_a);
+  return planes;
+}
+
+// 5 cm forward, 1 cm sideways, 0.5 deg of yaw.
+Pose SmallStep() {
+  return Pose::FromRotationTranslation(
+      Eigen::AngleAxisd(0.5 * std::numbers::pi / 180, Eigen::Vector3d::UnitY()).toRotationMatrix(),
+      Eigen::Vector3d(-0.01, 0, -0.05));
+}
+
 // A door 2 cm in front of its wall is a plane of its own in view a and merged into the wall in
 // view b (both happen with real segmentations). Both planes of a lie under b's wall and agree with
 // it within the tolerance: the wall keeps the pair (the better agreement), and the door does not
 // pull the motion 2 cm towards it. Found on the synthetic corridor, where it cost 12 mm.
 TEST(Register, ADoorMergedIntoItsWallInOneViewDoesNotTakeTheWallsPair) {
-  View a;
-  a.scene.calibration = stereoplanes::testing::SmallCalibration();
-  const StereoCalibration& c = a.scene.calibration;
-  cv::Mat1i& la = a.scene.plane_labels;
-  la = cv::Mat1i(240, 320, -1);
-  la(cv::Rect(0, 0, 110, 240)).setTo(0);      // left wall
-  la(cv::Rect(110, 0, 100, 130)).setTo(1);    // end wall
-  la(cv::Rect(110, 130, 100, 110)).setTo(2);  // floor
-  la(cv::Rect(210, 0, 110, 240)).setTo(4);    // right wall
-  la(cv::Rect(225, 20, 80, 200)).setTo(3);    // the door in it (most of the wall's image)
-  const Eigen::Vector3d normals[5] = {{1, 0, 0}, {0, 0, -1}, {0, -1, 0}, {-1, 0, 0}, {-1, 0, 0}};
-  const double offsets[5] = {1.0, 6.0, 0.5, 0.98, 1.0};
-  for (int id = 0; id < 5; ++id) {
-    ScenePlane p;
-    p.id = id;
-    p.plane_in_cam.normal = normals[id];
-    p.plane_in_cam.offset_m = offsets[id];
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    for (int y = 0; y < 240; ++y) {
-      for (int x = 0; x < 320; ++x) {
-        if (la(y, x) != id) continue;
-        ++p.area_px;
-        sum += c.BackProject(x, y, *p.plane_in_cam.DepthAtPixel(c, x, y));
-      }
-    }
-    p.centroid_in_cam = sum / p.area_px;
-    a.scene.planes.push_back(p);
-  }
+  const Pose b_from_a = SmallStep();
+  View a = BlockView(CorridorBlocks(true), CorridorPlanes(0.98));
+  // b: the door's pixels labelled as the wall (plane 3 has none).
+  View b = BlockView(CorridorBlocks(false), Moved(CorridorPlanes(0.98), b_from_a));
   a.ground_in_cam = a.scene.planes[2].plane_in_cam;
-  // b: 5 cm forward, 1 cm sideways, 0.5 deg of yaw; the door's pixels labelled as the wall.
-  const Pose b_from_a = Pose::FromRotationTranslation(
-      Eigen::AngleAxisd(0.5 * std::numbers::pi / 180, Eigen::Vector3d::UnitY()).toRotationMatrix(),
-      Eigen::Vector3d(-0.01, 0, -0.05));
-  View b = a;
-  b.scene.plane_labels.setTo(4, b.scene.plane_labels == 3);
-  b.scene.planes.erase(b.scene.planes.begin() + 3);
-  for (ScenePlane& p : b.scene.planes) {
-    p.plane_in_cam = p.plane_in_cam.Transformed(b_from_a);
-    p.centroid_in_cam = b_from_a * p.centroid_in_cam;
-  }
   b.ground_in_cam = b.scene.planes[2].plane_in_cam;
+  RegisterOptions o;
+  o.point_refine_iterations = 0;  // the plane-based motion itself
   for (const bool ground : {true, false}) {
     View va = a, vb = b;
     if (!ground) va.ground_in_cam.reset(), vb.ground_in_cam.reset();
-    const RegisterResult r = RegisterViews(va, vb, RegisterOptions{});
+    const RegisterResult r = RegisterViews(va, vb, o);
     ASSERT_TRUE(r.success) << r.failure;
     for (const PlanePair& p : r.pairs) {
       if (p.b == 4) {
@@ -186,6 +213,37 @@ TEST(Register, ADoorMergedIntoItsWallInOneViewDoesNotTakeTheWallsPair) {
       }
     }
     ExpectNear(r.b_from_a, b_from_a, 0.002, 0.05);
+  }
+}
+
+// The planes of b carry fit errors (walls 6 mm and 4 mm off) that the plane-based motion takes
+// over; the point-to-plane refinement against b's measured points removes them, in 3 and 6 DOF.
+TEST(Register, PointToPlaneRefinementRemovesThePlanesFitErrors) {
+  const Pose b_from_a = SmallStep();
+  View a = BlockView(CorridorBlocks(false), CorridorPlanes(1.0));
+  View b = BlockView(CorridorBlocks(false), Moved(CorridorPlanes(1.0), b_from_a));
+  b.scene.planes[0].plane_in_cam.offset_m += 0.006;  // ids 0, 1, 2, 4 in that order
+  b.scene.planes[3].plane_in_cam.offset_m -= 0.004;
+  a.ground_in_cam = a.scene.planes[2].plane_in_cam;
+  b.ground_in_cam = b.scene.planes[2].plane_in_cam;
+  for (const bool ground : {true, false}) {
+    View va = a, vb = b;
+    if (!ground) va.ground_in_cam.reset(), vb.ground_in_cam.reset();
+    RegisterOptions off;
+    off.point_refine_iterations = 0;
+    const RegisterResult planes_only = RegisterViews(va, vb, off);
+    ASSERT_TRUE(planes_only.success) << planes_only.failure;
+    EXPECT_EQ(planes_only.refine_points, 0);
+    const Pose e0 = b_from_a.Inverse() * planes_only.b_from_a;
+    EXPECT_GT(e0.translation.norm(), 0.003) << "the fit errors show in the plane-based motion";
+    const RegisterResult r = RegisterViews(va, vb, RegisterOptions{});
+    ASSERT_TRUE(r.success) << r.failure;
+    EXPECT_GT(r.refine_points, 1000);
+    ExpectNear(r.b_from_a, b_from_a, 0.0005, 0.02);
+    EXPECT_LT(r.registration_error_m, planes_only.registration_error_m);
+    // Without a's depth there is nothing to refine with.
+    va.depth_m.release();
+    EXPECT_EQ(RegisterViews(va, vb, RegisterOptions{}).refine_points, 0);
   }
 }
 
@@ -197,6 +255,9 @@ TEST(Register, RefusesViewsWithoutLabelsAndBadOptions) {
   EXPECT_THROW(o.Check(), Error);
   o = RegisterOptions{};
   o.max_colour_distance = 2;
+  EXPECT_THROW(o.Check(), Error);
+  o = RegisterOptions{};
+  o.point_refine_max_m = 0;
   EXPECT_THROW(o.Check(), Error);
 }
 

@@ -37,7 +37,7 @@ struct RegisterOptions {
   double max_rotation_deg = 30;    ///< between the views, (0, 180]
   double max_translation_m = 2;    ///< between the views, > 0
   double min_pair_angle_deg = 20;  ///< normals of the pairs behind a hypothesis differ this much
-  /// A transformed plane of a agrees with the plane of b under its centroid when their normals
+  /// A transformed plane of a agrees with the plane of b under most of it when their normals
   /// are within agree_angle_deg and their offsets within agree_offset_m + agree_offset_rel *
   /// offset.
   double agree_angle_deg = 3;
@@ -51,6 +51,18 @@ struct RegisterOptions {
   /// search, whose triples of candidate pairs grow with the cube of their number.
   int max_hypotheses = 200000;
   int error_step_px = 2;  ///< pixel stride of the registration error, >= 1
+  /// Point-to-plane refinement with the range data (beyond seed 001), after the plane-based
+  /// motion: view a's measured points on its planes (every point_refine_step_px pixels, >= 1),
+  /// moved into b, against the plane of b under them; Cauchy-weighted Gauss-Newton (scale
+  /// point_refine_scale_m, > 0; points farther than point_refine_max_m, > 0, left out) over the
+  /// motion's degrees of freedom, at most point_refine_iterations steps (0 = off, >= 0). The
+  /// residual is along b's plane normal to b's measured point under the moved point (the planes'
+  /// own fit errors stay out). Needs both views' depth; kept only when it lowers the paper's
+  /// registration error.
+  int point_refine_iterations = 10;
+  int point_refine_step_px = 4;
+  double point_refine_scale_m = 0.002;
+  double point_refine_max_m = 0.02;
   void Check() const;
 };
 
@@ -87,6 +99,8 @@ struct RegisterResult {
   /// counterparts, metres (NaN without b's depth); over `error_points` points.
   double registration_error_m = 0;
   long error_points = 0;
+  /// Point-to-plane refinement: points of a used in its last step (0 = not run or not kept).
+  long refine_points = 0;
 };
 
 /// Throws Error(kBadInput) when a view's plane_labels are missing or its image has another size;
