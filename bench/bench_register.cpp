@@ -2,8 +2,10 @@
 //   build/bench/bench_register [--frames N] [--runs N] [--point-refine ITERATIONS]
 // Synthetic sequences of `stereoplanes synth` (640x480, fx 500, robot-height camera, 5 cm
 // forward and 0.5 deg of yaw a frame): a textured room and a textureless corridor. Each frame's
-// planar patches come from `patches` on the frame's image and range — the exact rendered depth
-// (an RGB-D sensor) and the sparse case (10 % of the pixels kept, 5 % of those outliers).
+// planar patches come from `patches` on the frame's image and range — the exact rendered depth,
+// a structured-light sensor's (SensorDepth) and the sparse case (10 % of the pixels
+// kept, 5 % of those outliers). --point-refine sets RegisterOptions::point_refine_iterations
+// (default 10; 0 = the plane-based motion alone).
 // Per sequence: frame-to-frame registration (3 DOF with the ground the robot knows; 6 DOF
 // without), the paper's registration error, the rotation and translation error against the
 // true motion, the chained trajectory's final drift as a share of the path length, and the
@@ -44,7 +46,7 @@ struct Case {
 
 const char* ToString(Range r) {
   return r == Range::kExact    ? "exact"
-         : r == Range::kSensor ? "sensor noise, mm"
+         : r == Range::kSensor ? "sensor, <= 4.5 m"
                                : "10 %, 5 % outliers";
 }
 
@@ -72,7 +74,7 @@ cv::Mat1f SensorDepth(const cv::Mat1f& depth, unsigned seed) {
 
 int main(int argc, char** argv) {
   int frames = 30, runs = 3;
-  registration::RegisterOptions ro;
+  registration::RegisterOptions ro;  // the library's defaults unless --point-refine
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--frames")) frames = std::max(2, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--runs")) runs = std::max(1, std::atoi(argv[i + 1]));
