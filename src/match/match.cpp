@@ -158,19 +158,23 @@ class RowCostCache {
       for (int k = std::max(khi + 1, klo); k < nd_; ++k) cur[k] = prv ? prv[k] : 0;
       if (khi < klo) continue;
       const int lb = l[3 * x], lg = l[3 * x + 1], lr = l[3 * x + 2];
-      const int j0 = w_ - 1 - x + d0_;
-      const uchar* qb = rb + j0;
-      const uchar* qg = rg + j0;
-      const uchar* qr = rr + j0;
+      // Disparity d0 + k reads rev[j0 + k], j0 + k in [0, w - 1] for k in [klo, khi]; the
+      // pointers start at klo so that none points outside the arrays.
+      const int j = w_ - 1 - x + d0_ + klo, n = khi - klo + 1;
+      const uchar* qb = rb + j;
+      const uchar* qg = rg + j;
+      const uchar* qr = rr + j;
+      std::uint16_t* c = cur + klo;
       if (prv) {
-        for (int k = klo; k <= khi; ++k) {
-          cur[k] = static_cast<std::uint16_t>(prv[k] + std::abs(lb - qb[k]) + std::abs(lg - qg[k]) +
-                                              std::abs(lr - qr[k]));
+        const std::uint16_t* pv = prv + klo;
+        for (int i = 0; i < n; ++i) {
+          c[i] = static_cast<std::uint16_t>(pv[i] + std::abs(lb - qb[i]) + std::abs(lg - qg[i]) +
+                                            std::abs(lr - qr[i]));
         }
       } else {
-        for (int k = klo; k <= khi; ++k) {
-          cur[k] = static_cast<std::uint16_t>(std::abs(lb - qb[k]) + std::abs(lg - qg[k]) +
-                                              std::abs(lr - qr[k]));
+        for (int i = 0; i < n; ++i) {
+          c[i] = static_cast<std::uint16_t>(std::abs(lb - qb[i]) + std::abs(lg - qg[i]) +
+                                            std::abs(lr - qr[i]));
         }
       }
     }
@@ -229,11 +233,14 @@ SP_SIMD_CLONES void CostCurve(RowCostCache& cache, const Window& win, int w, int
       if (a > b) continue;
       const auto [k0, k1] = add_span(1 - a - d0, w - 1 - b - d0, b - a + 1);
       if (k0 <= k1) {
+        // Entry (x, k) is row[x nd + k]: along the diagonal x = b + d0 + k the stride is nd + 1.
+        // The pointers start at k0 (inside the row: a + d0 + k0 >= 1, b + d0 + k1 <= w - 1).
         const std::size_t stride = static_cast<std::size_t>(nd) + 1;
-        const std::uint16_t* pb = row + static_cast<std::size_t>(b + d0) * nd;
-        const std::uint16_t* pa = row + static_cast<std::size_t>(a + d0 - 1) * nd;
-        for (int k = k0; k <= k1; ++k) {
-          sums[k] += static_cast<std::uint16_t>(pb[k * stride] - pa[k * stride]);
+        const std::uint16_t* pb = row + static_cast<std::size_t>(b + d0 + k0) * nd + k0;
+        const std::uint16_t* pa = row + static_cast<std::size_t>(a + d0 - 1 + k0) * nd + k0;
+        int* sk = sums.data() + k0;
+        for (int i = 0; i <= k1 - k0; ++i) {
+          sk[i] += static_cast<std::uint16_t>(pb[i * stride] - pa[i * stride]);
         }
       }
       for (int k = 0; k < nd; ++k) {
