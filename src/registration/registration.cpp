@@ -69,6 +69,8 @@ std::vector<Patch> Patches(const View& v, const RegisterOptions& o, const char* 
         out[i].samples.push_back(s.calibration.BackProject(q.x, q.y, *z));
       }
     }
+    // A region thinner than the sampling grid: its centroid stands for it.
+    if (out[i].samples.empty()) out[i].samples.push_back(out[i].centroid);
   }
   if (v.image.empty()) return out;
   const int b = o.histogram_bins, bins = b * b * b, ch = v.image.channels();
@@ -387,8 +389,8 @@ long PointToPlaneRefine(const Context& c, const std::vector<PlanePair>& pairs,
     const Eigen::VectorXd d = -h.ldlt().solve(rhs);
     if (!d.allFinite()) return 0;
     const Eigen::Vector3d w = planar ? Eigen::Vector3d(d[0] * g) : Eigen::Vector3d(d.head<3>());
-    const Eigen::Vector3d t = planar ? Eigen::Vector3d(d[1] * e1 + d[2] * e2)
-                                     : Eigen::Vector3d(d.tail<3>());
+    const Eigen::Vector3d t =
+        planar ? Eigen::Vector3d(d[1] * e1 + d[2] * e2) : Eigen::Vector3d(d.tail<3>());
     const Eigen::Matrix3d dr = w.norm() > 0
                                    ? Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix()
                                    : Eigen::Matrix3d::Identity();
