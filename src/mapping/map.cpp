@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include <Eigen/Dense>
 
@@ -121,6 +122,38 @@ void SetHull(MapPlane& m, const std::vector<Eigen::Vector3d>& points) {
   m.area_m2 = Area(h);
 }
 
+// How well a plane with extent points `points` fits map plane m: the sum of its angle, offset
+// and extent gap over their merge tolerances; nullopt when any is beyond its tolerance.
+std::optional<double> MergeScore(const MapPlane& m, const Plane& w,
+                                 const std::vector<Eigen::Vector3d>& points, const MapOptions& o) {
+  const double angle = w.AngleToDeg(m.plane_in_world);
+  const double doff = std::abs(w.offset_m - m.plane_in_world.offset_m);
+  if (angle > o.merge_angle_deg || doff > o.merge_offset_m) return std::nullopt;
+  const Basis basis(m.plane_in_world);
+  std::vector<Eigen::Vector2d> a, b;
+  for (const auto& x : m.hull_in_world) a.push_back(basis.To(x));
+  for (const auto& x : points) b.push_back(basis.To(x));
+  const double gap = Gap(Hull(a), Hull(b));
+  if (gap > o.merge_gap_m) return std::nullopt;
+  return angle / o.merge_angle_deg + doff / o.merge_offset_m + gap / o.merge_gap_m;
+}
+
+// Folds a plane (weight = its pixels) into map plane m: parameters the weighted mean of the
+// normals and offsets (same side), extent the hull of both.
+void Absorb(MapPlane& m, const Plane& w, double weight,
+            const std::vector<Eigen::Vector3d>& points) {
+  const Eigen::Vector3d n = m.weight * m.plane_in_world.normal + weight * w.normal;
+  const double d =
+      (m.weight * m.plane_in_world.offset_m + weight * w.offset_m) / (m.weight + weight);
+  if (auto p = Plane::FromNormalOffset(n, d * n.norm())) {
+    m.plane_in_world = *p;
+  }
+  m.weight += weight;
+  std::vector<Eigen::Vector3d> all = m.hull_in_world;
+  all.insert(all.end(), points.begin(), points.end());
+  SetHull(m, all);
+}
+
 // Adds one observed plane to the map: merged with the best-fitting map plane, or new.
 void Add(std::vector<MapPlane>& map, const ScenePlane& sp, int frame, const Pose& world_from_cam,
          const MapOptions& o) {
@@ -129,19 +162,9 @@ void Add(std::vector<MapPlane>& map, const ScenePlane& sp, int frame, const Pose
   int best = -1;
   double best_score = std::numeric_limits<double>::infinity();
   for (std::size_t k = 0; k < map.size(); ++k) {
-    const MapPlane& m = map[k];
-    const double angle = w.AngleToDeg(m.plane_in_world);
-    const double doff = std::abs(w.offset_m - m.plane_in_world.offset_m);
-    if (angle > o.merge_angle_deg || doff > o.merge_offset_m) continue;
-    const Basis basis(m.plane_in_world);
-    std::vector<Eigen::Vector2d> a, b;
-    for (const auto& x : m.hull_in_world) a.push_back(basis.To(x));
-    for (const auto& x : boundary) b.push_back(basis.To(x));
-    const double gap = Gap(Hull(a), Hull(b));
-    if (gap > o.merge_gap_m) continue;
-    const double score = angle / o.merge_angle_deg + doff / o.merge_offset_m + gap / o.merge_gap_m;
-    if (score < best_score) {
-      best_score = score;
+    const std::optional<double> score = MergeScore(map[k], w, boundary, o);
+    if (score && *score < best_score) {
+      best_score = *score;
       best = static_cast<int>(k);
     }
   }
@@ -158,18 +181,8 @@ void Add(std::vector<MapPlane>& map, const ScenePlane& sp, int frame, const Pose
     return;
   }
   MapPlane& m = map[best];
-  // Parameters: the weighted mean of the observations' normals and offsets (same side).
-  const Eigen::Vector3d n = m.weight * m.plane_in_world.normal + weight * w.normal;
-  const double d =
-      (m.weight * m.plane_in_world.offset_m + weight * w.offset_m) / (m.weight + weight);
-  if (auto p = Plane::FromNormalOffset(n, d * n.norm())) {
-    m.plane_in_world = *p;
-  }
-  m.weight += weight;
+  Absorb(m, w, weight, boundary);
   m.observations.push_back({frame, sp.id});
-  std::vector<Eigen::Vector3d> points = m.hull_in_world;
-  points.insert(points.end(), boundary.begin(), boundary.end());
-  SetHull(m, points);
 }
 
 // Merges map planes that have become the same plane (two patches of one wall first seen apart,
@@ -181,30 +194,13 @@ void MergeMapPlanes(std::vector<MapPlane>& map, const MapOptions& o) {
       for (std::size_t j = i + 1; j < map.size() && !merged; ++j) {
         MapPlane& a = map[i];
         const MapPlane& b = map[j];
-        if (a.plane_in_world.AngleToDeg(b.plane_in_world) > o.merge_angle_deg ||
-            std::abs(a.plane_in_world.offset_m - b.plane_in_world.offset_m) > o.merge_offset_m) {
-          continue;
-        }
-        const Basis basis(a.plane_in_world);
-        std::vector<Eigen::Vector2d> ha, hb;
-        for (const auto& x : a.hull_in_world) ha.push_back(basis.To(x));
-        for (const auto& x : b.hull_in_world) hb.push_back(basis.To(x));
-        if (Gap(Hull(ha), Hull(hb)) > o.merge_gap_m) continue;
-        const Eigen::Vector3d n =
-            a.weight * a.plane_in_world.normal + b.weight * b.plane_in_world.normal;
-        const double d =
-            (a.weight * a.plane_in_world.offset_m + b.weight * b.plane_in_world.offset_m) /
-            (a.weight + b.weight);
-        if (auto p = Plane::FromNormalOffset(n, d * n.norm())) a.plane_in_world = *p;
-        a.weight += b.weight;
+        if (!MergeScore(a, b.plane_in_world, b.hull_in_world, o)) continue;
+        Absorb(a, b.plane_in_world, b.weight, b.hull_in_world);
         a.observations.insert(a.observations.end(), b.observations.begin(), b.observations.end());
         std::sort(a.observations.begin(), a.observations.end(),
                   [](const Observation& x, const Observation& y) {
                     return x.frame < y.frame || (x.frame == y.frame && x.plane_id < y.plane_id);
                   });
-        std::vector<Eigen::Vector3d> points = a.hull_in_world;
-        points.insert(points.end(), b.hull_in_world.begin(), b.hull_in_world.end());
-        SetHull(a, points);
         map.erase(map.begin() + static_cast<long>(j));
         merged = true;
       }

@@ -276,6 +276,7 @@ SP_SIMD_CLONES void SlantedCurve(const cv::Mat3b& left, const cv::Mat3b& right, 
   sums.assign(n, 0.0);
   counts.assign(n, 0);
   const float w1 = static_cast<float>(left.cols - 1);
+  const float dx = static_cast<float>(1 - a);  // xr's step along a run
   for (const Run& run : win.runs) {
     const int oy = run.y - p.y;
     const uchar* lrow = left.ptr<uchar>(run.y);
@@ -283,7 +284,6 @@ SP_SIMD_CLONES void SlantedCurve(const cv::Mat3b& left, const cv::Mat3b& right, 
     for (int k = 0; k < n; ++k) {
       // xr = x - (d_k + a ox + b oy) steps by 1 - a along the run.
       const double xr0 = run.x0 - (first + k * step + a * (run.x0 - p.x) + b * oy);
-      const float dx = static_cast<float>(1 - a);
       float sum = 0;
       int count = 0;
       for (int x = run.x0; x <= run.x1; ++x) {

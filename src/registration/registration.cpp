@@ -144,6 +144,12 @@ struct Context {
   std::map<int, int> b_index;  // ScenePlane id -> index in pb
 };
 
+// A measured point belongs to a patch when it lies within 2 cm or 2 % of its depth of the
+// patch's plane: pixels the region took from another surface do not count.
+bool OnPatch(const Plane& patch, const Eigen::Vector3d& x) {
+  return std::abs(patch.SignedDistance(x)) <= std::max(0.02, 0.02 * x.z());
+}
+
 bool Agrees(const Plane& moved, const Plane& target, const RegisterOptions& o, PlanePair* pair) {
   const double angle = moved.AngleToDeg(target);
   const double doff = std::abs(moved.offset_m - target.offset_m);
@@ -337,9 +343,8 @@ long PointToPlaneRefine(const Context& c, const std::vector<PlanePair>& pairs,
       if (it == plane_a.end()) continue;
       const double z = a.depth_m(y, x);
       if (!(z > 0) || !std::isfinite(z)) continue;
-      const Eigen::Vector3d X((x - ca.cx) * z / ca.fx, (y - ca.cy) * z / ca.fy, z);
-      // On its patch: pixels the region took from another surface do not count.
-      if (std::abs(it->second.first->SignedDistance(X)) > std::max(0.02, 0.02 * z)) continue;
+      const Eigen::Vector3d X = ca.BackProject(x, y, z);
+      if (!OnPatch(*it->second.first, X)) continue;
       pts.emplace_back(X, it->second.second);
     }
   }
@@ -369,8 +374,7 @@ long PointToPlaneRefine(const Context& c, const std::vector<PlanePair>& pairs,
       // stays out).
       const double zb = c.b.depth_m(px);
       if (!(zb > 0) || !std::isfinite(zb)) continue;
-      const StereoCalibration& cb = c.b.scene.calibration;
-      const Eigen::Vector3d Xb((px.x - cb.cx) * zb / cb.fx, (px.y - cb.cy) * zb / cb.fy, zb);
+      const Eigen::Vector3d Xb = c.b.scene.calibration.BackProject(px.x, px.y, zb);
       const double r = pl.normal.dot(Y - Xb);
       if (std::abs(r) > o.point_refine_max_m) continue;
       const Eigen::Vector3d yxn = Y.cross(pl.normal);
@@ -422,9 +426,8 @@ double RegistrationError(const View& a, const View& b, const Pose& b_from_a,
         if (it == moved.end()) continue;
         const double z = b.depth_m(y, x);
         if (!(z > 0) || !std::isfinite(z)) continue;
-        const Eigen::Vector3d X((x - c.cx) * z / c.fx, (y - c.cy) * z / c.fy, z);
-        // Points of the patch only: pixels its region took from another surface do not count.
-        if (std::abs(it->second.second.SignedDistance(X)) > std::max(0.02, 0.02 * z)) continue;
+        const Eigen::Vector3d X = c.BackProject(x, y, z);
+        if (!OnPatch(it->second.second, X)) continue;  // points of b's patch only
         sum += std::abs(it->second.first.SignedDistance(X));
         ++n;
       }
@@ -639,7 +642,8 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
   res.registration_error_m =
       RegistrationError(a, b, best, res.pairs, o.error_step_px, &res.error_points);
   if (o.point_refine_iterations > 0 && !a.depth_m.empty() && !b.depth_m.empty()) {
-    // Kept when it lowers the paper's error (measured on b's points, which it did not use).
+    // Kept when it lowers the paper's error: a's moved patches against b's measured points,
+    // not the residual the refinement minimised (b's points along b's plane normals).
     Pose refined = best;
     const long used =
         PointToPlaneRefine(c, res.pairs, planar ? b.ground_in_cam : std::nullopt, refined);
