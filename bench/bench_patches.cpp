@@ -7,10 +7,20 @@
 // found ones, and the filled depth on the ground-truth planar pixels our planes cover: the share
 // within 2 % of the true depth and the median relative error. The ground is given (camera height
 // and pitch known, as on a robot) or estimated from the range. Then the median time a frame.
+//
+// Second table, plane extraction from dense range (the CAPE comparison): the exact
+// rendered depth and a simulated structured-light sensor's (synth::SensorDepth: Kinect axial
+// noise, mm steps, 4.5 m range), planes from the image's segmentation or from the range alone
+// (PlaneSource::kRange). Per case: ground-truth planes found and their worst errors, planes
+// reported, and - measured the same way for both sources - the share of the ranged pixels that
+// lie on their plane (within 3 sigma of the sensor model, RangePlanesOptions' defaults) and the
+// RMS distance of those inliers; then the median time of the extraction alone and of the whole
+// `patches` call (scene description and hole filling included).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <map>
 #include <string>
@@ -58,6 +68,46 @@ Row Score(const synth::RenderedFrame& f, const patches::PatchesResult& r) {
   row.within2 = rel.empty() ? 0 : 100.0 * within / rel.size();
   row.median_rel = 100 * Median(rel);
   return row;
+}
+
+struct Tightness {
+  int planes = 0;         // scene planes of >= 1 % of the image
+  double inlier_pct = 0;  // of the ranged pixels
+  double rms_mm = 0;
+};
+
+Tightness Tight(const cv::Mat1f& depth, const patches::PatchesResult& r) {
+  const patches::RangePlanesOptions band;  // the sensor model's 3 sigma, for both sources
+  const StereoCalibration& calib = r.scene.calibration;
+  Tightness t;
+  for (const ScenePlane& p : r.scene.planes) {
+    t.planes += p.area_px * 100.0 >= static_cast<double>(depth.total());
+  }
+  long ranged = 0, inliers = 0;
+  double sq = 0;
+  for (int y = 0; y < depth.rows; ++y) {
+    for (int x = 0; x < depth.cols; ++x) {
+      const float z = depth(y, x);
+      if (!(z > 0) || !std::isfinite(z)) continue;
+      ++ranged;
+      const int l = r.scene.plane_labels(y, x);
+      if (l < 0) continue;
+      const double d = r.scene.planes[l].plane_in_cam.SignedDistance(calib.BackProject(x, y, z));
+      if (std::abs(d) > band.inlier_factor * band.Sigma(z)) continue;
+      ++inliers;
+      sq += d * d;
+    }
+  }
+  t.inlier_pct = ranged ? 100.0 * inliers / ranged : 0;
+  t.rms_mm = inliers ? 1000 * std::sqrt(sq / inliers) : 0;
+  return t;
+}
+
+double StageMs(const std::vector<StageTime>& timings, const char* stage) {
+  for (const StageTime& t : timings) {
+    if (!std::strcmp(t.stage, stage)) return t.ms;
+  }
+  return 0;
 }
 
 }  // namespace
@@ -130,5 +180,61 @@ int main(int argc, char** argv) {
     std::printf("%s%s %.1f", std::strcmp(s, "segment") ? ", " : "", s, Median(stage[s]));
   }
   std::printf(")\n");
+
+  std::printf(
+      "\nPlane extraction from dense range, ground estimated; times: median of %d, one thread\n",
+      runs);
+  std::printf("%-14s %-7s %-6s %4s %5s %8s %10s %6s %8s %7s %9s %9s\n", "scene", "range", "source",
+              "gt", "found", "max_deg", "max_depth%", "planes", "inlier%", "rms_mm", "extract",
+              "patches");
+  for (const Case& c : cases) {
+    synth::SynthOptions so;
+    so.family = c.family;
+    so.texture = c.texture;
+    const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);
+    for (int sensor = 0; sensor <= 1; ++sensor) {
+      patches::PatchesInput in;
+      in.image = f.left;
+      in.depth_m = sensor ? synth::SensorDepth(f.depth_m, 11) : f.depth_m.clone();
+      in.calibration = f.scene.calibration;
+      // The ground truth the sensor sees: pixels without range are nobody's.
+      synth::RenderedFrame seen = f;
+      seen.scene.plane_labels = f.scene.plane_labels.clone();
+      seen.scene.plane_labels.setTo(-1, in.depth_m <= 0);
+      for (const auto source : {patches::PlaneSource::kImage, patches::PlaneSource::kRange}) {
+        patches::PatchesOptions po;
+        po.planes_from = source;
+        const bool range = source == patches::PlaneSource::kRange;
+        std::vector<double> whole, extract;
+        patches::PatchesResult r;
+        for (int run = 0; run < runs; ++run) {
+          const auto t0 = std::chrono::steady_clock::now();
+          r = patches::EstimatePatches(in, po);
+          whole.push_back(Ms(t0));
+          extract.push_back(range ? StageMs(r.timings, "range planes")
+                                  : StageMs(r.timings, "segment") + StageMs(r.timings, "fit") +
+                                        StageMs(r.timings, "merge"));
+        }
+        const Row row = Score(seen, r);
+        if (std::getenv("BENCH_PATCHES_DETAIL")) {
+          const eval::PlaneEvalReport e = eval::EvaluatePlanes(seen.scene, r.scene, {});
+          for (const eval::PlaneMatch& m : e.matches) {
+            if (!m.summarised) continue;
+            std::printf("    %-12s %7d px  est %3d  iou %.2f  rec %.2f  %6.2f deg  %6.3f m\n",
+                        m.gt_name.c_str(), m.gt_area_px, m.est_id, m.iou, m.recovered_fraction,
+                        m.normal_error_deg, m.depth_error_m);
+          }
+        }
+        if (std::getenv("BENCH_PATCHES_DETAIL")) {
+          for (const StageTime& st : r.timings) std::printf("    %s %.2f ms\n", st.stage, st.ms);
+        }
+        const Tightness t = Tight(in.depth_m, r);
+        std::printf("%-14s %-7s %-6s %4d %5d %8.2f %10.2f %6d %8.1f %7.2f %9.2f %9.2f\n", c.name,
+                    sensor ? "sensor" : "exact", range ? "range" : "image", row.gt, row.found,
+                    row.max_deg, row.max_depth, t.planes, t.inlier_pct, t.rms_mm, Median(extract),
+                    Median(whole));
+      }
+    }
+  }
   return 0;
 }

@@ -17,7 +17,6 @@
 #include <cstdio>
 #include <cstring>
 #include <map>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -48,26 +47,6 @@ const char* ToString(Range r) {
   return r == Range::kExact    ? "exact"
          : r == Range::kSensor ? "sensor, <= 4.5 m"
                                : "10 %, 5 % outliers";
-}
-
-// A structured-light sensor's depth: axial noise sigma = 1.2 mm + 1.9 mm (z - 0.4 m)^2 (Nguyen,
-// Izadi & Lovell 2012, Kinect), seeded, millimetre steps as a 16-bit depth PNG stores them, and
-// nothing beyond 4.5 m (the sensor's range).
-cv::Mat1f SensorDepth(const cv::Mat1f& depth, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> unit(0.0, 1.0);
-  cv::Mat1f out = depth.clone();
-  for (float& z : out) {
-    if (!(z > 0) || !std::isfinite(z)) continue;
-    const double zd = z;
-    if (zd > 4.5) {
-      z = 0;
-      continue;
-    }
-    const double sigma = 0.0012 + 0.0019 * (zd - 0.4) * (zd - 0.4);
-    z = static_cast<float>(std::round((zd + sigma * unit(rng)) * 1000.0) / 1000.0);
-  }
-  return out;
 }
 
 }  // namespace
@@ -117,7 +96,7 @@ int main(int argc, char** argv) {
       patches::PatchesInput in;
       in.image = f.left;
       in.depth_m = c.range == Range::kSparse   ? synth::SparsifyDepth(f.depth_m, 0.1, 0.05, 100 + k)
-                   : c.range == Range::kSensor ? SensorDepth(f.depth_m, 200 + k)
+                   : c.range == Range::kSensor ? synth::SensorDepth(f.depth_m, 200 + k)
                                                : f.depth_m;
       in.calibration = f.scene.calibration;
       for (const auto& p : f.scene.planes) {

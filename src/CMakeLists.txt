@@ -74,7 +74,7 @@ sp_add_stage(planes
   PRIVATE_DEPS opencv_imgproc)
 
 sp_add_stage(patches
-  SOURCES patches/patches.cpp
+  SOURCES patches/patches.cpp patches/range_planes.cpp
   PUBLIC_DEPS stereoplanes_segment)
 
 sp_add_stage(registration

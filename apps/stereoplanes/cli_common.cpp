@@ -156,18 +156,22 @@ StereoPair LoadPair(const std::string& left, const std::string& right, const Cal
   return p;
 }
 
-void WritePlanarOutputs(const std::string& dir, const cv::Mat& image, const Segmentation& seg,
-                        const PlanarScene& scene, const cv::Mat1f& depth_m,
-                        const StereoCalibration& calib) {
-  io::WriteJson(Join(dir, "planes.json"), io::SceneToJson(scene));
-  io::WriteLabelImage(Join(dir, "plane_id.png"), scene.plane_labels);
+cv::Mat3b DepthPreview(const cv::Mat1f& depth_m) {
   double zmin = 1e9, zmax = 0;
   for (float z : depth_m) {
     if (!IsValidDepth(z)) continue;
     zmin = std::min(zmin, static_cast<double>(z));
     zmax = std::max(zmax, static_cast<double>(z));
   }
-  io::WriteImage(Join(dir, "depth_color.png"), viz::ColorizeDepth(depth_m, zmin, zmax));
+  return viz::ColorizeDepth(depth_m, zmin, zmax);
+}
+
+void WritePlanarOutputs(const std::string& dir, const cv::Mat& image, const Segmentation& seg,
+                        const PlanarScene& scene, const cv::Mat1f& depth_m,
+                        const StereoCalibration& calib) {
+  io::WriteJson(Join(dir, "planes.json"), io::SceneToJson(scene));
+  io::WriteLabelImage(Join(dir, "plane_id.png"), scene.plane_labels);
+  io::WriteImage(Join(dir, "depth_color.png"), DepthPreview(depth_m));
   io::WritePly(Join(dir, "cloud.ply"),
                viz::MakePointCloud(depth_m, image, scene.plane_labels, calib));
   io::WriteImage(Join(dir, "overlay.png"),

@@ -78,6 +78,9 @@ struct StereoPair {
 StereoPair LoadPair(const std::string& left, const std::string& right, const CalibFlags& calib,
                     bool require_calibration);
 
+/// The range map colourised over its own depth span (invalid pixels black).
+cv::Mat3b DepthPreview(const cv::Mat1f& depth_m);
+
 /// The files every planar command writes into `dir`: planes.json, plane_id.png,
 /// depth_color.png, cloud.ply and overlay.png (the caller writes its own depth files).
 void WritePlanarOutputs(const std::string& dir, const cv::Mat& image, const Segmentation& seg,

@@ -15,7 +15,7 @@ namespace stereoplanes::cli {
 namespace {
 
 struct PatchesFlags {
-  std::string image, range, out, kind = "depth";
+  std::string image, range, out, kind = "depth", planes_from = "image";
   double scale = 1;
   CalibFlags calib;
   GroundFlags ground;
@@ -45,14 +45,26 @@ cv::Mat1f ReadRange(const PatchesFlags& f, const StereoCalibration& calib) {
 
 int Run(PatchesFlags& f) {
   patches::PatchesInput in;
-  in.image = io::ReadImage(f.image);
-  const io::CalibrationFile cf = f.calib.Load(in.image.size());
+  f.options.planes_from =
+      f.planes_from == "range" ? patches::PlaneSource::kRange : patches::PlaneSource::kImage;
+  if (f.image.empty() && f.options.planes_from == patches::PlaneSource::kImage) {
+    ThrowBadInput("--image is needed to take planes from the image (or --planes-from range)");
+  }
+  if (!f.image.empty()) in.image = io::ReadImage(f.image);
+  // The calibration's size check needs the frame size: the image's, else the range map's (a
+  // disparity map is read again once the calibration is known).
+  cv::Size size = in.image.size();
+  if (in.image.empty()) {
+    const std::string ext = io::LowerExtension(f.range);
+    size = (ext == "pfm" ? io::ReadPfm(f.range) : io::ReadDepthPngMm(f.range)).size();
+  }
+  const io::CalibrationFile cf = f.calib.Load(size);
   if (!cf.rectified) {
     ThrowBadInput(f.calib.file + ": a rectified calibration (or plain values) is needed");
   }
   in.calibration = *cf.rectified;
   in.depth_m = ReadRange(f, in.calibration);
-  if (in.depth_m.size() != in.image.size()) {
+  if (!in.image.empty() && in.depth_m.size() != in.image.size()) {
     ThrowBadInput(f.range + ": " + std::to_string(in.depth_m.cols) + "x" +
                   std::to_string(in.depth_m.rows) + " differs from the image " + f.image + " (" +
                   std::to_string(in.image.cols) + "x" + std::to_string(in.image.rows) + ")");
@@ -60,11 +72,13 @@ int Run(PatchesFlags& f) {
   in.ground_in_cam = f.ground.Get();
   f.options.Check();
   const patches::PatchesResult r = patches::EstimatePatches(in, f.options);
+  // Without an image the outputs are drawn on the colourised range.
+  const cv::Mat shown = in.image.empty() ? DepthPreview(in.depth_m) : in.image;
 
   EnsureDirectory(f.out);
   io::WriteDepthPngMm(Join(f.out, "depth_filled.png"), r.filled_depth_m);
   io::WriteImage(Join(f.out, "filled_mask.png"), r.filled_mask);
-  WritePlanarOutputs(f.out, in.image, r.segmentation, r.scene, r.filled_depth_m, in.calibration);
+  WritePlanarOutputs(f.out, shown, r.segmentation, r.scene, r.filled_depth_m, in.calibration);
 
   int planar = 0, vertical = 0, filled = 0, replaced = 0;
   for (const auto& reg : r.regions) {
@@ -75,11 +89,16 @@ int Run(PatchesFlags& f) {
     filled += m == 1;
     replaced += m == 2;
   }
-  std::printf("%zu regions: %d planar (%d by the ground-projection model); %zu planes; ground %s\n",
-              r.segmentation.regions.size(), planar, vertical, r.scene.planes.size(),
-              r.ground_in_cam ? (r.ground_estimated ? "estimated" : "given") : "unknown");
+  const char* ground = r.ground_in_cam ? (r.ground_estimated ? "estimated" : "given") : "unknown";
+  if (f.options.planes_from == patches::PlaneSource::kRange) {
+    std::printf("%zu planes from the range alone; ground %s\n", r.scene.planes.size(), ground);
+  } else {
+    std::printf(
+        "%zu regions: %d planar (%d by the ground-projection model); %zu planes; ground %s\n",
+        r.segmentation.regions.size(), planar, vertical, r.scene.planes.size(), ground);
+  }
   std::printf("filled %d holes and replaced %d outliers\n", filled, replaced);
-  PrintPlaneTable(r.scene, static_cast<long>(in.image.total()));
+  PrintPlaneTable(r.scene, static_cast<long>(in.depth_m.total()));
   PrintTimings(r.timings, f.out);
   return kExitOk;
 }
@@ -91,7 +110,11 @@ void AddPatchesCommand(CLI::App& app, std::function<int()>* run) {
   CLI::App* c = app.add_subcommand(
       "patches", "planar patches from an image and a sparse range map, holes filled (seed 001)");
   patches::PatchesOptions& o = f->options;
-  c->add_option("--image", f->image, "reference image")->required();
+  c->add_option("--image", f->image, "reference image (optional with --planes-from range)");
+  c->add_option("--planes-from", f->planes_from,
+                "regions from the image's segmentation, or from the range alone (dense range)")
+      ->check(CLI::IsMember({"image", "range"}))
+      ->capture_default_str();
   c->add_option("--range", f->range,
                 "range map: depth (16-bit PNG in mm, PFM in m) or disparity (KITTI PNG, PFM)")
       ->required();
@@ -118,6 +141,15 @@ void AddPatchesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--merge-angle", o.merge_angle_deg, "largest normal angle of merged planes")
       ->capture_default_str();
   c->add_option("--min-plane", o.min_plane_px, "smallest plane kept, px")->capture_default_str();
+  c->add_option("--cell", o.range.cell_px, "range planes: cell side, px")->capture_default_str();
+  c->add_option("--noise-abs", o.range.noise_abs_m,
+                "range planes: depth noise sigma(z) = noise-abs + noise-quad z^2, m")
+      ->capture_default_str();
+  c->add_option("--noise-quad", o.range.noise_quad_per_m, "range planes: see --noise-abs, 1/m")
+      ->capture_default_str();
+  c->add_option("--inlier-sigma", o.range.inlier_factor,
+                "range planes: a pixel is on a plane within this many sigma")
+      ->capture_default_str();
   c->add_option("--ground-search", o.ground_search_deg,
                 "estimate the ground among planes this near the camera's up, degrees (0 = no)")
       ->capture_default_str();

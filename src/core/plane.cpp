@@ -93,6 +93,24 @@ std::optional<Plane> PlaneFromDisparityPlane(const DisparityPlane& dp, const Ste
   return p;
 }
 
+PlaneMoments PlaneMoments::FromSums(long count, double weight, const Eigen::Vector3d& sum,
+                                    const Eigen::Matrix3d& sum_outer) {
+  PlaneMoments m;
+  m.count_ = count;
+  m.weight_ = weight;
+  m.sum_ = sum;
+  m.sum_outer_ = sum_outer;
+  return m;
+}
+
+double PlaneMoments::MeanSquaredDistance(const Plane& plane) const {
+  if (!(weight_ > 0)) return 0;
+  const Eigen::Vector3d& n = plane.normal;
+  const double d = plane.offset_m;
+  // E[(n.p + d)^2] = n^T E[p p^T] n + 2 d n.E[p] + d^2.
+  return std::max(0.0, n.dot(sum_outer_ * n) / weight_ + 2 * d * n.dot(sum_) / weight_ + d * d);
+}
+
 void PlaneMoments::Add(const Eigen::Vector3d& point, double weight) {
   weight_ += weight;
   ++count_;
@@ -111,11 +129,16 @@ Eigen::Vector3d PlaneMoments::Mean() const {
   return weight_ > 0 ? Eigen::Vector3d(sum_ / weight_) : Eigen::Vector3d::Zero();
 }
 
-std::optional<PlaneMoments::Fit> PlaneMoments::FitPlane() const {
+std::optional<PlaneMoments::Fit> PlaneMoments::FitPlane(Solver solver) const {
   if (count_ < 3 || !(weight_ > 0)) return std::nullopt;
   const Eigen::Vector3d mean = Mean();
   const Eigen::Matrix3d cov = sum_outer_ / weight_ - mean * mean.transpose();
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+  if (solver == Solver::kClosedForm) {
+    es.computeDirect(cov);
+  } else {
+    es.compute(cov);
+  }
   if (es.info() != Eigen::Success) return std::nullopt;
   const Eigen::Vector3d ev = es.eigenvalues().cwiseMax(0.0);  // ascending
   // A line (or a point) has two vanishing eigenvalues: no unique plane.

@@ -1,6 +1,7 @@
 #include "stereoplanes/core/scene_geometry.h"
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <map>
 #include <numbers>
@@ -89,43 +90,63 @@ void DescribeScene(const SceneGeometryOptions& options, PlanarScene& scene) {
   std::vector<Eigen::Vector3d> sum_point(n, Eigen::Vector3d::Zero());
   std::vector<double> sum_area(n, 0.0);
   std::vector<int> count(n, 0);
-  std::vector<cv::Rect> box(n);  // bounding box of each plane's pixels
+  struct Box {
+    int x0 = INT_MAX, y0 = INT_MAX, x1 = -1, y1 = -1;
+  };
+  std::vector<Box> box(n);  // bounding box of each plane's pixels
   std::map<std::pair<int, int>, BoundaryStats> boundaries;
 
   auto depth_of = [&](int idx, double x, double y) -> std::optional<double> {
     return scene.planes[idx].plane_in_cam.DepthAtPixel(calib, x, y);
   };
+  // Adjacent pixels of planes i != j (i's at x, y; j's at x + dx, y + dy): the boundary's
+  // depth step and disparity jump at their midpoint.
+  auto boundary = [&](int i, int j, int x, int y, int dx, int dy) {
+    const int a = std::min(i, j), b = std::max(i, j);
+    BoundaryStats& s = boundaries[{a, b}];
+    ++s.pairs;
+    const double mx = x + 0.5 * dx, my = y + 0.5 * dy;
+    const auto za = depth_of(a, mx, my), zb = depth_of(b, mx, my);
+    if (za && zb) {
+      s.steps_m.push_back(std::abs(*za - *zb));
+      s.jumps_px.push_back(std::abs(calib.DisparityFromDepth(*za) - calib.DisparityFromDepth(*zb)));
+    }
+  };
+  std::vector<double> ray_x(labels.cols);
+  for (int x = 0; x < labels.cols; ++x) ray_x[x] = (x - calib.cx) / calib.fx;
+  const double fxfy = calib.fx * calib.fy;
   for (int y = 0; y < labels.rows; ++y) {
+    const int* row = labels.ptr<int>(y);
+    const int* below = y + 1 < labels.rows ? labels.ptr<int>(y + 1) : nullptr;
+    const double ray_y = (y - calib.cy) / calib.fy;
     for (int x = 0; x < labels.cols; ++x) {
-      const int i = index_at(labels(y, x));
+      const int i = index_at(row[x]);
       if (i < 0) continue;
       const Plane& plane = scene.planes[i].plane_in_cam;
-      if (const auto z = depth_of(i, x, y)) {
-        const Eigen::Vector3d ray = calib.Ray(x, y);
-        sum_point[i] += ray * *z;
-        // A pixel's footprint on the plane: solid angle 1 / (fx fy |r|^3) times the squared
-        // range Z^2 |r|^2, over the cosine of the angle between the ray and the normal.
-        const double cos_angle = std::abs(plane.normal.dot(ray.normalized()));
-        if (cos_angle > 1e-6) {
-          sum_area[i] += *z * *z / (calib.fx * calib.fy * ray.norm() * cos_angle);
+      // The depth where the pixel's ray r = (rx, ry, 1) meets the plane (Plane::DepthAtPixel),
+      // and the pixel's footprint on the plane: solid angle 1 / (fx fy |r|^3) times the squared
+      // range Z^2 |r|^2, over the cosine |n . r| / |r| of the angle between ray and normal.
+      const double rx = ray_x[x];
+      const double denom = plane.normal.x() * rx + plane.normal.y() * ray_y + plane.normal.z();
+      if (std::abs(denom) >= 1e-12) {
+        const double z = -plane.offset_m / denom;
+        if (z > 0) {
+          sum_point[i] += Eigen::Vector3d(rx * z, ray_y * z, z);
+          const double r2 = rx * rx + ray_y * ray_y + 1;
+          if (denom * denom > 1e-12 * r2) sum_area[i] += z * z / (fxfy * std::abs(denom));
         }
       }
       ++count[i];
-      box[i] |= cv::Rect(x, y, 1, 1);
-      for (const auto& [dx, dy] : {std::pair{1, 0}, std::pair{0, 1}}) {
-        if (x + dx >= labels.cols || y + dy >= labels.rows) continue;
-        const int j = index_at(labels(y + dy, x + dx));
-        if (j < 0 || j == i) continue;
-        const int a = std::min(i, j), b = std::max(i, j);
-        BoundaryStats& s = boundaries[{a, b}];
-        ++s.pairs;
-        const double mx = x + 0.5 * dx, my = y + 0.5 * dy;
-        const auto za = depth_of(a, mx, my), zb = depth_of(b, mx, my);
-        if (za && zb) {
-          s.steps_m.push_back(std::abs(*za - *zb));
-          s.jumps_px.push_back(
-              std::abs(calib.DisparityFromDepth(*za) - calib.DisparityFromDepth(*zb)));
-        }
+      Box& bx = box[i];
+      bx.x0 = std::min(bx.x0, x), bx.x1 = std::max(bx.x1, x);
+      bx.y0 = std::min(bx.y0, y), bx.y1 = std::max(bx.y1, y);
+      if (x + 1 < labels.cols && row[x + 1] != row[x]) {
+        const int j = index_at(row[x + 1]);
+        if (j >= 0 && j != i) boundary(i, j, x, y, 1, 0);
+      }
+      if (below && below[x] != row[x]) {
+        const int j = index_at(below[x]);
+        if (j >= 0 && j != i) boundary(i, j, x, y, 0, 1);
       }
     }
   }
@@ -143,7 +164,7 @@ void DescribeScene(const SceneGeometryOptions& options, PlanarScene& scene) {
     p.distance_m = p.centroid_in_cam.norm();
     // Outer boundary of the largest connected piece, simplified.
     // Within the plane's box, framed by one pixel so that contours touching it stay closed.
-    const cv::Rect b = box[i];
+    const cv::Rect b(box[i].x0, box[i].y0, box[i].x1 - box[i].x0 + 1, box[i].y1 - box[i].y0 + 1);
     cv::Mat1b mask(b.height + 2, b.width + 2, uchar{0});
     mask(cv::Rect(1, 1, b.width, b.height)) = (labels(b) == p.id);
     std::vector<std::vector<cv::Point>> contours;

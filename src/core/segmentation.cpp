@@ -44,34 +44,58 @@ Segmentation BuildSegmentation(const cv::Mat1i& labels, const cv::Mat& image) {
   std::vector<Eigen::Vector3d> sum_color(n, Eigen::Vector3d::Zero());
   std::map<std::pair<int, int>, int> edges;
   const int channels = image.empty() ? 0 : image.channels();
+  // Shared boundary pairs, counted through a one-entry cache: pixels along a boundary repeat
+  // the same pair, so the map is touched about once per boundary piece.
+  std::pair<int, int> last_pair{-1, -1};
+  int last_count = 0;
+  auto count_pair = [&](int l, int other) {
+    if (l < 0 || other < 0 || other == l) return;
+    const std::pair<int, int> key{std::min(l, other), std::max(l, other)};
+    if (key != last_pair) {
+      if (last_count > 0) edges[last_pair] += last_count;
+      last_pair = key;
+      last_count = 0;
+    }
+    ++last_count;
+  };
+  // Runs of one label along each row; integer sums, exact in double whatever the order.
   for (int y = 0; y < labels.rows; ++y) {
     const int* row = labels[y];
     const int* next = y + 1 < labels.rows ? labels[y + 1] : nullptr;
     const uchar* pix = image.empty() ? nullptr : image.ptr<uchar>(y);
-    for (int x = 0; x < labels.cols; ++x) {
+    for (int x = 0; x < labels.cols;) {
       const int l = row[x];
+      int e = x;
+      while (e + 1 < labels.cols && row[e + 1] == l) ++e;
+      const int len = e - x + 1;
       if (l >= 0) {
         RegionStats& r = seg.regions[l];
-        ++r.area_px;
+        r.area_px += len;
         x0[l] = std::min(x0[l], x);
-        x1[l] = std::max(x1[l], x);
+        x1[l] = std::max(x1[l], e);
         y0[l] = std::min(y0[l], y);
         y1[l] = std::max(y1[l], y);
-        sum_xy[l] += Eigen::Vector2d(x, y);
-        for (int c = 0; c < channels; ++c) sum_color[l][c] += pix[x * channels + c];
-        if (x == 0 || y == 0 || x == labels.cols - 1 || y == labels.rows - 1) {
+        sum_xy[l] +=
+            Eigen::Vector2d(0.5 * (static_cast<double>(x) + e) * len, static_cast<double>(y) * len);
+        for (int c = 0; c < channels; ++c) {
+          long sum = 0;
+          for (int k = x; k <= e; ++k) sum += pix[k * channels + c];
+          sum_color[l][c] += static_cast<double>(sum);
+        }
+        if (x == 0 || y == 0 || e == labels.cols - 1 || y == labels.rows - 1) {
           r.touches_border = true;
         }
-      }
-      const int right = x + 1 < labels.cols ? row[x + 1] : -1;
-      const int below = next ? next[x] : -1;
-      for (int other : {right, below}) {
-        if (l >= 0 && other >= 0 && other != l) {
-          ++edges[{std::min(l, other), std::max(l, other)}];
+        if (next) {
+          for (int k = x; k <= e; ++k) {
+            if (next[k] != l) count_pair(l, next[k]);
+          }
         }
       }
+      if (e + 1 < labels.cols) count_pair(l, row[e + 1]);
+      x = e + 1;
     }
   }
+  if (last_count > 0) edges[last_pair] += last_count;
   for (int l = 0; l < n; ++l) {
     RegionStats& r = seg.regions[l];
     r.label = l;

@@ -12,7 +12,11 @@
 namespace stereoplanes::patches {
 
 void PatchesOptions::Check() const {
+  CheckOption(planes_from == PlaneSource::kImage || planes_from == PlaneSource::kRange,
+              "PatchesOptions.planes_from", static_cast<int>(planes_from),
+              "must be kImage or kRange");
   segment.Check();
+  range.Check();
   scene.Check();
   CheckOption(min_points >= 3, "PatchesOptions.min_points", min_points, "must be >= 3");
   CheckOption(std::isfinite(inlier_abs_m) && inlier_abs_m > 0, "PatchesOptions.inlier_abs_m",
@@ -252,17 +256,125 @@ std::optional<Plane> EstimateGround(const cv::Mat1f& depth, const StereoCalibrat
   return fit->plane;
 }
 
+// Scene planes (already in res.scene.planes, with their regions) to pixels, and the filled depth:
+// every pixel of region r takes scene plane plane_of_region[r] (-1 = none); a pixel without range
+// gets the plane's depth (a hole), one farther than outlier_factor inlier distances from it too
+// (an outlier). Then the scene is described.
+void LabelFillDescribe(const PatchesInput& in, const PatchesOptions& o,
+                       const std::vector<int>& plane_of_region, PatchesResult& res) {
+  const StereoCalibration& calib = in.calibration;
+  const int w = in.depth_m.cols, h = in.depth_m.rows;
+  PlanarScene& scene = res.scene;
+  scene.calibration = calib;
+  scene.calibration.width = w;
+  scene.calibration.height = h;
+  if (res.ground_in_cam) scene.up_in_cam = res.ground_in_cam->normal;
+  scene.plane_labels = cv::Mat1i(h, w, -1);
+  res.filled_depth_m = in.depth_m.clone();
+  res.filled_mask = cv::Mat1b(h, w, uchar{0});
+  std::vector<double> ray_x(w);
+  for (int x = 0; x < w; ++x) ray_x[x] = (x - calib.cx) / calib.fx;
+  for (int y = 0; y < h; ++y) {
+    const int* lrow = res.segmentation.labels.ptr<int>(y);
+    const float* zrow = in.depth_m.ptr<float>(y);
+    const double ray_y = (y - calib.cy) / calib.fy;
+    for (int x = 0; x < w; ++x) {
+      const int r = lrow[x];
+      if (r < 0 || plane_of_region[r] < 0) continue;
+      const int id = plane_of_region[r];
+      const Plane& plane = scene.planes[id].plane_in_cam;
+      // Where the pixel's ray (rx, ry, 1) meets the plane (Plane::DepthAtPixel).
+      const double denom =
+          plane.normal.x() * ray_x[x] + plane.normal.y() * ray_y + plane.normal.z();
+      if (std::abs(denom) < 1e-12) continue;
+      const double z = -plane.offset_m / denom;
+      if (!(z > 0)) continue;
+      scene.plane_labels(y, x) = id;
+      const float measured = zrow[x];
+      if (!ValidDepth(measured)) {
+        res.filled_depth_m(y, x) = static_cast<float>(z);
+        res.filled_mask(y, x) = 1;
+      } else {
+        const double zm = measured;
+        const Eigen::Vector3d p(ray_x[x] * zm, ray_y * zm, zm);
+        if (std::abs(plane.SignedDistance(p)) > o.outlier_factor * Threshold(o, p)) {
+          res.filled_depth_m(y, x) = static_cast<float>(z);
+          res.filled_mask(y, x) = 2;
+        }
+      }
+    }
+  }
+  DescribeScene(o.scene, scene);
+}
+
+// PlaneSource::kRange: the regions are the range planes' pixels.
+PatchesResult PatchesFromRange(const PatchesInput& in, const PatchesOptions& o) {
+  PatchesResult res;
+  Stopwatch clock(res.timings);
+  const RangePlanesResult rp = ExtractRangePlanes(in.depth_m, in.calibration, o.range);
+  clock.Lap("range planes");
+  for (const StageTime& t : rp.timings) res.timings.push_back(t);
+  res.segmentation = BuildSegmentation(rp.labels, in.image);
+  const int n = static_cast<int>(rp.planes.size());
+  res.regions.assign(n, {});
+  for (int r = 0; r < n; ++r) {
+    RegionFit& f = res.regions[r];
+    f.planar = true;
+    f.plane = rp.planes[r].plane;
+    f.points = rp.planes[r].ranged_px;
+    f.inliers = rp.planes[r].inliers;
+    f.rms_m = rp.planes[r].rms_m;
+  }
+  res.ground_in_cam = in.ground_in_cam;
+  if (!res.ground_in_cam && o.ground_search_deg > 0) {
+    // The plane with the most inliers among those near the camera's up that pass below it (the
+    // planes are ordered by inliers), when it holds a share of all the range.
+    const double cos_max = std::cos(o.ground_search_deg * kPi / 180.0);
+    for (const RangePlane& p : rp.planes) {
+      if (p.plane.normal.dot(Eigen::Vector3d(0, -1, 0)) < cos_max) continue;
+      if (p.inliers >= o.min_ground_fraction * static_cast<double>(rp.ranged_px)) {
+        res.ground_in_cam = p.plane;
+        res.ground_estimated = true;
+      }
+      break;
+    }
+  }
+  std::vector<int> plane_of_region(n, -1);
+  for (int r = 0; r < n; ++r) {
+    if (rp.planes[r].area_px < o.min_plane_px) continue;
+    ScenePlane sp;
+    sp.id = static_cast<int>(res.scene.planes.size());
+    sp.plane_in_cam = rp.planes[r].plane;
+    if (const auto dp = ToDisparityPlane(sp.plane_in_cam, in.calibration)) sp.disparity = *dp;
+    sp.regions.push_back(r);
+    const int ranged = rp.planes[r].ranged_px;
+    sp.confidence = ranged ? static_cast<double>(rp.planes[r].inliers) / ranged : 0;
+    plane_of_region[r] = sp.id;
+    res.scene.planes.push_back(sp);
+  }
+  clock.Lap("regions");
+  LabelFillDescribe(in, o, plane_of_region, res);
+  clock.Lap("scene");
+  return res;
+}
+
 }  // namespace
 
 PatchesResult EstimatePatches(const PatchesInput& in, const PatchesOptions& o) {
   o.Check();
-  if (in.image.empty()) ThrowBadInput("patches: the image is empty");
-  if (in.depth_m.size() != in.image.size()) {
+  if (in.depth_m.empty()) ThrowBadInput("patches: the range map is empty");
+  if (in.image.empty() && o.planes_from == PlaneSource::kImage) {
+    ThrowBadInput(
+        "patches: the image is empty (needed to segment it; or take planes from the "
+        "range alone)");
+  }
+  if (!in.image.empty() && in.depth_m.size() != in.image.size()) {
     ThrowBadInput("patches: the range map is " + std::to_string(in.depth_m.cols) + "x" +
                   std::to_string(in.depth_m.rows) + ", the image " + std::to_string(in.image.cols) +
                   "x" + std::to_string(in.image.rows));
   }
   in.calibration.Check("patches calibration");
+  if (o.planes_from == PlaneSource::kRange) return PatchesFromRange(in, o);
   PatchesResult res;
   Stopwatch clock(res.timings);
   res.segmentation = segment::SegmentImage(in.image, o.segment);
@@ -374,16 +486,11 @@ PatchesResult EstimatePatches(const PatchesInput& in, const PatchesOptions& o) {
   clock.Lap("merge");
 
   // Scene and filled depth.
-  PlanarScene& scene = res.scene;
-  scene.calibration = calib;
-  scene.calibration.width = w;
-  scene.calibration.height = h;
-  if (res.ground_in_cam) scene.up_in_cam = res.ground_in_cam->normal;
   std::vector<int> plane_of_group(n, -1);
   for (int g = 0; g < n; ++g) {
     if (group_px[g] < o.min_plane_px) continue;
     ScenePlane sp;
-    sp.id = static_cast<int>(scene.planes.size());
+    sp.id = static_cast<int>(res.scene.planes.size());
     sp.plane_in_cam = group_plane[g];
     if (const auto dp = ToDisparityPlane(group_plane[g], calib)) sp.disparity = *dp;
     for (int r = 0; r < n; ++r) {
@@ -391,34 +498,13 @@ PatchesResult EstimatePatches(const PatchesInput& in, const PatchesOptions& o) {
     }
     sp.confidence = group_inlier_share[g];
     plane_of_group[g] = sp.id;
-    scene.planes.push_back(sp);
+    res.scene.planes.push_back(sp);
   }
-  scene.plane_labels = cv::Mat1i(h, w, -1);
-  res.filled_depth_m = in.depth_m.clone();
-  res.filled_mask = cv::Mat1b(h, w, uchar{0});
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      const int r = seg.labels(y, x);
-      if (r < 0 || !res.regions[r].planar) continue;
-      const int g = find(r);
-      if (plane_of_group[g] < 0) continue;
-      const auto z = group_plane[g].DepthAtPixel(calib, x, y);
-      if (!z) continue;
-      scene.plane_labels(y, x) = plane_of_group[g];
-      const float measured = in.depth_m(y, x);
-      if (!ValidDepth(measured)) {
-        res.filled_depth_m(y, x) = static_cast<float>(*z);
-        res.filled_mask(y, x) = 1;
-      } else {
-        const Eigen::Vector3d p = calib.BackProject(x, y, measured);
-        if (std::abs(group_plane[g].SignedDistance(p)) > o.outlier_factor * Threshold(o, p)) {
-          res.filled_depth_m(y, x) = static_cast<float>(*z);
-          res.filled_mask(y, x) = 2;
-        }
-      }
-    }
+  std::vector<int> plane_of_region(n, -1);
+  for (int r = 0; r < n; ++r) {
+    if (res.regions[r].planar) plane_of_region[r] = plane_of_group[find(r)];
   }
-  DescribeScene(o.scene, scene);
+  LabelFillDescribe(in, o, plane_of_region, res);
   clock.Lap("scene");
   return res;
 }

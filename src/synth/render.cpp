@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <random>
 
 #include <opencv2/core/utility.hpp>
 
@@ -258,6 +259,23 @@ cv::Mat1f SparsifyDepth(const cv::Mat1f& depth_m, double keep, double outliers, 
                  ? static_cast<float>(outlier_min_m +
                                       (outlier_max_m - outlier_min_m) * Unit(Hash(seed, k, 3)))
                  : z;
+  }
+  return out;
+}
+
+cv::Mat1f SensorDepth(const cv::Mat1f& depth_m, std::uint64_t seed, double max_range_m) {
+  std::mt19937 rng(static_cast<std::mt19937::result_type>(seed));
+  std::normal_distribution<double> unit(0.0, 1.0);
+  cv::Mat1f out = depth_m.clone();
+  for (float& z : out) {
+    if (!(z > 0) || !std::isfinite(z)) continue;
+    const double zd = z;
+    if (zd > max_range_m) {
+      z = 0;
+      continue;
+    }
+    const double sigma = 0.0012 + 0.0019 * (zd - 0.4) * (zd - 0.4);
+    z = static_cast<float>(std::round((zd + sigma * unit(rng)) * 1000.0) / 1000.0);
   }
   return out;
 }

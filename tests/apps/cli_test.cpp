@@ -329,20 +329,69 @@ TEST(Cli, PatchesFromImageAndDepth) {
 
   const std::string json = dir / "none.json";
   ASSERT_EQ(RunCli(dir, "synth --out " + (dir / "big") + " --supersample 1").code, 0);
-  ExpectCleanFailures(dir,
-                      {{"range of another size",
-                        "patches --image " + s + "/left.png --range " + (dir / "big") +
-                            "/depth.png --calib " + s + "/calib.txt --out " + (dir / "x"),
-                        "differs from the image", 3},
-                       {"missing range",
-                        "patches --image " + s + "/left.png --range " + (dir / "nope.png") +
-                            " --calib " + s + "/calib.txt --out " + (dir / "x"),
-                        "nope.png", 3},
-                       {"bad option",
-                        "patches --image " + s + "/left.png --range " + s + "/depth.png --calib " +
-                            s + "/calib.txt --min-inliers 2 --out " + (dir / "x"),
-                        "min_inlier_fraction", 2}},
-                      json);
+  ExpectCleanFailures(
+      dir,
+      {{"range of another size",
+        "patches --image " + s + "/left.png --range " + (dir / "big") + "/depth.png --calib " + s +
+            "/calib.txt --out " + (dir / "x"),
+        "differs from the image", 3},
+       {"missing range",
+        "patches --image " + s + "/left.png --range " + (dir / "nope.png") + " --calib " + s +
+            "/calib.txt --out " + (dir / "x"),
+        "nope.png", 3},
+       {"bad option",
+        "patches --image " + s + "/left.png --range " + s + "/depth.png --calib " + s +
+            "/calib.txt --min-inliers 2 --out " + (dir / "x"),
+        "min_inlier_fraction", 2},
+       {"no image to segment",
+        "patches --range " + s + "/depth.png --calib " + s + "/calib.txt --out " + (dir / "x"),
+        "--image", 3},
+       {"bad range-planes option",
+        "patches --planes-from range --range " + s + "/depth.png --calib " + s +
+            "/calib.txt --cell 2 --out " + (dir / "x"),
+        "cell_px", 2}},
+      json);
+}
+
+TEST(Cli, PatchesFromTheRangeAlone) {
+  TempDir dir;
+  const std::string s = dir / "s";
+  ASSERT_EQ(RunCli(dir, "synth --scene corridor --texture none --out " + s + " " + kSmall).code, 0);
+  // No image: the outputs are drawn on the colourised range.
+  Result r = RunCli(dir, "patches --planes-from range --range " + s + "/depth.png --calib " + s +
+                             "/calib.txt --cell 10 --out " + (dir / "p"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("from the range alone; ground estimated"), std::string::npos) << r.out;
+  for (const char* f : {"planes.json", "plane_id.png", "depth_filled.png", "filled_mask.png",
+                        "cloud.ply", "overlay.png"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / (std::string("p/") + f))) << f;
+  }
+  // The corridor's floor, ceiling and plain wall against the ground truth (the other wall's door
+  // is 3 cm proud of it, within the default noise model's band at that depth, and tilts it).
+  const nlohmann::json gt = nlohmann::json::parse(Slurp(s + "/planes.json"));
+  const nlohmann::json est = nlohmann::json::parse(Slurp(dir / "p/planes.json"));
+  int matched = 0;
+  for (const auto& g : gt["planes"]) {
+    if (g["area_px"].get<int>() < 1000) continue;
+    for (const auto& e : est["planes"]) {
+      double dot = 0;
+      for (int k = 0; k < 3; ++k) {
+        dot += g["normal_in_cam"][k].get<double>() * e["normal_in_cam"][k].get<double>();
+      }
+      if (dot > std::cos(0.5 * 3.14159265 / 180) &&
+          std::abs(g["offset_m"].get<double>() - e["offset_m"].get<double>()) < 0.01) {
+        ++matched;
+        break;
+      }
+    }
+  }
+  EXPECT_GE(matched, 3);
+  // With the image the same planes, and the same output twice.
+  r = RunCli(dir, "patches --planes-from range --image " + s + "/left.png --range " + s +
+                      "/depth.png --calib " + s + "/calib.txt --cell 10 --out " + (dir / "q"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(Slurp(dir / "p/planes.json"), Slurp(dir / "q/planes.json"));
+  EXPECT_EQ(Slurp(dir / "p/depth_filled.png"), Slurp(dir / "q/depth_filled.png"));
 }
 
 }  // namespace

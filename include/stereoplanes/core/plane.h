@@ -60,6 +60,10 @@ std::optional<Plane> PlaneFromDisparityPlane(const DisparityPlane& plane,
 /// an eigen-decomposition of the 3x3 scatter matrix and merging two sets adds their sums.
 class PlaneMoments {
  public:
+  /// From sums gathered elsewhere (e.g. a vectorised pass over an organised cloud): `count`
+  /// points of total weight `weight`, sum of weight * p and of weight * p p^T.
+  static PlaneMoments FromSums(long count, double weight, const Eigen::Vector3d& sum,
+                               const Eigen::Matrix3d& sum_outer);
   void Add(const Eigen::Vector3d& point, double weight = 1.0);
   void Merge(const PlaneMoments& other);
   double weight() const { return weight_; }
@@ -71,8 +75,13 @@ class PlaneMoments {
     double rms_m = 0;      ///< weighted RMS point-to-plane distance
     double curvature = 0;  ///< smallest eigenvalue / trace, 0 for a perfect plane
   };
+  /// How FitPlane decomposes the scatter matrix: Eigen's iterative solver, or its closed form
+  /// (several times faster, less accurate for nearly degenerate sets; for many small fits).
+  enum class Solver { kIterative, kClosedForm };
   /// Total-least-squares plane; nullopt with fewer than 3 points or a degenerate (line) set.
-  std::optional<Fit> FitPlane() const;
+  std::optional<Fit> FitPlane(Solver solver = Solver::kIterative) const;
+  /// Weighted mean squared distance of the points to `plane`, from the sums alone.
+  double MeanSquaredDistance(const Plane& plane) const;
 
  private:
   double weight_ = 0;

@@ -11,6 +11,11 @@
 // Adjacent regions with the same plane are merged and refitted. Holes are filled: each pixel of
 // a planar region without valid range (or with a range far off the plane: an outlier) gets the
 // depth where its viewing ray meets the plane.
+//
+// With PlaneSource::kRange the regions come from the range map alone (range_planes.h: cell-wise
+// planes grown and merged, CAPE's approach), a dense depth camera's fast path: no image is
+// needed, the vertical-plane model and the image-region merge are not used, and the scene and
+// the filled depth are built the same way.
 #pragma once
 
 #include <cstdint>
@@ -25,12 +30,21 @@
 #include "stereoplanes/core/scene_geometry.h"
 #include "stereoplanes/core/segmentation.h"
 #include "stereoplanes/core/timing.h"
+#include "stereoplanes/patches/range_planes.h"
 #include "stereoplanes/segment/segment.h"
 
 namespace stereoplanes::patches {
 
+/// Where the regions that get planes come from.
+enum class PlaneSource {
+  kImage,  ///< the image's colour segmentation (the paper's way; sparse range is enough)
+  kRange,  ///< the range map alone (dense range; several times faster)
+};
+
 struct PatchesOptions {
-  segment::SegmentOptions segment;
+  PlaneSource planes_from = PlaneSource::kImage;
+  segment::SegmentOptions segment;  ///< kImage
+  RangePlanesOptions range;         ///< kRange
   /// A region needs this many valid range points to get a plane, >= 3.
   int min_points = 20;
   /// Inlier distance to a plane: max(inlier_abs_m, inlier_rel * depth), metres; > 0, >= 0.
@@ -79,14 +93,14 @@ struct PatchesOptions {
 };
 
 struct PatchesInput {
-  cv::Mat image;                       ///< 8-bit BGR or grey
+  cv::Mat image;                       ///< 8-bit BGR or grey; may be empty with kRange
   cv::Mat1f depth_m;                   ///< same size; <= 0, NaN or inf = no range
   StereoCalibration calibration;       ///< intrinsics (and baseline, for disparity-space forms)
   std::optional<Plane> ground_in_cam;  ///< given ground; else estimated (ground_search_deg)
 };
 
 struct RegionFit {
-  bool planar = false;
+  bool planar = false;          ///< always, with kRange (each region is a plane's pixels)
   bool vertical_model = false;  ///< the plane came from the ground-projection Hough model
   Plane plane;
   int points = 0;  ///< valid range points in the region
@@ -105,7 +119,7 @@ struct PatchesResult {
   std::vector<StageTime> timings;
 };
 
-/// Error(kBadInput) for an empty image, a depth map of another size, a bad calibration;
+/// Error(kBadInput) for an empty image (kImage), a depth map of another size, a bad calibration;
 /// Error(kInvalidArgument) for bad options.
 PatchesResult EstimatePatches(const PatchesInput& input, const PatchesOptions& options);
 

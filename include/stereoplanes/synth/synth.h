@@ -115,4 +115,9 @@ RenderedFrame RenderFrame(const SynthScene& scene, int index);
 cv::Mat1f SparsifyDepth(const cv::Mat1f& depth_m, double keep, double outliers, std::uint64_t seed,
                         double outlier_min_m = 0.3, double outlier_max_m = 10.0);
 
+/// A structured-light depth sensor's view of a depth map: axial noise sigma = 1.2 mm + 1.9 mm
+/// (z - 0.4 m)^2 (Nguyen, Izadi & Lovell 2012, Kinect v1), millimetre steps as a 16-bit depth
+/// PNG stores them, and no range (0) beyond `max_range_m`. Deterministic in `seed`.
+cv::Mat1f SensorDepth(const cv::Mat1f& depth_m, std::uint64_t seed, double max_range_m = 4.5);
+
 }  // namespace stereoplanes::synth
