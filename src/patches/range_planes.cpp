@@ -36,6 +36,8 @@ void RangePlanesOptions::Check() const {
               grow_angle_deg, "must be in (0, 90)");
   CheckOption(merge_angle_deg > 0 && merge_angle_deg < 90, "RangePlanesOptions.merge_angle_deg",
               merge_angle_deg, "must be in (0, 90)");
+  CheckOption(std::isfinite(merge_max_extra) && merge_max_extra >= 0,
+              "RangePlanesOptions.merge_max_extra", merge_max_extra, "must be >= 0");
   CheckOption(min_plane_cells >= 1, "RangePlanesOptions.min_plane_cells", min_plane_cells,
               "must be >= 1");
   CheckOption(min_own_share >= 0 && min_own_share <= 1, "RangePlanesOptions.min_own_share",
@@ -412,11 +414,14 @@ RangePlanesResult ExtractRangePlanes(const cv::Mat1f& depth, const StereoCalibra
         both.Add(pb.sums);
         const auto fit = both.Moments().FitPlane();
         if (!fit) continue;
-        // Each region on the merged plane: a small box face must not hide in a wall's average.
-        if (pa.sums.Moments().MeanSquaredDistance(fit->plane) > grow_f2 * pa.sums.MeanSigma2() ||
-            pb.sums.Moments().MeanSquaredDistance(fit->plane) > grow_f2 * pb.sums.MeanSigma2()) {
-          continue;
-        }
+        // Merging must not raise the residuals (their sum of squares in sigma units) by more
+        // than merge_max_extra a point of the smaller region: a door 3 cm proud of its wall, or a
+        // small box face, does not hide in the wall's average.
+        const auto fa = pa.sums.Moments().FitPlane(), fb = pb.sums.Moments().FitPlane();
+        if (!fa || !fb) continue;
+        const double extra = both.w * fit->rms_m * fit->rms_m - pa.sums.w * fa->rms_m * fa->rms_m -
+                             pb.sums.w * fb->rms_m * fb->rms_m;
+        if (extra > o.merge_max_extra * std::min(pa.sums.n, pb.sums.n)) continue;
         const int keep = std::min(ra, rb), gone = std::max(ra, rb);
         parent[gone] = keep;
         regions[keep].sums = both;

@@ -158,6 +158,30 @@ TEST(RangePlanes, SensorNoiseAndHoles) {
   EXPECT_LT(pr.ground_in_cam->AngleToDeg(kCorner[0]), 0.5);
 }
 
+TEST(RangePlanes, ADoorProudOfItsWallStaysItsOwnPlane) {
+  // A wall 1.5 m ahead and a door 3 cm proud of it, both seen through noise of the default
+  // model: the growth and the merge test keep them apart, and the wall stays untilted.
+  const StereoCalibration c = Calib(400, 300);
+  const Plane wall = P(0, 0, -1, 1.5), door = P(0, 0, -1, 1.47);
+  Analytic a = Render(c, {wall});
+  const Analytic d = Render(c, {door});
+  for (int y = 60; y < 300; ++y) {
+    for (int x = 150; x < 250; ++x) a.depth(y, x) = d.depth(y, x);
+  }
+  std::mt19937 rng(8);
+  std::normal_distribution<double> unit(0, 1);
+  const RangePlanesOptions o;
+  for (float& z : a.depth) z = static_cast<float>(static_cast<double>(z) + o.Sigma(z) * unit(rng));
+  const RangePlanesResult r = ExtractRangePlanes(a.depth, c, o);
+  ASSERT_EQ(r.planes.size(), 2u);
+  const int iw = Closest(r, wall), id = Closest(r, door);
+  ASSERT_GE(iw, 0);
+  ASSERT_GE(id, 0);
+  EXPECT_NE(iw, id);
+  EXPECT_LT(r.planes[iw].plane.AngleToDeg(wall), 0.2);
+  EXPECT_LT(r.planes[id].plane.AngleToDeg(door), 0.3);
+}
+
 TEST(RangePlanes, TheRoomThroughASimulatedSensor) {
   synth::SynthOptions so;
   const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);

@@ -51,12 +51,14 @@ struct RangePlanesOptions {
   double speckle_factor = 4;
   /// A cell joins a region when its points' RMS about the region's plane is at most this many
   /// sigma and its normal is within grow_angle_deg of the region's; > 0 and in (0, 90).
-  double grow_rms_factor = 3;
+  double grow_rms_factor = 2;
   double grow_angle_deg = 10;
-  /// Adjacent regions merge when their normals are within merge_angle_deg and each one's RMS
-  /// about the merged plane is at most grow_rms_factor sigma (its own mean sigma); degrees in
-  /// (0, 90).
+  /// Adjacent regions merge when their normals are within merge_angle_deg (in (0, 90)) and the
+  /// merged plane raises the residuals' sum of squares, in units of sigma^2, by at most
+  /// merge_max_extra a point of the smaller region (>= 0): two pieces of one wall merge, a door
+  /// 3 cm proud of it does not once the noise is below that.
   double merge_angle_deg = 5;
+  double merge_max_extra = 1;
   /// Regions of fewer cells are dropped, >= 1.
   int min_plane_cells = 3;
   /// A plane whose inliers are fewer than this share of its own cells' ranged pixels is dropped
