@@ -41,6 +41,7 @@ struct Case {
   synth::TextureMode texture;
   Range range;
   bool ground;
+  bool range_planes = false;  // the frames' planes from the range alone (PlaneSource::kRange)
 };
 
 const char* ToString(Range r) {
@@ -75,9 +76,17 @@ int main(int argc, char** argv) {
        true},
       {"corridor/none", synth::SceneFamily::kCorridor, synth::TextureMode::kNone, Range::kExact,
        false},
+      {"room/mixed", synth::SceneFamily::kRoom, synth::TextureMode::kMixed, Range::kExact, true,
+       true},
+      {"room/mixed", synth::SceneFamily::kRoom, synth::TextureMode::kMixed, Range::kSensor, true,
+       true},
+      {"corridor/none", synth::SceneFamily::kCorridor, synth::TextureMode::kNone, Range::kExact,
+       true, true},
+      {"corridor/none", synth::SceneFamily::kCorridor, synth::TextureMode::kNone, Range::kSensor,
+       true, true},
   };
   std::printf("%d frames a sequence, 640x480; errors per registered frame pair\n", frames);
-  std::printf("%-14s %-22s %3s %6s %9s %9s %9s %9s %9s %8s %7s\n", "sequence", "range", "dof",
+  std::printf("%-14s %-32s %3s %6s %9s %9s %9s %9s %9s %8s %7s\n", "sequence", "range", "dof",
               "reg'd", "regerr_mm", "max_mm", "rot_deg", "max_deg", "trans_mm", "drift%", "ms");
   for (const Case& c : cases) {
     synth::SynthOptions so;
@@ -102,7 +111,9 @@ int main(int argc, char** argv) {
       for (const auto& p : f.scene.planes) {
         if (p.name == "floor") in.ground_in_cam = p.plane_in_cam;
       }
-      const patches::PatchesResult r = patches::EstimatePatches(in, patches::PatchesOptions{});
+      patches::PatchesOptions po;
+      if (c.range_planes) po.planes_from = patches::PlaneSource::kRange;
+      const patches::PatchesResult r = patches::EstimatePatches(in, po);
       registration::View v;
       v.scene = r.scene;
       v.image = f.left;
@@ -158,9 +169,10 @@ int main(int argc, char** argv) {
     auto max = [](const std::vector<double>& v) {
       return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end());
     };
-    std::printf("%-14s %-22s %3d %3d/%-2d %9.2f %9.2f %9.3f %9.3f %9.2f %8.3f %7.2f\n", c.name,
-                ToString(c.range), c.ground ? 3 : 6, ok, frames - 1, mean(reg_err), max(reg_err),
-                mean(rot_err), max(rot_err), mean(trans_err), tr.final_drift_percent, Median(ms));
+    std::printf("%-14s %-32s %3d %3d/%-2d %9.2f %9.2f %9.3f %9.3f %9.2f %8.3f %7.2f\n", c.name,
+                (std::string(ToString(c.range)) + (c.range_planes ? ", range planes" : "")).c_str(),
+                c.ground ? 3 : 6, ok, frames - 1, mean(reg_err), max(reg_err), mean(rot_err),
+                max(rot_err), mean(trans_err), tr.final_drift_percent, Median(ms));
     if (!first_failure.empty()) std::printf("    first failure: %s\n", first_failure.c_str());
     // The map: planes seen (above 1 % of the image) in every frame should end as one plane each.
     mapping::MapOptions map_options;

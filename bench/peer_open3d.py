@@ -8,8 +8,9 @@ Needs Debian's python3-open3d, python3-opencv and python3-numpy (scripts/install
 For each synthetic RGB-D sequence of `stereoplanes synth` (640x480, fx 500, robot-height camera,
 5 cm forward and 0.5 deg of yaw a frame; a textured room and a textureless corridor) both methods
 register each frame to the previous one from the exact rendered depth:
-- stereoplanes: `stereoplanes map --rgbd` (per frame: segmentation, planar patches, plane-based
-  registration), 3 DOF with the ground the robot knows, and 6 DOF without;
+- stereoplanes: `stereoplanes map --rgbd` (per frame: planar patches from the image's
+  segmentation or, `--planes-from range`, from the depth alone; plane-based registration), 3 DOF
+  with the ground the robot knows, and 6 DOF without;
 - Open3D 0.16: the depth back-projected, a 2 cm voxel grid, normals (radius 10 cm, 30 neighbours),
   point-to-plane ICP (5 cm correspondence distance, 50 iterations, from the identity), one thread.
 Per sequence: the mean and largest translation (mm) and rotation (deg) error of the frame-to-frame
@@ -114,8 +115,9 @@ def open3d_sequence(seq, frames, intr):
     return est, float(np.median(times[1:]))
 
 
-def ours_sequence(cli, seq, frames, out, ground):
-    cmd = [cli, "--threads", "1", "map", "--rgbd", seq, "--frames", str(frames), "--no-progress", "--out", out]
+def ours_sequence(cli, seq, frames, out, ground, source):
+    cmd = [cli, "--threads", "1", "map", "--rgbd", seq, "--frames", str(frames), "--no-progress",
+           "--planes-from", source, "--out", out]
     if ground:
         cmd += ["--ground-height", "0.25"]
     t0 = time.perf_counter()
@@ -146,10 +148,12 @@ def main():
         gt = read_tum(os.path.join(seq, "poses.txt"))[: a.frames]
         intr = read_intrinsics(os.path.join(seq, "calib.txt"))
         rows = []
-        for ground in (True, False):
-            est, ms = ours_sequence(a.cli, seq, a.frames,
-                                    os.path.join(a.work, f"map_{scene}_{int(ground)}"), ground)
-            rows.append((f"stereoplanes map ({3 if ground else 6} DOF)", est, ms))
+        for source in ("image", "range"):
+            for ground in (True, False):
+                est, ms = ours_sequence(a.cli, seq, a.frames,
+                                        os.path.join(a.work, f"map_{scene}_{source}_{int(ground)}"),
+                                        ground, source)
+                rows.append((f"stereoplanes {source} ({3 if ground else 6} DOF)", est, ms))
         est, sec = open3d_sequence(seq, a.frames, intr)
         rows.append(("Open3D point-to-plane ICP", est, sec))
         for name, est, sec in rows:

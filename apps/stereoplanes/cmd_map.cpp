@@ -37,6 +37,8 @@ struct MapFlags {
   CalibFlags calib;
   GroundFlags ground;
   mapping::MapOptions options;
+  std::string planes_from = "image";  // rgbd: the frames' planes from the image or the range
+  patches::PatchesOptions patches;
 };
 
 // A calibration file without an image size (KITTI's) is for the sequence's images.
@@ -103,7 +105,7 @@ registration::View FrameView(const MapFlags& f, const io::Sequence& seq,
     in.calibration = calib;
     in.ground_in_cam = ground;
     clock.Lap("read");
-    const patches::PatchesResult r = patches::EstimatePatches(in, patches::PatchesOptions{});
+    const patches::PatchesResult r = patches::EstimatePatches(in, f.patches);
     times.insert(times.end(), r.timings.begin(), r.timings.end());
     v.scene = r.scene;
     v.depth_m = in.depth_m;
@@ -176,6 +178,9 @@ io::PointCloud MapMesh(const mapping::MapResult& m) {
 
 int Run(MapFlags& f) {
   f.options.Check();
+  f.patches.planes_from =
+      f.planes_from == "range" ? patches::PlaneSource::kRange : patches::PlaneSource::kImage;
+  f.patches.Check();
   if (f.rgbd.empty() == f.stereo.empty()) {
     ThrowInvalidArgument("give one of --rgbd DIR (image + depth frames) or --stereo DIR (pairs)");
   }
@@ -282,6 +287,17 @@ void AddMapCommand(CLI::App& app, std::function<int()>* run) {
   f->calib.Add(*c);
   f->ground.Add(*c);
   mapping::MapOptions& o = f->options;
+  c->add_option("--planes-from", f->planes_from,
+                "rgbd: each frame's planes from the image's segmentation, or from the depth alone "
+                "(dense depth; several times faster)")
+      ->check(CLI::IsMember({"image", "range"}))
+      ->capture_default_str();
+  c->add_option("--noise-abs", f->patches.range.noise_abs_m,
+                "planes from the depth: its noise sigma(z) = noise-abs + noise-quad z^2, m")
+      ->capture_default_str();
+  c->add_option("--noise-quad", f->patches.range.noise_quad_per_m,
+                "planes from the depth: see --noise-abs, 1/m")
+      ->capture_default_str();
   c->add_option("--point-refine", o.registration.point_refine_iterations,
                 "point-to-plane refinement steps of each registration with the frames' depth "
                 "(0 = off)")

@@ -255,6 +255,32 @@ void Kernel(const KernelArgs& k, double* out) {
   KernelPortable<kMode>(k, out);
 }
 
+// One row without its speckles (RangePlanesOptions::speckle_factor): a pixel is kept when it
+// agrees with a neighbour within f sigma (a pixel at a depth edge agrees with one side), or lies
+// on the line through both in inverse depth, which is affine along a plane (a steeply receding
+// surface changes depth fast along a row); else it becomes 0 (no range). NaN (no range) fails
+// every comparison. Elementwise float arithmetic, the same vectorised or not.
+inline float Despeckle(float z, float zl, float zr, float f, float a, float b) {
+  const float t = f * (a + b * z * z);
+  const bool keep = (std::abs(z - zl) <= t) | (std::abs(z - zr) <= t) |
+                    (std::abs(2.0f / z - 1.0f / zl - 1.0f / zr) <= 2.0f * t / (z * z));
+  return keep ? z : 0.0f;
+}
+
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void DespeckleRow(const float* in, float* out, int w, float f, float a, float b) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  if (w == 1) {
+    out[0] = Despeckle(in[0], nan, nan, f, a, b);
+    return;
+  }
+  out[0] = Despeckle(in[0], nan, in[1], f, a, b);
+  for (int u = 1; u + 1 < w; ++u) out[u] = Despeckle(in[u], in[u - 1], in[u + 1], f, a, b);
+  out[w - 1] = Despeckle(in[w - 1], in[w - 2], nan, f, a, b);
+}
+
 double CosDeg(double deg) { return std::cos(deg * std::numbers::pi / 180.0); }
 
 int Find(std::vector<int>& parent, int k) {
@@ -285,22 +311,10 @@ RangePlanesResult ExtractRangePlanes(const cv::Mat1f& depth, const StereoCalibra
   cv::Mat1f clean = depth;
   if (o.speckle_factor > 0) {
     clean = cv::Mat1f(h, w);
-    const float nan = std::numeric_limits<float>::quiet_NaN();
     for (int v = 0; v < h; ++v) {
-      const float* row = depth.ptr<float>(v);
-      float* out = clean.ptr<float>(v);
-      for (int u = 0; u < w; ++u) {
-        const double z = row[u];
-        const double zl = u > 0 ? row[u - 1] : nan, zr = u + 1 < w ? row[u + 1] : nan;
-        const double t = o.speckle_factor * o.Sigma(z);
-        // Kept when it agrees with a neighbour (a pixel at a depth edge agrees with one side), or
-        // lies on the line through both in inverse depth, which is affine along a plane (a
-        // steeply receding surface changes depth fast along a row). NaN (no neighbour, no
-        // range) fails every comparison.
-        const bool keep = std::abs(z - zl) <= t || std::abs(z - zr) <= t ||
-                          std::abs(2 / z - 1 / zl - 1 / zr) <= 2 * t / (z * z);
-        out[u] = keep ? row[u] : 0.0f;
-      }
+      DespeckleRow(depth.ptr<float>(v), clean.ptr<float>(v), w,
+                   static_cast<float>(o.speckle_factor), static_cast<float>(a),
+                   static_cast<float>(b));
     }
   }
   std::vector<Sums> cell(ncell);
@@ -579,19 +593,28 @@ RangePlanesResult ExtractRangePlanes(const cv::Mat1f& depth, const StereoCalibra
     lut[order[r] + 1] = static_cast<int>(r);
     res.planes.push_back(out[order[r]]);
   }
+  // Relabelled in order, with each plane's pixel counts (by runs of one label).
+  std::vector<long> area(order.size() + 1, 0), ranged(order.size() + 1, 0);  // [label + 1]
   for (int v = 0; v < h; ++v) {
     int* lrow = labels.ptr<int>(v);
     const float* row = depth.ptr<float>(v);
-    for (int u = 0; u < w; ++u) {
-      const int l = lut[lrow[u] + 1];
-      lrow[u] = l;
-      const bool ranged = row[u] > 0 && row[u] <= FLT_MAX;
-      res.ranged_px += ranged;
-      if (l >= 0) {
-        ++res.planes[l].area_px;
-        res.planes[l].ranged_px += ranged;
+    for (int u = 0; u < w;) {
+      const int from = lrow[u];
+      const int l = lut[from + 1];
+      long run = 0, run_ranged = 0;
+      for (; u < w && lrow[u] == from; ++u) {
+        lrow[u] = l;
+        ++run;
+        run_ranged += row[u] > 0 && row[u] <= FLT_MAX;
       }
+      area[l + 1] += run;
+      ranged[l + 1] += run_ranged;
     }
+  }
+  for (std::size_t r = 0; r <= order.size(); ++r) res.ranged_px += ranged[r];
+  for (std::size_t r = 0; r < order.size(); ++r) {
+    res.planes[r].area_px = static_cast<int>(area[r + 1]);
+    res.planes[r].ranged_px = static_cast<int>(ranged[r + 1]);
   }
   res.labels = labels;
   clock.Lap("pixels");
