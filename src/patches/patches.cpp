@@ -45,6 +45,8 @@ void PatchesOptions::Check() const {
               "must be > 0");
   CheckOption(max_incidence_deg > 0 && max_incidence_deg < 90, "PatchesOptions.max_incidence_deg",
               max_incidence_deg, "must be in (0, 90)");
+  CheckOption(std::isfinite(max_fill_depth_ratio) && max_fill_depth_ratio >= 1,
+              "PatchesOptions.max_fill_depth_ratio", max_fill_depth_ratio, "must be >= 1");
   CheckOption(min_plane_px >= 1, "PatchesOptions.min_plane_px", min_plane_px, "must be >= 1");
   CheckOption(min_ground_fraction > 0 && min_ground_fraction <= 1,
               "PatchesOptions.min_ground_fraction", min_ground_fraction, "must be in (0, 1]");
@@ -274,6 +276,25 @@ void LabelFillDescribe(const PatchesInput& in, const PatchesOptions& o,
   res.filled_mask = cv::Mat1b(h, w, uchar{0});
   std::vector<double> ray_x(w);
   for (int x = 0; x < w; ++x) ray_x[x] = (x - calib.cx) / calib.fx;
+  // The farthest measured point on each plane: beyond max_fill_depth_ratio times it the plane
+  // is extrapolated along rays that graze it (depths of hundreds of metres, footprints of
+  // thousands of square metres), and its pixels are left alone.
+  std::vector<double> far(scene.planes.size(), 0.0);
+  for (int y = 0; y < h; ++y) {
+    const int* lrow = res.segmentation.labels.ptr<int>(y);
+    const float* zrow = in.depth_m.ptr<float>(y);
+    const double ray_y = (y - calib.cy) / calib.fy;
+    for (int x = 0; x < w; ++x) {
+      const int r = lrow[x];
+      const double z = zrow[x];
+      if (r < 0 || plane_of_region[r] < 0 || !ValidDepth(zrow[x]) || z <= far[plane_of_region[r]]) {
+        continue;
+      }
+      const Eigen::Vector3d p(ray_x[x] * z, ray_y * z, z);
+      const Plane& plane = scene.planes[plane_of_region[r]].plane_in_cam;
+      if (std::abs(plane.SignedDistance(p)) <= Threshold(o, p)) far[plane_of_region[r]] = z;
+    }
+  }
   for (int y = 0; y < h; ++y) {
     const int* lrow = res.segmentation.labels.ptr<int>(y);
     const float* zrow = in.depth_m.ptr<float>(y);
@@ -288,7 +309,7 @@ void LabelFillDescribe(const PatchesInput& in, const PatchesOptions& o,
           plane.normal.x() * ray_x[x] + plane.normal.y() * ray_y + plane.normal.z();
       if (std::abs(denom) < 1e-12) continue;
       const double z = -plane.offset_m / denom;
-      if (!(z > 0)) continue;
+      if (!(z > 0) || z > o.max_fill_depth_ratio * far[id]) continue;
       scene.plane_labels(y, x) = id;
       const float measured = zrow[x];
       if (!ValidDepth(measured)) {

@@ -79,6 +79,10 @@ struct PatchesOptions {
   /// in (0, 90)): a thin region's points lie on a plane through the camera centre whatever their
   /// depths, and grazing surfaces are not measured.
   double max_incidence_deg = 85;
+  /// A pixel of a planar region takes its plane (and, without range or with an outlier, the
+  /// plane's depth) only where that depth is at most this times the farthest measured point on
+  /// the plane, >= 1: farther, the plane would be extrapolated along rays that graze it.
+  double max_fill_depth_ratio = 1.25;
   /// Planes smaller than this (pixels) are left out of the scene, >= 1.
   int min_plane_px = 200;
   /// Ground estimation when none is given: the plane with the most points among those whose
