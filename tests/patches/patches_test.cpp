@@ -153,6 +153,28 @@ TEST(Patches, EstimatesTheGroundFromTheRange) {
   EXPECT_NEAR(r.ground_in_cam->offset_m, floor.offset_m, 0.01);
 }
 
+TEST(Patches, PlanesAreNotExtrapolatedAlongGrazingRays) {
+  // The default room at 640x480: an image region that is mostly ceiling also holds pixels near
+  // the ceiling's horizon, where its plane lies hundreds of metres away along the ray. They must
+  // not take that depth (nor its footprint in the plane's area).
+  synth::SynthOptions so;
+  const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);
+  PatchesInput in{f.left, f.depth_m, f.scene.calibration, std::nullopt};
+  const PatchesResult r = EstimatePatches(in, {});
+  double far = 0;
+  for (const float z : f.depth_m) {
+    if (std::isfinite(z)) far = std::max(far, static_cast<double>(z));
+  }
+  for (int y = 0; y < f.depth_m.rows; ++y) {
+    for (int x = 0; x < f.depth_m.cols; ++x) {
+      if (r.filled_mask(y, x) != 0) {
+        ASSERT_LE(r.filled_depth_m(y, x), 1.25 * far) << x << "," << y;
+      }
+    }
+  }
+  for (const ScenePlane& p : r.scene.planes) EXPECT_LT(p.area_m2, 60.0) << p.id;  // a 6x4 m room
+}
+
 TEST(Patches, Deterministic) {
   const auto f = Frame(synth::SceneFamily::kRoom, synth::TextureMode::kMixed);
   PatchesInput in{f.left, synth::SparsifyDepth(f.depth_m, 0.1, 0.05, 3), f.scene.calibration,
