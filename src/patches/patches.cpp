@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 
@@ -295,6 +296,9 @@ void LabelFillDescribe(const PatchesInput& in, const PatchesOptions& o,
       if (std::abs(plane.SignedDistance(p)) <= Threshold(o, p)) far[plane_of_region[r]] = z;
     }
   }
+  // A plane without a measured point within the inlier distance (range planes use the sensor's
+  // band, wider far away) is not limited.
+  for (double& f : far) f = f > 0 ? f : std::numeric_limits<double>::infinity();
   for (int y = 0; y < h; ++y) {
     const int* lrow = res.segmentation.labels.ptr<int>(y);
     const float* zrow = in.depth_m.ptr<float>(y);
