@@ -28,8 +28,6 @@ struct Patch {
   std::vector<Eigen::Vector3d> samples;
 };
 
-constexpr int kSamplesPerPatch = 48;
-
 std::vector<Patch> Patches(const View& v, const RegisterOptions& o, const char* name) {
   const PlanarScene& s = v.scene;
   if (s.plane_labels.empty()) {
@@ -51,18 +49,22 @@ std::vector<Patch> Patches(const View& v, const RegisterOptions& o, const char* 
     index[p.id] = static_cast<int>(out.size());
     out.push_back({p.id, p.plane_in_cam, p.centroid_in_cam, {}, {}});
   }
-  // Sample pixels: every 4th pixel of every 4th row, then evenly thinned to kSamplesPerPatch.
+  // Sample pixels: a grid of every sample_step_px-th pixel and row, then evenly thinned to
+  // samples_per_patch.
   std::vector<std::vector<cv::Point>> spots(out.size());
-  for (int y = 0; y < s.plane_labels.rows; y += 4) {
+  const int step = o.sample_step_px;
+  for (int y = 0; y < s.plane_labels.rows; y += step) {
     const int* lab = s.plane_labels[y];
-    for (int x = 0; x < s.plane_labels.cols; x += 4) {
+    for (int x = 0; x < s.plane_labels.cols; x += step) {
       if (const auto it = index.find(lab[x]); it != index.end()) {
         spots[it->second].emplace_back(x, y);
       }
     }
   }
   for (std::size_t i = 0; i < out.size(); ++i) {
-    const std::size_t n = spots[i].size(), keep = std::min<std::size_t>(n, kSamplesPerPatch);
+    const std::size_t n = spots[i].size();
+    const std::size_t keep =
+        std::min<std::size_t>(n, static_cast<std::size_t>(o.samples_per_patch));
     for (std::size_t k = 0; k < keep; ++k) {
       const cv::Point q = spots[i][k * n / keep];
       if (const auto z = out[i].plane.DepthAtPixel(s.calibration, q.x, q.y)) {
@@ -217,17 +219,17 @@ Eigen::VectorXd Residuals(const Context& c, const std::vector<PlanePair>& pairs,
 
 // Robust (Cauchy-weighted) Gauss-Newton with a numeric Jacobian over a parametrised motion: a
 // pair that passed the voting gate but agrees worse than the rest (a door 3 cm in front of its
-// wall) loses its weight instead of pulling the motion. Residual scale 0.3 degrees / 5 mm.
+// wall) loses its weight instead of pulling the motion. Residual scale pair_refine_scale_m.
 template <typename MotionOf>
 Eigen::VectorXd Refine(const Context& c, const std::vector<PlanePair>& pairs, Eigen::VectorXd p,
                        MotionOf motion) {
   const int n = static_cast<int>(p.size());
-  constexpr double kScale = 0.005;
+  const double scale = c.o.pair_refine_scale_m;
   for (int it = 0; it < 15; ++it) {
     Eigen::VectorXd r0 = Residuals(c, pairs, motion(p));
     Eigen::VectorXd w(r0.size());
     for (int k = 0; k < static_cast<int>(pairs.size()); ++k) {
-      const double e2 = r0.segment<4>(4 * k).squaredNorm() / (kScale * kScale);
+      const double e2 = r0.segment<4>(4 * k).squaredNorm() / (scale * scale);
       w.segment<4>(4 * k).setConstant(std::sqrt(1.0 / (1.0 + e2 / 9.0)));
     }
     r0 = r0.cwiseProduct(w);
@@ -302,6 +304,12 @@ void RegisterOptions::Check() const {
   CheckOption(agree_offset_m > 0, "RegisterOptions.agree_offset_m", agree_offset_m, "must be > 0");
   CheckOption(agree_offset_rel >= 0, "RegisterOptions.agree_offset_rel", agree_offset_rel,
               "must be >= 0");
+  CheckOption(samples_per_patch >= 1, "RegisterOptions.samples_per_patch", samples_per_patch,
+              "must be >= 1");
+  CheckOption(sample_step_px >= 1, "RegisterOptions.sample_step_px", sample_step_px,
+              "must be >= 1");
+  CheckOption(std::isfinite(pair_refine_scale_m) && pair_refine_scale_m > 0,
+              "RegisterOptions.pair_refine_scale_m", pair_refine_scale_m, "must be > 0");
   CheckOption(min_agreeing >= 2, "RegisterOptions.min_agreeing", min_agreeing, "must be >= 2");
   CheckOption(min_constraint > 0 && min_constraint < 1, "RegisterOptions.min_constraint",
               min_constraint, "must be in (0, 1)");
@@ -316,6 +324,8 @@ void RegisterOptions::Check() const {
               point_refine_scale_m, "must be > 0");
   CheckOption(point_refine_max_m > 0, "RegisterOptions.point_refine_max_m", point_refine_max_m,
               "must be > 0");
+  CheckOption(point_refine_min_points >= 1, "RegisterOptions.point_refine_min_points",
+              point_refine_min_points, "must be >= 1");
 }
 
 namespace {
@@ -357,7 +367,6 @@ long PointToPlaneRefine(const Context& c, const std::vector<PlanePair>& pairs,
     e1 = (e1 - g * g.dot(e1)).normalized();
   }
   e2 = g.cross(e1);
-  constexpr long kMinPoints = 100;
   long used = 0;
   for (int it = 0; it < o.point_refine_iterations; ++it) {
     Eigen::MatrixXd h = Eigen::MatrixXd::Zero(n, n);
@@ -388,7 +397,7 @@ long PointToPlaneRefine(const Context& c, const std::vector<PlanePair>& pairs,
       rhs += w * r * j;
       ++used;
     }
-    if (used < kMinPoints) return 0;
+    if (used < o.point_refine_min_points) return 0;
     h.diagonal().array() += 1e-9 * (h.trace() / n + 1e-12);
     const Eigen::VectorXd d = -h.ldlt().solve(rhs);
     if (!d.allFinite()) return 0;

@@ -43,6 +43,14 @@ struct RegisterOptions {
   double agree_angle_deg = 3;
   double agree_offset_m = 0.03;
   double agree_offset_rel = 0.02;
+  /// Where a plane of a lies in b: its plane at samples_per_patch pixels (>= 1) spread evenly
+  /// over its region, taken from a grid of every sample_step_px-th pixel and row (>= 1); a region
+  /// thinner than the grid is represented by its centroid.
+  int samples_per_patch = 48;
+  int sample_step_px = 4;
+  /// Cauchy scale of the plane-pair refinement of the winning motion, > 0: metres of offset
+  /// difference, and radians of normal difference counted as metres (0.005 ~ 0.3 degrees).
+  double pair_refine_scale_m = 0.005;
   int min_agreeing = 2;  ///< agreeing pairs a motion needs (the paper: more than two), >= 2
   /// A direction is unconstrained when the agreeing normals' scatter matrix has an eigenvalue
   /// below this share of its trace (in the ground plane for 3 DOF), (0, 1).
@@ -59,10 +67,14 @@ struct RegisterOptions {
   /// residual is along b's plane normal to b's measured point under the moved point (the planes'
   /// own fit errors stay out). Needs both views' depth; kept only when it lowers the paper's
   /// registration error.
+  /// A step needs point_refine_min_points points (>= 1), else the refinement is not run. Points
+  /// count on a patch when within max(2 cm, 2 % of their depth) of its plane (the rule of the
+  /// registration error, RegistrationError).
   int point_refine_iterations = 10;
   int point_refine_step_px = 4;
   double point_refine_scale_m = 0.002;
   double point_refine_max_m = 0.02;
+  long point_refine_min_points = 100;
   void Check() const;
 };
 
