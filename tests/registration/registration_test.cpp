@@ -1,5 +1,6 @@
 #include "stereoplanes/registration/registration.h"
 
+#include <cmath>
 #include <numbers>
 
 #include <gtest/gtest.h>
@@ -259,6 +260,19 @@ TEST(Register, RefusesViewsWithoutLabelsAndBadOptions) {
   o = RegisterOptions{};
   o.point_refine_max_m = 0;
   EXPECT_THROW(o.Check(), Error);
+  o = RegisterOptions{};
+  o.samples_per_patch = 0;
+  EXPECT_THROW(o.Check(), Error);
+  o = RegisterOptions{};
+  o.sample_step_px = 0;
+  EXPECT_THROW(o.Check(), Error);
+  o = RegisterOptions{};
+  o.pair_refine_scale_m = std::nan("");
+  EXPECT_THROW(o.Check(), Error);
+  o = RegisterOptions{};
+  o.point_refine_min_points = 0;
+  EXPECT_THROW(o.Check(), Error);
+  EXPECT_NO_THROW(RegisterOptions{}.Check());
 }
 
 }  // namespace
