@@ -22,21 +22,24 @@ struct PatchesFlags {
   patches::PatchesOptions options;
 };
 
-// The range map as depth in metres: a 16-bit PNG in millimetres or a PFM in metres (depth); a
-// KITTI 16-bit PNG or a PFM (disparity, converted with the calibration).
-cv::Mat1f ReadRange(const PatchesFlags& f, const StereoCalibration& calib) {
-  const std::string ext = io::LowerExtension(f.range);
-  cv::Mat1f map;
-  if (f.kind == "depth") {
-    map = ext == "pfm" ? io::ReadPfm(f.range) : io::ReadDepthPngMm(f.range);
-    if (f.scale != 1) map *= f.scale;
-    return map;
-  }
-  map = ext == "pfm" ? io::ReadPfm(f.range) : io::ReadKittiDisparity(f.range);
+// The range map as read: depth in metres (a 16-bit PNG in millimetres or a PFM in metres), or a
+// disparity map (a KITTI 16-bit PNG or a PFM), scaled by --range-scale.
+cv::Mat1f ReadRange(const PatchesFlags& f) {
+  const bool pfm = io::LowerExtension(f.range) == "pfm";
+  cv::Mat1f map = pfm                 ? io::ReadPfm(f.range)
+                  : f.kind == "depth" ? io::ReadDepthPngMm(f.range)
+                                      : io::ReadKittiDisparity(f.range);
+  if (f.scale != 1) map *= f.scale;
+  return map;
+}
+
+// The range map as depth in metres: a disparity map converted with the calibration.
+cv::Mat1f ToDepth(const PatchesFlags& f, const cv::Mat1f& map, const StereoCalibration& calib) {
+  if (f.kind == "depth") return map;
   cv::Mat1f depth(map.size(), 0.0f);
   for (int i = 0; i < static_cast<int>(map.total()); ++i) {
     if (IsValidDisparity(map(i))) {
-      const double z = calib.DepthFromDisparity(f.scale * static_cast<double>(map(i)));
+      const double z = calib.DepthFromDisparity(static_cast<double>(map(i)));
       if (std::isfinite(z)) depth(i) = static_cast<float>(z);
     }
   }
@@ -51,19 +54,14 @@ int Run(PatchesFlags& f) {
     ThrowBadInput("--image is needed to take planes from the image (or --planes-from range)");
   }
   if (!f.image.empty()) in.image = io::ReadImage(f.image);
-  // The calibration's size check needs the frame size: the image's, else the range map's (a
-  // disparity map is read again once the calibration is known).
-  cv::Size size = in.image.size();
-  if (in.image.empty()) {
-    const std::string ext = io::LowerExtension(f.range);
-    size = (ext == "pfm" ? io::ReadPfm(f.range) : io::ReadDepthPngMm(f.range)).size();
-  }
-  const io::CalibrationFile cf = f.calib.Load(size);
+  const cv::Mat1f range = ReadRange(f);
+  // The calibration's size check needs the frame size: the image's, else the range map's.
+  const io::CalibrationFile cf = f.calib.Load(in.image.empty() ? range.size() : in.image.size());
   if (!cf.rectified) {
     ThrowBadInput(f.calib.file + ": a rectified calibration (or plain values) is needed");
   }
   in.calibration = *cf.rectified;
-  in.depth_m = ReadRange(f, in.calibration);
+  in.depth_m = ToDepth(f, range, in.calibration);
   if (!in.image.empty() && in.depth_m.size() != in.image.size()) {
     ThrowBadInput(f.range + ": " + std::to_string(in.depth_m.cols) + "x" +
                   std::to_string(in.depth_m.rows) + " differs from the image " + f.image + " (" +

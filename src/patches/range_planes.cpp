@@ -91,9 +91,9 @@ struct KernelArgs {
   const double* ry;  // per row
   int u0, u1, v0, v1;
   double a, b;  // sigma(z) = a + b z^2
-  // kBand: only the points within band_f sigma of the plane count; labels get plane_label, the
-  // other ranged pixels outlier_label, the pixels without range hole_label. kLabel: the pixels
-  // labelled plane_label count.
+  // kBand: only the points whose depth is within band_f sigma of the plane's along their ray
+  // count; labels get plane_label, the other ranged pixels outlier_label, the pixels without
+  // range hole_label. kLabel: the pixels labelled plane_label count.
   const Plane* plane = nullptr;
   double band_f = 0;
   int plane_label = -1, outlier_label = -1, hole_label = -1;
@@ -103,8 +103,8 @@ struct KernelArgs {
 
 constexpr int kSums = 11;  // n, w, then w x, w y, w z, w xx, w xy, w xz, w yy, w yz, w zz
 
-// kAll: every ranged pixel counts. kBand: those within the band of k.plane, and the labels are
-// written. kLabel: those whose label (read) is k.plane_label.
+// kAll: every ranged pixel counts. kBand: those within the band of k.plane (depth along the
+// ray), and the labels are written. kLabel: those whose label (read) is k.plane_label.
 enum class Mode { kAll, kBand, kLabel };
 
 // One pixel into lane j of acc, the portable way.

@@ -11,10 +11,11 @@
 // 4. adjacent regions whose planes agree are merged, until nothing merges;
 // 5. pixels are labelled one by one: each pixel of a cell and of its neighbour cells takes the
 //    nearest of the planes around it (depth along its ray) when within the noise band, so plane
-//    boundaries are pixel-accurate and not cell-shaped; the final planes are refitted on their
-//    inlier pixels. Every fit weighs a point by its inverse noise variance (far points count
-//    less, as they should), and every planarity test is a chi-square test of the residuals
-//    over sigma.
+//    boundaries are pixel-accurate and not cell-shaped; a plane left with under half of its own
+//    cells' points (a chamfer along a crease) is dropped and the pixels labelled again; the
+//    final planes are refitted on their inlier pixels. Every fit weighs a point by its inverse
+//    noise variance (far points count less, as they should), and every planarity test is a
+//    chi-square test of the residuals over sigma.
 // No image is needed; EstimatePatches uses this with PlaneSource::kRange and describes the scene
 // and fills holes as with the image's segmentation.
 #pragma once
