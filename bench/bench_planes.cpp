@@ -1,9 +1,11 @@
 // Accuracy and speed of `stereoplanes planes` (issue 3's "must reach" figures).
 //   build/bench/bench_planes [--runs N] [--data ../shared/data] [--refine ITERATIONS] [--speed-only
-//   1]
+//   1] [--per-plane 1] [--seeds N] [--line-prior 0|1]
 // 1. Synthetic scenes (640x480, fx 500, 12 cm baseline): per scene the ground-truth planes larger
 //    than 1% of the image, how many were found (IoU >= 0.5), how many within 1 degree and 1% of
 //    their depth, the worst errors, and bad-1px (nonocc) of the dense disparity.
+//    Then the same over N scene layouts (seeds 1..N, default 4): the totals, less tuned to one
+//    image than the table.
 // 2. Speed: median over runs of the whole pipeline and of OpenCV StereoSGBM (peer_sgbm.py
 //    settings) on the same pair, single thread, as a ratio; per-stage medians.
 // 3. Middlebury scenes of ../shared/data with the mbeval.py protocol, when present.
@@ -53,19 +55,96 @@ struct SceneCase {
   bool ground;  // give the ground plane (robot-height cameras on the floor)
 };
 
+bool g_line_prior = true;  // --line-prior
+
+struct Setup {
+  planes::PlanesInput input;
+  planes::PlanesOptions options;
+};
+
+// The pipeline's options and input for a rendered scene: the search range from the ground
+// truth's largest disparity (+10 %), the floor (the wall scene: its wall) as the ground.
+Setup MakeSetup(const synth::RenderedFrame& f, const SceneCase& c, int refine) {
+  Setup s{{f.left, f.right, f.scene.calibration, std::nullopt}, {}};
+  s.options.refine.iterations = refine;
+  s.options.line_prior.enabled = g_line_prior;
+  double max_d = 0;
+  for (float d : f.disparity_left) {
+    if (IsValidDisparity(d)) max_d = std::max(max_d, static_cast<double>(d));
+  }
+  s.options.match.max_disparity_px = std::min(255, static_cast<int>(max_d * 1.1) + 2);
+  if (c.ground) {
+    for (const auto& p : f.scene.planes) {
+      if (p.name == "floor" || (c.family == synth::SceneFamily::kWall && p.name == "wall_west")) {
+        s.input.ground_in_cam = p.plane_in_cam;
+      }
+    }
+  }
+  return s;
+}
+
+struct SceneScore {
+  bool failed = false;
+  int gt = 0, found = 0, within = 0;  // GT planes > 1 % of the image within 4 m
+  double worst_deg = 0, worst_depth = 0, bad1 = 0, coverage = 0;
+};
+
+SceneScore ScoreScene(const synth::RenderedFrame& f, const SceneCase& c, int refine,
+                      bool per_plane) {
+  SceneScore sc;
+  const Setup su = MakeSetup(f, c, refine);
+  planes::PlanesResult r;
+  try {
+    r = planes::EstimatePlanes(su.input, su.options);
+  } catch (const std::exception& e) {
+    std::printf("%-14s failed: %s\n", c.name, e.what());
+    sc.failed = true;
+    return sc;
+  }
+  const eval::PlaneEvalReport pe = eval::EvaluatePlanes(f.scene, r.scene, eval::PlaneEvalOptions{});
+  for (const auto& m : pe.matches) {
+    const ScenePlane* gp = f.scene.FindPlane(m.gt_id);
+    if (!m.summarised || !gp || gp->centroid_in_cam.z() > 4.0) continue;
+    ++sc.gt;
+    if (per_plane) {
+      std::printf("    %-20s %7d px  est %3d  iou %.2f  normal %6.2f deg  depth %6.2f %%\n",
+                  m.gt_name.c_str(), m.gt_area_px, m.est_id, m.iou, m.normal_error_deg,
+                  100 * m.depth_error_relative);
+    }
+    if (!m.found) continue;
+    ++sc.found;
+    sc.worst_deg = std::max(sc.worst_deg, m.normal_error_deg);
+    sc.worst_depth = std::max(sc.worst_depth, m.depth_error_relative);
+    sc.within += m.normal_error_deg < 1.0 && m.depth_error_relative < 0.01;
+  }
+  const eval::DisparityEvalOptions eo;
+  const auto masks = eval::DeriveDisparityMasks(f.disparity_left, f.disparity_right, eo);
+  const auto de = eval::EvaluateDisparity(f.disparity_left, r.disparity_px, masks, eo);
+  sc.bad1 = de.Find("nonocc")->bad_percent[1];
+  sc.coverage = de.Find("nonocc")->coverage_percent;
+  return sc;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int runs = 5, refine = 0;
   bool speed_only = false;  // only the speed section (for profiling)
+  bool per_plane = false;   // one line per ground-truth plane within 4 m
+  int seeds = 4;            // layouts of the multi-seed summary
+  bool line_prior = true;   // merge::LinePriorOptions::enabled
   std::string data = "../shared/data";
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--runs")) runs = std::max(1, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--data")) data = argv[i + 1];
     if (!std::strcmp(argv[i], "--refine")) refine = std::max(0, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--speed-only")) speed_only = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--per-plane")) per_plane = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--seeds")) seeds = std::max(0, std::atoi(argv[i + 1]));
+    if (!std::strcmp(argv[i], "--line-prior")) line_prior = std::atoi(argv[i + 1]) != 0;
   }
   cv::setNumThreads(1);
+  g_line_prior = line_prior;
   const SceneCase cases[] = {
       {"room/mixed", synth::SceneFamily::kRoom, synth::TextureMode::kMixed, true},
       {"room/none", synth::SceneFamily::kRoom, synth::TextureMode::kNone, true},
@@ -88,48 +167,15 @@ int main(int argc, char** argv) {
     so.family = c.family;
     so.texture = c.texture;
     const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);
-    planes::PlanesOptions po;
-    po.refine.iterations = refine;
-    double max_d = 0;
-    for (float d : f.disparity_left) {
-      if (IsValidDisparity(d)) max_d = std::max(max_d, static_cast<double>(d));
-    }
-    po.match.max_disparity_px = std::min(255, static_cast<int>(max_d * 1.1) + 2);
-    planes::PlanesInput in{f.left, f.right, f.scene.calibration, std::nullopt};
-    if (c.ground) {
-      for (const auto& p : f.scene.planes) {
-        if (p.name == "floor" || (c.family == synth::SceneFamily::kWall && p.name == "wall_west")) {
-          in.ground_in_cam = p.plane_in_cam;
-        }
-      }
-    }
-    planes::PlanesResult r;
-    try {
-      r = planes::EstimatePlanes(in, po);
-    } catch (const std::exception& e) {
-      std::printf("%-14s failed: %s\n", c.name, e.what());
-      continue;
-    }
-    const eval::PlaneEvalReport pe =
-        eval::EvaluatePlanes(f.scene, r.scene, eval::PlaneEvalOptions{});
-    int gt = 0, found = 0, within = 0;
-    double worst_deg = 0, worst_depth = 0;
-    for (const auto& m : pe.matches) {
-      const ScenePlane* gp = f.scene.FindPlane(m.gt_id);
-      if (!m.summarised || !gp || gp->centroid_in_cam.z() > 4.0) continue;
-      ++gt;
-      if (!m.found) continue;
-      ++found;
-      worst_deg = std::max(worst_deg, m.normal_error_deg);
-      worst_depth = std::max(worst_depth, m.depth_error_relative);
-      within += m.normal_error_deg < 1.0 && m.depth_error_relative < 0.01;
-    }
+    const Setup su = MakeSetup(f, c, refine);
+    const planes::PlanesOptions& po = su.options;
+    const planes::PlanesInput& in = su.input;
+    const SceneScore sc = ScoreScene(f, c, refine, per_plane);
+    if (sc.failed) continue;
+    std::printf("%-14s %5d %5d %6d %9.2f %10.2f %8.2f %8.1f\n", c.name, sc.gt, sc.found, sc.within,
+                sc.worst_deg, 100 * sc.worst_depth, sc.bad1, sc.coverage);
     const eval::DisparityEvalOptions eo;
     const auto masks = eval::DeriveDisparityMasks(f.disparity_left, f.disparity_right, eo);
-    const auto de = eval::EvaluateDisparity(f.disparity_left, r.disparity_px, masks, eo);
-    std::printf("%-14s %5d %5d %6d %9.2f %10.2f %8.2f %8.1f\n", c.name, gt, found, within,
-                worst_deg, 100 * worst_depth, de.Find("nonocc")->bad_percent[1],
-                de.Find("nonocc")->coverage_percent);
     if (c.family == synth::SceneFamily::kRoom && c.texture == synth::TextureMode::kMixed) {
       const int ndisp = ((po.match.max_disparity_px + 16) / 16) * 16;
       const cv::Mat1f sg = Sgbm(f.left, f.right, ndisp);
@@ -148,12 +194,38 @@ int main(int argc, char** argv) {
       }
     }
   }
+  if (!speed_only && seeds > 0) {
+    std::printf(
+        "\nThe same over %d layouts per scene (seeds 1..%d): GT planes, within 1 deg / 1 %%, "
+        "mean bad1 %%\n",
+        seeds, seeds);
+    int all_gt = 0, all_within = 0;
+    for (const SceneCase& c : cases) {
+      int gt = 0, within = 0;
+      double bad = 0;
+      for (int seed = 1; seed <= seeds; ++seed) {
+        synth::SynthOptions so;
+        so.family = c.family;
+        so.texture = c.texture;
+        so.seed = static_cast<std::uint64_t>(seed);
+        const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);
+        const SceneScore sc = ScoreScene(f, c, refine, false);
+        gt += sc.gt;
+        within += sc.within;
+        bad += sc.bad1;
+      }
+      all_gt += gt;
+      all_within += within;
+      std::printf("%-14s %5d %6d %8.2f\n", c.name, gt, within, bad / seeds);
+    }
+    std::printf("%-14s %5d %6d\n", "all", all_gt, all_within);
+  }
   std::printf("\nSpeed on room/mixed 640x480, single thread, median of %d runs:\n", runs);
   std::printf("  planes %.1f ms, StereoSGBM %.1f ms, ratio planes/SGBM = %.2f\n", Median(ours_ms),
               Median(sgbm_ms), Median(ours_ms) / Median(sgbm_ms));
   std::printf("  stages:");
   for (const char* s : {"segment", "boundary", "ground", "match", "fit", "rematch", "refit",
-                        "merge", "refine", "scene"}) {
+                        "merge", "prior", "refine", "scene"}) {
     std::printf(" %s %.1f", s, Median(stage_ms[s]));
   }
   std::printf(" (ms)\n");

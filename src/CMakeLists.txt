@@ -63,7 +63,7 @@ sp_add_stage(fit
   PUBLIC_DEPS stereoplanes_core)
 
 sp_add_stage(merge
-  SOURCES merge/merge.cpp
+  SOURCES merge/merge.cpp merge/line_prior.cpp
   PUBLIC_DEPS stereoplanes_fit
   PRIVATE_DEPS stereoplanes_match)
 

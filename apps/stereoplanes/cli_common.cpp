@@ -179,13 +179,17 @@ void WritePlanarOutputs(const std::string& dir, const cv::Mat& image, const Segm
 }
 
 void PrintPlaneTable(const PlanarScene& scene, long image_px) {
-  std::printf("  %-4s %-8s %-24s %8s %8s %8s %5s\n", "id", "class", "normal (a, b, c)", "dist_m",
-              "area_m2", "area_px", "conf");
+  std::printf("  %-4s %-8s %-24s %8s %8s %8s %5s  %s\n", "id", "class", "normal (a, b, c)",
+              "dist_m", "area_m2", "area_px", "conf", "orientation");
   for (const ScenePlane& p : scene.planes) {
     if (p.area_px * 200 < image_px) continue;  // the table: planes of >= 0.5 %
-    std::printf("  %-4d %-8s (%6.3f, %6.3f, %6.3f) %8.3f %8.3f %8d %5.2f\n", p.id,
+    std::string orientation = ToString(p.orientation);
+    if (p.orientation_reference >= 0)
+      orientation += " to " + std::to_string(p.orientation_reference);
+    std::printf("  %-4d %-8s (%6.3f, %6.3f, %6.3f) %8.3f %8.3f %8d %5.2f  %s\n", p.id,
                 ToString(p.plane_class), p.plane_in_cam.normal.x(), p.plane_in_cam.normal.y(),
-                p.plane_in_cam.normal.z(), p.distance_m, p.area_m2, p.area_px, p.confidence);
+                p.plane_in_cam.normal.z(), p.distance_m, p.area_m2, p.area_px, p.confidence,
+                orientation.c_str());
   }
 }
 

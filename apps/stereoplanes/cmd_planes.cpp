@@ -133,6 +133,13 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
       ->capture_default_str();
   c->add_option("--merge-angle", o.merge.max_angle_deg, "largest normal angle of merged planes")
       ->capture_default_str();
+  c->add_option("--line-prior", o.line_prior.enabled,
+                "planes seen along one image line only take the orientation of a parallel (or "
+                "perpendicular) well-constrained plane, or of gravity, that contains the line")
+      ->capture_default_str();
+  c->add_option("--line-spread", o.line_prior.max_spread_px,
+                "a plane is seen along a line when its points spread less than this across it, px")
+      ->capture_default_str();
   c->add_option("--refine-iterations", o.refine.iterations,
                 "photometric plane refinement steps (0 = off)")
       ->capture_default_str();

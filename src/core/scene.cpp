@@ -20,6 +20,20 @@ const char* ToString(PlaneClass c) {
   return "unknown";
 }
 
+const char* ToString(OrientationSource s) {
+  switch (s) {
+    case OrientationSource::kParallel:
+      return "parallel";
+    case OrientationSource::kPerpendicular:
+      return "perpendicular";
+    case OrientationSource::kGravity:
+      return "gravity";
+    case OrientationSource::kMeasured:
+      break;
+  }
+  return "measured";
+}
+
 const char* ToString(TransitionType t) {
   switch (t) {
     case TransitionType::kConcave:
@@ -55,6 +69,15 @@ const ScenePlane* PlanarScene::FindPlane(int id) const {
     if (p.id == id) return &p;
   }
   return nullptr;
+}
+
+OrientationSource OrientationSourceFromString(const std::string& s) {
+  for (OrientationSource o : {OrientationSource::kMeasured, OrientationSource::kParallel,
+                              OrientationSource::kPerpendicular, OrientationSource::kGravity}) {
+    if (s == ToString(o)) return o;
+  }
+  ThrowBadInput("plane orientation '" + s +
+                "' is not one of measured, parallel, perpendicular, gravity");
 }
 
 }  // namespace stereoplanes

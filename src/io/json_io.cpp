@@ -100,6 +100,8 @@ json SceneToJson(const PlanarScene& scene) {
          {"area_m2", p.area_m2},
          {"area_px", p.area_px},
          {"confidence", p.confidence},
+         {"orientation", ToString(p.orientation)},
+         {"orientation_reference", p.orientation_reference},
          {"regions", p.regions},
          {"boundary_px", bpx},
          {"boundary_in_cam", b3}});
@@ -156,6 +158,8 @@ static PlanarScene SceneFromJsonUnchecked(const json& j, const std::string& sour
     p.area_m2 = pj.value("area_m2", 0.0);
     p.area_px = pj.value("area_px", 0);
     p.confidence = pj.value("confidence", 0.0);
+    p.orientation = OrientationSourceFromString(pj.value("orientation", "measured"));
+    p.orientation_reference = pj.value("orientation_reference", -1);
     p.regions = pj.value("regions", std::vector<int>{});
     for (const auto& v : pj.value("boundary_px", json::array())) {
       p.boundary_px.push_back(Vector<2>(v, source, w + "boundary_px"));

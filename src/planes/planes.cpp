@@ -31,6 +31,7 @@ void PlanesOptions::Check() const {
   fit.Check();
   merge.Check();
   refine.Check();
+  line_prior.Check();
   scene.Check();
   CheckOption(min_plane_px >= 1, "PlanesOptions.min_plane_px", min_plane_px, "must be >= 1");
   CheckOption(occlusion_ownership_radius_px >= 0, "PlanesOptions.occlusion_ownership_radius_px",
@@ -183,9 +184,15 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   clock.Lap("refit");
   const merge::MergeResult merged = merge::MergePlanes(left, right, seg, hyp, calib, o.merge, fo);
   clock.Lap("merge");
+  std::optional<Eigen::Vector3d> up;
+  if (in.ground_in_cam) up = in.ground_in_cam->normal;
+  const merge::LinePriorResult prior = merge::ApplyLinePrior(
+      left, right, seg, hyp, points, merged, calib, up, o.line_prior, o.merge.cost_sample_step_px);
+  clock.Lap("prior");
 
   // Photometric refinement of every merged plane on all its pixels (not the given ground).
-  std::vector<DisparityPlane> group_plane = merged.group_plane;
+  std::vector<DisparityPlane> group_plane = prior.group_plane;
+  std::vector<OrientationSource> source = prior.source;
   if (o.refine.iterations > 0) {
     cv::Mat1f lg, rg, rgx;
     cv::Mat grey;
@@ -222,7 +229,10 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
           after += w * match::RegionPlaneCost(left, right, seg, r, rr.plane,
                                               o.merge.cost_sample_step_px);
         }
-        if (after < before) group_plane[g] = rr.plane;
+        if (after < before) {
+          group_plane[g] = rr.plane;
+          source[g] = OrientationSource::kMeasured;  // by the pixels
+        }
       }
     });
   }
@@ -245,9 +255,18 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     sp.plane_in_cam = *plane;
     sp.regions = merged.group_regions[g];
     // Confidence: how well the plane explains its pixels, 1 at zero cost, 0 at the threshold.
-    sp.confidence = std::clamp(1.0 - merged.group_cost[g] / o.merge.max_region_cost, 0.0, 1.0);
+    sp.confidence = std::clamp(1.0 - prior.group_cost[g] / o.merge.max_region_cost, 0.0, 1.0);
+    sp.orientation = source[g];
     plane_of_group[g] = sp.id;
     scene.planes.push_back(sp);
+  }
+  // The reference of a borrowed orientation, by plane id (-1 when it is not in the scene).
+  for (std::size_t g = 0; g < merged.group_plane.size(); ++g) {
+    if (plane_of_group[g] >= 0 && prior.reference_group[g] >= 0 &&
+        source[g] != OrientationSource::kMeasured) {
+      scene.planes[plane_of_group[g]].orientation_reference =
+          plane_of_group[prior.reference_group[g]];
+    }
   }
   scene.plane_labels = cv::Mat1i(left.size(), -1);
   res.disparity_px = cv::Mat1f(left.size(), kInf);

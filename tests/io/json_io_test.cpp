@@ -39,6 +39,8 @@ PlanarScene Example() {
   p.name = "wall";
   p.plane_class = PlaneClass::kWall;
   p.plane_in_cam = *Plane::FromNormalOffset({0, 0, -1}, 3);
+  p.orientation = OrientationSource::kParallel;
+  p.orientation_reference = 4;
   s.planes.push_back(p);
   PlaneRelation r;
   r.plane_a = 4;
@@ -69,6 +71,9 @@ TEST(JsonIo, SceneRoundTripsExactly) {
   EXPECT_EQ(b.regions, a.regions);
   EXPECT_EQ(b.boundary_in_cam, a.boundary_in_cam);
   EXPECT_EQ(b.area_px, a.area_px);
+  EXPECT_EQ(b.orientation, OrientationSource::kMeasured);
+  EXPECT_EQ(back.planes[1].orientation, OrientationSource::kParallel);
+  EXPECT_EQ(back.planes[1].orientation_reference, 4);
   ASSERT_EQ(back.relations.size(), 1u);
   EXPECT_EQ(back.relations[0].transition, TransitionType::kConcave);
   EXPECT_EQ(back.relations[0].dihedral_deg, 90.5);
@@ -83,6 +88,9 @@ TEST(JsonIo, RefusesOtherSchemasVersionsAndMissingFields) {
   EXPECT_THROW(SceneFromJson(j, "x.json"), Error);
   j = SceneToJson(Example());
   j["version"] = 99;
+  EXPECT_THROW(SceneFromJson(j, "x.json"), Error);
+  j = SceneToJson(Example());
+  j["planes"][1]["orientation"] = "sideways";
   EXPECT_THROW(SceneFromJson(j, "x.json"), Error);
   j = SceneToJson(Example());
   j["planes"][0].erase("normal_in_cam");

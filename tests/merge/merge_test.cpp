@@ -1,6 +1,11 @@
 #include "stereoplanes/merge/merge.h"
 
+#include <map>
+#include <string>
+
 #include <gtest/gtest.h>
+
+#include "stereoplanes/core/error.h"
 
 #include "stereoplanes/synth/synth.h"
 
@@ -89,6 +94,168 @@ TEST(Merge, FixedGroundPlaneIsKeptExactly) {
   const DisparityPlane& p = r.group_plane[r.group_of_region[1]];
   EXPECT_EQ(p.c, gt.c);
   EXPECT_TRUE(r.group_fixed[r.group_of_region[1]]);
+}
+
+// The line prior's test scene: a textureless corridor whose ground-truth planes are the regions
+// and the groups. Every plane but `target` gets exact points on a 6 px grid over its pixels (a
+// well-constrained reference); `target` gets points along one image column only (x0), whose
+// disparities follow `truth_slope` px/px across it, and its group plane is the truth tilted by
+// `fit_slope` about that column (a RANSAC fit free to turn about the line).
+struct LineCase {
+  synth::RenderedFrame frame;
+  Segmentation seg;
+  std::vector<RegionHypothesis> hyp;
+  std::vector<std::vector<fit::DisparityPoint>> points;
+  MergeResult merged;
+  int target = -1;
+  DisparityPlane truth;
+};
+
+LineCase MakeLineCase(const std::string& target_name, double truth_slope, double fit_slope,
+                      int columns) {
+  LineCase c;
+  synth::SynthOptions so;
+  so.family = synth::SceneFamily::kCorridor;
+  so.texture = synth::TextureMode::kNone;
+  so.supersample = 2;
+  c.frame = synth::RenderFrame(synth::MakeScene(so), 0);
+  const auto& f = c.frame;
+  // Regions: the ground-truth planes with pixels, numbered densely.
+  std::map<int, int> region_of_id;
+  for (const int id : f.scene.plane_labels) {
+    if (id >= 0) region_of_id.try_emplace(id, 0);
+  }
+  int k = 0;
+  for (auto& [id, r] : region_of_id) r = k++;
+  cv::Mat1i labels(f.left.size());
+  for (int y = 0; y < labels.rows; ++y) {
+    for (int x = 0; x < labels.cols; ++x) {
+      const int id = f.scene.plane_labels(y, x);
+      labels(y, x) = id >= 0 ? region_of_id[id] : k;
+    }
+  }
+  c.seg = BuildSegmentation(labels, f.left);
+  const int n = static_cast<int>(c.seg.regions.size());
+  c.hyp.resize(n);
+  c.points.resize(n);
+  for (const auto& [id, r] : region_of_id) {
+    const ScenePlane* gp = f.scene.FindPlane(id);
+    if (gp->name == target_name) {
+      c.target = r;
+      c.truth = gp->disparity;
+    }
+  }
+  if (c.target < 0) return c;
+  const cv::Rect box = c.seg.regions[c.target].bbox;
+  const int x0 = box.x + 3;
+  for (const auto& [id, r] : region_of_id) {
+    const DisparityPlane gt = f.scene.FindPlane(id)->disparity;
+    if (r == c.target) {
+      for (int y = box.y + 2; y < box.y + box.height - 2; y += 3) {
+        for (int j = 0; j < columns; ++j) {
+          const int x = x0 + 2 * j;
+          if (labels(y, x) != r) continue;
+          c.points[r].push_back({double(x), double(y), gt.At(x, y) + truth_slope * (x - x0), 1});
+        }
+      }
+      c.hyp[r].plane = DisparityPlane{gt.a + fit_slope, gt.b, gt.c - fit_slope * x0};
+    } else {
+      for (int y = 0; y < labels.rows; y += 6) {
+        for (int x = 0; x < labels.cols; x += 6) {
+          if (labels(y, x) == r) c.points[r].push_back({double(x), double(y), gt.At(x, y), 1});
+        }
+      }
+      c.hyp[r].plane = gt;
+    }
+    c.hyp[r].inliers = c.points[r];
+  }
+  c.merged.group_of_region.assign(n, -1);
+  for (int r = 0; r < n; ++r) {
+    if (!c.hyp[r].plane) continue;
+    c.merged.group_of_region[r] = static_cast<int>(c.merged.group_plane.size());
+    c.merged.group_plane.push_back(*c.hyp[r].plane);
+    c.merged.group_regions.push_back({r});
+    c.merged.group_cost.push_back(0.0);
+    c.merged.group_support.push_back(static_cast<int>(c.points[r].size()));
+    c.merged.group_fixed.push_back(false);
+  }
+  return c;
+}
+
+double AngleDeg(const DisparityPlane& p, const DisparityPlane& q, const StereoCalibration& calib) {
+  return PlaneFromDisparityPlane(p, calib)->AngleToDeg(*PlaneFromDisparityPlane(q, calib));
+}
+
+// A door seen along its one free vertical edge, its fit turned 30-odd degrees about the edge:
+// it takes the orientation of the walls (parallel to them) and so its true plane; the other
+// planes stay as they were.
+TEST(LinePrior, APlaneSeenAlongOneLineTakesTheParallelWallsOrientation) {
+  LineCase c = MakeLineCase("door1", 0.0, 0.08, 1);
+  ASSERT_GE(c.target, 0);
+  const auto& calib = c.frame.scene.calibration;
+  const int g = c.merged.group_of_region[c.target];
+  ASSERT_GT(AngleDeg(c.merged.group_plane[g], c.truth, calib), 20.0) << "the test's tilted fit";
+  const LinePriorResult r = ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points,
+                                           c.merged, calib, std::nullopt, LinePriorOptions{}, 2);
+  EXPECT_LT(AngleDeg(r.group_plane[g], c.truth, calib), 0.3);
+  EXPECT_NEAR(r.group_plane[g].At(320, 240), c.truth.At(320, 240), 0.2);
+  EXPECT_EQ(r.source[g], OrientationSource::kParallel);
+  ASSERT_GE(r.reference_group[g], 0);
+  for (std::size_t h = 0; h < r.group_plane.size(); ++h) {
+    if (static_cast<int>(h) == g) continue;
+    EXPECT_LT(AngleDeg(r.group_plane[h], c.merged.group_plane[h], calib), 0.01);
+    EXPECT_NEAR(r.group_plane[h].At(320, 240), c.merged.group_plane[h].At(320, 240), 1e-6);
+  }
+  // The same with the gravity direction known (the floor's normal): still the walls'.
+  std::optional<Eigen::Vector3d> up;
+  for (const auto& p : c.frame.scene.planes) {
+    if (p.name == "floor") up = p.plane_in_cam.normal;
+  }
+  const LinePriorResult rg = ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points,
+                                            c.merged, calib, up, LinePriorOptions{}, 2);
+  EXPECT_LT(AngleDeg(rg.group_plane[g], c.truth, calib), 0.3);
+  // Off: nothing changes.
+  LinePriorOptions off;
+  off.enabled = false;
+  const LinePriorResult r0 = ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points,
+                                            c.merged, calib, std::nullopt, off, 2);
+  EXPECT_EQ(r0.group_plane[g].a, c.merged.group_plane[g].a);
+  EXPECT_EQ(r0.source[g], OrientationSource::kMeasured);
+}
+
+// The door ajar: its points, on three close columns (2 px spread, still "along a line"), measure
+// a tilt the walls' orientation contradicts (chi-square): the fit is kept.
+TEST(LinePrior, KeepsATiltItsPointsMeasure) {
+  LineCase c = MakeLineCase("door1", 0.06, 0.06, 3);
+  ASSERT_GE(c.target, 0);
+  const auto& calib = c.frame.scene.calibration;
+  const int g = c.merged.group_of_region[c.target];
+  const LinePriorResult r = ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points,
+                                           c.merged, calib, std::nullopt, LinePriorOptions{}, 2);
+  EXPECT_EQ(r.source[g], OrientationSource::kMeasured);
+  EXPECT_EQ(r.group_plane[g].a, c.merged.group_plane[g].a);
+  // With a much larger noise floor the same points no longer contradict the walls.
+  LinePriorOptions loose;
+  loose.min_sigma_px = 2.0;
+  const LinePriorResult rl = ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points,
+                                            c.merged, calib, std::nullopt, loose, 2);
+  EXPECT_EQ(rl.source[g], OrientationSource::kParallel);
+}
+
+TEST(LinePrior, OptionsAreChecked) {
+  LinePriorOptions o;
+  o.max_spread_px = 0;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.max_line_tilt_deg = 50;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.perpendicular_share = 1.5;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.behind_margin_px = 0;
+  EXPECT_THROW(o.Check(), Error);
+  EXPECT_NO_THROW(LinePriorOptions{}.Check());
 }
 
 }  // namespace

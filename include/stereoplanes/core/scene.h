@@ -17,12 +17,22 @@ namespace stereoplanes {
 enum class PlaneClass { kUnknown, kFloor, kCeiling, kWall, kSlanted };
 /// How two adjacent planes meet, seen from the camera.
 enum class TransitionType { kUnknown, kConcave, kConvex, kOcclusion };
+/// Where a plane's orientation comes from. A plane seen along one image line only is free to
+/// turn about it; its orientation is then taken from the scene (merge::ApplyLinePrior).
+enum class OrientationSource {
+  kMeasured,       ///< its matched points constrain it
+  kParallel,       ///< parallel to another plane (ScenePlane::orientation_reference)
+  kPerpendicular,  ///< perpendicular to another plane (ScenePlane::orientation_reference)
+  kGravity,        ///< horizontal, or vertical, with respect to up_in_cam
+};
 
 const char* ToString(PlaneClass c);
 const char* ToString(TransitionType t);
+const char* ToString(OrientationSource s);
 /// Parses the names ToString gives; throws Error(kBadInput) on anything else.
 PlaneClass PlaneClassFromString(const std::string& s);
 TransitionType TransitionTypeFromString(const std::string& s);
+OrientationSource OrientationSourceFromString(const std::string& s);
 
 struct ScenePlane {
   int id = -1;               ///< the value of this plane in PlanarScene::plane_labels
@@ -31,11 +41,13 @@ struct ScenePlane {
   DisparityPlane disparity;  ///< the same plane in disparity space
   PlaneClass plane_class = PlaneClass::kUnknown;
   Eigen::Vector3d centroid_in_cam = Eigen::Vector3d::Zero();  ///< of the visible patch, metres
-  double distance_m = 0;                         ///< camera centre to the patch centroid, metres
-  double area_m2 = 0;                            ///< visible area, square metres
-  int area_px = 0;                               ///< visible area, pixels
-  double confidence = 0;                         ///< in [0, 1]
-  std::vector<int> regions;                      ///< segmentation labels that make up the plane
+  double distance_m = 0;  ///< camera centre to the patch centroid, metres
+  double area_m2 = 0;     ///< visible area, square metres
+  int area_px = 0;        ///< visible area, pixels
+  double confidence = 0;  ///< in [0, 1]
+  OrientationSource orientation = OrientationSource::kMeasured;
+  int orientation_reference = -1;  ///< the plane id behind kParallel / kPerpendicular, else -1
+  std::vector<int> regions;        ///< segmentation labels that make up the plane
   std::vector<Eigen::Vector2d> boundary_px;      ///< outer boundary polygon in the image
   std::vector<Eigen::Vector3d> boundary_in_cam;  ///< the same polygon on the plane, metres
 };

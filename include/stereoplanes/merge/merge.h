@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 
 #include "stereoplanes/core/plane.h"
+#include "stereoplanes/core/scene.h"
 #include "stereoplanes/core/segmentation.h"
 #include "stereoplanes/fit/fit.h"
 
@@ -50,5 +51,69 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
                         const std::vector<RegionHypothesis>& regions,
                         const StereoCalibration& calib, const MergeOptions& merge_options,
                         const fit::FitOptions& fit_options);
+
+/// Beyond seed 000: a plane seen along one image line only (a table top whose other edges leave
+/// the image, a door with one free vertical edge, a box face whose other edges are occluded) is
+/// free to turn about that line: its points fix a 3D line and nothing more, and the RANSAC fit's
+/// tilt about it is noise. Such a group takes, among the planes that contain its line, the one
+/// parallel to a well-constrained plane of the scene (or to the ground, or perpendicular to
+/// gravity's up), nearest to its own fit — man-made scenes are mostly parallel and perpendicular
+/// surfaces — when that explains its pixels as well as the fit did.
+struct LinePriorOptions {
+  bool enabled = true;
+  /// A group is seen along a line when its points' image spread across their main direction is
+  /// below this (pixels, > 0) ...
+  double max_spread_px = 4.0;
+  /// ... and twice their standard deviation along it at least this, pixels, > 0.
+  double min_length_px = 30.0;
+  /// A well-constrained plane (a reference) has at least this many points, >= 3, ...
+  int min_reference_points = 12;
+  /// ... spread at least this far across their main direction, pixels, > 0.
+  double min_reference_spread_px = 12.0;
+  /// A reference orientation is used only when it is within this of containing the line
+  /// (degrees, in (0, 45]) ...
+  double max_line_tilt_deg = 10.0;
+  /// ... and the group turns by at most this about the line to take it, degrees, in (0, 90] ...
+  double max_rotation_deg = 60.0;
+  /// ... and its points stay consistent with it: the rise of their squared disparity residuals
+  /// is at most this many times their noise variance (chi-square, 1 degree of freedom), > 0.
+  double max_chi2 = 9.0;
+  double min_sigma_px = 0.2;  ///< floor of the points' disparity noise, pixels, > 0
+  /// The candidate with the best log(prior) - chi2 / 2 wins. Its prior is the area of the
+  /// references parallel to it (within this angle, degrees, in (0, 20]) ...
+  double same_direction_deg = 5.0;
+  /// ... plus, for one perpendicular to a reference, this share of that reference's area, in
+  /// [0, 1] ...
+  double perpendicular_share = 0.1;
+  /// ... plus, for a horizontal or vertical one when the ground is given, this, pixels, >= 0.
+  double gravity_weight_px = 10000.0;
+  /// Occlusion ordering: a candidate loses this (log units, >= 0) for every matched point of the
+  /// group more than behind_margin_px (> 0) behind it, beyond those behind the fitted plane.
+  double behind_penalty = 2.0;
+  double behind_margin_px = 1.0;
+  /// The new plane must explain the group's pixels about as well: mean cost at most this factor
+  /// of the fit's (>= 1) ...
+  double max_cost_factor = 1.1;
+  double cost_slack = 0.5;  ///< ... plus this, grey levels, >= 0
+  void Check() const;
+};
+
+struct LinePriorResult {
+  std::vector<DisparityPlane> group_plane;  ///< per group, changed where the prior applied
+  std::vector<OrientationSource> source;    ///< per group
+  std::vector<int> reference_group;         ///< per group, -1 unless kParallel or kPerpendicular
+  std::vector<double> group_cost;           ///< MergeResult::group_cost under group_plane
+};
+
+/// `regions` are the hypotheses given to MergePlanes (their inliers are the points),
+/// `region_points` every region's reliable matches, `up_in_cam` the gravity direction when known
+/// (the ground's normal) else nullopt.
+LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
+                               const Segmentation& seg,
+                               const std::vector<RegionHypothesis>& regions,
+                               const std::vector<std::vector<fit::DisparityPoint>>& region_points,
+                               const MergeResult& merged, const StereoCalibration& calib,
+                               const std::optional<Eigen::Vector3d>& up_in_cam,
+                               const LinePriorOptions& options, int cost_sample_step_px);
 
 }  // namespace stereoplanes::merge

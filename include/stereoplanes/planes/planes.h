@@ -25,6 +25,7 @@ struct PlanesOptions {
   match::MatchOptions match;
   fit::FitOptions fit;
   merge::MergeOptions merge;
+  merge::LinePriorOptions line_prior;
   fit::RefineOptions refine;
   SceneGeometryOptions scene;
   /// Planes smaller than this many pixels are dropped from the scene (their pixels stay
