@@ -143,7 +143,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--seeds")) seeds = std::max(0, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--line-prior")) line_prior = std::atoi(argv[i + 1]) != 0;
   }
-  cv::setNumThreads(1);
+  bench::SetUpProcess();  // one thread, large buffers kept in the heap (as the CLI does)
   g_line_prior = line_prior;
   const SceneCase cases[] = {
       {"room/mixed", synth::SceneFamily::kRoom, synth::TextureMode::kMixed, true},

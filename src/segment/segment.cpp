@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numeric>
 #include <vector>
 
@@ -14,10 +15,17 @@
 namespace stereoplanes::segment {
 namespace {
 
+// Union-find over the pixels with Felzenszwalb-Huttenlocher's per-component state: size and
+// internal difference (the largest edge weight of its minimum spanning tree; weights are
+// integers). The arrays live in the caller's scratch: no allocation per image once warm.
 class DisjointSet {
  public:
-  explicit DisjointSet(int n) : parent_(n), size_(n, 1), internal_(n, 0.0) {
+  DisjointSet(int n, std::vector<int>& parent, std::vector<int>& size, std::vector<int>& internal)
+      : parent_(parent), size_(size), internal_(internal) {
+    parent_.resize(n);
     std::iota(parent_.begin(), parent_.end(), 0);
+    size_.assign(n, 1);
+    internal_.assign(n, 0);
   }
   int Find(int x) {
     while (parent_[x] != x) {
@@ -27,7 +35,7 @@ class DisjointSet {
     return x;
   }
   // Joins the sets of roots a and b; returns the new root.
-  int Join(int a, int b, double weight) {
+  int Join(int a, int b, int weight) {
     if (size_[a] < size_[b]) std::swap(a, b);
     parent_[b] = a;
     size_[a] += size_[b];
@@ -35,73 +43,86 @@ class DisjointSet {
     return a;
   }
   int Size(int root) const { return size_[root]; }
-  double Internal(int root) const { return internal_[root]; }
+  int Internal(int root) const { return internal_[root]; }
 
  private:
-  std::vector<int> parent_, size_;
-  std::vector<double> internal_;
+  std::vector<int>& parent_;
+  std::vector<int>& size_;
+  std::vector<int>& internal_;
 };
 
-struct Edge {
-  int a, b;
+// Per-thread scratch of the graph segmentation, kept between calls: the edge list and the
+// union-find arrays of a 640x480 image are ~9 MB, and fresh pages each call cost more than the
+// segmentation itself on a virtual machine (page faults).
+struct GraphScratch {
+  std::vector<std::uint32_t> edges;  // pixel index << 2 | direction, sorted by weight
+  std::vector<int> count, parent, size, internal;
 };
 
 // Felzenszwalb-Huttenlocher on an 8-connected grid; weights are L1 colour differences (integers
-// in [0, 765]), sorted by counting sort.
+// in [0, 765]), sorted by counting sort into buckets (the weight of an edge is its bucket's).
 cv::Mat1i GraphSegment(const cv::Mat3b& img, const SegmentOptions& o) {
   const int w = img.cols, h = img.rows;
   constexpr int kMaxWeight = 3 * 255;
-  std::vector<int> count(kMaxWeight + 2, 0);
-  auto weight = [&](int y0, int x0, int y1, int x1) {
-    const cv::Vec3b& p = img(y0, x0);
-    const cv::Vec3b& q = img(y1, x1);
-    return std::abs(p[0] - q[0]) + std::abs(p[1] - q[1]) + std::abs(p[2] - q[2]);
-  };
+  thread_local GraphScratch scratch;
+  std::vector<int>& count = scratch.count;
+  count.assign(kMaxWeight + 2, 0);
   // Neighbours right, down, down-right, up-right.
-  const int dx[4] = {1, 0, 1, 1}, dy[4] = {0, 1, 1, -1};
+  const int dx[4] = {1, 0, 1, 1};
+  // Pixels in raster order, each pixel's edges in the order above (the order of equal weights
+  // decides the result).
   auto for_each_edge = [&](auto&& f) {
     for (int y = 0; y < h; ++y) {
+      const cv::Vec3b* rows[4] = {img[y], y + 1 < h ? img[y + 1] : nullptr,
+                                  y + 1 < h ? img[y + 1] : nullptr, y > 0 ? img[y - 1] : nullptr};
       for (int x = 0; x < w; ++x) {
+        const cv::Vec3b& p = rows[0][x];
         for (int k = 0; k < 4; ++k) {
-          const int nx = x + dx[k], ny = y + dy[k];
-          if (nx >= w || ny < 0 || ny >= h) continue;
-          f(y * w + x, ny * w + nx, weight(y, x, ny, nx));
+          const int nx = x + dx[k];
+          if (nx >= w || !rows[k]) continue;
+          const cv::Vec3b& q = rows[k][nx];
+          const int wt = std::abs(p[0] - q[0]) + std::abs(p[1] - q[1]) + std::abs(p[2] - q[2]);
+          f(static_cast<std::uint32_t>(y * w + x) << 2 | static_cast<std::uint32_t>(k), wt);
         }
       }
     }
   };
-  for_each_edge([&](int, int, int wt) { ++count[wt + 1]; });
+  for_each_edge([&](std::uint32_t, int wt) { ++count[wt + 1]; });
   for (int i = 1; i < static_cast<int>(count.size()); ++i) count[i] += count[i - 1];
-  std::vector<Edge> edges(static_cast<std::size_t>(count.back()));
-  std::vector<int> weights(edges.size());
+  std::vector<std::uint32_t>& edges = scratch.edges;
+  edges.resize(static_cast<std::size_t>(count.back()));
   {
     std::vector<int> pos(count.begin(), count.end() - 1);
-    for_each_edge([&](int a, int b, int wt) {
-      const int i = pos[wt]++;
-      edges[i] = {a, b};
-      weights[i] = wt;
-    });
+    for_each_edge([&](std::uint32_t e, int wt) { edges[pos[wt]++] = e; });
   }
-  DisjointSet sets(w * h);
-  for (std::size_t i = 0; i < edges.size(); ++i) {
-    int a = sets.Find(edges[i].a), b = sets.Find(edges[i].b);
-    if (a == b) continue;
-    const double wt = weights[i];
-    if (wt <= sets.Internal(a) + o.graph_k / sets.Size(a) &&
-        wt <= sets.Internal(b) + o.graph_k / sets.Size(b)) {
-      sets.Join(a, b, wt);
+  // Edge endpoints: the pixel and its neighbour in the edge's direction.
+  const int step[4] = {1, w, w + 1, 1 - w};
+  DisjointSet sets(w * h, scratch.parent, scratch.size, scratch.internal);
+  for (int wt = 0; wt <= kMaxWeight; ++wt) {
+    for (int i = count[wt]; i < count[wt + 1]; ++i) {
+      const int pa = static_cast<int>(edges[i] >> 2);
+      int a = sets.Find(pa), b = sets.Find(pa + step[edges[i] & 3]);
+      if (a == b) continue;
+      if (wt <= sets.Internal(a) + o.graph_k / sets.Size(a) &&
+          wt <= sets.Internal(b) + o.graph_k / sets.Size(b)) {
+        sets.Join(a, b, wt);
+      }
     }
   }
   // Small components join the neighbour across their weakest edge (edges in weight order).
-  for (std::size_t i = 0; i < edges.size(); ++i) {
-    const int a = sets.Find(edges[i].a), b = sets.Find(edges[i].b);
-    if (a != b && (sets.Size(a) < o.min_region_px || sets.Size(b) < o.min_region_px)) {
-      sets.Join(a, b, weights[i]);
+  for (int wt = 0; wt <= kMaxWeight; ++wt) {
+    for (int i = count[wt]; i < count[wt + 1]; ++i) {
+      const int pa = static_cast<int>(edges[i] >> 2);
+      const int a = sets.Find(pa), b = sets.Find(pa + step[edges[i] & 3]);
+      if (a != b && (sets.Size(a) < o.min_region_px || sets.Size(b) < o.min_region_px)) {
+        sets.Join(a, b, wt);
+      }
     }
   }
   cv::Mat1i labels(h, w);
   for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) labels(y, x) = sets.Find(y * w + x);
+    int* l = labels[y];
+    for (int x = 0; x < w; ++x) l[x] = sets.Find(y * w + x);
   }
   return labels;
 }
@@ -112,7 +133,8 @@ cv::Mat1i MeanShiftSegment(const cv::Mat3b& img, const SegmentOptions& o) {
   cv::Mat3b filtered;
   cv::pyrMeanShiftFiltering(img, filtered, o.meanshift_spatial_radius, o.meanshift_color_radius);
   const int w = img.cols, h = img.rows;
-  DisjointSet sets(w * h);
+  std::vector<int> parent, size, internal;
+  DisjointSet sets(w * h, parent, size, internal);
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       const cv::Vec3b p = filtered(y, x);
@@ -244,7 +266,8 @@ cv::Mat1i AbsorbEdgeStrips(const cv::Mat1i& raw, int n, const cv::Mat3b& img,
 
 // Renumbers arbitrary non-negative ids to 0..n-1 in raster order of first appearance.
 cv::Mat1i Relabel(const cv::Mat1i& raw) {
-  std::vector<int> map(raw.total(), -1);
+  thread_local std::vector<int> map;  // kept between calls (see GraphScratch)
+  map.assign(raw.total(), -1);
   int next = 0;
   cv::Mat1i out(raw.size());
   for (int i = 0; i < static_cast<int>(raw.total()); ++i) {
