@@ -122,12 +122,14 @@ void SetHull(MapPlane& m, const std::vector<Eigen::Vector3d>& points) {
   m.area_m2 = Area(h);
 }
 
-// How well a plane with extent points `points` fits map plane m: the sum of its angle, offset
-// and extent gap over their merge tolerances; nullopt when any is beyond its tolerance.
-std::optional<double> MergeScore(const MapPlane& m, const Plane& w,
+// How well a plane w through `centroid` with extent points `points` fits map plane m: the sum
+// of its angle, distance and extent gap over their merge tolerances; nullopt when any is beyond
+// its tolerance. The distance is the larger of each plane's distance to the other's centroid.
+std::optional<double> MergeScore(const MapPlane& m, const Plane& w, const Eigen::Vector3d& centroid,
                                  const std::vector<Eigen::Vector3d>& points, const MapOptions& o) {
   const double angle = w.AngleToDeg(m.plane_in_world);
-  const double doff = std::abs(w.offset_m - m.plane_in_world.offset_m);
+  const double doff = std::max(std::abs(m.plane_in_world.SignedDistance(centroid)),
+                               std::abs(w.SignedDistance(m.centroid_in_world)));
   if (angle > o.merge_angle_deg || doff > o.merge_offset_m) return std::nullopt;
   const Basis basis(m.plane_in_world);
   std::vector<Eigen::Vector2d> a, b;
@@ -138,15 +140,19 @@ std::optional<double> MergeScore(const MapPlane& m, const Plane& w,
   return angle / o.merge_angle_deg + doff / o.merge_offset_m + gap / o.merge_gap_m;
 }
 
-// Folds a plane (weight = its pixels) into map plane m: parameters the weighted mean of the
-// normals and offsets (same side), extent the hull of both.
-void Absorb(MapPlane& m, const Plane& w, double weight,
+// Folds a plane w through `centroid` (weight = its pixels) into map plane m: the normal the
+// weighted mean of the normals (same side), the plane through the weighted mean of the
+// centroids, the extent the hull of both.
+void Absorb(MapPlane& m, const Plane& w, const Eigen::Vector3d& centroid, double weight,
             const std::vector<Eigen::Vector3d>& points) {
   const Eigen::Vector3d n = m.weight * m.plane_in_world.normal + weight * w.normal;
-  const double d =
-      (m.weight * m.plane_in_world.offset_m + weight * w.offset_m) / (m.weight + weight);
-  if (auto p = Plane::FromNormalOffset(n, d * n.norm())) {
-    m.plane_in_world = *p;
+  const Eigen::Vector3d c =
+      (m.weight * m.centroid_in_world + weight * centroid) / (m.weight + weight);
+  if (n.norm() > 0) {
+    if (auto p = Plane::FromNormalOffset(n.normalized(), -n.normalized().dot(c))) {
+      m.plane_in_world = *p;
+      m.centroid_in_world = c;
+    }
   }
   m.weight += weight;
   std::vector<Eigen::Vector3d> all = m.hull_in_world;
@@ -158,11 +164,19 @@ void Absorb(MapPlane& m, const Plane& w, double weight,
 void Add(std::vector<MapPlane>& map, const ScenePlane& sp, int frame, const Pose& world_from_cam,
          const MapOptions& o) {
   const Plane w = sp.plane_in_cam.Transformed(world_from_cam);
+  // The patch's centroid, on its plane (the foot of the camera's perpendicular when a scene
+  // read from a file has none).
+  const Plane& pc = sp.plane_in_cam;
+  const Eigen::Vector3d cc =
+      sp.centroid_in_cam.isZero()
+          ? Eigen::Vector3d(-pc.offset_m * pc.normal)
+          : Eigen::Vector3d(sp.centroid_in_cam - pc.SignedDistance(sp.centroid_in_cam) * pc.normal);
+  const Eigen::Vector3d centroid = world_from_cam * cc;
   const std::vector<Eigen::Vector3d> boundary = BoundaryInWorld(sp, world_from_cam);
   int best = -1;
   double best_score = std::numeric_limits<double>::infinity();
   for (std::size_t k = 0; k < map.size(); ++k) {
-    const std::optional<double> score = MergeScore(map[k], w, boundary, o);
+    const std::optional<double> score = MergeScore(map[k], w, centroid, boundary, o);
     if (score && *score < best_score) {
       best_score = *score;
       best = static_cast<int>(k);
@@ -175,13 +189,14 @@ void Add(std::vector<MapPlane>& map, const ScenePlane& sp, int frame, const Pose
     m.plane_in_world = w;
     m.plane_class = sp.plane_class;
     m.weight = weight;
+    m.centroid_in_world = centroid;
     m.observations.push_back({frame, sp.id});
     SetHull(m, boundary);
     map.push_back(std::move(m));
     return;
   }
   MapPlane& m = map[best];
-  Absorb(m, w, weight, boundary);
+  Absorb(m, w, centroid, weight, boundary);
   m.observations.push_back({frame, sp.id});
 }
 
@@ -194,8 +209,8 @@ void MergeMapPlanes(std::vector<MapPlane>& map, const MapOptions& o) {
       for (std::size_t j = i + 1; j < map.size() && !merged; ++j) {
         MapPlane& a = map[i];
         const MapPlane& b = map[j];
-        if (!MergeScore(a, b.plane_in_world, b.hull_in_world, o)) continue;
-        Absorb(a, b.plane_in_world, b.weight, b.hull_in_world);
+        if (!MergeScore(a, b.plane_in_world, b.centroid_in_world, b.hull_in_world, o)) continue;
+        Absorb(a, b.plane_in_world, b.centroid_in_world, b.weight, b.hull_in_world);
         a.observations.insert(a.observations.end(), b.observations.begin(), b.observations.end());
         std::sort(a.observations.begin(), a.observations.end(),
                   [](const Observation& x, const Observation& y) {

@@ -203,16 +203,22 @@ const Patch& FindA(const Context& c, int id) {
   return c.pa.front();
 }
 
-// Residuals of a motion over pairs, four per pair: the normal difference (1 rad ~ 1 m) and the
-// offset difference.
+// Residuals of a motion over pairs, four per pair: the normal difference (1 rad ~ 1 m) and how
+// far apart the planes are where they were seen: the mean of the distance of a's moved patch
+// centroid to b's plane and of b's centroid to a's moved plane. (Not the offsets' difference: a
+// far plane's offset carries its small tilt error times its distance from the camera, several
+// centimetres on a wall 4 m away, where the planes themselves, fitted through the patch's
+// points, are within millimetres of each other.)
 Eigen::VectorXd Residuals(const Context& c, const std::vector<PlanePair>& pairs,
                           const Pose& b_from_a) {
   Eigen::VectorXd r(4 * static_cast<int>(pairs.size()));
   for (std::size_t k = 0; k < pairs.size(); ++k) {
-    const Plane moved = FindA(c, pairs[k].a).plane.Transformed(b_from_a);
-    const Plane& t = c.pb[c.b_index.at(pairs[k].b)].plane;
-    r.segment<3>(4 * static_cast<int>(k)) = moved.normal - t.normal;
-    r[4 * static_cast<int>(k) + 3] = moved.offset_m - t.offset_m;
+    const Patch& pa = FindA(c, pairs[k].a);
+    const Patch& pb = c.pb[c.b_index.at(pairs[k].b)];
+    const Plane moved = pa.plane.Transformed(b_from_a);
+    r.segment<3>(4 * static_cast<int>(k)) = moved.normal - pb.plane.normal;
+    r[4 * static_cast<int>(k) + 3] =
+        0.5 * (moved.SignedDistance(pb.centroid) - pb.plane.SignedDistance(b_from_a * pa.centroid));
   }
   return r;
 }
@@ -230,7 +236,7 @@ Eigen::VectorXd Refine(const Context& c, const std::vector<PlanePair>& pairs, Ei
     Eigen::VectorXd w(r0.size());
     for (int k = 0; k < static_cast<int>(pairs.size()); ++k) {
       const double e2 = r0.segment<4>(4 * k).squaredNorm() / (scale * scale);
-      w.segment<4>(4 * k).setConstant(std::sqrt(1.0 / (1.0 + e2 / 9.0)));
+      w.segment<4>(4 * k).setConstant(1.0 / (1.0 + e2 / 9.0));
     }
     r0 = r0.cwiseProduct(w);
     Eigen::MatrixXd j(r0.size(), n);

@@ -223,8 +223,12 @@ TEST(Register, PointToPlaneRefinementRemovesThePlanesFitErrors) {
   const Pose b_from_a = SmallStep();
   View a = BlockView(CorridorBlocks(false), CorridorPlanes(1.0));
   View b = BlockView(CorridorBlocks(false), Moved(CorridorPlanes(1.0), b_from_a));
-  b.scene.planes[0].plane_in_cam.offset_m += 0.006;  // ids 0, 1, 2, 4 in that order
-  b.scene.planes[3].plane_in_cam.offset_m -= 0.004;
+  // Fit errors of b's planes: moved along their normals by 6 and 4 mm, centroids with them.
+  for (const auto& [k, e] : {std::pair{0, 0.006}, std::pair{3, -0.004}}) {  // ids 0, 1, 2, 4
+    ScenePlane& p = b.scene.planes[k];
+    p.plane_in_cam.offset_m += e;
+    p.centroid_in_cam -= e * p.plane_in_cam.normal;
+  }
   a.ground_in_cam = a.scene.planes[2].plane_in_cam;
   b.ground_in_cam = b.scene.planes[2].plane_in_cam;
   for (const bool ground : {true, false}) {

@@ -22,8 +22,10 @@ namespace stereoplanes::mapping {
 struct MapOptions {
   registration::RegisterOptions registration;
   int min_plane_px = 400;  ///< planes smaller than this stay out of the map, >= 1
-  /// An observation merges with a map plane when their normals are within merge_angle_deg, their
-  /// offsets within merge_offset_m and their extents overlap or come within merge_gap_m.
+  /// An observation merges with a map plane when their normals are within merge_angle_deg, each
+  /// plane within merge_offset_m of the other's centroid (where they were seen: not the offsets,
+  /// whose difference grows with the distance from the world origin for a small tilt) and their
+  /// extents overlap or come within merge_gap_m.
   double merge_angle_deg = 3;
   double merge_offset_m = 0.04;
   double merge_gap_m = 0.3;
@@ -43,6 +45,8 @@ struct MapPlane {
   std::vector<Eigen::Vector3d> hull_in_world;
   double area_m2 = 0;  ///< of the hull
   double weight = 0;   ///< pixels behind the parameters (sum over observations)
+  /// The observations' patch centroids, weighted by their pixels; the plane passes through it.
+  Eigen::Vector3d centroid_in_world = Eigen::Vector3d::Zero();
   std::vector<Observation> observations;
 };
 
