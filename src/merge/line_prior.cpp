@@ -176,9 +176,10 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       return w;
     };
     for (const Reference& ref : refs) {
-      cands.push_back({ref.normal, OrientationSource::kParallel, ref.group});
+      if (ref.group != g) cands.push_back({ref.normal, OrientationSource::kParallel, ref.group});
     }
     for (const Reference& ref : refs) {
+      if (ref.group == g) continue;
       const Eigen::Vector3d perp = line.cross(ref.normal);
       if (perp.norm() > 0.5) {
         cands.push_back({perp.normalized(), OrientationSource::kPerpendicular, ref.group});
@@ -235,7 +236,10 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       after += w * match::RegionPlaneCost(left, right, seg, r, *dp, cost_step);
       px += seg.regions[r].area_px;
     }
-    if (!(px > 0) || !(after <= o.max_cost_factor * before + o.cost_slack * px)) continue;
+    if (!(px > 0) || !std::isfinite(after) ||
+        !(after <= o.max_cost_factor * before + o.cost_slack * px)) {
+      continue;
+    }
     out.group_plane[g] = *dp;
     out.group_cost[g] = after / static_cast<double>(px);
     out.source[g] = best->source;
