@@ -4,6 +4,7 @@
 
 #include "stereoplanes/core/error.h"
 #include "stereoplanes/eval/plane_eval.h"
+#include "stereoplanes/io/disparity_io.h"
 #include "stereoplanes/synth/synth.h"
 
 namespace stereoplanes::planes {
@@ -72,6 +73,43 @@ TEST(Planes, RecoversTheFloorAndTheNearBoxOfARoom) {
     }
   }
   EXPECT_GT(ok, 0.99 * n);
+}
+
+// The textureless corridor's near door: its only edge off the image border is one vertical
+// line, so its points leave it free to turn about that line (42 degrees off without the line
+// prior); the prior gives it the walls' orientation, and says so.
+TEST(Planes, ADoorSeenAlongOneEdgeTakesItsWallsOrientation) {
+  synth::SynthOptions so;
+  so.family = synth::SceneFamily::kCorridor;
+  so.texture = synth::TextureMode::kNone;
+  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  PlanesInput in;
+  in.left = f.left;
+  in.right = f.right;
+  in.calibration = f.scene.calibration;
+  for (const auto& p : f.scene.planes) {
+    if (p.name == "floor") in.ground_in_cam = p.plane_in_cam;
+  }
+  PlanesOptions o;
+  double max_d = 0;
+  for (float d : f.disparity_left) {
+    if (IsValidDisparity(d)) max_d = std::max(max_d, static_cast<double>(d));
+  }
+  o.match.max_disparity_px = static_cast<int>(max_d * 1.1) + 2;
+  const PlanesResult r = EstimatePlanes(in, o);
+  const eval::PlaneEvalReport e = eval::EvaluatePlanes(f.scene, r.scene, eval::PlaneEvalOptions{});
+  const eval::PlaneMatch* door = Find(e, "door1");
+  ASSERT_NE(door, nullptr);
+  ASSERT_TRUE(door->found);
+  EXPECT_LT(door->normal_error_deg, 1.0);
+  EXPECT_LT(door->depth_error_relative, 0.01);
+  const ScenePlane* est = r.scene.FindPlane(door->est_id);
+  EXPECT_NE(est->orientation, OrientationSource::kMeasured);
+  o.line_prior.enabled = false;
+  const PlanesResult off = EstimatePlanes(in, o);
+  const eval::PlaneEvalReport e0 =
+      eval::EvaluatePlanes(f.scene, off.scene, eval::PlaneEvalOptions{});
+  EXPECT_GT(Find(e0, "door1")->normal_error_deg, 10.0) << "the test needs the prior";
 }
 
 TEST(Planes, SameInputSameOutput) {
