@@ -88,6 +88,20 @@ TEST(Map, ChainsTheFramesAndMergesPlanesSeenAgain) {
   EXPECT_NEAR(mf.plane_in_world.offset_m, floor->plane_in_cam.offset_m, 0.005);
   EXPECT_GT(mf.area_m2, 1.0);
   EXPECT_GE(mf.hull_in_world.size(), 3u);
+  // The map plane passes through its observations' weighted centroid, which lies among the
+  // frames' floor patch centroids (within their spread).
+  EXPECT_NEAR(mf.plane_in_world.SignedDistance(mf.centroid_in_world), 0.0, 1e-9);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
+  for (const Observation& ob : mf.observations) {
+    const Eigen::Vector3d c =
+        m.world_from_cam[ob.frame] * views[ob.frame].scene.FindPlane(ob.plane_id)->centroid_in_cam;
+    lo = lo.cwiseMin(c);
+    hi = hi.cwiseMax(c);
+  }
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_GE(mf.centroid_in_world[k], lo[k] - 0.01) << k;
+    EXPECT_LE(mf.centroid_in_world[k], hi[k] + 0.01) << k;
+  }
 }
 
 TEST(Map, AFrameThatDoesNotRegisterKeepsThePreviousPose) {
