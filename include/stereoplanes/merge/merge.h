@@ -55,10 +55,12 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
 /// Beyond seed 000: a plane seen along one image line only (a table top whose other edges leave
 /// the image, a door with one free vertical edge, a box face whose other edges are occluded) is
 /// free to turn about that line: its points fix a 3D line and nothing more, and the RANSAC fit's
-/// tilt about it is noise. Such a group takes, among the planes that contain its line, the one
-/// parallel to a well-constrained plane of the scene (or to the ground, or perpendicular to
-/// gravity's up), nearest to its own fit — man-made scenes are mostly parallel and perpendicular
-/// surfaces — when that explains its pixels as well as the fit did.
+/// tilt about it is noise. Such a group takes, among the planes that contain its line, one
+/// parallel or perpendicular to a well-constrained plane of the scene, or horizontal or vertical
+/// (gravity) — man-made scenes are mostly parallel and perpendicular surfaces: the candidate the
+/// scene's planes support most (by area) that its own points do not contradict (chi-square) and
+/// that puts none of its matched points behind it, when it explains its pixels as well as the
+/// fit did.
 struct LinePriorOptions {
   bool enabled = true;
   /// A group is seen along a line when its points' image spread across their main direction is
