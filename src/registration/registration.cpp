@@ -230,7 +230,7 @@ Eigen::VectorXd Residuals(const Context& c, const std::vector<PlanePair>& pairs,
   return r;
 }
 
-// Robust (Cauchy-weighted) Gauss-Newton with a numeric Jacobian over a parametrised motion: a
+// Robust (Geman-McClure-weighted) Gauss-Newton with a numeric Jacobian over a motion: a
 // pair that passed the voting gate but agrees worse than the rest (a door 3 cm in front of its
 // wall) loses its weight instead of pulling the motion. Residual scale pair_refine_scale_m.
 template <typename MotionOf>

@@ -48,8 +48,9 @@ struct RegisterOptions {
   /// thinner than the grid is represented by its centroid.
   int samples_per_patch = 48;
   int sample_step_px = 4;
-  /// Cauchy scale of the plane-pair refinement of the winning motion, > 0: metres of offset
-  /// difference, and radians of normal difference counted as metres (0.005 ~ 0.3 degrees).
+  /// Scale of the plane-pair refinement's robust (Geman-McClure) weights, > 0: metres of the
+  /// planes' separation where they were seen (patch centroids), and radians of normal difference
+  /// counted as metres (0.005 ~ 0.3 degrees).
   double pair_refine_scale_m = 0.005;
   int min_agreeing = 2;  ///< agreeing pairs a motion needs (the paper: more than two), >= 2
   /// A direction is unconstrained when the agreeing normals' scatter matrix has an eigenvalue
