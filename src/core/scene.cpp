@@ -20,6 +20,12 @@ const char* ToString(PlaneClass c) {
   return "unknown";
 }
 
+Eigen::Vector3d CentroidOnPlane(const ScenePlane& p) {
+  const Plane& pl = p.plane_in_cam;
+  if (p.centroid_in_cam.isZero()) return -pl.offset_m * pl.normal;
+  return p.centroid_in_cam - pl.SignedDistance(p.centroid_in_cam) * pl.normal;
+}
+
 const char* ToString(OrientationSource s) {
   switch (s) {
     case OrientationSource::kParallel:

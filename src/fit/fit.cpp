@@ -61,6 +61,40 @@ std::optional<DisparityPlane> LeastSquaresPlane(const std::vector<DisparityPoint
   return DisparityPlane{s[0], s[1], s[2] - s[0] * mx - s[1] * my};
 }
 
+ImageSpread SpreadOf(const std::vector<DisparityPoint>& pts, const std::vector<bool>& select,
+                     bool weighted) {
+  const int n = static_cast<int>(pts.size());
+  auto use = [&](int i) { return select.empty() || select[i]; };
+  auto weight = [&](int i) { return weighted ? pts[i].weight : 1.0; };
+  double sw = 0, mx = 0, my = 0;
+  for (int i = 0; i < n; ++i) {
+    if (!use(i)) continue;
+    sw += weight(i);
+    mx += weight(i) * pts[i].x_px;
+    my += weight(i) * pts[i].y_px;
+  }
+  ImageSpread out;
+  if (!(sw > 0)) return out;
+  mx /= sw;
+  my /= sw;
+  double sxx = 0, syy = 0, sxy = 0;
+  for (int i = 0; i < n; ++i) {
+    if (!use(i)) continue;
+    const double dx = pts[i].x_px - mx, dy = pts[i].y_px - my;
+    sxx += weight(i) * dx * dx;
+    syy += weight(i) * dy * dy;
+    sxy += weight(i) * dx * dy;
+  }
+  sxx /= sw;
+  syy /= sw;
+  sxy /= sw;
+  const double half_trace = 0.5 * (sxx + syy);
+  const double disc = std::sqrt(std::max(0.0, 0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy));
+  out.along_px = std::sqrt(half_trace + disc);
+  out.across_px = std::sqrt(std::max(0.0, half_trace - disc));
+  return out;
+}
+
 PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOptions& o,
                            std::uint64_t salt) {
   o.Check();
@@ -153,31 +187,7 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
   // The inliers' spread across their main direction in the image: points along one line (a
   // region seen only along one edge, e.g. cut by the image border) leave the plane free to turn
   // about that line, whatever their disparities.
-  double sw = 0, mx = 0, my = 0;
-  for (int i = 0; i < n; ++i) {
-    if (!inl[i]) continue;
-    sw += pts[i].weight;
-    mx += pts[i].weight * pts[i].x_px;
-    my += pts[i].weight * pts[i].y_px;
-  }
-  if (sw > 0) {
-    mx /= sw;
-    my /= sw;
-    double sxx = 0, syy = 0, sxy = 0;
-    for (int i = 0; i < n; ++i) {
-      if (!inl[i]) continue;
-      const double dx = pts[i].x_px - mx, dy = pts[i].y_px - my;
-      sxx += pts[i].weight * dx * dx;
-      syy += pts[i].weight * dy * dy;
-      sxy += pts[i].weight * dx * dy;
-    }
-    sxx /= sw;
-    syy /= sw;
-    sxy /= sw;
-    const double half_trace = 0.5 * (sxx + syy);
-    const double disc = std::sqrt(std::max(0.0, 0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy));
-    best.spread_px = std::sqrt(std::max(0.0, half_trace - disc));
-  }
+  best.spread_px = SpreadOf(pts, inl, true).across_px;
   best.success = count >= o.min_inliers &&
                  best.inlier_weight_fraction >= o.min_inlier_weight_fraction &&
                  best.spread_px >= o.min_spread_px;

@@ -164,14 +164,7 @@ void Absorb(MapPlane& m, const Plane& w, const Eigen::Vector3d& centroid, double
 void Add(std::vector<MapPlane>& map, const ScenePlane& sp, int frame, const Pose& world_from_cam,
          const MapOptions& o) {
   const Plane w = sp.plane_in_cam.Transformed(world_from_cam);
-  // The patch's centroid, on its plane (the foot of the camera's perpendicular when a scene
-  // read from a file has none).
-  const Plane& pc = sp.plane_in_cam;
-  const Eigen::Vector3d cc =
-      sp.centroid_in_cam.isZero()
-          ? Eigen::Vector3d(-pc.offset_m * pc.normal)
-          : Eigen::Vector3d(sp.centroid_in_cam - pc.SignedDistance(sp.centroid_in_cam) * pc.normal);
-  const Eigen::Vector3d centroid = world_from_cam * cc;
+  const Eigen::Vector3d centroid = world_from_cam * CentroidOnPlane(sp);
   const std::vector<Eigen::Vector3d> boundary = BoundaryInWorld(sp, world_from_cam);
   int best = -1;
   double best_score = std::numeric_limits<double>::infinity();

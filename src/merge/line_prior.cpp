@@ -11,37 +11,7 @@
 
 namespace stereoplanes::merge {
 namespace {
-
 constexpr double kDeg = std::numbers::pi / 180.0;
-
-// Image spread of points: standard deviations along and across their main direction.
-struct Spread {
-  double along = 0, across = 0;
-};
-
-Spread ImageSpread(const std::vector<fit::DisparityPoint>& pts) {
-  if (pts.size() < 2) return {};
-  double mx = 0, my = 0;
-  for (const auto& p : pts) {
-    mx += p.x_px;
-    my += p.y_px;
-  }
-  mx /= pts.size();
-  my /= pts.size();
-  double sxx = 0, sxy = 0, syy = 0;
-  for (const auto& p : pts) {
-    sxx += (p.x_px - mx) * (p.x_px - mx);
-    sxy += (p.x_px - mx) * (p.y_px - my);
-    syy += (p.y_px - my) * (p.y_px - my);
-  }
-  sxx /= pts.size();
-  sxy /= pts.size();
-  syy /= pts.size();
-  const double half_trace = 0.5 * (sxx + syy);
-  const double disc = std::sqrt(std::max(0.0, 0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy));
-  return {std::sqrt(half_trace + disc), std::sqrt(std::max(0.0, half_trace - disc))};
-}
-
 }  // namespace
 
 void LinePriorOptions::Check() const {
@@ -88,12 +58,12 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
   if (!o.enabled) return out;
   // Each group's points and how they spread.
   std::vector<std::vector<fit::DisparityPoint>> pts(ng);
-  std::vector<Spread> spread(ng);
+  std::vector<fit::ImageSpread> spread(ng);
   for (int g = 0; g < ng; ++g) {
     for (int r : merged.group_regions[g]) {
       pts[g].insert(pts[g].end(), hyp[r].inliers.begin(), hyp[r].inliers.end());
     }
-    spread[g] = ImageSpread(pts[g]);
+    spread[g] = fit::SpreadOf(pts[g], {}, false);
   }
   // References: fixed (given ground) groups and groups whose points spread in two directions,
   // weighted by their area.
@@ -105,7 +75,7 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
   std::vector<Reference> refs;
   for (int g = 0; g < ng; ++g) {
     const bool constrained = static_cast<int>(pts[g].size()) >= o.min_reference_points &&
-                             spread[g].across >= o.min_reference_spread_px;
+                             spread[g].across_px >= o.min_reference_spread_px;
     if (!merged.group_fixed[g] && !constrained) continue;
     if (const auto p = PlaneFromDisparityPlane(merged.group_plane[g], calib)) {
       double area = 0;
@@ -118,7 +88,8 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
   const double same_cos = std::cos(o.same_direction_deg * kDeg);
   for (int g = 0; g < ng; ++g) {
     if (merged.group_fixed[g] || pts[g].size() < 4) continue;
-    if (spread[g].across >= o.max_spread_px || 2 * spread[g].along < o.min_length_px) continue;
+    if (spread[g].across_px >= o.max_spread_px || 2 * spread[g].along_px < o.min_length_px)
+      continue;
     const DisparityPlane& fitted = merged.group_plane[g];
     const auto current = PlaneFromDisparityPlane(fitted, calib);
     if (!current) continue;

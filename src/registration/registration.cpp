@@ -47,14 +47,8 @@ std::vector<Patch> Patches(const View& v, const RegisterOptions& o, const char* 
   for (const ScenePlane& p : s.planes) {
     if (p.area_px < o.min_plane_px) continue;
     index[p.id] = static_cast<int>(out.size());
-    // The centroid on the plane (the foot of the camera's perpendicular when a scene read from
-    // a file has none): the pair refinement measures the planes' separation there.
-    const Plane& pl = p.plane_in_cam;
-    const Eigen::Vector3d centroid =
-        p.centroid_in_cam.isZero()
-            ? Eigen::Vector3d(-pl.offset_m * pl.normal)
-            : Eigen::Vector3d(p.centroid_in_cam - pl.SignedDistance(p.centroid_in_cam) * pl.normal);
-    out.push_back({p.id, pl, centroid, {}, {}});
+    // The pair refinement measures the planes' separation at their centroids.
+    out.push_back({p.id, p.plane_in_cam, CentroidOnPlane(p), {}, {}});
   }
   // Sample pixels: a grid of every sample_step_px-th pixel and row, then evenly thinned to
   // samples_per_patch.

@@ -52,6 +52,11 @@ struct ScenePlane {
   std::vector<Eigen::Vector3d> boundary_in_cam;  ///< the same polygon on the plane, metres
 };
 
+/// The patch centroid moved onto its plane (a description may leave it a hair off); the foot of
+/// the camera's perpendicular on the plane when the centroid is unset (zero: a scene read from a
+/// file without centroids). Where registration and mapping compare planes: where they were seen.
+Eigen::Vector3d CentroidOnPlane(const ScenePlane& plane);
+
 struct PlaneRelation {
   int plane_a = -1;  ///< ScenePlane::id, plane_a < plane_b
   int plane_b = -1;

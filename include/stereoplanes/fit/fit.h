@@ -53,6 +53,17 @@ struct FitOptions {
 /// The tickets of a match with confidence C = SAD1 / SAD2 (eq. 7), capped.
 double Tickets(double confidence, double max_tickets);
 
+/// Image spread of points: standard deviations along and across their main direction, pixels.
+/// Points along one line (a region seen only along one edge) leave a plane free to turn about
+/// that line, whatever their disparities: `across_px` is ~0.
+struct ImageSpread {
+  double along_px = 0, across_px = 0;
+};
+/// Over the points with `select[i]` (all when empty), each weighted by its tickets when
+/// `weighted`, else by 1.
+ImageSpread SpreadOf(const std::vector<DisparityPoint>& points, const std::vector<bool>& select,
+                     bool weighted);
+
 struct PlaneFit {
   bool success = false;
   DisparityPlane plane;
