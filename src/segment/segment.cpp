@@ -17,15 +17,21 @@ namespace {
 
 // Union-find over the pixels with Felzenszwalb-Huttenlocher's per-component state: size and
 // internal difference (the largest edge weight of its minimum spanning tree; weights are
-// integers). The arrays live in the caller's scratch: no allocation per image once warm.
+// integers), and the merge threshold derived from them, internal + k / size, kept per root so
+// that the test of an edge reads one record per side. The arrays live in the caller's scratch:
+// no allocation per image once warm.
+struct SetState {
+  int size;
+  int internal;
+  double threshold;  // internal + k / size
+};
 class DisjointSet {
  public:
-  DisjointSet(int n, std::vector<int>& parent, std::vector<int>& size, std::vector<int>& internal)
-      : parent_(parent), size_(size), internal_(internal) {
+  DisjointSet(int n, double k, std::vector<int>& parent, std::vector<SetState>& state)
+      : k_(k), parent_(parent), state_(state) {
     parent_.resize(n);
     std::iota(parent_.begin(), parent_.end(), 0);
-    size_.assign(n, 1);
-    internal_.assign(n, 0);
+    state_.assign(n, SetState{1, 0, k});
   }
   int Find(int x) {
     while (parent_[x] != x) {
@@ -36,19 +42,21 @@ class DisjointSet {
   }
   // Joins the sets of roots a and b; returns the new root.
   int Join(int a, int b, int weight) {
-    if (size_[a] < size_[b]) std::swap(a, b);
+    if (state_[a].size < state_[b].size) std::swap(a, b);
     parent_[b] = a;
-    size_[a] += size_[b];
-    internal_[a] = std::max({internal_[a], internal_[b], weight});
+    SetState& s = state_[a];
+    s.size += state_[b].size;
+    s.internal = std::max({s.internal, state_[b].internal, weight});
+    s.threshold = s.internal + k_ / s.size;
     return a;
   }
-  int Size(int root) const { return size_[root]; }
-  int Internal(int root) const { return internal_[root]; }
+  int Size(int root) const { return state_[root].size; }
+  double Threshold(int root) const { return state_[root].threshold; }
 
  private:
+  double k_;
   std::vector<int>& parent_;
-  std::vector<int>& size_;
-  std::vector<int>& internal_;
+  std::vector<SetState>& state_;
 };
 
 // Per-thread scratch of the graph segmentation, kept between calls: the edge list and the
@@ -56,7 +64,9 @@ class DisjointSet {
 // segmentation itself on a virtual machine (page faults).
 struct GraphScratch {
   std::vector<std::uint32_t> edges;  // pixel index << 2 | direction, sorted by weight
-  std::vector<int> count, parent, size, internal;
+  std::vector<int> count, parent;
+  std::vector<SetState> state;
+  std::vector<std::uint8_t> large;  // per pixel: its component is already >= min_region_px
 };
 
 // Felzenszwalb-Huttenlocher on an 8-connected grid; weights are L1 colour differences (integers
@@ -97,23 +107,26 @@ cv::Mat1i GraphSegment(const cv::Mat3b& img, const SegmentOptions& o) {
   }
   // Edge endpoints: the pixel and its neighbour in the edge's direction.
   const int step[4] = {1, w, w + 1, 1 - w};
-  DisjointSet sets(w * h, scratch.parent, scratch.size, scratch.internal);
+  DisjointSet sets(w * h, o.graph_k, scratch.parent, scratch.state);
   for (int wt = 0; wt <= kMaxWeight; ++wt) {
     for (int i = count[wt]; i < count[wt + 1]; ++i) {
       const int pa = static_cast<int>(edges[i] >> 2);
       int a = sets.Find(pa), b = sets.Find(pa + step[edges[i] & 3]);
       if (a == b) continue;
-      if (wt <= sets.Internal(a) + o.graph_k / sets.Size(a) &&
-          wt <= sets.Internal(b) + o.graph_k / sets.Size(b)) {
-        sets.Join(a, b, wt);
-      }
+      if (wt <= sets.Threshold(a) && wt <= sets.Threshold(b)) sets.Join(a, b, wt);
     }
   }
-  // Small components join the neighbour across their weakest edge (edges in weight order).
+  // Small components join the neighbour across their weakest edge (edges in weight order). An
+  // edge between two pixels whose components are already large cannot join anything (sizes
+  // only grow): those edges, nearly all of them, are skipped without a Find.
+  std::vector<std::uint8_t>& large = scratch.large;
+  large.resize(static_cast<std::size_t>(w) * h);
+  for (int i = 0; i < w * h; ++i) large[i] = sets.Size(sets.Find(i)) >= o.min_region_px;
   for (int wt = 0; wt <= kMaxWeight; ++wt) {
     for (int i = count[wt]; i < count[wt + 1]; ++i) {
-      const int pa = static_cast<int>(edges[i] >> 2);
-      const int a = sets.Find(pa), b = sets.Find(pa + step[edges[i] & 3]);
+      const int pa = static_cast<int>(edges[i] >> 2), pb = pa + step[edges[i] & 3];
+      if (large[pa] & large[pb]) continue;
+      const int a = sets.Find(pa), b = sets.Find(pb);
       if (a != b && (sets.Size(a) < o.min_region_px || sets.Size(b) < o.min_region_px)) {
         sets.Join(a, b, wt);
       }
@@ -133,8 +146,9 @@ cv::Mat1i MeanShiftSegment(const cv::Mat3b& img, const SegmentOptions& o) {
   cv::Mat3b filtered;
   cv::pyrMeanShiftFiltering(img, filtered, o.meanshift_spatial_radius, o.meanshift_color_radius);
   const int w = img.cols, h = img.rows;
-  std::vector<int> parent, size, internal;
-  DisjointSet sets(w * h, parent, size, internal);
+  std::vector<int> parent;
+  std::vector<SetState> state;
+  DisjointSet sets(w * h, 1.0, parent, state);
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       const cv::Vec3b p = filtered(y, x);
