@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
@@ -308,6 +309,112 @@ SP_SIMD_CLONES void SlantedCurve(const cv::Mat3b& left, const cv::Mat3b& right, 
   }
 }
 
+// The right image as float planes (B, G, R), each row padded with zeros so that 8-wide reads
+// starting anywhere in [0, w - 1] stay inside it.
+class PlanarImage {
+ public:
+  static constexpr int kPad = 16;
+  explicit PlanarImage(const cv::Mat3b& img)
+      : stride_(img.cols + kPad), data_(static_cast<std::size_t>(3) * img.rows * stride_, 0.f) {
+    for (int y = 0; y < img.rows; ++y) {
+      const uchar* q = img.ptr<uchar>(y);
+      float* b = data_.data() + static_cast<std::size_t>(3) * y * stride_;
+      for (int x = 0; x < img.cols; ++x) {
+        b[x] = q[3 * x];
+        b[stride_ + x] = q[3 * x + 1];
+        b[2 * stride_ + x] = q[3 * x + 2];
+      }
+    }
+  }
+  const float* Row(int y, int c) const {
+    return data_.data() + (static_cast<std::size_t>(3) * y + c) * stride_;
+  }
+
+ private:
+  int stride_;
+  std::vector<float> data_;
+};
+
+// SlantedCurve for a step of 1 / phases px (phases <= 4) and at most 8 candidates per phase:
+// the candidates k = j phases + phase sample the right row at xr - j, so each phase's bilinear
+// weight is shared by its candidates, whose samples are adjacent pixels — 8 of them in one
+// vector per channel. The sums run in the same order as SlantedCurve's (per run, by x, channels
+// in order); the sample positions equal its to within a float rounding.
+constexpr int kLanes = 8;
+SP_SIMD_CLONES void SlantedCurvePhased(const cv::Mat3b& left, const PlanarImage& right, cv::Point p,
+                                       const Window& win, double first, int phases, double a,
+                                       double b, std::vector<double>& cost,
+                                       std::vector<double>& sums, std::vector<int>& counts) {
+  const int n = static_cast<int>(cost.size());
+  const double step = 1.0 / phases;
+  sums.assign(n, 0.0);
+  counts.assign(n, 0);
+  const float w1 = static_cast<float>(left.cols - 1);
+  const float dx = static_cast<float>(1 - a);
+  int lanes[4];  // candidates of each phase
+  for (int f = 0; f < phases; ++f) lanes[f] = (n - 1 - f) / phases + 1;
+  alignas(32) float acc[4][kLanes];
+  for (const Run& run : win.runs) {
+    const int oy = run.y - p.y;
+    const uchar* lrow = left.ptr<uchar>(run.y);
+    const float* rc[3] = {right.Row(run.y, 0), right.Row(run.y, 1), right.Row(run.y, 2)};
+    float xr0[4];
+    int all[4] = {0, 0, 0, 0};  // pixels at which every candidate of the phase compares
+    for (int f = 0; f < phases; ++f) {
+      xr0[f] = static_cast<float>(run.x0 - (first + f * step + a * (run.x0 - p.x) + b * oy));
+      for (int q = 0; q < kLanes; ++q) acc[f][q] = 0.f;
+    }
+    for (int x = run.x0; x <= run.x1; ++x) {
+      const float lb = lrow[3 * x], lg = lrow[3 * x + 1], lr = lrow[3 * x + 2];
+      for (int f = 0; f < phases; ++f) {
+        const int nj = lanes[f];
+        // Lane q samples xr - (nj - 1 - q): candidate k = (nj - 1 - q) phases + f.
+        const float xr = xr0[f] + static_cast<float>(x - run.x0) * dx;
+        float* ac = acc[f];
+        if (xr < w1 && xr - static_cast<float>(nj - 1) >= 0) {
+          const int i = static_cast<int>(xr);
+          const float t = xr - static_cast<float>(i);
+          const int base = i - (nj - 1);
+          const float* r0 = rc[0] + base;
+          const float* r1 = rc[1] + base;
+          const float* r2 = rc[2] + base;
+          for (int q = 0; q < kLanes; ++q) {
+            float s = ac[q];
+            s += std::abs(r0[q] + t * (r0[q + 1] - r0[q]) - lb);
+            s += std::abs(r1[q] + t * (r1[q + 1] - r1[q]) - lg);
+            s += std::abs(r2[q] + t * (r2[q + 1] - r2[q]) - lr);
+            ac[q] = s;
+          }
+          ++all[f];
+        } else {
+          const float lc[3] = {lb, lg, lr};
+          for (int j = 0; j < nj; ++j) {
+            const float xj = xr - static_cast<float>(j);
+            if (!(xj >= 0 && xj < w1)) continue;
+            const int i = static_cast<int>(xj);
+            const float t = xj - static_cast<float>(i);
+            float s = ac[nj - 1 - j];
+            for (int c = 0; c < 3; ++c)
+              s += std::abs(rc[c][i] + t * (rc[c][i + 1] - rc[c][i]) - lc[c]);
+            ac[nj - 1 - j] = s;
+            ++counts[j * phases + f];
+          }
+        }
+      }
+    }
+    for (int f = 0; f < phases; ++f) {
+      for (int j = 0; j < lanes[f]; ++j) {
+        const int k = j * phases + f;
+        sums[k] += static_cast<double>(acc[f][lanes[f] - 1 - j]);
+        counts[k] += all[f];
+      }
+    }
+  }
+  for (int k = 0; k < n; ++k) {
+    cost[k] = counts[k] > 0 && 2 * counts[k] >= win.pixels ? sums[k] / (3.0 * counts[k]) : kInf;
+  }
+}
+
 }  // namespace
 
 void MatchOptions::Check() const {
@@ -465,6 +572,13 @@ std::vector<PointMatch> RematchAlongPlanes(const cv::Mat3b& left, const cv::Mat3
   SP_CHECK(plane.size() == seg.regions.size());
   std::vector<PointMatch> out(bnd.points.size());
   const int steps = static_cast<int>(std::ceil(o.rematch_radius_px / o.rematch_step_px));
+  // A step of 1 / phases px with few enough candidates takes the vectorised curve.
+  const int phases = static_cast<int>(std::lround(1.0 / o.rematch_step_px));
+  const bool phased = phases >= 1 && phases <= 4 &&
+                      std::abs(phases * o.rematch_step_px - 1.0) < 1e-12 &&
+                      2 * steps + 1 <= kLanes * phases;
+  const std::optional<PlanarImage> planar =
+      phased ? std::optional<PlanarImage>(std::in_place, right) : std::nullopt;
   cv::parallel_for_(cv::Range(0, static_cast<int>(seg.regions.size())), [&](const cv::Range& rr) {
     Window win;
     std::vector<double> cost(2 * steps + 1), sums;
@@ -480,8 +594,13 @@ std::vector<PointMatch> RematchAlongPlanes(const cv::Mat3b& left, const cv::Mat3
         NaturalWindow(seg.labels, seg.regions[r].bbox, r, ip.px, o, win);
         if (win.pixels < 5) continue;
         const double d0 = pl.At(ip.px.x, ip.px.y);
-        SlantedCurve(left, right, ip.px, win, d0 - steps * o.rematch_step_px, o.rematch_step_px,
-                     pl.a, pl.b, cost, sums, counts);
+        if (planar) {
+          SlantedCurvePhased(left, *planar, ip.px, win, d0 - steps * o.rematch_step_px, phases,
+                             pl.a, pl.b, cost, sums, counts);
+        } else {
+          SlantedCurve(left, right, ip.px, win, d0 - steps * o.rematch_step_px, o.rematch_step_px,
+                       pl.a, pl.b, cost, sums, counts);
+        }
         int best = -1;
         for (int k = 0; k <= 2 * steps; ++k) {
           if (std::isfinite(cost[k]) && (best < 0 || cost[k] < cost[best])) best = k;

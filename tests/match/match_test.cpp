@@ -263,13 +263,13 @@ namespace {
 // square), the mean colour SAD per compared pixel over the search range (+inf when fewer than
 // half the window compares), best and second best, sub-pixel vertex, the cross-check from the
 // right image.
-PointMatch ReferenceMatch(const cv::Mat3b& l, const cv::Mat3b& r, const Segmentation& seg,
-                          const boundary::InterestPoint& ip, const MatchOptions& o) {
+std::vector<cv::Point> ReferenceWindow(const Segmentation& seg, const boundary::InterestPoint& ip,
+                                       const MatchOptions& o) {
   const cv::Rect box = seg.regions[ip.region].bbox;
   const int m =
       std::clamp((std::min(box.width, box.height) / 3) | 1, o.window_min_px, o.window_max_px);
-  const cv::Rect sq =
-      cv::Rect(ip.px.x - m / 2, ip.px.y - m / 2, m, m) & cv::Rect(0, 0, l.cols, l.rows);
+  const cv::Rect sq = cv::Rect(ip.px.x - m / 2, ip.px.y - m / 2, m, m) &
+                      cv::Rect(0, 0, seg.labels.cols, seg.labels.rows);
   std::vector<cv::Point> win;
   for (int y = sq.y; y < sq.br().y; ++y) {
     for (int x = sq.x; x < sq.br().x; ++x) {
@@ -282,6 +282,12 @@ PointMatch ReferenceMatch(const cv::Mat3b& l, const cv::Mat3b& r, const Segmenta
       if (in) win.emplace_back(x, y);
     }
   }
+  return win;
+}
+
+PointMatch ReferenceMatch(const cv::Mat3b& l, const cv::Mat3b& r, const Segmentation& seg,
+                          const boundary::InterestPoint& ip, const MatchOptions& o) {
+  const std::vector<cv::Point> win = ReferenceWindow(seg, ip, o);
   auto curve = [&](const cv::Mat3b& from, const cv::Mat3b& to, int shift, int sign) {
     std::vector<double> c;
     for (int d = o.min_disparity_px; d <= o.max_disparity_px; ++d) {
@@ -383,6 +389,115 @@ TEST(Match, LocalMatchEqualsThePixelByPixelReference) {
     }
   }
   cv::setNumThreads(threads);
+}
+
+// The spec of the re-match along a plane, pixel by pixel in double: candidates d_k = plane(p) +
+// (k - steps) step, each window pixel compared with the right image bilinearly at x - (d_k +
+// a (x - px) + b (y - py)) when that lies in [0, w - 1); a minimum at either end of the interval
+// is no match; the parabola's vertex; confidence against the larger end.
+PointMatch ReferenceRematch(const cv::Mat3b& l, const cv::Mat3b& r, const Segmentation& seg,
+                            const boundary::InterestPoint& ip, const DisparityPlane& pl,
+                            const MatchOptions& o) {
+  PointMatch pm;
+  const std::vector<cv::Point> win = ReferenceWindow(seg, ip, o);
+  if (ip.on_border || win.size() < 5) return pm;
+  const int steps = static_cast<int>(std::ceil(o.rematch_radius_px / o.rematch_step_px));
+  const double dp = pl.At(ip.px.x, ip.px.y);
+  std::vector<double> c;
+  for (int k = 0; k <= 2 * steps; ++k) {
+    const double dk = dp + (k - steps) * o.rematch_step_px;
+    double sum = 0;
+    long n = 0;
+    for (const cv::Point& q : win) {
+      const double xr = q.x - (dk + pl.a * (q.x - ip.px.x) + pl.b * (q.y - ip.px.y));
+      if (!(xr >= 0 && xr < l.cols - 1)) continue;
+      const int x0 = static_cast<int>(xr);
+      const double t = xr - x0;
+      for (int ch = 0; ch < 3; ++ch) {
+        sum +=
+            std::abs(r(q.y, x0)[ch] + t * (r(q.y, x0 + 1)[ch] - r(q.y, x0)[ch]) - l(q.y, q.x)[ch]);
+      }
+      ++n;
+    }
+    c.push_back(n > 0 && 2 * n >= static_cast<long>(win.size())
+                    ? sum / (3.0 * static_cast<double>(n))
+                    : std::numeric_limits<double>::infinity());
+  }
+  int b = -1;
+  for (int k = 0; k <= 2 * steps; ++k) {
+    if (std::isfinite(c[k]) && (b < 0 || c[k] < c[b])) b = k;
+  }
+  if (b <= 0 || b >= 2 * steps || !std::isfinite(c[b - 1]) || !std::isfinite(c[b + 1])) return pm;
+  const double den = c[b - 1] - 2 * c[b] + c[b + 1];
+  const double sub = den > 1e-9 ? std::clamp(0.5 * (c[b - 1] - c[b + 1]) / den, -0.5, 0.5) : 0.0;
+  pm.disparity_px = dp + (b - steps + sub) * o.rematch_step_px;
+  const double far = std::max(c.front(), c.back());
+  pm.confidence = far > 0 && std::isfinite(far) ? c[b] / far : 1.0;
+  pm.reliable = pm.confidence <= o.max_confidence_ratio;
+  return pm;
+}
+
+// A smooth random texture, the right image the left warped by a slanted disparity (6.07 + 0.0413 x
+// - 0.0217 y px); regions at the image edges too, so that part of a window's candidates leave the
+// image. The re-match (its vectorised curve for steps of 1/2 and 1/4 px, the general one for
+// 0.4 px) gives the reference's disparities to within float rounding and the same decisions.
+TEST(Match, RematchEqualsThePixelByPixelReference) {
+  cv::RNG rng(11);
+  cv::Mat3b noise(70, 120), l;
+  rng.fill(noise, cv::RNG::UNIFORM, 0, 256);
+  cv::GaussianBlur(noise, l, cv::Size(0, 0), 1.2);
+  const DisparityPlane truth{0.0413, -0.0217, 6.07};
+  cv::Mat1f mapx(l.size()), mapy(l.size());
+  for (int y = 0; y < l.rows; ++y) {
+    for (int x = 0; x < l.cols; ++x) {
+      // right(xr) = left(x) with xr = x - d(x, y): invert d along the row (d is linear in x).
+      mapx(y, x) = static_cast<float>((x + truth.c + truth.b * y) / (1 - truth.a));
+      mapy(y, x) = static_cast<float>(y);
+    }
+  }
+  cv::Mat3b r;
+  cv::remap(l, r, mapx, mapy, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  cv::Mat1i labels(l.size(), 0);
+  cv::circle(labels, {60, 35}, 22, cv::Scalar(1), cv::FILLED);
+  cv::rectangle(labels, cv::Rect(0, 5, 9, 60), cv::Scalar(2), cv::FILLED);
+  cv::rectangle(labels, cv::Rect(112, 5, 8, 60), cv::Scalar(3), cv::FILLED);
+  const Segmentation seg = BuildSegmentation(labels, l);
+  boundary::Boundaries bnd;
+  bnd.first_point.push_back(0);
+  for (int reg = 0; reg < 4; ++reg) {
+    for (int y = 3; y < 68; y += 5) {
+      for (int x : {1, 4, 7, 20, 45, 60, 75, 100, 113, 116, 118}) {
+        if (labels(y, x) != reg) continue;
+        boundary::InterestPoint ip;
+        ip.px = {x, y};
+        ip.region = reg;
+        bnd.points.push_back(ip);
+      }
+    }
+    bnd.first_point.push_back(static_cast<int>(bnd.points.size()));
+  }
+  // The plane the first fit gave: 0.31 px off the truth.
+  const std::vector<std::optional<DisparityPlane>> plane(
+      4, DisparityPlane{truth.a, truth.b, truth.c + 0.31});
+  for (double step : {0.5, 0.25, 0.4}) {
+    MatchOptions o;
+    o.window_max_px = 15;
+    o.rematch_step_px = step;
+    const std::vector<PointMatch> got = RematchAlongPlanes(l, r, seg, bnd, plane, o);
+    ASSERT_EQ(got.size(), bnd.points.size());
+    int matched = 0, near = 0;
+    for (std::size_t i = 0; i < got.size(); ++i) {
+      const PointMatch ref = ReferenceRematch(l, r, seg, bnd.points[i], *plane[0], o);
+      const cv::Point p = bnd.points[i].px;
+      EXPECT_EQ(got[i].reliable, ref.reliable) << "step " << step << " point " << p;
+      EXPECT_NEAR(got[i].disparity_px, ref.disparity_px, 1e-3) << "step " << step << " " << p;
+      EXPECT_NEAR(got[i].confidence, ref.confidence, 1e-4) << "step " << step << " " << p;
+      matched += ref.reliable;
+      near += ref.reliable && std::abs(ref.disparity_px - truth.At(p.x, p.y)) < 0.1;
+    }
+    EXPECT_GT(matched, 60) << "step " << step;
+    EXPECT_GT(near, 0.9 * matched) << "step " << step;
+  }
 }
 
 }  // namespace
