@@ -122,6 +122,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--fit-range-margin", o.fit_range_margin_px,
                 "planes stay within the search range widened by this, px")
       ->capture_default_str();
+  c->add_option("--max-extrapolation", o.max_extrapolation_depth_ratio,
+                "a pixel takes its plane's depth only up to this times the plane's farthest "
+                "supporting point (0 = no limit)")
+      ->capture_default_str();
   c->add_option("--max-strip", o.segment.max_strip_thickness_px,
                 "regions thinner than this are edge strips, dissolved (0 = off), px")
       ->capture_default_str();

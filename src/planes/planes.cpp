@@ -40,6 +40,9 @@ void PlanesOptions::Check() const {
               rematch_passes, "must be in [0, 5]");
   CheckOption(fit_range_margin_px >= 0, "PlanesOptions.fit_range_margin_px", fit_range_margin_px,
               "must be >= 0");
+  CheckOption(max_extrapolation_depth_ratio == 0 || max_extrapolation_depth_ratio >= 1,
+              "PlanesOptions.max_extrapolation_depth_ratio", max_extrapolation_depth_ratio,
+              "must be 0 (no limit) or >= 1");
   CheckOption(min_image_stddev >= 0, "PlanesOptions.min_image_stddev", min_image_stddev,
               "must be >= 0");
 }
@@ -268,6 +271,25 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
           plane_of_group[prior.reference_group[g]];
     }
   }
+  // The smallest disparity a group's plane may take at its pixels: that of its farthest
+  // supporting point (under the group's plane) over the extrapolation ratio; in disparity,
+  // d + doffs scales as 1 / depth.
+  std::vector<double> min_group_disparity(merged.group_plane.size(), -kInf);
+  if (o.max_extrapolation_depth_ratio > 0) {
+    for (std::size_t g = 0; g < merged.group_plane.size(); ++g) {
+      if (merged.group_fixed[g]) continue;
+      double dmin = kInf;
+      for (int r : merged.group_regions[g]) {
+        for (const fit::DisparityPoint& q : hyp[r].inliers) {
+          dmin = std::min(dmin, group_plane[g].At(q.x_px, q.y_px));
+        }
+      }
+      if (std::isfinite(dmin) && dmin + calib.doffs_px > 0) {
+        min_group_disparity[g] =
+            (dmin + calib.doffs_px) / o.max_extrapolation_depth_ratio - calib.doffs_px;
+      }
+    }
+  }
   scene.plane_labels = cv::Mat1i(left.size(), -1);
   res.disparity_px = cv::Mat1f(left.size(), kInf);
   res.depth_m = cv::Mat1f(left.size(), kInf);
@@ -276,7 +298,8 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       const int g = merged.group_of_region[seg.labels(y, x)];
       if (g < 0 || plane_of_group[g] < 0) continue;
       const double d = group_plane[g].At(x, y);
-      if (!(d + calib.doffs_px > 0)) continue;  // at or beyond infinity: no depth
+      if (!(d + calib.doffs_px > 0)) continue;   // at or beyond infinity: no depth
+      if (d < min_group_disparity[g]) continue;  // extrapolated far beyond its points
       scene.plane_labels(y, x) = plane_of_group[g];
       res.disparity_px(y, x) = static_cast<float>(d);
       res.depth_m(y, x) = static_cast<float>(calib.DepthFromDisparity(d));

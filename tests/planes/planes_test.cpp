@@ -75,6 +75,40 @@ TEST(Planes, RecoversTheFloorAndTheNearBoxOfARoom) {
   EXPECT_GT(ok, 0.99 * n);
 }
 
+// The room as `stereoplanes synth` renders it (3x3 samples a pixel): one region there takes a
+// plane seen nearly edge-on, whose depth at the far edge of the region grazes to infinity. Its
+// pixels beyond twice the farthest supporting point get no depth (without the limit: 1624 m,
+// and that plane 156 458 m^2); nothing is reported much beyond the room.
+TEST(Planes, NoPixelTakesADepthFarBeyondItsPlanesPoints) {
+  synth::SynthOptions so;
+  so.supersample = 3;
+  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  float gt_max = 0;
+  for (float z : f.depth_m) {
+    if (std::isfinite(z)) gt_max = std::max(gt_max, z);
+  }
+  double gt_area = 0;
+  for (const auto& p : f.scene.planes) gt_area += p.area_m2;
+  PlanesInput in{f.left, f.right, f.scene.calibration, GroundPlaneFromAttitude(0.25, 0, 0)};
+  for (double ratio : {2.0, 0.0}) {
+    PlanesOptions o = Options();
+    o.max_extrapolation_depth_ratio = ratio;
+    const PlanesResult r = EstimatePlanes(in, o);
+    float est_max = 0;
+    for (float z : r.depth_m) {
+      if (std::isfinite(z)) est_max = std::max(est_max, z);
+    }
+    double largest = 0;
+    for (const auto& p : r.scene.planes) largest = std::max(largest, p.area_m2);
+    if (ratio > 0) {
+      EXPECT_LT(est_max, 1.5f * gt_max);
+      EXPECT_LT(largest, gt_area);
+    } else {
+      EXPECT_GT(est_max, 10 * gt_max);  // the case exists: the limit is what keeps it out
+    }
+  }
+}
+
 // The textureless corridor's near door: its only edge off the image border is one vertical
 // line, so its points leave it free to turn about that line (42 degrees off without the line
 // prior); the prior gives it the walls' orientation, and says so.

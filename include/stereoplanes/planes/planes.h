@@ -43,6 +43,12 @@ struct PlanesOptions {
   /// Fitted planes must stay within the search range widened by this over the bounding box of
   /// their region's points (fit::FitOptions::min/max_disparity_px), pixels, >= 0.
   double fit_range_margin_px = 4.0;
+  /// A pixel of a plane's regions takes the plane's depth only where that depth is at most
+  /// this times the farthest of the plane's supporting points, >= 1 (0 = no limit): farther, the
+  /// plane is extrapolated along rays that graze it (a plane seen nearly edge-on reached depths
+  /// of hundreds of metres and an area of 10^5 m² at the edge of its region). Those pixels stay
+  /// without depth. Not applied to the given ground plane.
+  double max_extrapolation_depth_ratio = 2.0;
   /// A left image whose grey-level standard deviation (summed over channels) is below this is
   /// refused as uniform, grey levels, >= 0.
   double min_image_stddev = 0.5;
