@@ -548,12 +548,12 @@ std::vector<PointMatch> MatchPoints(const cv::Mat3b& left, const cv::Mat3b& righ
         }
         pm.disparity_px = d_int + sub;
         pm.confidence = std::isfinite(b.second) && b.second > 0 ? b.cost / b.second : 1.0;
-        // Cross-check: the right patch at x - d searched back into the left image.
+        // Cross-check: the right patch at x - d searched back into the left image (only for a
+        // match that would otherwise be reliable: the others are not, whatever it says).
+        if (pm.confidence > o.max_confidence_ratio || ip.on_border) continue;
         CostCurve(cache, win, w, d0, static_cast<int>(d_int), true, back, sums, counts);
         const Best bb = FindBest(back);
-        const bool consistent =
-            bb.index >= 0 && std::abs(bb.index - b.index) <= o.cross_check_tolerance_px;
-        pm.reliable = consistent && pm.confidence <= o.max_confidence_ratio && !ip.on_border;
+        pm.reliable = bb.index >= 0 && std::abs(bb.index - b.index) <= o.cross_check_tolerance_px;
       }
     }
   });
