@@ -1,6 +1,6 @@
 // Accuracy and speed of `stereoplanes planes` (issue 3's "must reach" figures).
 //   build/bench/bench_planes [--runs N] [--data ../shared/data] [--refine ITERATIONS] [--speed-only
-//   1] [--per-plane 1] [--seeds N] [--line-prior 0|1]
+//   1] [--per-plane 1|2] [--seeds N] [--line-prior 0|1]   (--per-plane 2: every layout too)
 // 1. Synthetic scenes (640x480, fx 500, 12 cm baseline): per scene the ground-truth planes larger
 //    than 1% of the image, how many were found (IoU >= 0.5), how many within 1 degree and 1% of
 //    their depth, the worst errors, and bad-1px (nonocc) of the dense disparity.
@@ -130,16 +130,16 @@ SceneScore ScoreScene(const synth::RenderedFrame& f, const SceneCase& c, int ref
 int main(int argc, char** argv) {
   int runs = 5, refine = 0;
   bool speed_only = false;  // only the speed section (for profiling)
-  bool per_plane = false;   // one line per ground-truth plane within 4 m
-  int seeds = 4;            // layouts of the multi-seed summary
-  bool line_prior = true;   // merge::LinePriorOptions::enabled
+  int per_plane = 0;  // one line per ground-truth plane within 4 m: 1 the table's, 2 every layout
+  int seeds = 4;      // layouts of the multi-seed summary
+  bool line_prior = true;  // merge::LinePriorOptions::enabled
   std::string data = "../shared/data";
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--runs")) runs = std::max(1, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--data")) data = argv[i + 1];
     if (!std::strcmp(argv[i], "--refine")) refine = std::max(0, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--speed-only")) speed_only = std::atoi(argv[i + 1]) != 0;
-    if (!std::strcmp(argv[i], "--per-plane")) per_plane = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--per-plane")) per_plane = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--seeds")) seeds = std::max(0, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--line-prior")) line_prior = std::atoi(argv[i + 1]) != 0;
   }
@@ -170,7 +170,7 @@ int main(int argc, char** argv) {
     const Setup su = MakeSetup(f, c, refine);
     const planes::PlanesOptions& po = su.options;
     const planes::PlanesInput& in = su.input;
-    const SceneScore sc = ScoreScene(f, c, refine, per_plane);
+    const SceneScore sc = ScoreScene(f, c, refine, per_plane >= 1);
     if (sc.failed) continue;
     std::printf("%-14s %5d %5d %6d %9.2f %10.2f %8.2f %8.1f\n", c.name, sc.gt, sc.found, sc.within,
                 sc.worst_deg, 100 * sc.worst_depth, sc.bad1, sc.coverage);
@@ -209,7 +209,8 @@ int main(int argc, char** argv) {
         so.texture = c.texture;
         so.seed = static_cast<std::uint64_t>(seed);
         const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);
-        const SceneScore sc = ScoreScene(f, c, refine, false);
+        if (per_plane >= 2) std::printf("  %s seed %d\n", c.name, seed);
+        const SceneScore sc = ScoreScene(f, c, refine, per_plane >= 2);
         gt += sc.gt;
         within += sc.within;
         bad += sc.bad1;

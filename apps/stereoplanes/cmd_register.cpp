@@ -156,7 +156,9 @@ void AddRegisterCommand(CLI::App& app, std::function<int()>* run) {
       ->capture_default_str();
   c->add_option("--agree-angle", o.agree_angle_deg, "agreeing planes: normals within, deg")
       ->capture_default_str();
-  c->add_option("--agree-offset", o.agree_offset_m, "agreeing planes: offsets within, m")
+  c->add_option("--agree-offset", o.agree_offset_m,
+                "agreeing planes: apart (each centroid to the other plane) within this + 2 % of "
+                "the range, m")
       ->capture_default_str();
   c->add_option("--min-agreeing", o.min_agreeing, "agreeing planes a motion needs")
       ->capture_default_str();

@@ -153,15 +153,24 @@ bool OnPatch(const Plane& patch, const Eigen::Vector3d& x) {
   return std::abs(patch.SignedDistance(x)) <= std::max(0.02, 0.02 * x.z());
 }
 
-bool Agrees(const Plane& moved, const Plane& target, const RegisterOptions& o, PlanePair* pair) {
-  const double angle = moved.AngleToDeg(target);
-  const double doff = std::abs(moved.offset_m - target.offset_m);
+// A patch of a moved into b agrees with a patch of b when their normals are within
+// agree_angle_deg and the planes are close where they were seen: the mean of each centroid's
+// distance to the other plane within agree_offset_m + agree_offset_rel times the centroids' mean
+// range. (Not the offsets' difference, which carries a far plane's small tilt error times its
+// distance from the camera: see Residuals.)
+bool Agrees(const Patch& a, const Patch& b, const Pose& b_from_a, const RegisterOptions& o,
+            PlanePair* pair) {
+  const Plane moved = a.plane.Transformed(b_from_a);
+  const Eigen::Vector3d ca = b_from_a * a.centroid;
+  const double angle = moved.AngleToDeg(b.plane);
+  const double apart =
+      0.5 * (std::abs(moved.SignedDistance(b.centroid)) + std::abs(b.plane.SignedDistance(ca)));
+  const double range = 0.5 * (ca.norm() + b.centroid.norm());
   if (pair) {
     pair->angle_deg = angle;
-    pair->offset_m = doff;
+    pair->offset_m = apart;
   }
-  return angle <= o.agree_angle_deg &&
-         doff <= o.agree_offset_m + o.agree_offset_rel * target.offset_m;
+  return angle <= o.agree_angle_deg && apart <= o.agree_offset_m + o.agree_offset_rel * range;
 }
 
 // Every plane of a moved into b, its sample points projected into camera b: the plane of b
@@ -184,9 +193,8 @@ std::vector<PlanePair> Agreeing(const Context& c, const Pose& b_from_a) {
       if (n > most) label = l, most = n;
     }
     if (label < 0) continue;
-    const Plane moved = p.plane.Transformed(b_from_a);
     PlanePair pair{p.id, label, 0, 0};
-    if (!Agrees(moved, c.pb[c.b_index.at(label)].plane, c.o, &pair)) continue;
+    if (!Agrees(p, c.pb[c.b_index.at(label)], b_from_a, c.o, &pair)) continue;
     const double score = pair.angle_deg / c.o.agree_angle_deg + pair.offset_m / c.o.agree_offset_m;
     auto [slot, inserted] = by_b.try_emplace(pair.b, pair, score);
     if (!inserted && score < slot->second.second) slot->second = {pair, score};
@@ -643,7 +651,7 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
   res.b_from_a = best;
   res.pairs = best_pairs;
   for (PlanePair& p : res.pairs) {
-    Agrees(FindA(c, p.a).plane.Transformed(best), c.pb[c.b_index.at(p.b)].plane, o, &p);
+    Agrees(FindA(c, p.a), c.pb[c.b_index.at(p.b)], best, o, &p);
   }
   if (res.weakest_share < o.min_constraint) {
     const Eigen::Vector3d& d = res.weakest_direction;
@@ -671,7 +679,7 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
       res.error_points = points;
       res.refine_points = used;
       for (PlanePair& p : res.pairs) {
-        Agrees(FindA(c, p.a).plane.Transformed(refined), c.pb[c.b_index.at(p.b)].plane, o, &p);
+        Agrees(FindA(c, p.a), c.pb[c.b_index.at(p.b)], refined, o, &p);
       }
     }
   }

@@ -38,8 +38,9 @@ struct RegisterOptions {
   double max_translation_m = 2;    ///< between the views, > 0
   double min_pair_angle_deg = 20;  ///< normals of the pairs behind a hypothesis differ this much
   /// A transformed plane of a agrees with the plane of b under most of it when their normals
-  /// are within agree_angle_deg and their offsets within agree_offset_m + agree_offset_rel *
-  /// offset.
+  /// are within agree_angle_deg and they are close where they were seen: the mean distance of
+  /// each patch centroid to the other plane within agree_offset_m + agree_offset_rel times the
+  /// centroids' mean range from the camera.
   double agree_angle_deg = 3;
   double agree_offset_m = 0.03;
   double agree_offset_rel = 0.02;
@@ -92,7 +93,7 @@ struct View {
 struct PlanePair {
   int a = -1, b = -1;    ///< ScenePlane ids
   double angle_deg = 0;  ///< between the transformed plane of a and the plane of b
-  double offset_m = 0;   ///< |offset difference|
+  double offset_m = 0;   ///< mean distance of each patch centroid to the other plane, metres
 };
 
 struct RegisterResult {
