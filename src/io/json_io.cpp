@@ -102,6 +102,7 @@ json SceneToJson(const PlanarScene& scene) {
          {"confidence", p.confidence},
          {"orientation", ToString(p.orientation)},
          {"orientation_reference", p.orientation_reference},
+         {"fit", {{"points", p.fit_points}, {"inliers", p.fit_inliers}, {"rms_m", p.fit_rms_m}}},
          {"regions", p.regions},
          {"boundary_px", bpx},
          {"boundary_in_cam", b3}});
@@ -160,6 +161,16 @@ static PlanarScene SceneFromJsonUnchecked(const json& j, const std::string& sour
     p.confidence = pj.value("confidence", 0.0);
     p.orientation = OrientationSourceFromString(pj.value("orientation", "measured"));
     p.orientation_reference = pj.value("orientation_reference", -1);
+    if (pj.contains("fit")) {
+      const json& f = pj["fit"];
+      p.fit_points = static_cast<int>(Number(f, source, w + "fit.", "points"));
+      p.fit_inliers = static_cast<int>(Number(f, source, w + "fit.", "inliers"));
+      p.fit_rms_m = Number(f, source, w + "fit.", "rms_m");
+      if (p.fit_points < 0 || p.fit_inliers < 0 || p.fit_inliers > p.fit_points ||
+          !(p.fit_rms_m >= 0)) {
+        ThrowBadInput(source + ": " + w + "fit must have 0 <= inliers <= points and rms_m >= 0");
+      }
+    }
     p.regions = pj.value("regions", std::vector<int>{});
     for (const auto& v : pj.value("boundary_px", json::array())) {
       p.boundary_px.push_back(Vector<2>(v, source, w + "boundary_px"));

@@ -374,6 +374,9 @@ PatchesResult PatchesFromRange(const PatchesInput& in, const PatchesOptions& o) 
     sp.regions.push_back(r);
     const int ranged = rp.planes[r].ranged_px;
     sp.confidence = ranged ? static_cast<double>(rp.planes[r].inliers) / ranged : 0;
+    sp.fit_points = ranged;
+    sp.fit_inliers = rp.planes[r].inliers;
+    sp.fit_rms_m = rp.planes[r].rms_m;
     plane_of_region[r] = sp.id;
     res.scene.planes.push_back(sp);
   }
@@ -481,6 +484,11 @@ PatchesResult EstimatePatches(const PatchesInput& in, const PatchesOptions& o) {
   std::vector<Plane> group_plane(n);
   std::vector<long> group_px(n, 0);
   std::vector<double> group_inlier_share(n, 0);
+  struct FitStats {
+    int points = 0, inliers = 0;
+    double rms_m = 0;
+  };
+  std::vector<FitStats> group_fit(n);
   {
     std::vector<std::vector<int>> members(n);
     for (int r = 0; r < n; ++r) {
@@ -502,10 +510,15 @@ PatchesResult EstimatePatches(const PatchesInput& in, const PatchesOptions& o) {
         }
       }
       int inliers = 0;
+      double sq = 0;
       for (const auto& p : all) {
-        inliers += std::abs(group_plane[g].SignedDistance(p)) <= Threshold(o, p);
+        const double dist = group_plane[g].SignedDistance(p);
+        if (std::abs(dist) > Threshold(o, p)) continue;
+        ++inliers;
+        sq += dist * dist;
       }
       group_inlier_share[g] = points ? static_cast<double>(inliers) / points : 0;
+      group_fit[g] = {points, inliers, inliers ? std::sqrt(sq / inliers) : 0.0};
     }
   }
   clock.Lap("merge");
@@ -522,6 +535,9 @@ PatchesResult EstimatePatches(const PatchesInput& in, const PatchesOptions& o) {
       if (res.regions[r].planar && find(r) == g) sp.regions.push_back(r);
     }
     sp.confidence = group_inlier_share[g];
+    sp.fit_points = group_fit[g].points;
+    sp.fit_inliers = group_fit[g].inliers;
+    sp.fit_rms_m = group_fit[g].rms_m;
     plane_of_group[g] = sp.id;
     res.scene.planes.push_back(sp);
   }

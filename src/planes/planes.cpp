@@ -260,6 +260,26 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     // Confidence: how well the plane explains its pixels, 1 at zero cost, 0 at the threshold.
     sp.confidence = std::clamp(1.0 - prior.group_cost[g] / o.merge.max_region_cost, 0.0, 1.0);
     sp.orientation = source[g];
+    // The fit behind it: its regions' matched points, those within the fit's inlier band of the
+    // group's plane, and their distance to it in 3D (each point at its measured disparity).
+    if (!merged.group_fixed[g]) {
+      double sq = 0;
+      for (int r : merged.group_regions[g]) {
+        for (const fit::DisparityPoint& q : points[r]) {
+          ++sp.fit_points;
+          if (std::abs(q.disparity_px - group_plane[g].At(q.x_px, q.y_px)) >
+                  o.fit.inlier_threshold_px ||
+              !(q.disparity_px + calib.doffs_px > 0)) {
+            continue;
+          }
+          const double dist = plane->SignedDistance(
+              calib.BackProject(q.x_px, q.y_px, calib.DepthFromDisparity(q.disparity_px)));
+          ++sp.fit_inliers;
+          sq += dist * dist;
+        }
+      }
+      sp.fit_rms_m = sp.fit_inliers ? std::sqrt(sq / sp.fit_inliers) : 0;
+    }
     plane_of_group[g] = sp.id;
     scene.planes.push_back(sp);
   }

@@ -31,6 +31,9 @@ PlanarScene Example() {
   p.area_m2 = 3.25;
   p.area_px = 12345;
   p.confidence = 0.875;
+  p.fit_points = 412;
+  p.fit_inliers = 398;
+  p.fit_rms_m = 0.0021;
   p.regions = {1, 5, 9};
   p.boundary_px = {{0, 0}, {10, 0}, {10, 10}};
   p.boundary_in_cam = {{0, 0.25, 1}, {1, 0.25, 1}, {1, 0.25, 2}};
@@ -71,6 +74,9 @@ TEST(JsonIo, SceneRoundTripsExactly) {
   EXPECT_EQ(b.regions, a.regions);
   EXPECT_EQ(b.boundary_in_cam, a.boundary_in_cam);
   EXPECT_EQ(b.area_px, a.area_px);
+  EXPECT_EQ(b.fit_points, 412);
+  EXPECT_EQ(b.fit_inliers, 398);
+  EXPECT_EQ(b.fit_rms_m, 0.0021);
   EXPECT_EQ(b.orientation, OrientationSource::kMeasured);
   EXPECT_EQ(back.planes[1].orientation, OrientationSource::kParallel);
   EXPECT_EQ(back.planes[1].orientation_reference, 4);
@@ -103,6 +109,15 @@ TEST(JsonIo, RefusesOtherSchemasVersionsAndMissingFields) {
   j = SceneToJson(Example());
   j["planes"][0]["area_px"] = "many";
   EXPECT_THROW(SceneFromJson(j, "x.json"), Error);
+  j = SceneToJson(Example());
+  j["planes"][0]["fit"]["inliers"] = 500;  // more inliers than points
+  EXPECT_THROW(SceneFromJson(j, "x.json"), Error);
+  j = SceneToJson(Example());
+  j["planes"][0]["fit"]["rms_m"] = -1;
+  EXPECT_THROW(SceneFromJson(j, "x.json"), Error);
+  j = SceneToJson(Example());
+  j["planes"][0].erase("fit");  // optional: a plane that was not fitted
+  EXPECT_EQ(SceneFromJson(j, "x.json").planes[0].fit_points, 0);
   TempDir dir;
   {
     std::ofstream f(dir / "bad.json");

@@ -43,6 +43,21 @@ TEST(Patches, DenseRangeGivesTheExactPlanes) {
   int vertical = 0;
   for (const RegionFit& g : r.regions) vertical += g.planar && g.vertical_model;
   EXPECT_GT(vertical, 0);  // the walls come from the paper's ground-projection model
+  // Each plane reports the fit behind it: on the exact depth nearly every point is an inlier, and
+  // the inliers lie within millimetres of the plane (the few that do not lie on it are pixels of
+  // the adjoining surface at a corner, inside the inlier band of 1 cm + 1 % of the depth); the
+  // same from the range alone.
+  PatchesOptions from_range;
+  from_range.planes_from = PlaneSource::kRange;
+  for (const PatchesResult& res : {r, EstimatePatches(in, from_range)}) {
+    ASSERT_FALSE(res.scene.planes.empty());
+    for (const ScenePlane& p : res.scene.planes) {
+      EXPECT_GT(p.fit_points, 0) << p.id;
+      EXPECT_LE(p.fit_inliers, p.fit_points) << p.id;
+      EXPECT_GT(p.fit_inliers, 0.9 * p.fit_points) << p.id;
+      EXPECT_LT(p.fit_rms_m, 3e-3) << p.id;
+    }
+  }
 }
 
 TEST(Patches, SparseNoisyRangeWithinTwoDegreesAndFilledWithinTwoPercent) {

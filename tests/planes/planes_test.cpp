@@ -62,6 +62,15 @@ TEST(Planes, RecoversTheFloorAndTheNearBoxOfARoom) {
     }
   }
   EXPECT_TRUE(corner);
+  // The fits behind the planes: none for the given ground; the box's on dozens of matched points
+  // whose 3D distance to its plane is that of a few hundredths of a pixel at 1.9 m.
+  EXPECT_EQ(est_floor->fit_points, 0);
+  const ScenePlane* est_box = r.scene.FindPlane(box->est_id);
+  EXPECT_GE(est_box->fit_points, 30);
+  EXPECT_GE(est_box->fit_inliers, 0.8 * est_box->fit_points);
+  EXPECT_LE(est_box->fit_inliers, est_box->fit_points);
+  EXPECT_GT(est_box->fit_rms_m, 0);
+  EXPECT_LT(est_box->fit_rms_m, 0.01);
   // Dense disparity from the planes: right on the floor.
   int n = 0, ok = 0;
   for (int y = 0; y < f.left.rows; ++y) {

@@ -47,7 +47,14 @@ struct ScenePlane {
   double confidence = 0;  ///< in [0, 1]
   OrientationSource orientation = OrientationSource::kMeasured;
   int orientation_reference = -1;  ///< the plane id behind kParallel / kPerpendicular, else -1
-  std::vector<int> regions;        ///< segmentation labels that make up the plane
+  /// The fit behind the plane: the measurements it was fitted on (`planes`: the matched interest
+  /// points of its regions; `patches`: their range pixels), how many lie within the fit's inlier
+  /// band, and the RMS distance of those inliers to the plane in 3D, metres. All 0 when the
+  /// plane was not fitted (ground truth, a given ground plane).
+  int fit_points = 0;
+  int fit_inliers = 0;
+  double fit_rms_m = 0;
+  std::vector<int> regions;                      ///< segmentation labels that make up the plane
   std::vector<Eigen::Vector2d> boundary_px;      ///< outer boundary polygon in the image
   std::vector<Eigen::Vector3d> boundary_in_cam;  ///< the same polygon on the plane, metres
 };
