@@ -179,24 +179,27 @@ void WritePlanarOutputs(const std::string& dir, const cv::Mat& image, const Segm
 }
 
 void PrintPlaneTable(const PlanarScene& scene, long image_px) {
-  std::printf("  %-4s %-8s %-24s %8s %8s %8s %5s %11s %7s  %s\n", "id", "class", "normal (a, b, c)",
-              "dist_m", "area_m2", "area_px", "conf", "inliers/pts", "rms_mm", "orientation");
+  std::printf("  %-4s %-8s %-24s %8s %8s %8s %5s %11s %7s %7s  %s\n", "id", "class",
+              "normal (a, b, c)", "dist_m", "area_m2", "area_px", "conf", "inliers/pts", "rms_mm",
+              "sig_deg", "orientation");
   for (const ScenePlane& p : scene.planes) {
     if (p.area_px * 200 < image_px) continue;  // the table: planes of >= 0.5 %
     std::string orientation = ToString(p.orientation);
     if (p.orientation_reference >= 0)
       orientation += " to " + std::to_string(p.orientation_reference);
-    std::string fit = "-", rms = "-";  // not fitted: a given ground plane
+    std::string fit = "-", rms = "-", sig = "-";  // not fitted: a given ground plane
     if (p.fit_points > 0) {
       char buf[32];
       std::snprintf(buf, sizeof buf, "%.1f", 1000 * p.fit_rms_m);
-      fit = std::to_string(p.fit_inliers) + "/" + std::to_string(p.fit_points);
       rms = buf;
+      std::snprintf(buf, sizeof buf, "%.2f", p.fit_normal_sigma_deg);
+      sig = buf;
+      fit = std::to_string(p.fit_inliers) + "/" + std::to_string(p.fit_points);
     }
-    std::printf("  %-4d %-8s (%6.3f, %6.3f, %6.3f) %8.3f %8.3f %8d %5.2f %11s %7s  %s\n", p.id,
+    std::printf("  %-4d %-8s (%6.3f, %6.3f, %6.3f) %8.3f %8.3f %8d %5.2f %11s %7s %7s  %s\n", p.id,
                 ToString(p.plane_class), p.plane_in_cam.normal.x(), p.plane_in_cam.normal.y(),
                 p.plane_in_cam.normal.z(), p.distance_m, p.area_m2, p.area_px, p.confidence,
-                fit.c_str(), rms.c_str(), orientation.c_str());
+                fit.c_str(), rms.c_str(), sig.c_str(), orientation.c_str());
   }
 }
 

@@ -151,6 +151,8 @@ std::optional<PlaneMoments::Fit> PlaneMoments::FitPlane(Solver solver) const {
   fit.rms_m = std::sqrt(ev(0));
   const double trace = ev.sum();
   fit.curvature = trace > 0 ? ev(0) / trace : 0.0;
+  fit.normal_sigma_rad =
+      std::sqrt(ev(0) / static_cast<double>(count_) * (1.0 / ev(1) + 1.0 / std::max(ev(2), ev(1))));
   return fit;
 }
 

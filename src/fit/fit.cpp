@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <random>
 
 #include <Eigen/Dense>
@@ -93,6 +94,53 @@ ImageSpread SpreadOf(const std::vector<DisparityPoint>& pts, const std::vector<b
   out.along_px = std::sqrt(half_trace + disc);
   out.across_px = std::sqrt(std::max(0.0, half_trace - disc));
   return out;
+}
+
+double NormalSigmaDeg(const std::vector<DisparityPoint>& pts, const DisparityPlane& plane,
+                      const StereoCalibration& calib) {
+  const int n = static_cast<int>(pts.size());
+  if (n < 4) return 90.0;
+  double mx = 0, my = 0, sq = 0;
+  for (const DisparityPoint& q : pts) {
+    mx += q.x_px;
+    my += q.y_px;
+    const double e = q.disparity_px - plane.At(q.x_px, q.y_px);
+    sq += e * e;
+  }
+  mx /= n;
+  my /= n;
+  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+  for (const DisparityPoint& q : pts) {
+    const Eigen::Vector3d v(q.x_px - mx, q.y_px - my, 1.0);
+    ata += v * v.transpose();
+  }
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(ata);
+  if (ldlt.info() != Eigen::Success || ldlt.rcond() < 1e-12) return 90.0;
+  // Centred parameters (a, b, c') with c = c' - a mx - b my.
+  Eigen::Matrix3d t = Eigen::Matrix3d::Identity();
+  t(2, 0) = -mx;
+  t(2, 1) = -my;
+  const Eigen::Matrix3d cov =
+      sq / (n - 3) * t * ldlt.solve(Eigen::Matrix3d::Identity()) * t.transpose();
+  const auto normal = [&](const Eigen::Vector3d& p) -> std::optional<Eigen::Vector3d> {
+    const auto pl = PlaneFromDisparityPlane(DisparityPlane{p[0], p[1], p[2]}, calib);
+    if (!pl) return std::nullopt;
+    return pl->normal;
+  };
+  const Eigen::Vector3d p0(plane.a, plane.b, plane.c);
+  Eigen::Matrix3d j;
+  for (int k = 0; k < 3; ++k) {
+    const double h = std::max(1e-3 * std::sqrt(std::max(cov(k, k), 0.0)), 1e-9);
+    Eigen::Vector3d lo = p0, hi = p0;
+    lo[k] -= h;
+    hi[k] += h;
+    const auto nl = normal(lo), nh = normal(hi);
+    if (!nl || !nh) return 90.0;
+    j.col(k) = (*nh - *nl) / (2 * h);
+  }
+  const double var = (j * cov * j.transpose()).trace();
+  if (!std::isfinite(var)) return 90.0;
+  return std::min(90.0, std::sqrt(std::max(var, 0.0)) * 180.0 / std::numbers::pi);
 }
 
 PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOptions& o,

@@ -102,7 +102,11 @@ json SceneToJson(const PlanarScene& scene) {
          {"confidence", p.confidence},
          {"orientation", ToString(p.orientation)},
          {"orientation_reference", p.orientation_reference},
-         {"fit", {{"points", p.fit_points}, {"inliers", p.fit_inliers}, {"rms_m", p.fit_rms_m}}},
+         {"fit",
+          {{"points", p.fit_points},
+           {"inliers", p.fit_inliers},
+           {"rms_m", p.fit_rms_m},
+           {"normal_sigma_deg", p.fit_normal_sigma_deg}}},
          {"regions", p.regions},
          {"boundary_px", bpx},
          {"boundary_in_cam", b3}});
@@ -166,9 +170,11 @@ static PlanarScene SceneFromJsonUnchecked(const json& j, const std::string& sour
       p.fit_points = static_cast<int>(Number(f, source, w + "fit.", "points"));
       p.fit_inliers = static_cast<int>(Number(f, source, w + "fit.", "inliers"));
       p.fit_rms_m = Number(f, source, w + "fit.", "rms_m");
+      p.fit_normal_sigma_deg = f.value("normal_sigma_deg", 0.0);
       if (p.fit_points < 0 || p.fit_inliers < 0 || p.fit_inliers > p.fit_points ||
-          !(p.fit_rms_m >= 0)) {
-        ThrowBadInput(source + ": " + w + "fit must have 0 <= inliers <= points and rms_m >= 0");
+          !(p.fit_rms_m >= 0) || !(p.fit_normal_sigma_deg >= 0)) {
+        ThrowBadInput(source + ": " + w +
+                      "fit must have 0 <= inliers <= points, rms_m >= 0 and normal_sigma_deg >= 0");
       }
     }
     p.regions = pj.value("regions", std::vector<int>{});

@@ -377,6 +377,7 @@ PatchesResult PatchesFromRange(const PatchesInput& in, const PatchesOptions& o) 
     sp.fit_points = ranged;
     sp.fit_inliers = rp.planes[r].inliers;
     sp.fit_rms_m = rp.planes[r].rms_m;
+    sp.fit_normal_sigma_deg = rp.planes[r].normal_sigma_deg;
     plane_of_region[r] = sp.id;
     res.scene.planes.push_back(sp);
   }
@@ -486,7 +487,7 @@ PatchesResult EstimatePatches(const PatchesInput& in, const PatchesOptions& o) {
   std::vector<double> group_inlier_share(n, 0);
   struct FitStats {
     int points = 0, inliers = 0;
-    double rms_m = 0;
+    double rms_m = 0, normal_sigma_deg = 0;
   };
   std::vector<FitStats> group_fit(n);
   {
@@ -511,14 +512,18 @@ PatchesResult EstimatePatches(const PatchesInput& in, const PatchesOptions& o) {
       }
       int inliers = 0;
       double sq = 0;
+      PlaneMoments moments;
       for (const auto& p : all) {
         const double dist = group_plane[g].SignedDistance(p);
         if (std::abs(dist) > Threshold(o, p)) continue;
         ++inliers;
         sq += dist * dist;
+        moments.Add(p);
       }
       group_inlier_share[g] = points ? static_cast<double>(inliers) / points : 0;
-      group_fit[g] = {points, inliers, inliers ? std::sqrt(sq / inliers) : 0.0};
+      const auto spread = moments.FitPlane();
+      group_fit[g] = {points, inliers, inliers ? std::sqrt(sq / inliers) : 0.0,
+                      spread ? spread->normal_sigma_rad * 180.0 / kPi : 90.0};
     }
   }
   clock.Lap("merge");
@@ -538,6 +543,7 @@ PatchesResult EstimatePatches(const PatchesInput& in, const PatchesOptions& o) {
     sp.fit_points = group_fit[g].points;
     sp.fit_inliers = group_fit[g].inliers;
     sp.fit_rms_m = group_fit[g].rms_m;
+    sp.fit_normal_sigma_deg = group_fit[g].normal_sigma_deg;
     plane_of_group[g] = sp.id;
     res.scene.planes.push_back(sp);
   }

@@ -581,6 +581,7 @@ RangePlanesResult ExtractRangePlanes(const cv::Mat1f& depth, const StereoCalibra
     if (!fit || inl[i].n < o.min_plane_inliers) continue;
     out[i].plane = fit->plane;
     out[i].rms_m = fit->rms_m;
+    out[i].normal_sigma_deg = fit->normal_sigma_rad * 180.0 / std::numbers::pi;
     out[i].inliers = static_cast<int>(inl[i].n);
     out[i].cells = plane_cells[i];
     out[i].centroid = inl[i].Moments().Mean();

@@ -264,6 +264,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     // group's plane, and their distance to it in 3D (each point at its measured disparity).
     if (!merged.group_fixed[g]) {
       double sq = 0;
+      std::vector<fit::DisparityPoint> inliers;
       for (int r : merged.group_regions[g]) {
         for (const fit::DisparityPoint& q : points[r]) {
           ++sp.fit_points;
@@ -274,11 +275,13 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
           }
           const double dist = plane->SignedDistance(
               calib.BackProject(q.x_px, q.y_px, calib.DepthFromDisparity(q.disparity_px)));
-          ++sp.fit_inliers;
+          inliers.push_back(q);
           sq += dist * dist;
         }
       }
+      sp.fit_inliers = static_cast<int>(inliers.size());
       sp.fit_rms_m = sp.fit_inliers ? std::sqrt(sq / sp.fit_inliers) : 0;
+      sp.fit_normal_sigma_deg = fit::NormalSigmaDeg(inliers, group_plane[g], calib);
     }
     plane_of_group[g] = sp.id;
     scene.planes.push_back(sp);

@@ -1,5 +1,7 @@
 #include "stereoplanes/core/plane.h"
 
+#include <cmath>
+#include <numbers>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -136,6 +138,32 @@ TEST(PlaneMoments, FitsNoiselessPlaneExactlyAndMergesLikeOneSet) {
     EXPECT_LT(fit->rms_m, 1e-6);
   }
   EXPECT_EQ(first.count(), 400);
+}
+
+// The normal's stated uncertainty matches the scatter of the fitted normals over noisy draws:
+// a square patch and a strip 8 times narrower (weaker in one direction), 60 points each with
+// 1 cm of noise along the normal; over 300 draws the RMS angle to the truth is within 15 % of the
+// mean stated sigma.
+TEST(PlaneMoments, NormalSigmaMatchesTheScatterOfNoisyFits) {
+  const Plane truth = *Plane::FromNormalOffset(Eigen::Vector3d(0, 0, -1), 3.0);
+  for (double width : {1.0, 0.125}) {
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> u(-0.5, 0.5);
+    std::normal_distribution<double> noise(0, 0.01);
+    double sq = 0, stated = 0;
+    const int draws = 300;
+    for (int t = 0; t < draws; ++t) {
+      PlaneMoments m;
+      for (int i = 0; i < 60; ++i) m.Add({width * u(rng), u(rng), 3.0 + noise(rng)});
+      const auto fit = m.FitPlane();
+      ASSERT_TRUE(fit);
+      const double a = fit->plane.AngleToDeg(truth) * std::numbers::pi / 180;
+      sq += a * a;
+      stated += fit->normal_sigma_rad;
+    }
+    const double rms = std::sqrt(sq / draws);
+    EXPECT_NEAR(stated / draws, rms, 0.15 * rms) << "width " << width;
+  }
 }
 
 TEST(PlaneMoments, RejectsTooFewAndCollinearPoints) {

@@ -1,5 +1,6 @@
 #include "stereoplanes/fit/fit.h"
 
+#include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -164,6 +165,50 @@ TEST(Fit, HypothesesLeavingTheDisparityRangeAreRefused) {
   EXPECT_NEAR(f.plane.At(100, 100), truth.At(100, 100), 1e-6);
   o.max_disparity_px = o.min_disparity_px;
   EXPECT_THROW(o.Check(), Error);
+}
+
+// The normal's stated uncertainty matches the scatter of least-squares normals over noisy draws
+// of the matched points: a slanted wall about 3 m away at a 12 cm baseline, 60 points with
+// 0.1 px of disparity noise over a square of 120 px and over a strip 10 px wide (weak about its
+// axis). Over 300 draws the RMS angle to the truth is within 15 % of the mean stated sigma, and
+// the strip's is several times the square's.
+TEST(Fit, NormalSigmaMatchesTheScatterOfNoisyFits) {
+  StereoCalibration calib;
+  calib.fx = calib.fy = 500;
+  calib.cx = 319.5;
+  calib.cy = 239.5;
+  calib.baseline_m = 0.12;
+  const DisparityPlane truth{0.02, -0.01, 14.0};
+  const Plane truth3 = *PlaneFromDisparityPlane(truth, calib);
+  double rms_of[2] = {0, 0};
+  for (int shape = 0; shape < 2; ++shape) {
+    const double width = shape == 0 ? 120 : 10;
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> u(-0.5, 0.5);
+    std::normal_distribution<double> noise(0, 0.1);
+    double sq = 0, stated = 0;
+    const int draws = 300;
+    for (int t = 0; t < draws; ++t) {
+      std::vector<DisparityPoint> pts;
+      for (int i = 0; i < 60; ++i) {
+        const double x = 320 + width * u(rng), y = 240 + 120 * u(rng);
+        pts.push_back({x, y, truth.At(x, y) + noise(rng), 1.0});
+      }
+      const auto ls = LeastSquaresPlane(pts);
+      ASSERT_TRUE(ls);
+      const Plane p = *PlaneFromDisparityPlane(*ls, calib);
+      const double a = p.AngleToDeg(truth3);
+      sq += a * a;
+      stated += NormalSigmaDeg(pts, *ls, calib);
+    }
+    rms_of[shape] = std::sqrt(sq / draws);
+    EXPECT_NEAR(stated / draws, rms_of[shape], 0.15 * rms_of[shape]) << "width " << width;
+  }
+  EXPECT_GT(rms_of[1], 4 * rms_of[0]);
+  // Points along one line: free to turn.
+  std::vector<DisparityPoint> line;
+  for (int i = 0; i < 20; ++i) line.push_back({300.0, 200.0 + i, 14.0, 1.0});
+  EXPECT_EQ(NormalSigmaDeg(line, truth, calib), 90.0);
 }
 
 }  // namespace

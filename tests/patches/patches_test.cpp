@@ -56,6 +56,7 @@ TEST(Patches, DenseRangeGivesTheExactPlanes) {
       EXPECT_LE(p.fit_inliers, p.fit_points) << p.id;
       EXPECT_GT(p.fit_inliers, 0.9 * p.fit_points) << p.id;
       EXPECT_LT(p.fit_rms_m, 3e-3) << p.id;
+      EXPECT_LT(p.fit_normal_sigma_deg, 0.05) << p.id;  // thousands of points within mm
     }
   }
 }

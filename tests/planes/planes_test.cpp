@@ -71,6 +71,9 @@ TEST(Planes, RecoversTheFloorAndTheNearBoxOfARoom) {
   EXPECT_LE(est_box->fit_inliers, est_box->fit_points);
   EXPECT_GT(est_box->fit_rms_m, 0);
   EXPECT_LT(est_box->fit_rms_m, 0.01);
+  // Its normal's uncertainty from that fit: well under the 5 degrees asserted above.
+  EXPECT_GT(est_box->fit_normal_sigma_deg, 0);
+  EXPECT_LT(est_box->fit_normal_sigma_deg, 3.0);
   // Dense disparity from the planes: right on the floor.
   int n = 0, ok = 0;
   for (int y = 0; y < f.left.rows; ++y) {
@@ -148,6 +151,15 @@ TEST(Planes, ADoorSeenAlongOneEdgeTakesItsWallsOrientation) {
   EXPECT_LT(door->depth_error_relative, 0.01);
   const ScenePlane* est = r.scene.FindPlane(door->est_id);
   EXPECT_NE(est->orientation, OrientationSource::kMeasured);
+  // Its own points, along one line, leave its orientation free, and their fit says so: the
+  // least certain normal of the large planes (the walls' 0.1-0.5 degrees). (A statistical
+  // figure: its free fit was 42 degrees off, far beyond it.)
+  EXPECT_GT(est->fit_normal_sigma_deg, 1.0);
+  for (const ScenePlane& p : r.scene.planes) {
+    if (p.id != est->id && p.area_px * 20 > f.left.rows * f.left.cols) {
+      EXPECT_LT(p.fit_normal_sigma_deg, est->fit_normal_sigma_deg) << p.id;
+    }
+  }
   o.line_prior.enabled = false;
   const PlanesResult off = EstimatePlanes(in, o);
   const eval::PlaneEvalReport e0 =

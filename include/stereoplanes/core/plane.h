@@ -74,6 +74,10 @@ class PlaneMoments {
     Plane plane;
     double rms_m = 0;      ///< weighted RMS point-to-plane distance
     double curvature = 0;  ///< smallest eigenvalue / trace, 0 for a perfect plane
+    /// Standard uncertainty (1 sigma) of the normal's direction, radians: the residual over the
+    /// points' spread along the plane, sqrt(l0 / n (1 / l1 + 1 / l2)) for the scatter matrix's
+    /// eigenvalues l0 <= l1 <= l2 and n points.
+    double normal_sigma_rad = 0;
   };
   /// How FitPlane decomposes the scatter matrix: Eigen's iterative solver, or its closed form
   /// (several times faster, less accurate for nearly degenerate sets; for many small fits).

@@ -54,6 +54,10 @@ struct ScenePlane {
   int fit_points = 0;
   int fit_inliers = 0;
   double fit_rms_m = 0;
+  /// Standard uncertainty (1 sigma) of the normal's direction from that fit, degrees: how well
+  /// the inliers' spread and residual pin the orientation (large for points along one line; for
+  /// an orientation taken from the scene, OrientationSource, it says why). 0 when not fitted.
+  double fit_normal_sigma_deg = 0;
   std::vector<int> regions;                      ///< segmentation labels that make up the plane
   std::vector<Eigen::Vector2d> boundary_px;      ///< outer boundary polygon in the image
   std::vector<Eigen::Vector3d> boundary_in_cam;  ///< the same polygon on the plane, metres

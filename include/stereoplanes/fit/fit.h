@@ -83,6 +83,14 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& points, const FitO
 std::optional<DisparityPlane> LeastSquaresPlane(const std::vector<DisparityPoint>& points,
                                                 const std::vector<bool>* use = nullptr);
 
+/// The standard uncertainty (1 sigma) of the 3D normal of `plane`, fitted by least squares on
+/// `inliers` (unweighted), degrees: the covariance of (a, b, c), with the residual variance over
+/// n - 3 degrees of freedom, carried to the unit camera-frame normal by a numeric Jacobian. 90
+/// when the points leave the plane free to turn (fewer than 4, or along one line). Statistical
+/// only: points that belong to another surface are an error it does not see.
+double NormalSigmaDeg(const std::vector<DisparityPoint>& inliers, const DisparityPlane& plane,
+                      const StereoCalibration& calib);
+
 }  // namespace stereoplanes::fit
 
 namespace stereoplanes::fit {

@@ -88,6 +88,7 @@ struct RangePlane {
   int area_px = 0;    ///< labelled pixels (inliers, holes and outliers inside its cells)
   int ranged_px = 0;  ///< labelled pixels with range (inliers and outliers)
   double rms_m = 0;   ///< RMS distance of the inliers to the plane, with the same weights
+  double normal_sigma_deg = 0;  ///< 1-sigma uncertainty of the normal (PlaneMoments::Fit)
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  ///< weighted mean inlier, camera frame
 };
 
