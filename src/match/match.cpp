@@ -351,8 +351,10 @@ SP_SIMD_CLONES void SlantedCurvePhased(const cv::Mat3b& left, const PlanarImage&
   counts.assign(n, 0);
   const float w1 = static_cast<float>(left.cols - 1);
   const float dx = static_cast<float>(1 - a);
-  int lanes[4];  // candidates of each phase
-  for (int f = 0; f < phases; ++f) lanes[f] = (n - 1 - f) / phases + 1;
+  // Phases with candidates (all of them unless n < phases), and each one's candidates.
+  const int used = std::min(phases, n);
+  int lanes[4];
+  for (int f = 0; f < used; ++f) lanes[f] = (n - 1 - f) / phases + 1;
   alignas(32) float acc[4][kLanes];
   for (const Run& run : win.runs) {
     const int oy = run.y - p.y;
@@ -360,13 +362,13 @@ SP_SIMD_CLONES void SlantedCurvePhased(const cv::Mat3b& left, const PlanarImage&
     const float* rc[3] = {right.Row(run.y, 0), right.Row(run.y, 1), right.Row(run.y, 2)};
     float xr0[4];
     int all[4] = {0, 0, 0, 0};  // pixels at which every candidate of the phase compares
-    for (int f = 0; f < phases; ++f) {
+    for (int f = 0; f < used; ++f) {
       xr0[f] = static_cast<float>(run.x0 - (first + f * step + a * (run.x0 - p.x) + b * oy));
       for (int q = 0; q < kLanes; ++q) acc[f][q] = 0.f;
     }
     for (int x = run.x0; x <= run.x1; ++x) {
       const float lb = lrow[3 * x], lg = lrow[3 * x + 1], lr = lrow[3 * x + 2];
-      for (int f = 0; f < phases; ++f) {
+      for (int f = 0; f < used; ++f) {
         const int nj = lanes[f];
         // Lane q samples xr - (nj - 1 - q): candidate k = (nj - 1 - q) phases + f.
         const float xr = xr0[f] + static_cast<float>(x - run.x0) * dx;
@@ -402,7 +404,7 @@ SP_SIMD_CLONES void SlantedCurvePhased(const cv::Mat3b& left, const PlanarImage&
         }
       }
     }
-    for (int f = 0; f < phases; ++f) {
+    for (int f = 0; f < used; ++f) {
       for (int j = 0; j < lanes[f]; ++j) {
         const int k = j * phases + f;
         sums[k] += static_cast<double>(acc[f][lanes[f] - 1 - j]);

@@ -439,8 +439,9 @@ PointMatch ReferenceRematch(const cv::Mat3b& l, const cv::Mat3b& r, const Segmen
 
 // A smooth random texture, the right image the left warped by a slanted disparity (6.07 + 0.0413 x
 // - 0.0217 y px); regions at the image edges too, so that part of a window's candidates leave the
-// image. The re-match (its vectorised curve for steps of 1/2 and 1/4 px, the general one for
-// 0.4 px) gives the reference's disparities to within float rounding and the same decisions.
+// image. The re-match (its vectorised curve for steps of 1/2 and 1/4 px, also with fewer
+// candidates than phases, the general one for 0.4 px) gives the reference's disparities to
+// within float rounding and the same decisions.
 TEST(Match, RematchEqualsThePixelByPixelReference) {
   cv::RNG rng(11);
   cv::Mat3b noise(70, 120), l;
@@ -479,10 +480,12 @@ TEST(Match, RematchEqualsThePixelByPixelReference) {
   // The plane the first fit gave: 0.31 px off the truth.
   const std::vector<std::optional<DisparityPlane>> plane(
       4, DisparityPlane{truth.a, truth.b, truth.c + 0.31});
-  for (double step : {0.5, 0.25, 0.4}) {
+  // (step, radius): 1/4 px within 1/4 px has fewer candidates (3) than phases (4).
+  for (const auto& [step, radius] : {std::pair{0.5, 2.0}, {0.25, 2.0}, {0.4, 2.0}, {0.25, 0.25}}) {
     MatchOptions o;
     o.window_max_px = 15;
     o.rematch_step_px = step;
+    o.rematch_radius_px = radius;
     const std::vector<PointMatch> got = RematchAlongPlanes(l, r, seg, bnd, plane, o);
     ASSERT_EQ(got.size(), bnd.points.size());
     int matched = 0, near = 0;
@@ -495,6 +498,7 @@ TEST(Match, RematchEqualsThePixelByPixelReference) {
       matched += ref.reliable;
       near += ref.reliable && std::abs(ref.disparity_px - truth.At(p.x, p.y)) < 0.1;
     }
+    if (radius < 1) continue;  // the truth, 0.31 px off the plane, is outside the interval
     EXPECT_GT(matched, 60) << "step " << step;
     EXPECT_GT(near, 0.9 * matched) << "step " << step;
   }
