@@ -484,7 +484,6 @@ PatchesResult EstimatePatches(const PatchesInput& in, const PatchesOptions& o) {
   }
   std::vector<Plane> group_plane(n);
   std::vector<long> group_px(n, 0);
-  std::vector<double> group_inlier_share(n, 0);
   struct FitStats {
     int points = 0, inliers = 0;
     double rms_m = 0, normal_sigma_deg = 0;
@@ -520,7 +519,6 @@ PatchesResult EstimatePatches(const PatchesInput& in, const PatchesOptions& o) {
         sq += dist * dist;
         moments.Add(p);
       }
-      group_inlier_share[g] = points ? static_cast<double>(inliers) / points : 0;
       const auto spread = moments.FitPlane();
       group_fit[g] = {points, inliers, inliers ? std::sqrt(sq / inliers) : 0.0,
                       spread ? spread->normal_sigma_rad * 180.0 / kPi : 90.0};
@@ -539,7 +537,9 @@ PatchesResult EstimatePatches(const PatchesInput& in, const PatchesOptions& o) {
     for (int r = 0; r < n; ++r) {
       if (res.regions[r].planar && find(r) == g) sp.regions.push_back(r);
     }
-    sp.confidence = group_inlier_share[g];
+    // Confidence: the share of the group's range points within the inlier band.
+    sp.confidence =
+        group_fit[g].points ? static_cast<double>(group_fit[g].inliers) / group_fit[g].points : 0;
     sp.fit_points = group_fit[g].points;
     sp.fit_inliers = group_fit[g].inliers;
     sp.fit_rms_m = group_fit[g].rms_m;

@@ -148,7 +148,7 @@ cv::Mat1i MeanShiftSegment(const cv::Mat3b& img, const SegmentOptions& o) {
   const int w = img.cols, h = img.rows;
   std::vector<int> parent;
   std::vector<SetState> state;
-  DisjointSet sets(w * h, 1.0, parent, state);
+  DisjointSet sets(w * h, 1.0, parent, state);  // k unused: no merge thresholds here
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       const cv::Vec3b p = filtered(y, x);

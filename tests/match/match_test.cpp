@@ -285,6 +285,16 @@ std::vector<cv::Point> ReferenceWindow(const Segmentation& seg, const boundary::
   return win;
 }
 
+// The regions of the reference tests (120x70): background 0, a disc 1 in the middle, bars 2
+// and 3 along the left and right image edges.
+cv::Mat1i DiscAndEdgeBars(cv::Size size) {
+  cv::Mat1i labels(size, 0);
+  cv::circle(labels, {60, 35}, 22, cv::Scalar(1), cv::FILLED);
+  cv::rectangle(labels, cv::Rect(0, 5, 9, 60), cv::Scalar(2), cv::FILLED);
+  cv::rectangle(labels, cv::Rect(112, 5, 8, 60), cv::Scalar(3), cv::FILLED);
+  return labels;
+}
+
 PointMatch ReferenceMatch(const cv::Mat3b& l, const cv::Mat3b& r, const Segmentation& seg,
                           const boundary::InterestPoint& ip, const MatchOptions& o) {
   const std::vector<cv::Point> win = ReferenceWindow(seg, ip, o);
@@ -344,10 +354,7 @@ TEST(Match, LocalMatchEqualsThePixelByPixelReference) {
   for (int y = 0; y < r.rows; ++y) {
     for (int x = 0; x < r.cols; ++x) r(y, x) = l(y, std::min(x + 6, l.cols - 1));
   }
-  cv::Mat1i labels(l.size(), 0);
-  cv::circle(labels, {60, 35}, 22, cv::Scalar(1), cv::FILLED);
-  cv::rectangle(labels, cv::Rect(0, 5, 9, 60), cv::Scalar(2), cv::FILLED);
-  cv::rectangle(labels, cv::Rect(112, 5, 8, 60), cv::Scalar(3), cv::FILLED);
+  const cv::Mat1i labels = DiscAndEdgeBars(l.size());
   const Segmentation seg = BuildSegmentation(labels, l);
   boundary::Boundaries bnd;
   bnd.first_point.push_back(0);
@@ -458,10 +465,7 @@ TEST(Match, RematchEqualsThePixelByPixelReference) {
   }
   cv::Mat3b r;
   cv::remap(l, r, mapx, mapy, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-  cv::Mat1i labels(l.size(), 0);
-  cv::circle(labels, {60, 35}, 22, cv::Scalar(1), cv::FILLED);
-  cv::rectangle(labels, cv::Rect(0, 5, 9, 60), cv::Scalar(2), cv::FILLED);
-  cv::rectangle(labels, cv::Rect(112, 5, 8, 60), cv::Scalar(3), cv::FILLED);
+  const cv::Mat1i labels = DiscAndEdgeBars(l.size());
   const Segmentation seg = BuildSegmentation(labels, l);
   boundary::Boundaries bnd;
   bnd.first_point.push_back(0);
