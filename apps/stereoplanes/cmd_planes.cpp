@@ -144,6 +144,14 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--line-spread", o.line_prior.max_spread_px,
                 "a plane is seen along a line when its points spread less than this across it, px")
       ->capture_default_str();
+  c->add_option("--occluder-radius", o.line_prior.occluder_radius_px,
+                "a plane drawn through its own edge and a neighbour's edge within this many px "
+                "tries the planes along its own edge with the neighbour in front or behind "
+                "(0 = off)")
+      ->capture_default_str();
+  c->add_option("--occluder-cost", o.line_prior.occluder_cost_factor,
+                "... and takes one when its mean SAD is at most this times the fit's")
+      ->capture_default_str();
   c->add_option("--refine-iterations", o.refine.iterations,
                 "photometric plane refinement steps (0 = off)")
       ->capture_default_str();

@@ -452,8 +452,13 @@ void MatchOptions::Check() const {
               ground_sample_step_px, "must be >= 1");
 }
 
-double RegionPlaneCost(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
-                       int region, const DisparityPlane& plane, int step) {
+namespace {
+
+// Mean colour SAD per pixel and channel of `region` under `plane` (bilinear in the right image),
+// sampled with `step`, without the pixels for which skip(y, x_right, disparity) is true.
+template <class Skip>
+double PlaneCostWithout(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
+                        int region, const DisparityPlane& plane, int step, Skip skip) {
   const cv::Rect box = seg.regions[region].bbox;
   double sum = 0;
   long n = 0;
@@ -461,7 +466,9 @@ double RegionPlaneCost(const cv::Mat3b& left, const cv::Mat3b& right, const Segm
     const int* lab = seg.labels[y];
     for (int x = box.x; x < box.x + box.width; x += step) {
       if (lab[x] != region) continue;
-      const double xr = x - plane.At(x, y);
+      const double d = plane.At(x, y);
+      const double xr = x - d;
+      if (skip(x, y, xr, d)) continue;
       const int x0 = static_cast<int>(std::floor(xr));
       if (x0 < 0 || x0 + 1 >= right.cols) continue;
       const double t = xr - x0;
@@ -473,6 +480,41 @@ double RegionPlaneCost(const cv::Mat3b& left, const cv::Mat3b& right, const Segm
     }
   }
   return n ? sum / (3.0 * static_cast<double>(n)) : kInf;
+}
+
+}  // namespace
+
+double RegionPlaneCost(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
+                       int region, const DisparityPlane& plane, int step) {
+  return PlaneCostWithout(left, right, seg, region, plane, step,
+                          [](int, int, double, double) { return false; });
+}
+
+double RegionPlaneCostNotOccluded(const cv::Mat3b& left, const cv::Mat3b& right,
+                                  const Segmentation& seg, int region, const DisparityPlane& plane,
+                                  const std::vector<int>& occluder,
+                                  const DisparityPlane& occluder_plane, int step) {
+  const cv::Rect box = seg.regions[region].bbox;
+  // Per row of the region's box, the occluder's span in the right image.
+  std::vector<double> lo(box.height, kInf), hi(box.height, -kInf);
+  for (int r : occluder) {
+    const cv::Rect ob = seg.regions[r].bbox;
+    const int y0 = std::max(ob.y, box.y), y1 = std::min(ob.y + ob.height, box.y + box.height);
+    for (int y = y0; y < y1; ++y) {
+      const int* lab = seg.labels[y];
+      for (int x = ob.x; x < ob.x + ob.width; ++x) {
+        if (lab[x] != r) continue;
+        const double xr = x - occluder_plane.At(x, y);
+        lo[y - box.y] = std::min(lo[y - box.y], xr);
+        hi[y - box.y] = std::max(hi[y - box.y], xr);
+      }
+    }
+  }
+  // Behind the occluder in the right view: within its span there, and the occluder nearer.
+  return PlaneCostWithout(
+      left, right, seg, region, plane, step, [&](int x, int y, double xr, double d) {
+        return xr >= lo[y - box.y] - 1 && xr <= hi[y - box.y] + 1 && occluder_plane.At(x, y) > d;
+      });
 }
 
 GroundMatch MatchGround(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,

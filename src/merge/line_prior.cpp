@@ -12,6 +12,64 @@
 namespace stereoplanes::merge {
 namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
+
+// The points of `pts` on their main line: within max_dist_px of it in the image (the line
+// through two of the points with the most points near it, of a fixed set of pairs: no random
+// state) and within max_disp_px of the disparity's least-squares line along it (fitted twice,
+// the second time on the points the first kept).
+std::vector<fit::DisparityPoint> OnMainLine(std::vector<fit::DisparityPoint> pts,
+                                            double max_dist_px, double max_disp_px) {
+  const std::size_t n = pts.size();
+  if (n < 2) return pts;
+  double mx = 0, my = 0, ux = 1, uy = 0;
+  auto along = [&](const fit::DisparityPoint& p) {
+    return (p.x_px - mx) * ux + (p.y_px - my) * uy;
+  };
+  auto across = [&](const fit::DisparityPoint& p) {
+    return std::abs(-(p.x_px - mx) * uy + (p.y_px - my) * ux);
+  };
+  std::size_t best = 0;
+  double bx = 0, by = 0, bux = 1, buy = 0;
+  constexpr std::size_t kPairs = 64;
+  for (std::size_t k = 0; k < kPairs; ++k) {
+    const std::size_t i = (k * 7919) % n, j = (k * 104729 + n / 2 + 1) % n;
+    const double dx = pts[j].x_px - pts[i].x_px, dy = pts[j].y_px - pts[i].y_px;
+    const double len = std::hypot(dx, dy);
+    if (i == j || !(len > 2 * max_dist_px)) continue;
+    mx = pts[i].x_px;
+    my = pts[i].y_px;
+    ux = dx / len;
+    uy = dy / len;
+    std::size_t count = 0;
+    for (const auto& p : pts) count += across(p) <= max_dist_px;
+    if (count > best) {
+      best = count;
+      bx = mx, by = my, bux = ux, buy = uy;
+    }
+  }
+  if (best == 0) return {};
+  mx = bx, my = by, ux = bux, uy = buy;
+  std::erase_if(pts, [&](const fit::DisparityPoint& p) { return across(p) > max_dist_px; });
+  for (int pass = 0; pass < 2 && pts.size() >= 2; ++pass) {
+    // Disparity along the line: d = alpha + beta t.
+    double st = 0, sd = 0, stt = 0, std_ = 0;
+    for (const auto& p : pts) {
+      const double t = along(p);
+      st += t;
+      sd += p.disparity_px;
+      stt += t * t;
+      std_ += t * p.disparity_px;
+    }
+    const double m = static_cast<double>(pts.size());
+    const double det = m * stt - st * st;
+    if (!(det > 0)) break;
+    const double beta = (m * std_ - st * sd) / det, alpha = (sd - beta * st) / m;
+    std::erase_if(pts, [&](const fit::DisparityPoint& p) {
+      return std::abs(p.disparity_px - alpha - beta * along(p)) > (pass == 0 ? 3 : 1) * max_disp_px;
+    });
+  }
+  return pts;
+}
 }  // namespace
 
 void LinePriorOptions::Check() const {
@@ -40,6 +98,16 @@ void LinePriorOptions::Check() const {
               "must be >= 0");
   CheckOption(behind_margin_px > 0, "LinePriorOptions.behind_margin_px", behind_margin_px,
               "must be > 0");
+  CheckOption(occluder_radius_px >= 0, "LinePriorOptions.occluder_radius_px", occluder_radius_px,
+              "must be >= 0");
+  CheckOption(occluder_tolerance_px > 0, "LinePriorOptions.occluder_tolerance_px",
+              occluder_tolerance_px, "must be > 0");
+  CheckOption(occluder_min_step_px > 0, "LinePriorOptions.occluder_min_step_px",
+              occluder_min_step_px, "must be > 0");
+  CheckOption(min_occluder_points >= 1, "LinePriorOptions.min_occluder_points", min_occluder_points,
+              "must be >= 1");
+  CheckOption(occluder_cost_factor > 0, "LinePriorOptions.occluder_cost_factor",
+              occluder_cost_factor, "must be > 0");
 }
 
 LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
@@ -86,18 +154,22 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
   const Eigen::Vector3d up = up_in_cam ? up_in_cam->normalized() : Eigen::Vector3d(0, -1, 0);
   const double max_tilt_sin = std::sin(o.max_line_tilt_deg * kDeg);
   const double same_cos = std::cos(o.same_direction_deg * kDeg);
-  for (int g = 0; g < ng; ++g) {
-    if (merged.group_fixed[g] || pts[g].size() < 4) continue;
-    if (spread[g].across_px >= o.max_spread_px || 2 * spread[g].along_px < o.min_length_px)
-      continue;
+  // A candidate for group g along the line of `line_pts` (on the group's fitted plane): its
+  // plane, score, orientation source and reference, or nullopt.
+  struct Choice {
+    DisparityPlane plane;
+    OrientationSource source;
+    int reference;
+    double score;
+  };
+  auto choose = [&](int g, const std::vector<fit::DisparityPoint>& line_pts, const Plane& current,
+                    const std::vector<fit::DisparityPoint>& edge) -> std::vector<Choice> {
     const DisparityPlane& fitted = merged.group_plane[g];
-    const auto current = PlaneFromDisparityPlane(fitted, calib);
-    if (!current) continue;
     // The 3D line: the points on the group's plane, their centroid and main direction.
     Eigen::Vector3d c = Eigen::Vector3d::Zero();
     std::vector<Eigen::Vector3d> xyz;
     double ssr_fit = 0;
-    for (const auto& p : pts[g]) {
+    for (const auto& p : line_pts) {
       const double d = fitted.At(p.x_px, p.y_px);
       ssr_fit += (p.disparity_px - d) * (p.disparity_px - d);
       const double z = calib.DepthFromDisparity(d);
@@ -105,10 +177,11 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       xyz.push_back(calib.BackProject(p.x_px, p.y_px, z));
       c += xyz.back();
     }
-    if (xyz.size() < 3) continue;
+    if (xyz.size() < 3 || line_pts.size() < 4) return {};
     c /= static_cast<double>(xyz.size());
     // Occlusion ordering: the region's matched points lie on its plane or in front of it (an
     // occluder's edge), never behind it.
+    // (A neighbour's edge seen past the group's own is not counted.)
     auto behind = [&](const DisparityPlane& dp) {
       int count = 0;
       for (int r : merged.group_regions[g]) {
@@ -116,6 +189,8 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
           count += q.disparity_px < dp.At(q.x_px, q.y_px) - o.behind_margin_px;
         }
       }
+      for (const auto& q : edge)
+        count -= q.disparity_px < dp.At(q.x_px, q.y_px) - o.behind_margin_px;
       return count;
     };
     const int behind_fit = behind(fitted);
@@ -124,8 +199,8 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(scatter);
     const Eigen::Vector3d line = es.eigenvectors().col(2);
     // The points' disparity noise, for the consistency test of each candidate.
-    const double sigma2 =
-        std::max(ssr_fit / static_cast<double>(pts[g].size() - 3), o.min_sigma_px * o.min_sigma_px);
+    const double sigma2 = std::max(ssr_fit / static_cast<double>(line_pts.size() - 3),
+                                   o.min_sigma_px * o.min_sigma_px);
     // Candidate orientations that contain the line: parallel to a reference, perpendicular to
     // one, horizontal or vertical.
     struct Candidate {
@@ -161,27 +236,38 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
     if (vertical.norm() > 0.5) {
       cands.push_back({vertical.normalized(), OrientationSource::kGravity, -1});
     }
-    double best_score = -std::numeric_limits<double>::infinity();
-    const Candidate* best = nullptr;
-    Plane best_plane;
+    std::vector<Choice> found;
     for (const Candidate& cand : cands) {
       const double along = cand.normal.dot(line);
       if (std::abs(along) > max_tilt_sin) continue;
       Eigen::Vector3d n = (cand.normal - along * line).normalized();
-      if (n.dot(current->normal) < 0) n = -n;
-      const double rot = std::acos(std::clamp(n.dot(current->normal), -1.0, 1.0)) / kDeg;
-      if (rot > o.max_rotation_deg) continue;
+      if (n.dot(current.normal) < 0) n = -n;
+      const double rot = std::acos(std::clamp(n.dot(current.normal), -1.0, 1.0)) / kDeg;
+      // (The current plane is no guide when an occluder's edge drew it.)
+      if (edge.empty() && rot > o.max_rotation_deg) continue;
       const auto p = Plane::FromNormalOffset(n, -n.dot(c));
       if (!p) continue;
       const auto dp = ToDisparityPlane(*p, calib);
       if (!dp) continue;
       double ssr = 0;
-      for (const auto& q : pts[g]) {
+      for (const auto& q : line_pts) {
         const double e = q.disparity_px - dp->At(q.x_px, q.y_px);
         ssr += e * e;
       }
       const double dssr = (ssr - ssr_fit) / sigma2;
       if (dssr > o.max_chi2) continue;
+      // The neighbour's edge must be clearly in front of the candidate (the neighbour occludes
+      // the group) or clearly behind it (the neighbour is seen past the group's edge).
+      if (!edge.empty()) {
+        int front = 0, back = 0;
+        for (const fit::DisparityPoint& q : edge) {
+          const double step = q.disparity_px - dp->At(q.x_px, q.y_px);
+          front += step > o.occluder_min_step_px;
+          back += step < -o.occluder_min_step_px;
+        }
+        const int m = static_cast<int>(edge.size());
+        if (front < m && back < m) continue;
+      }
       const double weight =
           prior_area(n) +
           (cand.source == OrientationSource::kGravity && up_in_cam ? o.gravity_weight_px : 0.0);
@@ -191,30 +277,124 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       // perpendicular before gravity.
       const int extra_behind = std::max(0, behind(*dp) - behind_fit);
       const double score = std::log(weight) - 0.5 * dssr - o.behind_penalty * extra_behind;
-      if (best && score <= best_score + 1e-6) continue;
-      best_score = score;
-      best = &cand;
-      best_plane = *p;
+      found.push_back({*dp, cand.source, cand.group, score});
     }
-    if (!best) continue;
-    const auto dp = ToDisparityPlane(best_plane, calib);
-    if (!dp) continue;
-    double before = 0, after = 0;
-    long px = 0;
+    // Best first; of (nearly) equal ones the earlier.
+    std::stable_sort(found.begin(), found.end(),
+                     [](const Choice& a, const Choice& b) { return a.score > b.score + 1e-6; });
+    return found;
+  };
+  auto seen_along_line = [&](const fit::ImageSpread& sp) {
+    return sp.across_px < o.max_spread_px && 2 * sp.along_px >= o.min_length_px;
+  };
+  auto group_cost = [&](int g, const DisparityPlane& dp, long* px) {
+    double sum = 0;
+    *px = 0;
     for (int r : merged.group_regions[g]) {
-      const double w = seg.regions[r].area_px;
-      before += w * match::RegionPlaneCost(left, right, seg, r, merged.group_plane[g], cost_step);
-      after += w * match::RegionPlaneCost(left, right, seg, r, *dp, cost_step);
-      px += seg.regions[r].area_px;
+      sum += seg.regions[r].area_px * match::RegionPlaneCost(left, right, seg, r, dp, cost_step);
+      *px += seg.regions[r].area_px;
     }
-    if (!(px > 0) || !std::isfinite(after) ||
-        !(after <= o.max_cost_factor * before + o.cost_slack * px)) {
+    return sum;
+  };
+  auto occluded_cost = [&](int g, const DisparityPlane& dp, int h, long* px) {
+    double sum = 0;
+    *px = 0;
+    for (int r : merged.group_regions[g]) {
+      sum += seg.regions[r].area_px *
+             match::RegionPlaneCostNotOccluded(left, right, seg, r, dp, merged.group_regions[h],
+                                               merged.group_plane[h], cost_step);
+      *px += seg.regions[r].area_px;
+    }
+    return sum;
+  };
+  const int radius = o.occluder_radius_px;
+  for (int g = 0; g < ng; ++g) {
+    if (merged.group_fixed[g] || pts[g].size() < 4) continue;
+    const auto current = PlaneFromDisparityPlane(merged.group_plane[g], calib);
+    if (!current) continue;
+    long px = 0;
+    if (seen_along_line(spread[g])) {
+      const std::vector<Choice> choices = choose(g, pts[g], *current, {});
+      if (choices.empty()) continue;
+      const Choice* choice = &choices.front();
+      const double before = group_cost(g, merged.group_plane[g], &px);
+      const double after = group_cost(g, choice->plane, &px);
+      if (!(px > 0) || !std::isfinite(after) ||
+          !(after <= o.max_cost_factor * before + o.cost_slack * px)) {
+        continue;
+      }
+      out.group_plane[g] = choice->plane;
+      out.group_cost[g] = after / static_cast<double>(px);
+      out.source[g] = choice->source;
+      out.reference_group[g] = choice->reference;
       continue;
     }
-    out.group_plane[g] = *dp;
-    out.group_cost[g] = after / static_cast<double>(px);
-    out.source[g] = best->source;
-    out.reference_group[g] = best->group;
+    if (radius <= 0) continue;
+    // Seen along two lines, one of them a neighbour's edge: the plane through both may be the
+    // group's own edge joined to the edge of the surface in front of it. The neighbours whose
+    // plane explains some of the group's points near their pixels, and those points.
+    std::vector<int> near_group(pts[g].size(), -1);
+    std::vector<int> neighbours;
+    for (std::size_t k = 0; k < pts[g].size(); ++k) {
+      const fit::DisparityPoint& p = pts[g][k];
+      const int x0 = static_cast<int>(p.x_px), y0 = static_cast<int>(p.y_px);
+      for (int y = std::max(0, y0 - radius);
+           y <= std::min(seg.labels.rows - 1, y0 + radius) && near_group[k] < 0; ++y) {
+        for (int x = std::max(0, x0 - radius); x <= std::min(seg.labels.cols - 1, x0 + radius);
+             ++x) {
+          const int l = seg.labels(y, x);
+          if (l < 0) continue;
+          const int h = merged.group_of_region[l];
+          if (h < 0 || h == g) continue;
+          if (std::abs(merged.group_plane[h].At(p.x_px, p.y_px) - p.disparity_px) >
+              o.occluder_tolerance_px) {
+            continue;
+          }
+          near_group[k] = h;
+          if (std::find(neighbours.begin(), neighbours.end(), h) == neighbours.end()) {
+            neighbours.push_back(h);
+          }
+          break;
+        }
+      }
+    }
+    std::sort(neighbours.begin(), neighbours.end());
+    double best_after = std::numeric_limits<double>::infinity();
+    for (int h : neighbours) {
+      std::vector<fit::DisparityPoint> rest, edge;
+      for (std::size_t k = 0; k < pts[g].size(); ++k) {
+        (near_group[k] == h ? edge : rest).push_back(pts[g][k]);
+      }
+      // The group's own line: the points away from the neighbour, but for a few stragglers
+      // (corners the neighbour's plane explains less well).
+      {
+        std::vector<fit::DisparityPoint> kept =
+            OnMainLine(rest, 2 * o.max_spread_px, o.occluder_tolerance_px);
+        if (kept.size() >= 0.75 * rest.size()) rest = std::move(kept);
+      }
+      const auto rs = fit::SpreadOf(rest, {}, false);
+      if (static_cast<int>(edge.size()) < o.min_occluder_points || !seen_along_line(rs)) {
+        continue;
+      }
+      // Of the candidates, the one that explains the pixels best, when clearly better than the
+      // fit (both costs without the pixels each plane hides behind the neighbour in the right
+      // view).
+      const std::vector<Choice> choices = choose(g, rest, *current, edge);
+      if (choices.empty()) continue;
+      const double before = occluded_cost(g, merged.group_plane[g], h, &px);
+      for (const Choice& choice : choices) {
+        const double after = occluded_cost(g, choice.plane, h, &px);
+        if (!(px > 0) || !std::isfinite(after) || !(after <= o.occluder_cost_factor * before) ||
+            !(after < best_after)) {
+          continue;
+        }
+        best_after = after;
+        out.group_plane[g] = choice.plane;
+        out.group_cost[g] = group_cost(g, choice.plane, &px) / static_cast<double>(px);
+        out.source[g] = choice.source;
+        out.reference_group[g] = choice.reference;
+      }
+    }
   }
   return out;
 }

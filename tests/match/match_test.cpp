@@ -347,6 +347,42 @@ PointMatch ReferenceMatch(const cv::Mat3b& l, const cv::Mat3b& r, const Segmenta
 // on them near the left and right image edges too (part of the range leaves the image) and a
 // negative start of the search range. The cached cost rows (any cache size, any thread count)
 // give exactly the reference's costs.
+// The wall scene's ceiling, partly hidden in the right image by the cabinet in front of it: under
+// its true plane the pixels the cabinet hides match the cabinet, not the ceiling. The cost
+// without them is the noise floor's; with them it is higher.
+TEST(Match, RegionCostLeavesOutWhatAnOccluderHidesInTheRightImage) {
+  synth::SynthOptions o;
+  o.family = synth::SceneFamily::kWall;
+  o.seed = 2;
+  o.supersample = 2;
+  const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(o), 0);
+  int ceiling = -1, cabinet = -1;
+  for (const auto& p : f.scene.planes) {
+    if (p.name == "ceiling") ceiling = p.id;
+    if (p.name == "cabinet.front") cabinet = p.id;
+  }
+  ASSERT_GE(ceiling, 0);
+  ASSERT_GE(cabinet, 0);
+  cv::Mat1i labels(f.left.size(), 2);
+  for (int y = 0; y < labels.rows; ++y) {
+    for (int x = 0; x < labels.cols; ++x) {
+      const int id = f.scene.plane_labels(y, x);
+      if (id == ceiling) labels(y, x) = 0;
+      if (id == cabinet) labels(y, x) = 1;
+    }
+  }
+  const Segmentation seg = BuildSegmentation(labels, f.left);
+  const DisparityPlane truth = f.scene.FindPlane(ceiling)->disparity;
+  const DisparityPlane front = f.scene.FindPlane(cabinet)->disparity;
+  const double all = RegionPlaneCost(f.left, f.right, seg, 0, truth, 1);
+  const double seen = RegionPlaneCostNotOccluded(f.left, f.right, seg, 0, truth, {1}, front, 1);
+  EXPECT_LT(seen, 0.8 * all);
+  EXPECT_LT(seen, 4.0);  // image noise 1 grey level, the right camera's gain and bias
+  // An occluder behind the region hides nothing.
+  const DisparityPlane behind{front.a, front.b, front.c - 20};
+  EXPECT_EQ(RegionPlaneCostNotOccluded(f.left, f.right, seg, 0, truth, {1}, behind, 1), all);
+}
+
 TEST(Match, LocalMatchEqualsThePixelByPixelReference) {
   cv::RNG rng(7);
   cv::Mat3b l(70, 120), r(70, 120);

@@ -1,6 +1,7 @@
 #include "stereoplanes/merge/merge.h"
 
 #include <map>
+#include <optional>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -109,7 +110,67 @@ struct LineCase {
   MergeResult merged;
   int target = -1;
   DisparityPlane truth;
+  std::optional<Eigen::Vector3d> up;  // gravity, when the case gives it
 };
+
+// Regions of a rendered frame: its ground-truth planes with pixels, numbered densely in the
+// order of their ids (`region_of_id`); pixels of no plane form one more region.
+cv::Mat1i GroundTruthRegions(const synth::RenderedFrame& f, std::map<int, int>* region_of_id) {
+  for (const int id : f.scene.plane_labels) {
+    if (id >= 0) region_of_id->try_emplace(id, 0);
+  }
+  int k = 0;
+  for (auto& [id, r] : *region_of_id) r = k++;
+  cv::Mat1i labels(f.left.size());
+  for (int y = 0; y < labels.rows; ++y) {
+    for (int x = 0; x < labels.cols; ++x) {
+      const int id = f.scene.plane_labels(y, x);
+      labels(y, x) = id >= 0 ? region_of_id->at(id) : k;
+    }
+  }
+  return labels;
+}
+
+// Exact points of `plane` on a 6 px grid over the pixels of region r.
+std::vector<fit::DisparityPoint> ExactPointsOnAGrid(const cv::Mat1i& labels, int r,
+                                                    const DisparityPlane& plane) {
+  std::vector<fit::DisparityPoint> pts;
+  for (int y = 0; y < labels.rows; y += 6) {
+    for (int x = 0; x < labels.cols; x += 6) {
+      if (labels(y, x) == r) pts.push_back({double(x), double(y), plane.At(x, y), 1});
+    }
+  }
+  return pts;
+}
+
+// A case's frame rendered, its regions the ground truth's, hypotheses and points sized: the
+// labels.
+cv::Mat1i StartCase(const synth::SynthOptions& so, LineCase* c, std::map<int, int>* region_of_id) {
+  c->frame = synth::RenderFrame(synth::MakeScene(so), 0);
+  const cv::Mat1i labels = GroundTruthRegions(c->frame, region_of_id);
+  c->seg = BuildSegmentation(labels, c->frame.left);
+  c->hyp.resize(c->seg.regions.size());
+  c->points.resize(c->seg.regions.size());
+  return labels;
+}
+
+// One group per region with a plane.
+MergeResult OneGroupPerRegion(const std::vector<RegionHypothesis>& hyp,
+                              const std::vector<std::vector<fit::DisparityPoint>>& points) {
+  MergeResult m;
+  const int n = static_cast<int>(hyp.size());
+  m.group_of_region.assign(n, -1);
+  for (int r = 0; r < n; ++r) {
+    if (!hyp[r].plane) continue;
+    m.group_of_region[r] = static_cast<int>(m.group_plane.size());
+    m.group_plane.push_back(*hyp[r].plane);
+    m.group_regions.push_back({r});
+    m.group_cost.push_back(0.0);
+    m.group_support.push_back(static_cast<int>(points[r].size()));
+    m.group_fixed.push_back(false);
+  }
+  return m;
+}
 
 LineCase MakeLineCase(const std::string& target_name, double truth_slope, double fit_slope,
                       int columns) {
@@ -118,26 +179,9 @@ LineCase MakeLineCase(const std::string& target_name, double truth_slope, double
   so.family = synth::SceneFamily::kCorridor;
   so.texture = synth::TextureMode::kNone;
   so.supersample = 2;
-  c.frame = synth::RenderFrame(synth::MakeScene(so), 0);
-  const auto& f = c.frame;
-  // Regions: the ground-truth planes with pixels, numbered densely.
   std::map<int, int> region_of_id;
-  for (const int id : f.scene.plane_labels) {
-    if (id >= 0) region_of_id.try_emplace(id, 0);
-  }
-  int k = 0;
-  for (auto& [id, r] : region_of_id) r = k++;
-  cv::Mat1i labels(f.left.size());
-  for (int y = 0; y < labels.rows; ++y) {
-    for (int x = 0; x < labels.cols; ++x) {
-      const int id = f.scene.plane_labels(y, x);
-      labels(y, x) = id >= 0 ? region_of_id[id] : k;
-    }
-  }
-  c.seg = BuildSegmentation(labels, f.left);
-  const int n = static_cast<int>(c.seg.regions.size());
-  c.hyp.resize(n);
-  c.points.resize(n);
+  const cv::Mat1i labels = StartCase(so, &c, &region_of_id);
+  const auto& f = c.frame;
   for (const auto& [id, r] : region_of_id) {
     const ScenePlane* gp = f.scene.FindPlane(id);
     if (gp->name == target_name) {
@@ -160,25 +204,12 @@ LineCase MakeLineCase(const std::string& target_name, double truth_slope, double
       }
       c.hyp[r].plane = DisparityPlane{gt.a + fit_slope, gt.b, gt.c - fit_slope * x0};
     } else {
-      for (int y = 0; y < labels.rows; y += 6) {
-        for (int x = 0; x < labels.cols; x += 6) {
-          if (labels(y, x) == r) c.points[r].push_back({double(x), double(y), gt.At(x, y), 1});
-        }
-      }
+      c.points[r] = ExactPointsOnAGrid(labels, r, gt);
       c.hyp[r].plane = gt;
     }
     c.hyp[r].inliers = c.points[r];
   }
-  c.merged.group_of_region.assign(n, -1);
-  for (int r = 0; r < n; ++r) {
-    if (!c.hyp[r].plane) continue;
-    c.merged.group_of_region[r] = static_cast<int>(c.merged.group_plane.size());
-    c.merged.group_plane.push_back(*c.hyp[r].plane);
-    c.merged.group_regions.push_back({r});
-    c.merged.group_cost.push_back(0.0);
-    c.merged.group_support.push_back(static_cast<int>(c.points[r].size()));
-    c.merged.group_fixed.push_back(false);
-  }
+  c.merged = OneGroupPerRegion(c.hyp, c.points);
   return c;
 }
 
@@ -242,6 +273,107 @@ TEST(LinePrior, KeepsATiltItsPointsMeasure) {
   EXPECT_EQ(rl.source[g], OrientationSource::kParallel);
 }
 
+// The wall-climbing scene (camera on the west wall, which is the "ground"): the ceiling is seen
+// along its crease with the north wall and along the cabinet's edge in front of it, whose
+// matches move with the cabinet. The plane through both lines is far off; the ceiling's texture
+// prefers the plane along its own line with the cabinet in front (perpendicular to the wall).
+// With `occluded` false the ceiling's points beside the cabinet are its own (as if the cabinet's
+// edge left no mark): its fit is right, and its crease with the north wall, which the wall's plane
+// explains too, must not be read as the wall's edge.
+LineCase MakeLineCase(bool occluded) {
+  LineCase c;
+  synth::SynthOptions so;
+  so.family = synth::SceneFamily::kWall;
+  so.texture = synth::TextureMode::kMixed;
+  so.seed = 2;
+  so.supersample = 2;
+  std::map<int, int> region_of_id;
+  const cv::Mat1i labels = StartCase(so, &c, &region_of_id);
+  const auto& f = c.frame;
+  int north = -1, cabinet = -1;
+  DisparityPlane cabinet_plane;
+  for (const auto& [id, r] : region_of_id) {
+    const ScenePlane* gp = f.scene.FindPlane(id);
+    if (gp->name == "ceiling") c.target = r, c.truth = gp->disparity;
+    if (gp->name == "wall_north") north = r;
+    if (gp->name == "cabinet.front") cabinet = r, cabinet_plane = gp->disparity;
+    if (gp->name == "wall_west") c.up = gp->plane_in_cam.normal;
+  }
+  if (c.target < 0 || north < 0 || cabinet < 0) return c;
+  for (const auto& [id, r] : region_of_id) {
+    const DisparityPlane gt = f.scene.FindPlane(id)->disparity;
+    if (r == c.target) {
+      // Its pixels beside the north wall (its own edge) and beside the cabinet (the cabinet's
+      // edge: the cabinet's disparity), every third row.
+      for (int y = 0; y < labels.rows; y += 3) {
+        for (int x = 0; x + 1 < labels.cols; ++x) {
+          if (labels(y, x) != r) continue;
+          if (labels(y, x + 1) == north)
+            c.points[r].push_back({double(x), double(y), gt.At(x, y), 1});
+          if (labels(y, x + 1) == cabinet) {
+            const double d = occluded ? cabinet_plane.At(x, y) : gt.At(x, y);
+            c.points[r].push_back({double(x), double(y), d, 1});
+          }
+        }
+      }
+      c.hyp[r].plane = fit::LeastSquaresPlane(c.points[r]);
+    } else if (r < static_cast<int>(region_of_id.size())) {
+      c.points[r] = ExactPointsOnAGrid(labels, r, gt);
+      c.hyp[r].plane = gt;
+    }
+    c.hyp[r].inliers = c.points[r];
+  }
+  c.merged = OneGroupPerRegion(c.hyp, c.points);
+  return c;
+}
+
+TEST(LinePrior, APlaneDrawnThroughAnOccludersEdgeTakesTheOrientationAlongItsOwnEdge) {
+  LineCase c = MakeLineCase(true);
+  ASSERT_GE(c.target, 0);
+  ASSERT_TRUE(c.hyp[c.target].plane);
+  const auto& calib = c.frame.scene.calibration;
+  const int g = c.merged.group_of_region[c.target];
+  ASSERT_GT(AngleDeg(c.merged.group_plane[g], c.truth, calib), 5.0) << "the test's fit";
+  const LinePriorResult r = ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points,
+                                           c.merged, calib, c.up, LinePriorOptions{}, 2);
+  EXPECT_LT(AngleDeg(r.group_plane[g], c.truth, calib), 1.0);
+  const Eigen::Vector2d m = c.seg.regions[c.target].centroid_px;
+  EXPECT_NEAR(r.group_plane[g].At(m.x(), m.y()), c.truth.At(m.x(), m.y()),
+              0.01 * c.truth.At(m.x(), m.y()));
+  EXPECT_NE(r.source[g], OrientationSource::kMeasured);
+  for (std::size_t h = 0; h < r.group_plane.size(); ++h) {
+    if (static_cast<int>(h) == g) continue;
+    EXPECT_EQ(r.group_plane[h].c, c.merged.group_plane[h].c);
+  }
+  // Off: the fit stays.
+  LinePriorOptions off;
+  off.occluder_radius_px = 0;
+  const LinePriorResult r0 = ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points,
+                                            c.merged, calib, c.up, off, 2);
+  EXPECT_EQ(r0.group_plane[g].a, c.merged.group_plane[g].a);
+  EXPECT_EQ(r0.source[g], OrientationSource::kMeasured);
+}
+
+TEST(LinePrior, ACreaseTheNeighboursPlaneExplainsIsNotReadAsItsEdge) {
+  LineCase c = MakeLineCase(false);
+  ASSERT_GE(c.target, 0);
+  ASSERT_TRUE(c.hyp[c.target].plane);
+  const auto& calib = c.frame.scene.calibration;
+  const int g = c.merged.group_of_region[c.target];
+  ASSERT_LT(AngleDeg(c.merged.group_plane[g], c.truth, calib), 0.01) << "the test's fit";
+  const LinePriorResult r = ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points,
+                                           c.merged, calib, c.up, LinePriorOptions{}, 2);
+  EXPECT_EQ(r.group_plane[g].a, c.merged.group_plane[g].a);
+  EXPECT_EQ(r.source[g], OrientationSource::kMeasured);
+  // It is the pixels that keep it: taking any candidate, however poorly it explains them,
+  // misreads the crease.
+  LinePriorOptions lax;
+  lax.occluder_cost_factor = 100;
+  const LinePriorResult rl = ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points,
+                                            c.merged, calib, c.up, lax, 2);
+  EXPECT_GT(AngleDeg(rl.group_plane[g], c.truth, calib), 5.0);
+}
+
 TEST(LinePrior, OptionsAreChecked) {
   LinePriorOptions o;
   o.max_spread_px = 0;
@@ -254,6 +386,12 @@ TEST(LinePrior, OptionsAreChecked) {
   EXPECT_THROW(o.Check(), Error);
   o = {};
   o.behind_margin_px = 0;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.occluder_radius_px = -1;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.occluder_cost_factor = 0;
   EXPECT_THROW(o.Check(), Error);
   EXPECT_NO_THROW(LinePriorOptions{}.Check());
 }

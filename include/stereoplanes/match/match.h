@@ -90,6 +90,13 @@ struct GroundMatch {
 double RegionPlaneCost(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
                        int region, const DisparityPlane& plane, int step);
 
+/// RegionPlaneCost without the pixels that `plane` hides in the right image behind a nearer
+/// occluder: the regions `occluder` under `occluder_plane` (their right-image span on each row).
+double RegionPlaneCostNotOccluded(const cv::Mat3b& left, const cv::Mat3b& right,
+                                  const Segmentation& seg, int region, const DisparityPlane& plane,
+                                  const std::vector<int>& occluder,
+                                  const DisparityPlane& occluder_plane, int step);
+
 GroundMatch MatchGround(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
                         const boundary::Boundaries& boundaries, const DisparityPlane& ground,
                         const MatchOptions& options);

@@ -97,6 +97,25 @@ struct LinePriorOptions {
   /// of the fit's (>= 1) ...
   double max_cost_factor = 1.1;
   double cost_slack = 0.5;  ///< ... plus this, grey levels, >= 0
+  /// Neighbours' edges: a group drawn through two image lines, one its own edge and the other a
+  /// neighbour's (the edge of a surface in front of it, whose matches move with that surface, or
+  /// of a surface seen past its edge), is as free to turn about its own line as one seen along
+  /// it, and the fit through both lines is wrong (a ceiling through a cabinet's edge 10 degrees
+  /// and 73 % off). Such a group tries the candidates along its own line for which every one of
+  /// the neighbour's edge points lies clearly in front or clearly behind, and takes the one that
+  /// explains its pixels best when that is clearly better than the fit: in textureless regions
+  /// the pixels cannot tell the two readings apart and the fit stays. The neighbour's edge: the
+  /// group's points within occluder_radius_px (>= 0, 0 = off) of the neighbour's pixels that the
+  /// neighbour's plane explains within occluder_tolerance_px (> 0), at least
+  /// min_occluder_points (>= 1) of them; the group's own line: the rest, but for a quarter at
+  /// most of stragglers off their main line; clearly: by more than occluder_min_step_px (> 0);
+  /// better: a mean cost at most occluder_cost_factor (> 0) times the fit's, both without the
+  /// pixels the plane hides behind the neighbour in the right image.
+  int occluder_radius_px = 3;
+  double occluder_tolerance_px = 1.0;
+  int min_occluder_points = 3;
+  double occluder_min_step_px = 2.0;
+  double occluder_cost_factor = 0.9;
   void Check() const;
 };
 
