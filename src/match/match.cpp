@@ -679,6 +679,7 @@ GainBias EstimateGainBias(const cv::Mat3b& left, const cv::Mat3b& right, const S
   SP_CHECK(left.size() == right.size());
   const int step = mo.ground_sample_step_px;
   std::vector<std::array<double, 6>> pairs;  // left B G R, right B G R
+  double noise_share = 0;                    // of the right samples' noise: (1 - t)^2 + t^2
   const int w = left.cols, h = left.rows;
   for (int y = 1; y + 1 < h; y += step) {
     for (int x = 1; x + 1 < w; x += step) {
@@ -702,31 +703,45 @@ GainBias EstimateGainBias(const cv::Mat3b& left, const cv::Mat3b& right, const S
       const cv::Vec3b& b = right(y, x0 + 1);
       pairs.push_back({double(c[0]), double(c[1]), double(c[2]), (1 - t) * a[0] + t * b[0],
                        (1 - t) * a[1] + t * b[1], (1 - t) * a[2] + t * b[2]});
+      noise_share += (1 - t) * (1 - t) + t * t;
     }
   }
   GainBias gb;
   if (static_cast<int>(pairs.size()) < mo.gain_min_pixels) return gb;
+  noise_share /= static_cast<double>(pairs.size());
   for (int ch = 0; ch < 3; ++ch) {
     double lo = 255, hi = 0;
     for (const auto& p : pairs) lo = std::min(lo, p[ch]), hi = std::max(hi, p[ch]);
     if (hi - lo < 10) return GainBias{};
+    // Both images are noisy: a least-squares line of right on left would flatten the gain by
+    // var(left) / (var(left) + noise^2) (1.02 for 1.03 on the synthetic floor). Deming's line is
+    // not biased that way: equal noise in both cameras, the right one's reduced by the bilinear
+    // interpolation to noise_share of its variance (and scaled by the gain).
     double g = 1, o = 0;
     for (int it = 0; it < 8; ++it) {
-      double sw = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
-      for (const auto& p : pairs) {
+      double sw = 0, sx = 0, sy = 0;
+      std::vector<double> wts(pairs.size());
+      for (std::size_t i = 0; i < pairs.size(); ++i) {
+        const auto& p = pairs[i];
         const double r = p[3 + ch] - (g * p[ch] + o);
-        const double wt =
-            std::abs(r) <= mo.gain_huber_grey ? 1.0 : mo.gain_huber_grey / std::abs(r);
-        sw += wt;
-        sx += wt * p[ch];
-        sy += wt * p[3 + ch];
-        sxx += wt * p[ch] * p[ch];
-        sxy += wt * p[ch] * p[3 + ch];
+        wts[i] = std::abs(r) <= mo.gain_huber_grey ? 1.0 : mo.gain_huber_grey / std::abs(r);
+        sw += wts[i];
+        sx += wts[i] * p[ch];
+        sy += wts[i] * p[3 + ch];
       }
-      const double den = sw * sxx - sx * sx;
-      if (!(den > 1e-9)) return GainBias{};
-      g = (sw * sxy - sx * sy) / den;
-      o = (sy - g * sx) / sw;
+      const double mx = sx / sw, my = sy / sw;
+      double cxx = 0, cyy = 0, cxy = 0;
+      for (std::size_t i = 0; i < pairs.size(); ++i) {
+        const double dx = pairs[i][ch] - mx, dy = pairs[i][3 + ch] - my;
+        cxx += wts[i] * dx * dx;
+        cyy += wts[i] * dy * dy;
+        cxy += wts[i] * dx * dy;
+      }
+      if (!(std::abs(cxy) > 1e-9)) return GainBias{};
+      const double delta = noise_share * g * g;  // right noise variance / left noise variance
+      const double e = cyy - delta * cxx;
+      g = (e + std::sqrt(e * e + 4 * delta * cxy * cxy)) / (2 * cxy);
+      o = my - g * mx;
     }
     if (!(g > 0.5 && g < 2.0)) return GainBias{};
     gb.gain[ch] = g;

@@ -214,8 +214,10 @@ TEST(Match, GainAndBiasOfTheRightCameraAreEstimatedOnTheGround) {
     const GainBias gb = EstimateGainBias(f.left, f.right, seg, is_ground, g, MatchOptions{});
     ASSERT_GT(gb.pixels, 500);
     // The response is right over the floor's grey levels (gain and bias trade off over a
-    // narrow range; the mapping is what matters).
+    // narrow range; the mapping is what matters), and the gain itself is not flattened by the
+    // left image's noise (a least-squares line of right on left gave 1.02 for 1.03).
     for (int c = 0; c < 3; ++c) {
+      EXPECT_NEAR(gb.gain[c], gain, 0.004) << c;
       std::vector<int> v;
       for (int i = 0; i < static_cast<int>(f.left.total()); i += 7) {
         if (f.scene.plane_labels(i) == floor) v.push_back(f.left(i)[c]);

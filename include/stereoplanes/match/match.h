@@ -68,9 +68,10 @@ struct GainBias {
 /// Estimated from pixel pairs whose correspondence is known: the pixels of the ground regions
 /// (`is_ground`, per label) paired with the right image under the ground's disparity plane
 /// (bilinear), every ground_sample_step_px pixels; per channel a Huber-weighted line right =
-/// g left + o. Pixels next to a colour edge are left out (a sub-pixel misalignment there is not a
-/// response difference). Identity when fewer than gain_min_pixels pairs, a spread below 10 grey
-/// levels or a gain outside [0.5, 2].
+/// g left + o, Deming's (both images equally noisy, the right samples' noise reduced by the
+/// interpolation: a least-squares line would flatten g by the left image's noise). Pixels next to a
+/// colour edge are left out (a sub-pixel misalignment there is not a response difference). Identity
+/// when fewer than gain_min_pixels pairs, a spread below 10 grey levels or a gain outside [0.5, 2].
 GainBias EstimateGainBias(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
                           const std::vector<bool>& is_ground, const DisparityPlane& ground,
                           const MatchOptions& options);
