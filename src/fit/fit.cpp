@@ -242,6 +242,35 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
   return best;
 }
 
+std::vector<std::vector<DisparityPoint>> GroundContactPoints(const cv::Mat1i& labels,
+                                                             const std::vector<cv::Rect>& boxes,
+                                                             const std::vector<bool>& is_ground,
+                                                             const DisparityPlane& ground,
+                                                             double weight, int step_px) {
+  SP_CHECK(boxes.size() == is_ground.size() && step_px >= 1);
+  const int n = static_cast<int>(boxes.size());
+  std::vector<std::vector<DisparityPoint>> out(n);
+  for (int r = 0; r < n; ++r) {
+    if (is_ground[r]) continue;
+    const cv::Rect b = boxes[r] & cv::Rect(0, 0, labels.cols, labels.rows);
+    for (int x = b.x + step_px / 2; x < b.x + b.width; x += step_px) {
+      for (int y = b.y + b.height - 1; y >= b.y; --y) {
+        if (labels(y, x) != r) continue;
+        if (y + 1 < labels.rows) {
+          const int l = labels(y + 1, x);
+          if (l >= 0 && l < n && is_ground[l]) {
+            const double ye = y + 0.5;
+            out[r].push_back({static_cast<double>(x), ye, ground.At(x, ye), weight});
+          }
+        }
+        break;  // the column's lowest pixel of the region
+      }
+    }
+    if (out[r].size() < 3) out[r].clear();
+  }
+  return out;
+}
+
 }  // namespace stereoplanes::fit
 
 namespace stereoplanes::fit {

@@ -36,6 +36,8 @@ void PlanesOptions::Check() const {
   CheckOption(min_plane_px >= 1, "PlanesOptions.min_plane_px", min_plane_px, "must be >= 1");
   CheckOption(occlusion_ownership_radius_px >= 0, "PlanesOptions.occlusion_ownership_radius_px",
               occlusion_ownership_radius_px, "must be >= 0");
+  CheckOption(ground_contact_weight >= 0, "PlanesOptions.ground_contact_weight",
+              ground_contact_weight, "must be >= 0");
   CheckOption(rematch_passes >= 0 && rematch_passes <= 5, "PlanesOptions.rematch_passes",
               rematch_passes, "must be in [0, 5]");
   CheckOption(fit_range_margin_px >= 0, "PlanesOptions.fit_range_margin_px", fit_range_margin_px,
@@ -113,8 +115,21 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   fo.min_disparity_px = std::max(fo.min_disparity_px, o.match.min_disparity_px - margin);
   fo.max_disparity_px = std::min(fo.max_disparity_px, o.match.max_disparity_px + margin);
   std::vector<merge::RegionHypothesis> hyp(n);
-  std::vector<std::vector<fit::DisparityPoint>> points(n);
+  std::vector<std::vector<fit::DisparityPoint>> points(n);  // the matches
   std::vector<std::optional<DisparityPlane>> first(n);
+  // Ground contacts: points of the fits (with the matches), not matches.
+  std::vector<std::vector<fit::DisparityPoint>> contact(n);
+  if (ground && o.ground_contact_weight > 0) {
+    std::vector<cv::Rect> boxes(n);
+    for (int r = 0; r < n; ++r) boxes[r] = seg.regions[r].bbox;
+    contact = fit::GroundContactPoints(seg.labels, boxes, res.ground_regions, *ground,
+                                       o.ground_contact_weight, 3);
+  }
+  auto with_contact = [&](int r, const std::vector<fit::DisparityPoint>& pts) {
+    std::vector<fit::DisparityPoint> all = pts;
+    all.insert(all.end(), contact[r].begin(), contact[r].end());
+    return all;
+  };
   for (int r = 0; r < n; ++r) {
     if (res.ground_regions[r]) {
       first[r] = *ground;
@@ -128,7 +143,12 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
                            fit::Tickets(m.confidence, o.fit.max_tickets)});
     }
     res.reliable_matches += static_cast<int>(points[r].size());
-    const fit::PlaneFit f = fit::FitDisparityPlane(points[r], fo, static_cast<std::uint64_t>(r));
+    // A region seen along one line of its own keeps to the line prior's orientations.
+    if (fit::SpreadOf(points[r], {}, false).across_px < o.line_prior.max_spread_px) {
+      contact[r].clear();
+    }
+    const fit::PlaneFit f =
+        fit::FitDisparityPlane(with_contact(r, points[r]), fo, static_cast<std::uint64_t>(r));
     if (f.success) first[r] = f.plane;
   }
   clock.Lap("fit");
@@ -151,7 +171,8 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
         pts.push_back({static_cast<double>(p.x), static_cast<double>(p.y), m.disparity_px,
                        fit::Tickets(m.confidence, o.fit.max_tickets)});
       }
-      const fit::PlaneFit f = fit::FitDisparityPlane(pts, fo, static_cast<std::uint64_t>(r));
+      const fit::PlaneFit f =
+          fit::FitDisparityPlane(with_contact(r, pts), fo, static_cast<std::uint64_t>(r));
       if (!f.success) continue;
       first[r] = f.plane;
       points[r] = std::move(pts);
@@ -166,7 +187,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     }
     if (!first[r]) continue;
     // Second fit without the points whose edge belongs to an occluding neighbour.
-    std::vector<fit::DisparityPoint> pts = points[r];
+    std::vector<fit::DisparityPoint> pts = with_contact(r, points[r]);
     if (o.occlusion_ownership_radius_px > 0) {
       const std::vector<bool> keep = fit::KeepPointsNotOwnedByOccluders(
           pts, r, seg.labels, first, *first[r], o.occlusion_ownership_radius_px,

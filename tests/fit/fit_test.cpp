@@ -1,11 +1,14 @@
 #include "stereoplanes/fit/fit.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/synth/synth.h"
 
 namespace stereoplanes::fit {
 namespace {
@@ -172,6 +175,58 @@ TEST(Fit, HypothesesLeavingTheDisparityRangeAreRefused) {
 // 0.1 px of disparity noise over a square of 120 px and over a strip 10 px wide (weak about its
 // axis). Over 300 draws the RMS angle to the truth is within 15 % of the mean stated sigma, and
 // the strip's is several times the square's.
+// The default room with its ground-truth planes as regions: the box and the wall standing on the
+// floor get contact points along their bottom edges that lie on their own planes (within the
+// half pixel of the edge's placement); a region that does not reach the floor in the image (the
+// ceiling) and the floor itself get none.
+TEST(Fit, GroundContactPointsLieOnTheSurfacesStandingOnTheGround) {
+  synth::SynthOptions so;
+  so.supersample = 2;
+  const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);
+  // Regions: the ground-truth plane ids (every pixel of the room shows a plane).
+  int n = 0;
+  for (const ScenePlane& p : f.scene.planes) n = std::max(n, p.id + 1);
+  std::vector<cv::Rect> boxes(n);
+  const cv::Mat1i& labels = f.scene.plane_labels;
+  for (int y = 0; y < labels.rows; ++y) {
+    for (int x = 0; x < labels.cols; ++x) {
+      const int id = labels(y, x);
+      ASSERT_GE(id, 0);
+      boxes[id] = boxes[id].empty() ? cv::Rect(x, y, 1, 1) : boxes[id] | cv::Rect(x, y, 1, 1);
+    }
+  }
+  auto find = [&](const std::string& name) -> const ScenePlane* {
+    for (const ScenePlane& p : f.scene.planes) {
+      if (p.name == name) return &p;
+    }
+    return nullptr;
+  };
+  const ScenePlane* floor = find("floor");
+  ASSERT_NE(floor, nullptr);
+  std::vector<bool> is_ground(n, false);
+  is_ground[floor->id] = true;
+  const DisparityPlane ground = floor->disparity;
+  const auto contact = GroundContactPoints(labels, boxes, is_ground, ground, 4.0, 3);
+  ASSERT_EQ(static_cast<int>(contact.size()), n);
+  EXPECT_TRUE(contact[floor->id].empty());
+  for (const char* name : {"box1.front", "wall_north"}) {
+    const ScenePlane* p = find(name);
+    ASSERT_NE(p, nullptr) << name;
+    const auto& pts = contact[p->id];
+    ASSERT_GE(pts.size(), 20u) << name;
+    int near = 0;
+    for (const DisparityPoint& q : pts) {
+      EXPECT_EQ(q.weight, 4.0);
+      EXPECT_DOUBLE_EQ(q.disparity_px, ground.At(q.x_px, q.y_px));
+      near += std::abs(q.disparity_px - p->disparity.At(q.x_px, q.y_px)) <= 0.5;
+    }
+    EXPECT_GE(near, 0.9 * static_cast<double>(pts.size())) << name;
+  }
+  const ScenePlane* ceiling = find("ceiling");
+  ASSERT_NE(ceiling, nullptr);
+  EXPECT_TRUE(contact[ceiling->id].empty());
+}
+
 TEST(Fit, NormalSigmaMatchesTheScatterOfNoisyFits) {
   StereoCalibration calib;
   calib.fx = calib.fy = 500;

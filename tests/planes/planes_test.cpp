@@ -90,7 +90,8 @@ TEST(Planes, RecoversTheFloorAndTheNearBoxOfARoom) {
 // The room as `stereoplanes synth` renders it (3x3 samples a pixel): one region there takes a
 // plane seen nearly edge-on, whose depth at the far edge of the region grazes to infinity. Its
 // pixels beyond twice the farthest supporting point get no depth (without the limit: 1624 m,
-// and that plane 156 458 m^2); nothing is reported much beyond the room.
+// and that plane 156 458 m^2); nothing is reported much beyond the room. (Without the ground
+// contacts, which change the planes there: the case is what the test needs.)
 TEST(Planes, NoPixelTakesADepthFarBeyondItsPlanesPoints) {
   synth::SynthOptions so;
   so.supersample = 3;
@@ -104,6 +105,7 @@ TEST(Planes, NoPixelTakesADepthFarBeyondItsPlanesPoints) {
   PlanesInput in{f.left, f.right, f.scene.calibration, GroundPlaneFromAttitude(0.25, 0, 0)};
   for (double ratio : {2.0, 0.0}) {
     PlanesOptions o = Options();
+    o.ground_contact_weight = 0;
     o.max_extrapolation_depth_ratio = ratio;
     const PlanesResult r = EstimatePlanes(in, o);
     float est_max = 0;
@@ -165,6 +167,40 @@ TEST(Planes, ADoorSeenAlongOneEdgeTakesItsWallsOrientation) {
   const eval::PlaneEvalReport e0 =
       eval::EvaluatePlanes(f.scene, off.scene, eval::PlaneEvalOptions{});
   EXPECT_GT(Find(e0, "door1")->normal_error_deg, 10.0) << "the test needs the prior";
+}
+
+// The textureless corridor (layout 2): its east wall recedes along the whole view, matched only
+// along a few edges, and its fit was 5.9 degrees off. Its bottom edge on the floor, at the
+// floor's disparity, holds it (1.1 degrees).
+TEST(Planes, AWallStandingOnTheFloorIsHeldByItsContactLine) {
+  synth::SynthOptions so;
+  so.family = synth::SceneFamily::kCorridor;
+  so.texture = synth::TextureMode::kNone;
+  so.seed = 2;
+  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  PlanesInput in{f.left, f.right, f.scene.calibration, std::nullopt};
+  for (const auto& p : f.scene.planes) {
+    if (p.name == "floor") in.ground_in_cam = p.plane_in_cam;
+  }
+  PlanesOptions o;
+  double max_d = 0;
+  for (float d : f.disparity_left) {
+    if (IsValidDisparity(d)) max_d = std::max(max_d, static_cast<double>(d));
+  }
+  o.match.max_disparity_px = static_cast<int>(max_d * 1.1) + 2;
+  const auto wall = [&](const PlanesOptions& opt) {
+    const PlanesResult r = EstimatePlanes(in, opt);
+    const eval::PlaneEvalReport e =
+        eval::EvaluatePlanes(f.scene, r.scene, eval::PlaneEvalOptions{});
+    const eval::PlaneMatch* m = Find(e, "wall_east");
+    return m && m->found ? *m : eval::PlaneMatch{};
+  };
+  const eval::PlaneMatch with = wall(o);
+  ASSERT_TRUE(with.found);
+  EXPECT_LT(with.normal_error_deg, 1.5);
+  EXPECT_LT(with.depth_error_relative, 0.015);
+  o.ground_contact_weight = 0;
+  EXPECT_GT(wall(o).normal_error_deg, 4.0) << "the test needs the contact";
 }
 
 TEST(Planes, SameInputSameOutput) {

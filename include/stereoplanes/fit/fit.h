@@ -105,4 +105,18 @@ std::vector<bool> KeepPointsNotOwnedByOccluders(
     const std::vector<std::optional<DisparityPlane>>& plane_of_region,
     const DisparityPlane& own_plane, int radius_px, double tolerance_px);
 
+/// Beyond seed 000: a surface standing on the ground meets it along its bottom edge, whose
+/// disparity the ground plane gives even where the edge is horizontal and so unmatched. Per
+/// region (not ground) of `labels`, every `step_px` columns of its box, its lowest pixel of the
+/// column when the pixel below it is of a ground region (`is_ground`, per label): a point at
+/// the edge between them (half a pixel below the pixel's centre) with the ground's disparity
+/// and `weight` tickets. A region with fewer than 3 such points gets none. The points are a cue,
+/// not a measurement: an object in front of the ground but not on it (a shelf, a box against a
+/// step) has such an edge too, and the fit's RANSAC must weigh them against the matches.
+std::vector<std::vector<DisparityPoint>> GroundContactPoints(const cv::Mat1i& labels,
+                                                             const std::vector<cv::Rect>& boxes,
+                                                             const std::vector<bool>& is_ground,
+                                                             const DisparityPlane& ground,
+                                                             double weight, int step_px);
+
 }  // namespace stereoplanes::fit
