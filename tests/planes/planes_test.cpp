@@ -23,6 +23,26 @@ PlanesOptions Options() {
   return o;
 }
 
+// A rendered frame's pair with its floor as the ground plane.
+PlanesInput WithTheFloor(const synth::RenderedFrame& f) {
+  PlanesInput in{f.left, f.right, f.scene.calibration, std::nullopt};
+  for (const auto& p : f.scene.planes) {
+    if (p.name == "floor") in.ground_in_cam = p.plane_in_cam;
+  }
+  return in;
+}
+
+// Default options searching up to the frame's largest true disparity (+10 %).
+PlanesOptions RangeOf(const synth::RenderedFrame& f) {
+  PlanesOptions o;
+  double max_d = 0;
+  for (float d : f.disparity_left) {
+    if (IsValidDisparity(d)) max_d = std::max(max_d, static_cast<double>(d));
+  }
+  o.match.max_disparity_px = static_cast<int>(max_d * 1.1) + 2;
+  return o;
+}
+
 const eval::PlaneMatch* Find(const eval::PlaneEvalReport& r, const std::string& name) {
   for (const auto& m : r.matches) {
     if (m.gt_name == name) return &m;
@@ -131,19 +151,8 @@ TEST(Planes, ADoorSeenAlongOneEdgeTakesItsWallsOrientation) {
   so.family = synth::SceneFamily::kCorridor;
   so.texture = synth::TextureMode::kNone;
   const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
-  PlanesInput in;
-  in.left = f.left;
-  in.right = f.right;
-  in.calibration = f.scene.calibration;
-  for (const auto& p : f.scene.planes) {
-    if (p.name == "floor") in.ground_in_cam = p.plane_in_cam;
-  }
-  PlanesOptions o;
-  double max_d = 0;
-  for (float d : f.disparity_left) {
-    if (IsValidDisparity(d)) max_d = std::max(max_d, static_cast<double>(d));
-  }
-  o.match.max_disparity_px = static_cast<int>(max_d * 1.1) + 2;
+  const PlanesInput in = WithTheFloor(f);
+  PlanesOptions o = RangeOf(f);
   const PlanesResult r = EstimatePlanes(in, o);
   const eval::PlaneEvalReport e = eval::EvaluatePlanes(f.scene, r.scene, eval::PlaneEvalOptions{});
   const eval::PlaneMatch* door = Find(e, "door1");
@@ -178,16 +187,8 @@ TEST(Planes, AWallStandingOnTheFloorIsHeldByItsContactLine) {
   so.texture = synth::TextureMode::kNone;
   so.seed = 2;
   const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
-  PlanesInput in{f.left, f.right, f.scene.calibration, std::nullopt};
-  for (const auto& p : f.scene.planes) {
-    if (p.name == "floor") in.ground_in_cam = p.plane_in_cam;
-  }
-  PlanesOptions o;
-  double max_d = 0;
-  for (float d : f.disparity_left) {
-    if (IsValidDisparity(d)) max_d = std::max(max_d, static_cast<double>(d));
-  }
-  o.match.max_disparity_px = static_cast<int>(max_d * 1.1) + 2;
+  const PlanesInput in = WithTheFloor(f);
+  PlanesOptions o = RangeOf(f);
   const auto wall = [&](const PlanesOptions& opt) {
     const PlanesResult r = EstimatePlanes(in, opt);
     const eval::PlaneEvalReport e =
