@@ -490,30 +490,35 @@ double RegionPlaneCost(const cv::Mat3b& left, const cv::Mat3b& right, const Segm
                           [](int, int, double, double) { return false; });
 }
 
-double RegionPlaneCostNotOccluded(const cv::Mat3b& left, const cv::Mat3b& right,
-                                  const Segmentation& seg, int region, const DisparityPlane& plane,
-                                  const std::vector<int>& occluder,
-                                  const DisparityPlane& occluder_plane, int step) {
-  const cv::Rect box = seg.regions[region].bbox;
-  // Per row of the region's box, the occluder's span in the right image.
-  std::vector<double> lo(box.height, kInf), hi(box.height, -kInf);
-  for (int r : occluder) {
-    const cv::Rect ob = seg.regions[r].bbox;
-    const int y0 = std::max(ob.y, box.y), y1 = std::min(ob.y + ob.height, box.y + box.height);
-    for (int y = y0; y < y1; ++y) {
+RightSpan RightImageSpan(const Segmentation& seg, const std::vector<int>& regions,
+                         const DisparityPlane& plane) {
+  RightSpan s;
+  s.plane = plane;
+  s.lo.assign(seg.labels.rows, kInf);
+  s.hi.assign(seg.labels.rows, -kInf);
+  for (int r : regions) {
+    const cv::Rect b = seg.regions[r].bbox;
+    for (int y = b.y; y < b.y + b.height; ++y) {
       const int* lab = seg.labels[y];
-      for (int x = ob.x; x < ob.x + ob.width; ++x) {
+      for (int x = b.x; x < b.x + b.width; ++x) {
         if (lab[x] != r) continue;
-        const double xr = x - occluder_plane.At(x, y);
-        lo[y - box.y] = std::min(lo[y - box.y], xr);
-        hi[y - box.y] = std::max(hi[y - box.y], xr);
+        const double xr = x - plane.At(x, y);
+        s.lo[y] = std::min(s.lo[y], xr);
+        s.hi[y] = std::max(s.hi[y], xr);
       }
     }
   }
+  return s;
+}
+
+double RegionPlaneCostNotOccluded(const cv::Mat3b& left, const cv::Mat3b& right,
+                                  const Segmentation& seg, int region, const DisparityPlane& plane,
+                                  const RightSpan& occluder, int step) {
+  SP_CHECK(static_cast<int>(occluder.lo.size()) == seg.labels.rows);
   // Behind the occluder in the right view: within its span there, and the occluder nearer.
   return PlaneCostWithout(
       left, right, seg, region, plane, step, [&](int x, int y, double xr, double d) {
-        return xr >= lo[y - box.y] - 1 && xr <= hi[y - box.y] + 1 && occluder_plane.At(x, y) > d;
+        return xr >= occluder.lo[y] - 1 && xr <= occluder.hi[y] + 1 && occluder.plane.At(x, y) > d;
       });
 }
 

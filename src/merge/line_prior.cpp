@@ -31,6 +31,7 @@ std::vector<fit::DisparityPoint> OnMainLine(std::vector<fit::DisparityPoint> pts
   std::size_t best = 0;
   double bx = 0, by = 0, bux = 1, buy = 0;
   constexpr std::size_t kPairs = 64;
+  const std::size_t stride = std::max<std::size_t>(1, n / 256);
   for (std::size_t k = 0; k < kPairs; ++k) {
     const std::size_t i = (k * 7919) % n, j = (k * 104729 + n / 2 + 1) % n;
     const double dx = pts[j].x_px - pts[i].x_px, dy = pts[j].y_px - pts[i].y_px;
@@ -40,8 +41,8 @@ std::vector<fit::DisparityPoint> OnMainLine(std::vector<fit::DisparityPoint> pts
     my = pts[i].y_px;
     ux = dx / len;
     uy = dy / len;
-    std::size_t count = 0;
-    for (const auto& p : pts) count += across(p) <= max_dist_px;
+    std::size_t count = 0;  // on at most 256 of the points
+    for (std::size_t m = 0; m < n; m += stride) count += across(pts[m]) <= max_dist_px;
     if (count > best) {
       best = count;
       bx = mx, by = my, bux = ux, buy = uy;
@@ -296,13 +297,16 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
     }
     return sum;
   };
-  auto occluded_cost = [&](int g, const DisparityPlane& dp, int h, long* px) {
+  auto occluded_cost = [&](int g, const DisparityPlane& dp, const match::RightSpan& h, long* px) {
     double sum = 0;
     *px = 0;
     for (int r : merged.group_regions[g]) {
+      // About 4000 samples a region are plenty for a 10 % comparison.
+      const int step =
+          std::max(cost_step,
+                   static_cast<int>(std::sqrt(static_cast<double>(seg.regions[r].area_px) / 4000)));
       sum += seg.regions[r].area_px *
-             match::RegionPlaneCostNotOccluded(left, right, seg, r, dp, merged.group_regions[h],
-                                               merged.group_plane[h], cost_step);
+             match::RegionPlaneCostNotOccluded(left, right, seg, r, dp, h, step);
       *px += seg.regions[r].area_px;
     }
     return sum;
@@ -365,6 +369,7 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       for (std::size_t k = 0; k < pts[g].size(); ++k) {
         (near_group[k] == h ? edge : rest).push_back(pts[g][k]);
       }
+      if (static_cast<int>(edge.size()) < o.min_occluder_points) continue;
       // The group's own line: the points away from the neighbour, but for a few stragglers
       // (corners the neighbour's plane explains less well).
       {
@@ -373,17 +378,17 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
         if (kept.size() >= 0.75 * rest.size()) rest = std::move(kept);
       }
       const auto rs = fit::SpreadOf(rest, {}, false);
-      if (static_cast<int>(edge.size()) < o.min_occluder_points || !seen_along_line(rs)) {
-        continue;
-      }
+      if (!seen_along_line(rs)) continue;
       // Of the candidates, the one that explains the pixels best, when clearly better than the
       // fit (both costs without the pixels each plane hides behind the neighbour in the right
       // view).
       const std::vector<Choice> choices = choose(g, rest, *current, edge);
       if (choices.empty()) continue;
-      const double before = occluded_cost(g, merged.group_plane[g], h, &px);
+      const match::RightSpan span =
+          match::RightImageSpan(seg, merged.group_regions[h], merged.group_plane[h]);
+      const double before = occluded_cost(g, merged.group_plane[g], span, &px);
       for (const Choice& choice : choices) {
-        const double after = occluded_cost(g, choice.plane, h, &px);
+        const double after = occluded_cost(g, choice.plane, span, &px);
         if (!(px > 0) || !std::isfinite(after) || !(after <= o.occluder_cost_factor * before) ||
             !(after < best_after)) {
           continue;

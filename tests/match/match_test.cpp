@@ -377,12 +377,15 @@ TEST(Match, RegionCostLeavesOutWhatAnOccluderHidesInTheRightImage) {
   const DisparityPlane truth = f.scene.FindPlane(ceiling)->disparity;
   const DisparityPlane front = f.scene.FindPlane(cabinet)->disparity;
   const double all = RegionPlaneCost(f.left, f.right, seg, 0, truth, 1);
-  const double seen = RegionPlaneCostNotOccluded(f.left, f.right, seg, 0, truth, {1}, front, 1);
+  const double seen = RegionPlaneCostNotOccluded(f.left, f.right, seg, 0, truth,
+                                                 RightImageSpan(seg, {1}, front), 1);
   EXPECT_LT(seen, 0.8 * all);
   EXPECT_LT(seen, 4.0);  // image noise 1 grey level, the right camera's gain and bias
   // An occluder behind the region hides nothing.
   const DisparityPlane behind{front.a, front.b, front.c - 20};
-  EXPECT_EQ(RegionPlaneCostNotOccluded(f.left, f.right, seg, 0, truth, {1}, behind, 1), all);
+  EXPECT_EQ(RegionPlaneCostNotOccluded(f.left, f.right, seg, 0, truth,
+                                       RightImageSpan(seg, {1}, behind), 1),
+            all);
 }
 
 TEST(Match, LocalMatchEqualsThePixelByPixelReference) {

@@ -91,12 +91,21 @@ struct GroundMatch {
 double RegionPlaneCost(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
                        int region, const DisparityPlane& plane, int step);
 
+/// Per image row, the span (lo, hi) that the pixels of some regions cover in the right image
+/// under their plane (+inf, -inf on rows without them).
+struct RightSpan {
+  std::vector<double> lo, hi;
+  DisparityPlane plane;
+};
+RightSpan RightImageSpan(const Segmentation& seg, const std::vector<int>& regions,
+                         const DisparityPlane& plane);
+
 /// RegionPlaneCost without the pixels that `plane` hides in the right image behind a nearer
-/// occluder: the regions `occluder` under `occluder_plane` (their right-image span on each row).
+/// occluder: those whose match falls within the occluder's span on their row (1 px margin) where
+/// the occluder's plane is nearer.
 double RegionPlaneCostNotOccluded(const cv::Mat3b& left, const cv::Mat3b& right,
                                   const Segmentation& seg, int region, const DisparityPlane& plane,
-                                  const std::vector<int>& occluder,
-                                  const DisparityPlane& occluder_plane, int step);
+                                  const RightSpan& occluder, int step);
 
 GroundMatch MatchGround(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
                         const boundary::Boundaries& boundaries, const DisparityPlane& ground,
