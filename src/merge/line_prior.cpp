@@ -15,8 +15,8 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 
 // The points of `pts` on their main line: within max_dist_px of it in the image (the line
 // through two of the points with the most points near it, of a fixed set of pairs: no random
-// state) and within max_disp_px of the disparity's least-squares line along it (fitted twice,
-// the second time on the points the first kept).
+// state) and within max_disp_px of the disparity's least-squares line along it (fitted twice:
+// first keeping those within 3 max_disp_px, then within max_disp_px of the refit).
 std::vector<fit::DisparityPoint> OnMainLine(std::vector<fit::DisparityPoint> pts,
                                             double max_dist_px, double max_disp_px) {
   const std::size_t n = pts.size();
@@ -155,8 +155,9 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
   const Eigen::Vector3d up = up_in_cam ? up_in_cam->normalized() : Eigen::Vector3d(0, -1, 0);
   const double max_tilt_sin = std::sin(o.max_line_tilt_deg * kDeg);
   const double same_cos = std::cos(o.same_direction_deg * kDeg);
-  // A candidate for group g along the line of `line_pts` (on the group's fitted plane): its
-  // plane, score, orientation source and reference, or nullopt.
+  // The candidates for group g along the line of `line_pts` (on the group's fitted plane),
+  // best score first: plane, orientation source, reference and score. With a neighbour's `edge`
+  // only those that put all of it clearly in front or behind.
   struct Choice {
     DisparityPlane plane;
     OrientationSource source;
@@ -182,7 +183,17 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
     c /= static_cast<double>(xyz.size());
     // Occlusion ordering: the region's matched points lie on its plane or in front of it (an
     // occluder's edge), never behind it.
-    // (A neighbour's edge seen past the group's own is not counted.)
+    // (A neighbour's edge seen past the group's own is not counted: those of its points that
+    // are matches, not ground contacts.)
+    std::vector<char> edge_matched(edge.size(), 0);
+    for (std::size_t k = 0; k < edge.size(); ++k) {
+      for (int r : merged.group_regions[g]) {
+        for (const auto& q : region_points[r]) {
+          edge_matched[k] |= q.x_px == edge[k].x_px && q.y_px == edge[k].y_px &&
+                             q.disparity_px == edge[k].disparity_px;
+        }
+      }
+    }
     auto behind = [&](const DisparityPlane& dp) {
       int count = 0;
       for (int r : merged.group_regions[g]) {
@@ -190,8 +201,10 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
           count += q.disparity_px < dp.At(q.x_px, q.y_px) - o.behind_margin_px;
         }
       }
-      for (const auto& q : edge)
-        count -= q.disparity_px < dp.At(q.x_px, q.y_px) - o.behind_margin_px;
+      for (std::size_t k = 0; k < edge.size(); ++k) {
+        count -= edge_matched[k] &&
+                 edge[k].disparity_px < dp.At(edge[k].x_px, edge[k].y_px) - o.behind_margin_px;
+      }
       return count;
     };
     const int behind_fit = behind(fitted);
@@ -349,7 +362,8 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
           const int l = seg.labels(y, x);
           if (l < 0) continue;
           const int h = merged.group_of_region[l];
-          if (h < 0 || h == g) continue;
+          // (Not the given ground: what meets it is the ground contacts' business.)
+          if (h < 0 || h == g || merged.group_fixed[h]) continue;
           if (std::abs(merged.group_plane[h].At(p.x_px, p.y_px) - p.disparity_px) >
               o.occluder_tolerance_px) {
             continue;
