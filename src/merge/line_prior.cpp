@@ -71,6 +71,58 @@ std::vector<fit::DisparityPoint> OnMainLine(std::vector<fit::DisparityPoint> pts
   }
   return pts;
 }
+
+// Whether the boundary along `edge` (points of group g next to group h) is a T-junction's bar at
+// one of its ends: past the end, h's side of the line is still h and g's side is a third
+// surface — h's contour runs on straight where g's stops, as an occluder's does (g and the third
+// surface behind it). Labels are regions, `group_of_region` their groups.
+bool ContourRunsOnPastAnEnd(const cv::Mat1i& labels, const std::vector<int>& group_of_region, int g,
+                            int h, const std::vector<fit::DisparityPoint>& edge) {
+  if (edge.size() < 3) return false;
+  double mx = 0, my = 0;
+  for (const auto& p : edge) mx += p.x_px, my += p.y_px;
+  mx /= static_cast<double>(edge.size());
+  my /= static_cast<double>(edge.size());
+  double sxx = 0, syy = 0, sxy = 0;
+  for (const auto& p : edge) {
+    sxx += (p.x_px - mx) * (p.x_px - mx);
+    syy += (p.y_px - my) * (p.y_px - my);
+    sxy += (p.x_px - mx) * (p.y_px - my);
+  }
+  const double angle = 0.5 * std::atan2(2 * sxy, sxx - syy);
+  const double ux = std::cos(angle), uy = std::sin(angle);
+  double tmin = std::numeric_limits<double>::infinity(), tmax = -tmin;
+  for (const auto& p : edge) {
+    const double t = (p.x_px - mx) * ux + (p.y_px - my) * uy;
+    tmin = std::min(tmin, t), tmax = std::max(tmax, t);
+  }
+  auto group_at = [&](double x, double y) {
+    const int xi = static_cast<int>(std::lround(x)), yi = static_cast<int>(std::lround(y));
+    if (xi < 0 || yi < 0 || xi >= labels.cols || yi >= labels.rows) return -2;
+    const int l = labels(yi, xi);
+    return l >= 0 && l < static_cast<int>(group_of_region.size()) ? group_of_region[l] : -1;
+  };
+  // h's side: the normal along which the edge's points see h 4 px away.
+  double nx = -uy, ny = ux;
+  int plus = 0, minus = 0;
+  for (const auto& p : edge) {
+    plus += group_at(p.x_px + 4 * nx, p.y_px + 4 * ny) == h;
+    minus += group_at(p.x_px - 4 * nx, p.y_px - 4 * ny) == h;
+  }
+  if (minus > plus) nx = -nx, ny = -ny;
+  if (std::max(plus, minus) < static_cast<int>(edge.size()) / 2) return false;
+  for (const double sign : {-1.0, 1.0}) {
+    int bar = 0, samples = 0;
+    for (int s = 4; s <= 12; s += 2, ++samples) {
+      const double t = sign < 0 ? tmin - s : tmax + s;
+      const double x = mx + t * ux, y = my + t * uy;
+      const int hs = group_at(x + 4 * nx, y + 4 * ny), gs = group_at(x - 4 * nx, y - 4 * ny);
+      bar += hs == h && gs != g && gs != h && gs >= 0;
+    }
+    if (bar * 4 >= samples * 3) return true;
+  }
+  return false;
+}
 }  // namespace
 
 void LinePriorOptions::Check() const {
@@ -163,6 +215,7 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
     OrientationSource source;
     int reference;
     double score;
+    bool edge_in_front;  // the neighbour's edge in front of it (else behind, or no edge)
   };
   auto choose = [&](int g, const std::vector<fit::DisparityPoint>& line_pts, const Plane& current,
                     const std::vector<fit::DisparityPoint>& edge) -> std::vector<Choice> {
@@ -272,8 +325,9 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       if (dssr > o.max_chi2) continue;
       // The neighbour's edge must be clearly in front of the candidate (the neighbour occludes
       // the group) or clearly behind it (the neighbour is seen past the group's edge).
+      int front = 0;
       if (!edge.empty()) {
-        int front = 0, back = 0;
+        int back = 0;
         for (const fit::DisparityPoint& q : edge) {
           const double step = q.disparity_px - dp->At(q.x_px, q.y_px);
           front += step > o.occluder_min_step_px;
@@ -291,7 +345,8 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       // perpendicular before gravity.
       const int extra_behind = std::max(0, behind(*dp) - behind_fit);
       const double score = std::log(weight) - 0.5 * dssr - o.behind_penalty * extra_behind;
-      found.push_back({*dp, cand.source, cand.group, score});
+      found.push_back(
+          {*dp, cand.source, cand.group, score, front == static_cast<int>(edge.size())});
     }
     // Best first; of (nearly) equal ones the earlier.
     std::stable_sort(found.begin(), found.end(),
@@ -401,10 +456,33 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       const match::RightSpan span =
           match::RightImageSpan(seg, merged.group_regions[h], merged.group_plane[h]);
       const double before = occluded_cost(g, merged.group_plane[g], span, &px);
+      const bool t_junction =
+          o.occluder_t_junction &&
+          ContourRunsOnPastAnEnd(seg.labels, merged.group_of_region, g, h, edge);
+      // A candidate must keep the group's pixels within twice the depth of its farthest point
+      // (the scene's extrapolation limit, PlanesOptions::max_extrapolation_depth_ratio's
+      // default): turned about a far line, a plane reaches infinity within its own box.
+      double dmin = std::numeric_limits<double>::infinity();
+      for (const auto& q : pts[g]) dmin = std::min(dmin, q.disparity_px);
+      auto within_reach = [&](const DisparityPlane& dp) {
+        for (int r : merged.group_regions[g]) {
+          const cv::Rect b = seg.regions[r].bbox;
+          for (const cv::Point c :
+               {b.tl(), b.br(), cv::Point(b.x, b.y + b.height), cv::Point(b.x + b.width, b.y)}) {
+            if (!(dp.At(c.x, c.y) + calib.doffs_px >= 0.5 * (dmin + calib.doffs_px))) return false;
+          }
+        }
+        return true;
+      };
       for (const Choice& choice : choices) {
+        if (!within_reach(choice.plane)) continue;
         const double after = occluded_cost(g, choice.plane, span, &px);
-        if (!(px > 0) || !std::isfinite(after) || !(after <= o.occluder_cost_factor * before) ||
-            !(after < best_after)) {
+        // With the neighbour's contour running on past the group's edge, the image says which is
+        // in front: a candidate that puts it in front need only explain the pixels about as well.
+        const double limit = t_junction && choice.edge_in_front
+                                 ? o.max_cost_factor * before + o.cost_slack * px
+                                 : o.occluder_cost_factor * before;
+        if (!(px > 0) || !std::isfinite(after) || !(after <= limit) || !(after < best_after)) {
           continue;
         }
         best_after = after;

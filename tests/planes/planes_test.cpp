@@ -204,6 +204,31 @@ TEST(Planes, AWallStandingOnTheFloorIsHeldByItsContactLine) {
   EXPECT_GT(wall(o).normal_error_deg, 4.0) << "the test needs the contact";
 }
 
+// The textureless room's second box: its right edge is a table leg's, whose matches move with
+// the leg, and the plane through its own left edge and the leg's was 59 degrees off. The leg's
+// contour runs on past the box's top edge (a T-junction): the box is behind it, and takes the
+// plane along its own edge.
+TEST(Planes, ABoxBehindATableLegTakesThePlaneAlongItsOwnEdge) {
+  synth::SynthOptions so;
+  so.texture = synth::TextureMode::kNone;
+  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  const PlanesInput in = WithTheFloor(f);
+  PlanesOptions o = RangeOf(f);
+  const auto box = [&](const PlanesOptions& opt) {
+    const PlanesResult r = EstimatePlanes(in, opt);
+    const eval::PlaneEvalReport e =
+        eval::EvaluatePlanes(f.scene, r.scene, eval::PlaneEvalOptions{});
+    const eval::PlaneMatch* m = Find(e, "box2.front");
+    return m && m->found ? *m : eval::PlaneMatch{};
+  };
+  const eval::PlaneMatch with = box(o);
+  ASSERT_TRUE(with.found);
+  EXPECT_LT(with.normal_error_deg, 1.0);
+  EXPECT_LT(with.depth_error_relative, 0.01);
+  o.line_prior.occluder_t_junction = false;
+  EXPECT_GT(box(o).normal_error_deg, 10.0) << "the test needs the T-junction";
+}
+
 TEST(Planes, SameInputSameOutput) {
   const auto f = Room();
   PlanesInput in{f.left, f.right, f.scene.calibration, std::nullopt};

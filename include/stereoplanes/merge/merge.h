@@ -110,12 +110,18 @@ struct LinePriorOptions {
   /// min_occluder_points (>= 1) of them; the group's own line: the rest, but for a quarter at
   /// most of stragglers off their main line; clearly: by more than occluder_min_step_px (> 0);
   /// better: a mean cost at most occluder_cost_factor (> 0) times the fit's, both without the
-  /// pixels the plane hides behind the neighbour in the right image.
+  /// pixels the plane hides behind the neighbour in the right image. With occluder_t_junction,
+  /// where the neighbour's contour runs on straight past an end of the shared edge while the
+  /// group's stops (a T-junction, the image's own sign of which surface is in front), a
+  /// candidate with the neighbour in front need only explain the pixels about as well
+  /// (max_cost_factor, cost_slack): a textureless box behind a table leg. No candidate may take
+  /// the group's pixels beyond twice the depth of its farthest point.
   int occluder_radius_px = 3;
   double occluder_tolerance_px = 1.0;
   int min_occluder_points = 3;
   double occluder_min_step_px = 2.0;
   double occluder_cost_factor = 0.9;
+  bool occluder_t_junction = true;
   void Check() const;
 };
 
