@@ -156,6 +156,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--occluder-cost", o.line_prior.occluder_cost_factor,
                 "... and takes one when its mean SAD is at most this times the fit's")
       ->capture_default_str();
+  c->add_option("--occluder-t-junction", o.line_prior.occluder_t_junction,
+                "... or about as low, where the neighbour's contour runs on past the end of the "
+                "shared edge (a T-junction: the neighbour in front)")
+      ->capture_default_str();
   c->add_option("--refine-iterations", o.refine.iterations,
                 "photometric plane refinement steps (0 = off)")
       ->capture_default_str();
