@@ -723,9 +723,9 @@ GainBias EstimateGainBias(const cv::Mat3b& left, const cv::Mat3b& right, const S
     // not biased that way: equal noise in both cameras, the right one's reduced by the bilinear
     // interpolation to noise_share of its variance (and scaled by the gain).
     double g = 1, o = 0;
+    std::vector<double> wts(pairs.size());  // Huber weights of the current line
     for (int it = 0; it < 8; ++it) {
       double sw = 0, sx = 0, sy = 0;
-      std::vector<double> wts(pairs.size());
       for (std::size_t i = 0; i < pairs.size(); ++i) {
         const auto& p = pairs[i];
         const double r = p[3 + ch] - (g * p[ch] + o);

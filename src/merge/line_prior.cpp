@@ -161,6 +161,11 @@ void LinePriorOptions::Check() const {
               "must be >= 1");
   CheckOption(occluder_cost_factor > 0, "LinePriorOptions.occluder_cost_factor",
               occluder_cost_factor, "must be > 0");
+  CheckOption(occluder_max_straggler_share >= 0 && occluder_max_straggler_share < 1,
+              "LinePriorOptions.occluder_max_straggler_share", occluder_max_straggler_share,
+              "must be in [0, 1)");
+  CheckOption(occluder_max_depth_ratio >= 1, "LinePriorOptions.occluder_max_depth_ratio",
+              occluder_max_depth_ratio, "must be >= 1");
 }
 
 LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
@@ -432,6 +437,23 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       }
     }
     std::sort(neighbours.begin(), neighbours.end());
+    // A candidate must keep the group's pixels within occluder_max_depth_ratio times the depth
+    // of its farthest point: turned about a far line, a plane reaches infinity within its box.
+    double dmin = std::numeric_limits<double>::infinity();
+    for (const auto& q : pts[g]) dmin = std::min(dmin, q.disparity_px);
+    auto within_reach = [&](const DisparityPlane& dp) {
+      for (int r : merged.group_regions[g]) {
+        const cv::Rect b = seg.regions[r].bbox;
+        for (const cv::Point c :
+             {b.tl(), b.br(), cv::Point(b.x, b.y + b.height), cv::Point(b.x + b.width, b.y)}) {
+          if (!(dp.At(c.x, c.y) + calib.doffs_px >=
+                (dmin + calib.doffs_px) / o.occluder_max_depth_ratio)) {
+            return false;
+          }
+        }
+      }
+      return true;
+    };
     double best_after = std::numeric_limits<double>::infinity();
     for (int h : neighbours) {
       std::vector<fit::DisparityPoint> rest, edge;
@@ -444,7 +466,9 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       {
         std::vector<fit::DisparityPoint> kept =
             OnMainLine(rest, 2 * o.max_spread_px, o.occluder_tolerance_px);
-        if (kept.size() >= 0.75 * rest.size()) rest = std::move(kept);
+        if (kept.size() >= (1 - o.occluder_max_straggler_share) * rest.size()) {
+          rest = std::move(kept);
+        }
       }
       const auto rs = fit::SpreadOf(rest, {}, false);
       if (!seen_along_line(rs)) continue;
@@ -459,21 +483,6 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       const bool t_junction =
           o.occluder_t_junction &&
           ContourRunsOnPastAnEnd(seg.labels, merged.group_of_region, g, h, edge);
-      // A candidate must keep the group's pixels within twice the depth of its farthest point
-      // (the scene's extrapolation limit, PlanesOptions::max_extrapolation_depth_ratio's
-      // default): turned about a far line, a plane reaches infinity within its own box.
-      double dmin = std::numeric_limits<double>::infinity();
-      for (const auto& q : pts[g]) dmin = std::min(dmin, q.disparity_px);
-      auto within_reach = [&](const DisparityPlane& dp) {
-        for (int r : merged.group_regions[g]) {
-          const cv::Rect b = seg.regions[r].bbox;
-          for (const cv::Point c :
-               {b.tl(), b.br(), cv::Point(b.x, b.y + b.height), cv::Point(b.x + b.width, b.y)}) {
-            if (!(dp.At(c.x, c.y) + calib.doffs_px >= 0.5 * (dmin + calib.doffs_px))) return false;
-          }
-        }
-        return true;
-      };
       for (const Choice& choice : choices) {
         if (!within_reach(choice.plane)) continue;
         const double after = occluded_cost(g, choice.plane, span, &px);

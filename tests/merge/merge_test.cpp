@@ -393,6 +393,9 @@ TEST(LinePrior, OptionsAreChecked) {
   o = {};
   o.occluder_cost_factor = 0;
   EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.occluder_max_depth_ratio = 0.5;
+  EXPECT_THROW(o.Check(), Error);
   EXPECT_NO_THROW(LinePriorOptions{}.Check());
 }
 

@@ -114,14 +114,19 @@ struct LinePriorOptions {
   /// where the neighbour's contour runs on straight past an end of the shared edge while the
   /// group's stops (a T-junction, the image's own sign of which surface is in front), a
   /// candidate with the neighbour in front need only explain the pixels about as well
-  /// (max_cost_factor, cost_slack): a textureless box behind a table leg. No candidate may take
-  /// the group's pixels beyond twice the depth of its farthest point.
+  /// (max_cost_factor, cost_slack): a textureless box behind a table leg.
   int occluder_radius_px = 3;
   double occluder_tolerance_px = 1.0;
   int min_occluder_points = 3;
   double occluder_min_step_px = 2.0;
   double occluder_cost_factor = 0.9;
   bool occluder_t_junction = true;
+  /// The group's own line may leave out at most this share of the points away from the
+  /// neighbour (stragglers off its main line), in [0, 1).
+  double occluder_max_straggler_share = 0.25;
+  /// No candidate may put the group's box corners beyond this times the depth of its farthest
+  /// point, >= 1 (PlanesOptions::max_extrapolation_depth_ratio's default).
+  double occluder_max_depth_ratio = 2.0;
   void Check() const;
 };
 
