@@ -211,6 +211,7 @@ int main(int argc, char** argv) {
         const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);
         if (per_plane >= 2) std::printf("  %s seed %d\n", c.name, seed);
         const SceneScore sc = ScoreScene(f, c, refine, per_plane >= 2);
+        if (per_plane >= 2) std::printf("    bad1 %.2f %%\n", sc.bad1);
         gt += sc.gt;
         within += sc.within;
         bad += sc.bad1;

@@ -1,12 +1,11 @@
 #include "stereoplanes/segment/segment.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <numeric>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include <opencv2/imgproc.hpp>
 
@@ -17,45 +16,52 @@ namespace {
 
 // Union-find over the pixels with Felzenszwalb-Huttenlocher's per-component state: size and
 // internal difference (the largest edge weight of its minimum spanning tree; weights are
-// integers), and the merge threshold derived from them, internal + k / size, kept per root so
-// that the test of an edge reads one record per side. The arrays live in the caller's scratch:
-// no allocation per image once warm.
+// integers), and the merge limit derived from them: an edge of integer weight w may join a
+// component when w <= internal + k / size, i.e. when w <= floor(internal + k / size). That integer
+// is kept beside each node's parent, so that the test of an edge reads one 8-byte node per side
+// (the pixel's, then its root's). The arrays live in the caller's scratch: no allocation per image
+// once warm.
+struct Node {
+  int parent;
+  int limit;  // roots: floor(internal + k / size)
+};
 struct SetState {
   int size;
   int internal;
-  double threshold;  // internal + k / size
 };
 class DisjointSet {
  public:
-  DisjointSet(int n, double k, std::vector<int>& parent, std::vector<SetState>& state)
-      : k_(k), parent_(parent), state_(state) {
-    parent_.resize(n);
-    std::iota(parent_.begin(), parent_.end(), 0);
-    state_.assign(n, SetState{1, 0, k});
+  DisjointSet(int n, double k, std::vector<Node>& node, std::vector<SetState>& state)
+      : k_(k), node_(node), state_(state) {
+    node_.resize(n);
+    const int limit = static_cast<int>(std::floor(k));
+    for (int i = 0; i < n; ++i) node_[i] = Node{i, limit};
+    state_.assign(n, SetState{1, 0});
   }
   int Find(int x) {
-    while (parent_[x] != x) {
-      parent_[x] = parent_[parent_[x]];
-      x = parent_[x];
+    while (node_[x].parent != x) {
+      node_[x].parent = node_[node_[x].parent].parent;
+      x = node_[x].parent;
     }
     return x;
   }
   // Joins the sets of roots a and b; returns the new root.
   int Join(int a, int b, int weight) {
     if (state_[a].size < state_[b].size) std::swap(a, b);
-    parent_[b] = a;
+    node_[b].parent = a;
     SetState& s = state_[a];
     s.size += state_[b].size;
     s.internal = std::max({s.internal, state_[b].internal, weight});
-    s.threshold = s.internal + k_ / s.size;
+    // Limits beyond any weight (tiny components, huge k) saturate: the test is the same.
+    node_[a].limit = static_cast<int>(std::min(std::floor(s.internal + k_ / s.size), 1e9));
     return a;
   }
   int Size(int root) const { return state_[root].size; }
-  double Threshold(int root) const { return state_[root].threshold; }
+  int Limit(int root) const { return node_[root].limit; }
 
  private:
   double k_;
-  std::vector<int>& parent_;
+  std::vector<Node>& node_;
   std::vector<SetState>& state_;
 };
 
@@ -64,7 +70,8 @@ class DisjointSet {
 // segmentation itself on a virtual machine (page faults).
 struct GraphScratch {
   std::vector<std::uint32_t> edges;  // pixel index << 2 | direction, sorted by weight
-  std::vector<int> count, parent;
+  std::vector<int> count;
+  std::vector<Node> node;
   std::vector<SetState> state;
   std::vector<std::uint8_t> large;  // per pixel: its component is already >= min_region_px
 };
@@ -107,13 +114,13 @@ cv::Mat1i GraphSegment(const cv::Mat3b& img, const SegmentOptions& o) {
   }
   // Edge endpoints: the pixel and its neighbour in the edge's direction.
   const int step[4] = {1, w, w + 1, 1 - w};
-  DisjointSet sets(w * h, o.graph_k, scratch.parent, scratch.state);
+  DisjointSet sets(w * h, o.graph_k, scratch.node, scratch.state);
   for (int wt = 0; wt <= kMaxWeight; ++wt) {
     for (int i = count[wt]; i < count[wt + 1]; ++i) {
       const int pa = static_cast<int>(edges[i] >> 2);
       int a = sets.Find(pa), b = sets.Find(pa + step[edges[i] & 3]);
       if (a == b) continue;
-      if (wt <= sets.Threshold(a) && wt <= sets.Threshold(b)) sets.Join(a, b, wt);
+      if (wt <= sets.Limit(a) && wt <= sets.Limit(b)) sets.Join(a, b, wt);
     }
   }
   // Small components join the neighbour across their weakest edge (edges in weight order). An
@@ -146,9 +153,9 @@ cv::Mat1i MeanShiftSegment(const cv::Mat3b& img, const SegmentOptions& o) {
   cv::Mat3b filtered;
   cv::pyrMeanShiftFiltering(img, filtered, o.meanshift_spatial_radius, o.meanshift_color_radius);
   const int w = img.cols, h = img.rows;
-  std::vector<int> parent;
+  std::vector<Node> node;
   std::vector<SetState> state;
-  DisjointSet sets(w * h, 1.0, parent, state);  // k unused: no merge thresholds here
+  DisjointSet sets(w * h, 1.0, node, state);  // k unused: no merge thresholds here
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       const cv::Vec3b p = filtered(y, x);
@@ -208,16 +215,21 @@ cv::Mat1i AbsorbEdgeStrips(const cv::Mat1i& raw, int n, const cv::Mat3b& img,
                            double max_thickness) {
   const int w = raw.cols, h = raw.rows;
   std::vector<int> area(n, 0), perimeter(n, 0);
-  std::vector<Eigen::Vector3d> sum(n, Eigen::Vector3d::Zero());
+  std::vector<std::array<std::int64_t, 3>> sum(n, {0, 0, 0});
   for (int y = 0; y < h; ++y) {
+    const int* up = raw[std::max(y - 1, 0)];
+    const int* row = raw[y];
+    const int* down = raw[std::min(y + 1, h - 1)];
+    const cv::Vec3b* p = img[y];
     for (int x = 0; x < w; ++x) {
-      const int l = raw(y, x);
+      const int l = row[x];
       ++area[l];
-      const cv::Vec3b& p = img(y, x);
-      sum[l] += Eigen::Vector3d(p[0], p[1], p[2]);
-      const bool edge = (x > 0 && raw(y, x - 1) != l) || (x + 1 < w && raw(y, x + 1) != l) ||
-                        (y > 0 && raw(y - 1, x) != l) || (y + 1 < h && raw(y + 1, x) != l);
-      perimeter[l] += edge;
+      sum[l][0] += p[x][0];
+      sum[l][1] += p[x][1];
+      sum[l][2] += p[x][2];
+      // Out-of-image neighbours are clamped to the pixel itself: never a different label.
+      perimeter[l] += (row[std::max(x - 1, 0)] != l) | (row[std::min(x + 1, w - 1)] != l) |
+                      (up[x] != l) | (down[x] != l);
     }
   }
   std::vector<char> strip(n, 0);
@@ -249,8 +261,9 @@ cv::Mat1i AbsorbEdgeStrips(const cv::Mat1i& raw, int n, const cv::Mat3b& img,
         if (nx[k] < 0 || ny[k] < 0 || nx[k] >= w || ny[k] >= h) continue;
         const int l = out(ny[k], nx[k]);
         if (strip[l]) continue;
-        const Eigen::Vector3d m = sum[l] / area[l];
-        const double d = std::abs(p[0] - m[0]) + std::abs(p[1] - m[1]) + std::abs(p[2] - m[2]);
+        const double d = std::abs(p[0] - static_cast<double>(sum[l][0]) / area[l]) +
+                         std::abs(p[1] - static_cast<double>(sum[l][1]) / area[l]) +
+                         std::abs(p[2] - static_cast<double>(sum[l][2]) / area[l]);
         if (d < best) {
           best = d;
           assign[i] = l;
@@ -278,16 +291,27 @@ cv::Mat1i AbsorbEdgeStrips(const cv::Mat1i& raw, int n, const cv::Mat3b& img,
   return out;
 }
 
-// Renumbers arbitrary non-negative ids to 0..n-1 in raster order of first appearance.
-cv::Mat1i Relabel(const cv::Mat1i& raw) {
+// Renumbers non-negative ids below `bound` (default: the pixel count, which bounds the pixel
+// indices the segmenters use as ids) to 0..n-1 in raster order of first appearance. Runs of one id
+// along a row look the map up once.
+cv::Mat1i Relabel(const cv::Mat1i& raw, int bound = -1) {
   thread_local std::vector<int> map;  // kept between calls (see GraphScratch)
-  map.assign(raw.total(), -1);
+  map.assign(bound < 0 ? raw.total() : static_cast<std::size_t>(bound), -1);
   int next = 0;
   cv::Mat1i out(raw.size());
-  for (int i = 0; i < static_cast<int>(raw.total()); ++i) {
-    int& m = map[raw(i)];
-    if (m < 0) m = next++;
-    out(i) = m;
+  for (int y = 0; y < raw.rows; ++y) {
+    const int* r = raw[y];
+    int* o = out[y];
+    int last = -1, last_id = -1;
+    for (int x = 0; x < raw.cols; ++x) {
+      if (r[x] != last) {
+        int& m = map[r[x]];
+        if (m < 0) m = next++;
+        last = r[x];
+        last_id = m;
+      }
+      o[x] = last_id;
+    }
   }
   return out;
 }
@@ -333,8 +357,8 @@ Segmentation SegmentImage(const cv::Mat& image, const SegmentOptions& o) {
   if (o.max_strip_thickness_px > 0) {
     double max_label = 0;
     cv::minMaxLoc(labels, nullptr, &max_label);
-    labels = Relabel(
-        AbsorbEdgeStrips(labels, static_cast<int>(max_label) + 1, bgr, o.max_strip_thickness_px));
+    const int n = static_cast<int>(max_label) + 1;
+    labels = Relabel(AbsorbEdgeStrips(labels, n, bgr, o.max_strip_thickness_px), n);
   }
   return BuildSegmentation(labels, bgr);
 }
