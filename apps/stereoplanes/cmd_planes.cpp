@@ -144,6 +144,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--line-spread", o.line_prior.max_spread_px,
                 "a plane is seen along a line when its points spread less than this across it, px")
       ->capture_default_str();
+  c->add_option("--line-point-chi2", o.line_prior.max_point_chi2,
+                "... and a point adds at most this to the chi-square of an orientation's fit to "
+                "the line's points (outliers)")
+      ->capture_default_str();
   c->add_option("--contact-weight", o.ground_contact_weight,
                 "with a ground plane, a region's bottom edge above the ground joins its fit at "
                 "the ground's disparity with these tickets a point (0 = off)")

@@ -151,6 +151,7 @@ void LinePriorOptions::Check() const {
               "must be >= 0");
   CheckOption(behind_margin_px > 0, "LinePriorOptions.behind_margin_px", behind_margin_px,
               "must be > 0");
+  CheckOption(max_point_chi2 > 0, "LinePriorOptions.max_point_chi2", max_point_chi2, "must be > 0");
   CheckOption(occluder_radius_px >= 0, "LinePriorOptions.occluder_radius_px", occluder_radius_px,
               "must be >= 0");
   CheckOption(occluder_tolerance_px > 0, "LinePriorOptions.occluder_tolerance_px",
@@ -273,6 +274,16 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
     // The points' disparity noise, for the consistency test of each candidate.
     const double sigma2 = std::max(ssr_fit / static_cast<double>(line_pts.size() - 3),
                                    o.min_sigma_px * o.min_sigma_px);
+    // The points' chi-square under a plane, each point's share capped (outliers).
+    auto chi2 = [&](const DisparityPlane& dp) {
+      double sum = 0;
+      for (const auto& q : line_pts) {
+        const double e = q.disparity_px - dp.At(q.x_px, q.y_px);
+        sum += std::min(e * e / sigma2, o.max_point_chi2);
+      }
+      return sum;
+    };
+    const double chi2_fit = chi2(fitted);
     // Candidate orientations that contain the line: parallel to a reference, perpendicular to
     // one, horizontal or vertical.
     struct Candidate {
@@ -321,12 +332,7 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       if (!p) continue;
       const auto dp = ToDisparityPlane(*p, calib);
       if (!dp) continue;
-      double ssr = 0;
-      for (const auto& q : line_pts) {
-        const double e = q.disparity_px - dp->At(q.x_px, q.y_px);
-        ssr += e * e;
-      }
-      const double dssr = (ssr - ssr_fit) / sigma2;
+      const double dssr = chi2(*dp) - chi2_fit;
       if (dssr > o.max_chi2) continue;
       // The neighbour's edge must be clearly in front of the candidate (the neighbour occludes
       // the group) or clearly behind it (the neighbour is seen past the group's edge).

@@ -254,6 +254,34 @@ TEST(LinePrior, APlaneSeenAlongOneLineTakesTheParallelWallsOrientation) {
   EXPECT_EQ(r0.source[g], OrientationSource::kMeasured);
 }
 
+// The door's fit drawn by two outliers beside its edge (a corner's window straddles three
+// surfaces): each 0.6 px off the walls' orientation, three noise floors. Their chi-square is capped
+// per point (max_point_chi2), so they cannot refuse the walls' orientation alone; uncapped they do.
+TEST(LinePrior, TwoOutliersDoNotOutweighTheLinesOtherPoints) {
+  LineCase c = MakeLineCase("door1", 0.0, 0.04, 1);
+  ASSERT_GE(c.target, 0);
+  const auto& calib = c.frame.scene.calibration;
+  const int g = c.merged.group_of_region[c.target];
+  const DisparityPlane fitted = c.merged.group_plane[g];
+  const cv::Rect box = c.seg.regions[c.target].bbox;
+  const int y = box.y + box.height / 2;
+  for (const int x : {box.x + 3 + 15, box.x + 3 + 16}) {
+    ASSERT_EQ(c.seg.labels(y, x), c.target);
+    ASSERT_NEAR(fitted.At(x, y) - c.truth.At(x, y), 0.6, 0.05);  // explained by the fit only
+    c.points[c.target].push_back({double(x), double(y), fitted.At(x, y), 1});
+  }
+  c.hyp[c.target].inliers = c.points[c.target];
+  const LinePriorResult r = ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points,
+                                           c.merged, calib, std::nullopt, LinePriorOptions{}, 2);
+  EXPECT_EQ(r.source[g], OrientationSource::kParallel);
+  EXPECT_LT(AngleDeg(r.group_plane[g], c.truth, calib), 0.3);
+  LinePriorOptions uncapped;
+  uncapped.max_point_chi2 = 1e9;
+  const LinePriorResult ru = ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points,
+                                            c.merged, calib, std::nullopt, uncapped, 2);
+  EXPECT_NE(ru.source[g], OrientationSource::kParallel);
+}
+
 // The door ajar: its points, on three close columns (2 px spread, still "along a line"), measure
 // a tilt the walls' orientation contradicts (chi-square): the fit is kept.
 TEST(LinePrior, KeepsATiltItsPointsMeasure) {
@@ -395,6 +423,9 @@ TEST(LinePrior, OptionsAreChecked) {
   EXPECT_THROW(o.Check(), Error);
   o = {};
   o.occluder_max_depth_ratio = 0.5;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.max_point_chi2 = 0;
   EXPECT_THROW(o.Check(), Error);
   EXPECT_NO_THROW(LinePriorOptions{}.Check());
 }

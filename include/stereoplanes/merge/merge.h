@@ -81,6 +81,10 @@ struct LinePriorOptions {
   /// is at most this many times their noise variance (chi-square, 1 degree of freedom), > 0.
   double max_chi2 = 9.0;
   double min_sigma_px = 0.2;  ///< floor of the points' disparity noise, pixels, > 0
+  /// A point adds at most this to the chi-square (squared residual over the noise variance), > 0:
+  /// matches have outliers (a corner's window straddles three surfaces), and one of them must
+  /// not outweigh the line's other points.
+  double max_point_chi2 = 4.0;
   /// The candidate with the best log(prior) - chi2 / 2 wins. Its prior is the area of the
   /// references parallel to it (within this angle, degrees, in (0, 20]) ...
   double same_direction_deg = 5.0;
