@@ -1,11 +1,14 @@
 // Plane-based registration of consecutive views (issue 4 part 2; seed 001, section V).
 //   build/bench/bench_register [--frames N] [--runs N] [--point-refine ITERATIONS]
+//   [--stereo-only 1]
 // Synthetic sequences of `stereoplanes synth` (640x480, fx 500, robot-height camera, 5 cm
 // forward and 0.5 deg of yaw a frame): a textured room and a textureless corridor. Each frame's
 // planar patches come from `patches` on the frame's image and range — the exact rendered depth,
 // a structured-light sensor's (SensorDepth) and the issue's sparse case (10 % of the pixels
-// kept, 5 % of those outliers). --point-refine sets RegisterOptions::point_refine_iterations
-// (default 10; 0 = the plane-based motion alone).
+// kept, 5 % of those outliers) — or from `planes` on the frame's stereo pair (the paper's own
+// set-up: no range data, so no point refinement and no registration error). --point-refine sets
+// RegisterOptions::point_refine_iterations (default 10; 0 = the plane-based motion alone);
+// --stereo-only 1 runs the stereo sequences alone.
 // Per sequence: frame-to-frame registration (3 DOF with the ground the robot knows; 6 DOF
 // without), the paper's registration error, the rotation and translation error against the
 // true motion, the chained trajectory's final drift as a share of the path length, and the
@@ -17,6 +20,7 @@
 #include <cstdio>
 #include <cstring>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -24,6 +28,7 @@
 #include "stereoplanes/eval/trajectory_eval.h"
 #include "stereoplanes/mapping/map.h"
 #include "stereoplanes/patches/patches.h"
+#include "stereoplanes/planes/planes.h"
 #include "stereoplanes/registration/registration.h"
 #include "stereoplanes/synth/synth.h"
 
@@ -33,7 +38,7 @@ using namespace stereoplanes;
 using bench::Median;
 using bench::Ms;
 
-enum class Range { kExact, kSensor, kSparse };
+enum class Range { kExact, kSensor, kSparse, kStereo };
 
 struct Case {
   const char* name;
@@ -47,17 +52,20 @@ struct Case {
 const char* ToString(Range r) {
   return r == Range::kExact    ? "exact"
          : r == Range::kSensor ? "sensor, <= 4.5 m"
-                               : "10 %, 5 % outliers";
+         : r == Range::kSparse ? "10 %, 5 % outliers"
+                               : "none: planes from stereo";
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   int frames = 30, runs = 3;
+  bool stereo_only = false;
   registration::RegisterOptions ro;  // the library's defaults unless --point-refine
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--frames")) frames = std::max(2, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--runs")) runs = std::max(1, std::atoi(argv[i + 1]));
+    if (!std::strcmp(argv[i], "--stereo-only")) stereo_only = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--point-refine")) {
       ro.point_refine_iterations = std::max(0, std::atoi(argv[i + 1]));
     }
@@ -84,11 +92,15 @@ int main(int argc, char** argv) {
        true, true},
       {"corridor/none", synth::SceneFamily::kCorridor, synth::TextureMode::kNone, Range::kSensor,
        true, true},
+      {"room/mixed", synth::SceneFamily::kRoom, synth::TextureMode::kMixed, Range::kStereo, true},
+      {"corridor/none", synth::SceneFamily::kCorridor, synth::TextureMode::kNone, Range::kStereo,
+       true},
   };
   std::printf("%d frames a sequence, 640x480; errors per registered frame pair\n", frames);
   std::printf("%-14s %-32s %3s %6s %9s %9s %9s %9s %9s %8s %7s\n", "sequence", "range", "dof",
               "reg'd", "regerr_mm", "max_mm", "rot_deg", "max_deg", "trans_mm", "drift%", "ms");
   for (const Case& c : cases) {
+    if (stereo_only && c.range != Range::kStereo) continue;
     synth::SynthOptions so;
     so.family = c.family;
     so.texture = c.texture;
@@ -102,23 +114,35 @@ int main(int argc, char** argv) {
     std::map<std::string, int> frames_seen;  // GT planes > 1 % of the image: in how many frames
     for (int k = 0; k < frames; ++k) {
       const synth::RenderedFrame f = synth::RenderFrame(scene, k);
-      patches::PatchesInput in;
-      in.image = f.left;
-      in.depth_m = c.range == Range::kSparse   ? synth::SparsifyDepth(f.depth_m, 0.1, 0.05, 100 + k)
-                   : c.range == Range::kSensor ? synth::SensorDepth(f.depth_m, 200 + k)
-                                               : f.depth_m;
-      in.calibration = f.scene.calibration;
+      std::optional<Plane> ground;
       for (const auto& p : f.scene.planes) {
-        if (p.name == "floor") in.ground_in_cam = p.plane_in_cam;
+        if (p.name == "floor") ground = p.plane_in_cam;
       }
-      patches::PatchesOptions po;
-      if (c.range_planes) po.planes_from = patches::PlaneSource::kRange;
-      const patches::PatchesResult r = patches::EstimatePatches(in, po);
       registration::View v;
-      v.scene = r.scene;
       v.image = f.left;
-      v.depth_m = in.depth_m;  // the measured range, as a user has it
-      if (c.ground) v.ground_in_cam = in.ground_in_cam;
+      if (c.range == Range::kStereo) {
+        planes::PlanesInput in{f.left, f.right, f.scene.calibration, ground};
+        planes::PlanesOptions po;
+        double max_d = 0;
+        for (const float d : f.disparity_left) {
+          if (std::isfinite(d)) max_d = std::max(max_d, static_cast<double>(d));
+        }
+        po.match.max_disparity_px = std::min(255, static_cast<int>(1.1 * max_d) + 2);
+        v.scene = planes::EstimatePlanes(in, po).scene;  // no range data: v.depth_m stays empty
+      } else {
+        patches::PatchesInput in;
+        in.image = f.left;
+        in.depth_m = c.range == Range::kSparse ? synth::SparsifyDepth(f.depth_m, 0.1, 0.05, 100 + k)
+                     : c.range == Range::kSensor ? synth::SensorDepth(f.depth_m, 200 + k)
+                                                 : f.depth_m;
+        in.calibration = f.scene.calibration;
+        in.ground_in_cam = ground;
+        patches::PatchesOptions po;
+        if (c.range_planes) po.planes_from = patches::PlaneSource::kRange;
+        v.scene = patches::EstimatePatches(in, po).scene;
+        v.depth_m = in.depth_m;  // the measured range, as a user has it
+      }
+      if (c.ground) v.ground_in_cam = ground;
       views.push_back(std::move(v));
       gt.push_back(f.world_from_cam);
       gt_labels.push_back(f.scene.plane_labels);
