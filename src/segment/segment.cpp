@@ -34,7 +34,7 @@ class DisjointSet {
   DisjointSet(int n, double k, std::vector<Node>& node, std::vector<SetState>& state)
       : k_(k), node_(node), state_(state) {
     node_.resize(n);
-    const int limit = static_cast<int>(std::floor(k));
+    const int limit = static_cast<int>(std::min(std::floor(k), 1e9));  // (see Join)
     for (int i = 0; i < n; ++i) node_[i] = Node{i, limit};
     state_.assign(n, SetState{1, 0});
   }

@@ -88,6 +88,15 @@ TEST(Segment, EdgeStripsAreDissolvedIntoTheSurfacesThatMeetThere) {
   EXPECT_EQ(SegmentImage(img, SegmentOptions{}).regions.size(), 2u);
 }
 
+// The merge limit saturates: a scale beyond any integer (every edge may join) is one region, not
+// an overflow.
+TEST(Segment, AScaleBeyondAnyWeightMakesOneRegion) {
+  const auto f = Room(synth::TextureMode::kMixed);
+  SegmentOptions o;
+  o.graph_k = 1e15;
+  EXPECT_EQ(SegmentImage(f.left, o).regions.size(), 1u);
+}
+
 TEST(Segment, RefusesBadImagesAndOptions) {
   EXPECT_THROW(SegmentImage(cv::Mat(), SegmentOptions{}), Error);
   EXPECT_THROW(SegmentImage(cv::Mat1f(10, 10), SegmentOptions{}), Error);
