@@ -254,9 +254,10 @@ TEST(LinePrior, APlaneSeenAlongOneLineTakesTheParallelWallsOrientation) {
   EXPECT_EQ(r0.source[g], OrientationSource::kMeasured);
 }
 
-// The door's fit drawn by two outliers beside its edge (a corner's window straddles three
-// surfaces): each 0.6 px off the walls' orientation, three noise floors. Their chi-square is capped
-// per point (max_point_chi2), so they cannot refuse the walls' orientation alone; uncapped they do.
+// Two outliers 15 px off the door's line that its tilted fit explains (as matches whose window
+// straddles three surfaces at a corner can be): each 0.6 px off the walls' orientation, three
+// noise floors. Their chi-square is capped per point (max_point_chi2), so they cannot refuse the
+// walls' orientation alone; uncapped they do.
 TEST(LinePrior, TwoOutliersDoNotOutweighTheLinesOtherPoints) {
   LineCase c = MakeLineCase("door1", 0.0, 0.04, 1);
   ASSERT_GE(c.target, 0);
