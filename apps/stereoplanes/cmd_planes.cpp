@@ -152,6 +152,8 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "with a ground plane, a region's bottom edge above the ground joins its fit at "
                 "the ground's disparity with these tickets a point (0 = off)")
       ->capture_default_str();
+  c->add_option("--contact-step", o.ground_contact_step_px, "... a point every this many columns")
+      ->capture_default_str();
   c->add_option("--occluder-radius", o.line_prior.occluder_radius_px,
                 "a plane drawn through its own edge and a neighbour's edge within this many px "
                 "tries the planes along its own edge with the neighbour in front or behind "

@@ -38,6 +38,8 @@ void PlanesOptions::Check() const {
               occlusion_ownership_radius_px, "must be >= 0");
   CheckOption(ground_contact_weight >= 0, "PlanesOptions.ground_contact_weight",
               ground_contact_weight, "must be >= 0");
+  CheckOption(ground_contact_step_px >= 1, "PlanesOptions.ground_contact_step_px",
+              ground_contact_step_px, "must be >= 1");
   CheckOption(rematch_passes >= 0 && rematch_passes <= 5, "PlanesOptions.rematch_passes",
               rematch_passes, "must be in [0, 5]");
   CheckOption(fit_range_margin_px >= 0, "PlanesOptions.fit_range_margin_px", fit_range_margin_px,
@@ -123,7 +125,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     std::vector<cv::Rect> boxes(n);
     for (int r = 0; r < n; ++r) boxes[r] = seg.regions[r].bbox;
     contact = fit::GroundContactPoints(seg.labels, boxes, res.ground_regions, *ground,
-                                       o.ground_contact_weight, 3);
+                                       o.ground_contact_weight, o.ground_contact_step_px);
   }
   auto with_contact = [&](int r, const std::vector<fit::DisparityPoint>& pts) {
     std::vector<fit::DisparityPoint> all = pts;

@@ -50,6 +50,16 @@ const eval::PlaneMatch* Find(const eval::PlaneEvalReport& r, const std::string& 
   return nullptr;
 }
 
+// How `planes` with options `o` finds the ground-truth plane `name` of frame f given its floor
+// (a default PlaneMatch, not found, when it does not).
+eval::PlaneMatch FoundWithTheFloor(const synth::RenderedFrame& f, const PlanesOptions& o,
+                                   const std::string& name) {
+  const PlanesResult r = EstimatePlanes(WithTheFloor(f), o);
+  const eval::PlaneEvalReport e = eval::EvaluatePlanes(f.scene, r.scene, eval::PlaneEvalOptions{});
+  const eval::PlaneMatch* m = Find(e, name);
+  return m && m->found ? *m : eval::PlaneMatch{};
+}
+
 TEST(Planes, RecoversTheFloorAndTheNearBoxOfARoom) {
   const auto f = Room();
   PlanesInput in;
@@ -187,21 +197,14 @@ TEST(Planes, AWallStandingOnTheFloorIsHeldByItsContactLine) {
   so.texture = synth::TextureMode::kNone;
   so.seed = 2;
   const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
-  const PlanesInput in = WithTheFloor(f);
   PlanesOptions o = RangeOf(f);
-  const auto wall = [&](const PlanesOptions& opt) {
-    const PlanesResult r = EstimatePlanes(in, opt);
-    const eval::PlaneEvalReport e =
-        eval::EvaluatePlanes(f.scene, r.scene, eval::PlaneEvalOptions{});
-    const eval::PlaneMatch* m = Find(e, "wall_east");
-    return m && m->found ? *m : eval::PlaneMatch{};
-  };
-  const eval::PlaneMatch with = wall(o);
+  const eval::PlaneMatch with = FoundWithTheFloor(f, o, "wall_east");
   ASSERT_TRUE(with.found);
   EXPECT_LT(with.normal_error_deg, 1.5);
   EXPECT_LT(with.depth_error_relative, 0.015);
   o.ground_contact_weight = 0;
-  EXPECT_GT(wall(o).normal_error_deg, 4.0) << "the test needs the contact";
+  EXPECT_GT(FoundWithTheFloor(f, o, "wall_east").normal_error_deg, 4.0)
+      << "the test needs the contact";
 }
 
 // The textureless room's second box: its right edge is a table leg's, whose matches move with
@@ -212,21 +215,24 @@ TEST(Planes, ABoxBehindATableLegTakesThePlaneAlongItsOwnEdge) {
   synth::SynthOptions so;
   so.texture = synth::TextureMode::kNone;
   const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
-  const PlanesInput in = WithTheFloor(f);
   PlanesOptions o = RangeOf(f);
-  const auto box = [&](const PlanesOptions& opt) {
-    const PlanesResult r = EstimatePlanes(in, opt);
-    const eval::PlaneEvalReport e =
-        eval::EvaluatePlanes(f.scene, r.scene, eval::PlaneEvalOptions{});
-    const eval::PlaneMatch* m = Find(e, "box2.front");
-    return m && m->found ? *m : eval::PlaneMatch{};
-  };
-  const eval::PlaneMatch with = box(o);
+  const eval::PlaneMatch with = FoundWithTheFloor(f, o, "box2.front");
   ASSERT_TRUE(with.found);
   EXPECT_LT(with.normal_error_deg, 1.0);
   EXPECT_LT(with.depth_error_relative, 0.01);
   o.line_prior.occluder_t_junction = false;
-  EXPECT_GT(box(o).normal_error_deg, 10.0) << "the test needs the T-junction";
+  EXPECT_GT(FoundWithTheFloor(f, o, "box2.front").normal_error_deg, 10.0)
+      << "the test needs the T-junction";
+}
+
+TEST(Planes, OptionsAreChecked) {
+  PlanesOptions o;
+  EXPECT_NO_THROW(o.Check());
+  o.ground_contact_weight = -1;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.ground_contact_step_px = 0;
+  EXPECT_THROW(o.Check(), Error);
 }
 
 TEST(Planes, SameInputSameOutput) {

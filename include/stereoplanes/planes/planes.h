@@ -38,12 +38,14 @@ struct PlanesOptions {
   /// dropped good points (arm scene bad1 50 % -> 84 %, docs/BENCHMARKS.md).
   int occlusion_ownership_radius_px = 0;
   /// With a ground plane, each region's bottom edge above a ground region joins its fit as points
-  /// at the ground's disparity (fit::GroundContactPoints, every 3 columns) with this many tickets
-  /// each, >= 0, 0 = off: a box standing on the floor is fixed by one vertical edge and its
-  /// contact line where its bottom edge, horizontal, matches nothing (over four layouts of the
-  /// bench scenes within 57 -> 58 of 118, mean bad1 9.9 -> 7.7 %). Not for regions whose own
-  /// matches lie along one line: their orientation is the line prior's (merge::ApplyLinePrior).
+  /// at the ground's disparity (fit::GroundContactPoints, every ground_contact_step_px columns)
+  /// with this many tickets each, >= 0, 0 = off: a box standing on the floor is fixed by one
+  /// vertical edge and its contact line where its bottom edge, horizontal, matches nothing (over
+  /// four layouts of the bench scenes within 57 -> 58 of 118, mean bad1 9.9 -> 7.7 %). Not for
+  /// regions whose own matches lie along one line: their orientation is the line prior's
+  /// (merge::ApplyLinePrior).
   double ground_contact_weight = 4.0;
+  int ground_contact_step_px = 3;  ///< columns between those points, >= 1
   /// Passes of slanted re-matching of each region's points along its plane and refitting
   /// (match::RematchAlongPlanes), [0, 5]; 0 = off.
   int rematch_passes = 1;
