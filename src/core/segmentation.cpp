@@ -20,10 +20,6 @@ std::vector<int> Segmentation::Neighbours(int label) const {
 }
 
 Segmentation BuildSegmentation(const cv::Mat1i& labels, const cv::Mat& image) {
-  return BuildSegmentation(cv::Mat1i(labels.clone()), image);
-}
-
-Segmentation BuildSegmentation(cv::Mat1i&& labels, const cv::Mat& image) {
   if (!image.empty() && (image.size() != labels.size() || image.depth() != CV_8U ||
                          (image.channels() != 1 && image.channels() != 3))) {
     ThrowBadInput("segmentation: image must be 8-bit with 1 or 3 channels and the label size");
@@ -40,6 +36,7 @@ Segmentation BuildSegmentation(cv::Mat1i&& labels, const cv::Mat& image) {
     }
   }
   Segmentation seg;
+  seg.labels = labels.clone();
   const int n = max_label + 1;
   seg.regions.resize(n);
   std::vector<int> x0(n, labels.cols), y0(n, labels.rows), x1(n, -1), y1(n, -1);
@@ -109,7 +106,6 @@ Segmentation BuildSegmentation(cv::Mat1i&& labels, const cv::Mat& image) {
   }
   seg.adjacency.reserve(edges.size());
   for (const auto& [key, count] : edges) seg.adjacency.push_back({key.first, key.second, count});
-  seg.labels = std::move(labels);
   return seg;
 }
 

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdint>
 #include <numeric>
-#include <utility>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -18,34 +17,24 @@ namespace {
 // Union-find over the pixels with Felzenszwalb-Huttenlocher's per-component state: size and
 // internal difference (the largest edge weight of its minimum spanning tree; weights are
 // integers), and the merge limit derived from them: an edge of integer weight w may join a
-// component when w <= internal + k / size, i.e. when w <= internal + floor(k / size). That integer
+// component when w <= internal + k / size, i.e. when w <= floor(internal + k / size). That integer
 // is kept beside each node's parent, so that the test of an edge reads one 8-byte node per side
-// (the pixel's, then its root's); floor(k / size) comes from a table (no division per join). The
-// arrays live in the caller's scratch: no allocation per image once warm.
+// (the pixel's, then its root's). The arrays live in the caller's scratch: no allocation per image
+// once warm.
 struct Node {
   int parent;
-  int limit;  // roots: internal + floor(k / size)
+  int limit;  // roots: floor(internal + k / size)
 };
 struct SetState {
   int size;
   int internal;
 };
-// Limits beyond any weight (tiny components, huge k) saturate: the test is the same.
-constexpr int kLimitCap = 1000000000;
 class DisjointSet {
  public:
-  DisjointSet(int n, double k, std::vector<Node>& node, std::vector<SetState>& state,
-              std::vector<int>& k_over_size)
-      : node_(node), state_(state), k_over_size_(k_over_size) {
-    // floor(k / s) for the sizes s <= k (0 beyond), capped.
-    const int sizes = static_cast<int>(std::min(std::floor(k), static_cast<double>(n)));
-    k_over_size_.resize(static_cast<std::size_t>(sizes) + 1);
-    k_over_size_[0] = kLimitCap;
-    for (int sz = 1; sz <= sizes; ++sz) {
-      k_over_size_[sz] = static_cast<int>(std::min(std::floor(k / sz), double{kLimitCap}));
-    }
+  DisjointSet(int n, double k, std::vector<Node>& node, std::vector<SetState>& state)
+      : k_(k), node_(node), state_(state) {
     node_.resize(n);
-    const int limit = KOverSize(1);
+    const int limit = static_cast<int>(std::min(std::floor(k), 1e9));  // (see Join)
     for (int i = 0; i < n; ++i) node_[i] = Node{i, limit};
     state_.assign(n, SetState{1, 0});
   }
@@ -63,20 +52,17 @@ class DisjointSet {
     SetState& s = state_[a];
     s.size += state_[b].size;
     s.internal = std::max({s.internal, state_[b].internal, weight});
-    node_[a].limit = std::min(s.internal + KOverSize(s.size), kLimitCap);
+    // Limits beyond any weight (tiny components, huge k) saturate: the test is the same.
+    node_[a].limit = static_cast<int>(std::min(std::floor(s.internal + k_ / s.size), 1e9));
     return a;
   }
   int Size(int root) const { return state_[root].size; }
   int Limit(int root) const { return node_[root].limit; }
 
  private:
-  int KOverSize(int size) const {
-    return size < static_cast<int>(k_over_size_.size()) ? k_over_size_[size] : 0;
-  }
-
+  double k_;
   std::vector<Node>& node_;
   std::vector<SetState>& state_;
-  std::vector<int>& k_over_size_;
 };
 
 // Per-thread scratch of the graph segmentation, kept between calls: the edge list and the
@@ -87,109 +73,78 @@ struct GraphScratch {
   std::vector<int> count;
   std::vector<Node> node;
   std::vector<SetState> state;
-  std::vector<std::uint8_t> large;    // per pixel: its component is already >= min_region_px
-  std::vector<std::uint16_t> weight;  // per edge code 4 p + k: its weight, or none
-  std::vector<int> k_over_size;
-  std::vector<int> dense;  // root -> dense label
+  std::vector<std::uint8_t> large;  // per pixel: its component is already >= min_region_px
 };
 
 // Felzenszwalb-Huttenlocher on an 8-connected grid; weights are L1 colour differences (integers
 // in [0, 765]), sorted by counting sort into buckets (the weight of an edge is its bucket's).
-// Writes dense labels (0..n-1 in raster order of each region's first pixel) into `labels` and
-// returns n.
-int GraphSegment(const cv::Mat3b& img, const SegmentOptions& o, cv::Mat1i& labels) {
-  const int w = img.cols, h = img.rows, n = w * h;
+cv::Mat1i GraphSegment(const cv::Mat3b& img, const SegmentOptions& o) {
+  const int w = img.cols, h = img.rows;
   constexpr int kMaxWeight = 3 * 255;
-  constexpr std::uint16_t kNoEdge = 0xFFFF;
   thread_local GraphScratch scratch;
   std::vector<int>& count = scratch.count;
   count.assign(kMaxWeight + 2, 0);
-  // Edge e = 4 p + k joins pixel p to its neighbour in direction k: right, down, down-right,
-  // up-right. Edges sort by weight, then by e (the order of equal weights decides the result).
-  std::vector<std::uint16_t>& weight = scratch.weight;
-  weight.resize(static_cast<std::size_t>(n) * 4);
+  // Neighbours right, down, down-right, up-right.
   const int dx[4] = {1, 0, 1, 1};
-  for (int y = 0; y < h; ++y) {
-    const uchar* p = img.ptr<uchar>(y);
-    const uchar* rows[4] = {p, y + 1 < h ? img.ptr<uchar>(y + 1) : nullptr,
-                            y + 1 < h ? img.ptr<uchar>(y + 1) : nullptr,
-                            y > 0 ? img.ptr<uchar>(y - 1) : nullptr};
-    for (int k = 0; k < 4; ++k) {
-      std::uint16_t* out = weight.data() + static_cast<std::size_t>(y) * w * 4 + k;
-      const int xend = rows[k] ? w - dx[k] : 0;
-      const uchar* q = rows[k] ? rows[k] + 3 * dx[k] : nullptr;
-      for (int x = 0; x < xend; ++x) {
-        out[4 * x] = static_cast<std::uint16_t>(std::abs(p[3 * x] - q[3 * x]) +
-                                                std::abs(p[3 * x + 1] - q[3 * x + 1]) +
-                                                std::abs(p[3 * x + 2] - q[3 * x + 2]));
+  // Pixels in raster order, each pixel's edges in the order above (the order of equal weights
+  // decides the result).
+  auto for_each_edge = [&](auto&& f) {
+    for (int y = 0; y < h; ++y) {
+      const cv::Vec3b* rows[4] = {img[y], y + 1 < h ? img[y + 1] : nullptr,
+                                  y + 1 < h ? img[y + 1] : nullptr, y > 0 ? img[y - 1] : nullptr};
+      for (int x = 0; x < w; ++x) {
+        const cv::Vec3b& p = rows[0][x];
+        for (int k = 0; k < 4; ++k) {
+          const int nx = x + dx[k];
+          if (nx >= w || !rows[k]) continue;
+          const cv::Vec3b& q = rows[k][nx];
+          const int wt = std::abs(p[0] - q[0]) + std::abs(p[1] - q[1]) + std::abs(p[2] - q[2]);
+          f(static_cast<std::uint32_t>(y * w + x) << 2 | static_cast<std::uint32_t>(k), wt);
+        }
       }
-      for (int x = std::max(xend, 0); x < w; ++x) out[4 * x] = kNoEdge;
     }
-  }
-  for (const std::uint16_t wt : weight) {
-    if (wt != kNoEdge) ++count[wt + 1];
-  }
+  };
+  for_each_edge([&](std::uint32_t, int wt) { ++count[wt + 1]; });
   for (int i = 1; i < static_cast<int>(count.size()); ++i) count[i] += count[i - 1];
   std::vector<std::uint32_t>& edges = scratch.edges;
   edges.resize(static_cast<std::size_t>(count.back()));
   {
     std::vector<int> pos(count.begin(), count.end() - 1);
-    for (std::size_t e = 0; e < weight.size(); ++e) {
-      if (weight[e] != kNoEdge) edges[pos[weight[e]]++] = static_cast<std::uint32_t>(e);
-    }
+    for_each_edge([&](std::uint32_t e, int wt) { edges[pos[wt]++] = e; });
   }
   // Edge endpoints: the pixel and its neighbour in the edge's direction.
   const int step[4] = {1, w, w + 1, 1 - w};
-  DisjointSet sets(n, o.graph_k, scratch.node, scratch.state, scratch.k_over_size);
-  // Consecutive edges often leave the same pixel (its directions share a weight): its root is
-  // carried over, updated by the edge's join. Roots do not depend on which Finds ran, so this
-  // only saves work.
-  int last_pa = -1, root_a = -1;
+  DisjointSet sets(w * h, o.graph_k, scratch.node, scratch.state);
   for (int wt = 0; wt <= kMaxWeight; ++wt) {
     for (int i = count[wt]; i < count[wt + 1]; ++i) {
       const int pa = static_cast<int>(edges[i] >> 2);
-      const int a = pa == last_pa ? root_a : sets.Find(pa);
-      const int b = sets.Find(pa + step[edges[i] & 3]);
-      last_pa = pa;
-      root_a = a;
+      int a = sets.Find(pa), b = sets.Find(pa + step[edges[i] & 3]);
       if (a == b) continue;
-      if (wt <= sets.Limit(a) && wt <= sets.Limit(b)) root_a = sets.Join(a, b, wt);
+      if (wt <= sets.Limit(a) && wt <= sets.Limit(b)) sets.Join(a, b, wt);
     }
   }
   // Small components join the neighbour across their weakest edge (edges in weight order). An
   // edge between two pixels whose components are already large cannot join anything (sizes
   // only grow): those edges, nearly all of them, are skipped without a Find.
   std::vector<std::uint8_t>& large = scratch.large;
-  large.resize(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) large[i] = sets.Size(sets.Find(i)) >= o.min_region_px;
-  last_pa = -1;
+  large.resize(static_cast<std::size_t>(w) * h);
+  for (int i = 0; i < w * h; ++i) large[i] = sets.Size(sets.Find(i)) >= o.min_region_px;
   for (int wt = 0; wt <= kMaxWeight; ++wt) {
     for (int i = count[wt]; i < count[wt + 1]; ++i) {
       const int pa = static_cast<int>(edges[i] >> 2), pb = pa + step[edges[i] & 3];
       if (large[pa] & large[pb]) continue;
-      const int a = pa == last_pa ? root_a : sets.Find(pa);
-      const int b = sets.Find(pb);
-      last_pa = pa;
-      root_a = a;
+      const int a = sets.Find(pa), b = sets.Find(pb);
       if (a != b && (sets.Size(a) < o.min_region_px || sets.Size(b) < o.min_region_px)) {
-        root_a = sets.Join(a, b, wt);
+        sets.Join(a, b, wt);
       }
     }
   }
-  // Dense ids in raster order of each root's first pixel.
-  std::vector<int>& dense = scratch.dense;
-  dense.assign(static_cast<std::size_t>(n), -1);
-  int next = 0;
-  labels.create(h, w);
+  cv::Mat1i labels(h, w);
   for (int y = 0; y < h; ++y) {
     int* l = labels[y];
-    for (int x = 0; x < w; ++x) {
-      int& d = dense[sets.Find(y * w + x)];
-      if (d < 0) d = next++;
-      l[x] = d;
-    }
+    for (int x = 0; x < w; ++x) l[x] = sets.Find(y * w + x);
   }
-  return next;
+  return labels;
 }
 
 // Mean-shift filtering, then 4-connected components of identical filtered colour, then small
@@ -200,8 +155,7 @@ cv::Mat1i MeanShiftSegment(const cv::Mat3b& img, const SegmentOptions& o) {
   const int w = img.cols, h = img.rows;
   std::vector<Node> node;
   std::vector<SetState> state;
-  std::vector<int> k_over_size;
-  DisjointSet sets(w * h, 1.0, node, state, k_over_size);  // k unused: no merge thresholds here
+  DisjointSet sets(w * h, 1.0, node, state);  // k unused: no merge thresholds here
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       const cv::Vec3b p = filtered(y, x);
@@ -256,10 +210,9 @@ cv::Mat1i MeanShiftSegment(const cv::Mat3b& img, const SegmentOptions& o) {
 // boundaries a pixel or two away from the edge that the matcher needs inside its windows. Every
 // region thinner than `max_thickness` (2 area / perimeter, about its width) is dissolved: its
 // pixels go, grown inwards from its border, to the adjacent wide region whose mean colour is
-// nearest to each pixel's own colour. `labels` holds dense ids in [0, n), changed in place to a
-// subset of them.
-void AbsorbEdgeStrips(cv::Mat1i& labels, int n, const cv::Mat3b& img, double max_thickness) {
-  const cv::Mat1i& raw = labels;
+// nearest to each pixel's own colour. `raw` holds dense ids in [0, n); the result a subset of them.
+cv::Mat1i AbsorbEdgeStrips(const cv::Mat1i& raw, int n, const cv::Mat3b& img,
+                           double max_thickness) {
   const int w = raw.cols, h = raw.rows;
   std::vector<int> area(n, 0), perimeter(n, 0);
   std::vector<std::array<std::int64_t, 3>> sum(n, {0, 0, 0});
@@ -286,8 +239,8 @@ void AbsorbEdgeStrips(cv::Mat1i& labels, int n, const cv::Mat3b& img, double max
     strip[l] = perimeter[l] > 0 && 2.0 * area[l] < max_thickness * perimeter[l];
     any |= strip[l] != 0;
   }
-  if (!any) return;
-  cv::Mat1i& out = labels;  // written only after each pass has read it
+  if (!any) return raw;
+  cv::Mat1i out = raw.clone();
   std::vector<int> frontier, next;
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
@@ -327,34 +280,40 @@ void AbsorbEdgeStrips(cv::Mat1i& labels, int n, const cv::Mat3b& img, double max
         progress = true;
       }
     }
-    // Strips with no wide neighbour at all (e.g. an image made only of strips) stay as they
-    // were: their pixels were never written.
-    if (!progress) break;
+    if (!progress) {
+      // Strips with no wide neighbour at all (e.g. an image made only of strips) stay as they
+      // were.
+      for (int i : next) out(i / w, i % w) = raw(i / w, i % w);
+      break;
+    }
     frontier.swap(next);
   }
+  return out;
 }
 
-// Renumbers, in place, non-negative ids below `bound` (default: the pixel count, which bounds the
-// pixel indices the segmenters use as ids) to 0..n-1 in raster order of first appearance; returns
-// n. Runs of one id along a row look the map up once.
-int Relabel(cv::Mat1i& labels, int bound = -1) {
+// Renumbers non-negative ids below `bound` (default: the pixel count, which bounds the pixel
+// indices the segmenters use as ids) to 0..n-1 in raster order of first appearance. Runs of one id
+// along a row look the map up once.
+cv::Mat1i Relabel(const cv::Mat1i& raw, int bound = -1) {
   thread_local std::vector<int> map;  // kept between calls (see GraphScratch)
-  map.assign(bound < 0 ? labels.total() : static_cast<std::size_t>(bound), -1);
+  map.assign(bound < 0 ? raw.total() : static_cast<std::size_t>(bound), -1);
   int next = 0;
-  for (int y = 0; y < labels.rows; ++y) {
-    int* r = labels[y];
+  cv::Mat1i out(raw.size());
+  for (int y = 0; y < raw.rows; ++y) {
+    const int* r = raw[y];
+    int* o = out[y];
     int last = -1, last_id = -1;
-    for (int x = 0; x < labels.cols; ++x) {
+    for (int x = 0; x < raw.cols; ++x) {
       if (r[x] != last) {
         int& m = map[r[x]];
         if (m < 0) m = next++;
         last = r[x];
         last_id = m;
       }
-      r[x] = last_id;
+      o[x] = last_id;
     }
   }
-  return next;
+  return out;
 }
 
 }  // namespace
@@ -393,20 +352,15 @@ Segmentation SegmentImage(const cv::Mat& image, const SegmentOptions& o) {
   } else {
     smoothed = bgr;
   }
-  // One label image, fresh (it becomes the result's) and then changed in place.
-  cv::Mat1i labels;
-  int n = 0;
-  if (o.method == SegmentMethod::kGraph) {
-    n = GraphSegment(smoothed, o, labels);
-  } else {
-    labels = MeanShiftSegment(smoothed, o);
-    n = Relabel(labels);
-  }
+  cv::Mat1i labels = Relabel(o.method == SegmentMethod::kGraph ? GraphSegment(smoothed, o)
+                                                               : MeanShiftSegment(smoothed, o));
   if (o.max_strip_thickness_px > 0) {
-    AbsorbEdgeStrips(labels, n, bgr, o.max_strip_thickness_px);
-    Relabel(labels, n);
+    double max_label = 0;
+    cv::minMaxLoc(labels, nullptr, &max_label);
+    const int n = static_cast<int>(max_label) + 1;
+    labels = Relabel(AbsorbEdgeStrips(labels, n, bgr, o.max_strip_thickness_px), n);
   }
-  return BuildSegmentation(std::move(labels), bgr);
+  return BuildSegmentation(labels, bgr);
 }
 
 }  // namespace stereoplanes::segment

@@ -41,27 +41,6 @@ TEST(Segmentation, StatsAndAdjacencyMatchAHandCount) {
   EXPECT_EQ(seg.Neighbours(1), (std::vector<int>{0, 2}));
 }
 
-TEST(Segmentation, TakingTheLabelsOverGivesTheSameResultWithoutACopy) {
-  cv::Mat1i labels = (cv::Mat1i(2, 3) << 0, 0, 1,  //
-                      2, 1, 1);
-  const Segmentation copied = BuildSegmentation(labels, cv::Mat());
-  EXPECT_NE(copied.labels.data, labels.data);  // the const& overload copies
-  cv::Mat1i moved = labels.clone();
-  const uchar* pixels = moved.data;
-  const Segmentation taken = BuildSegmentation(std::move(moved), cv::Mat());
-  EXPECT_EQ(taken.labels.data, pixels);
-  EXPECT_EQ(cv::countNonZero(taken.labels != labels), 0);
-  ASSERT_EQ(taken.regions.size(), copied.regions.size());
-  for (std::size_t i = 0; i < taken.regions.size(); ++i) {
-    EXPECT_EQ(taken.regions[i].area_px, copied.regions[i].area_px);
-    EXPECT_EQ(taken.regions[i].bbox, copied.regions[i].bbox);
-  }
-  ASSERT_EQ(taken.adjacency.size(), copied.adjacency.size());
-  for (std::size_t i = 0; i < taken.adjacency.size(); ++i) {
-    EXPECT_EQ(taken.adjacency[i].shared_boundary_px, copied.adjacency[i].shared_boundary_px);
-  }
-}
-
 TEST(Segmentation, RejectsBadLabelsAndSizes) {
   cv::Mat1i labels(3, 3, -2);
   EXPECT_THROW(BuildSegmentation(labels, cv::Mat()), Error);

@@ -38,7 +38,5 @@ struct Segmentation {
 /// (8-bit, 1 or 3 channels, same size) gives the mean colours; pass an empty Mat to skip them.
 /// Labels that do not occur get area 0. Throws Error(kBadInput) on a size mismatch.
 Segmentation BuildSegmentation(const cv::Mat1i& labels, const cv::Mat& image);
-/// The same, taking over `labels` (no copy): the result's labels share its pixels.
-Segmentation BuildSegmentation(cv::Mat1i&& labels, const cv::Mat& image);
 
 }  // namespace stereoplanes
