@@ -154,6 +154,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
       ->capture_default_str();
   c->add_option("--contact-step", o.ground_contact_step_px, "... a point every this many columns")
       ->capture_default_str();
+  c->add_option("--contact-edge-contrast", o.ground_contact_edge_contrast,
+                "... placed at the sub-pixel colour edge where both sides are uniform and differ "
+                "by this (grey levels; 0 = at the pixel edge)")
+      ->capture_default_str();
   c->add_option("--occluder-radius", o.line_prior.occluder_radius_px,
                 "a plane drawn through its own edge and a neighbour's edge within this many px "
                 "tries the planes along its own edge with the neighbour in front or behind "

@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <random>
 
 #include <Eigen/Dense>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/core/subpixel_edge.h"
 
 namespace stereoplanes::fit {
 
@@ -242,14 +244,31 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
   return best;
 }
 
-std::vector<std::vector<DisparityPoint>> GroundContactPoints(const cv::Mat1i& labels,
-                                                             const std::vector<cv::Rect>& boxes,
-                                                             const std::vector<bool>& is_ground,
-                                                             const DisparityPlane& ground,
-                                                             double weight, int step_px) {
+std::vector<std::vector<DisparityPoint>> GroundContactPoints(
+    const cv::Mat1i& labels, const std::vector<cv::Rect>& boxes, const std::vector<bool>& is_ground,
+    const DisparityPlane& ground, double weight, int step_px, const cv::Mat& image,
+    double min_edge_contrast) {
   SP_CHECK(boxes.size() == is_ground.size() && step_px >= 1);
+  SP_CHECK(image.empty() || (image.size() == labels.size() && image.depth() == CV_8U &&
+                             (image.channels() == 1 || image.channels() == 3)));
   const int n = static_cast<int>(boxes.size());
   std::vector<std::vector<DisparityPoint>> out(n);
+  // The edge's row below pixel (x, y) of the region: from the anti-aliasing of the column when
+  // both sides are uniform there, else half a pixel below the pixel's centre.
+  cv::Mat column(1, 11, image.empty() ? CV_8UC1 : image.type());
+  auto edge_row = [&](int x, int y) {
+    const double pixel_edge = y + 0.5;
+    if (image.empty() || y - 5 < 0 || y + 5 >= image.rows) return pixel_edge;
+    const std::size_t bytes = image.elemSize();
+    for (int k = 0; k < 11; ++k) {
+      std::memcpy(column.ptr(0) + k * bytes, image.ptr(y - 5 + k) + x * bytes, bytes);
+    }
+    // Index 5 is the region's pixel, the inside runs upwards (towards lower indices).
+    const double e = SubPixelStep(column, 0, 5, -1, min_edge_contrast);
+    if (!std::isfinite(e)) return pixel_edge;
+    const double ye = y - 5 + e;
+    return std::abs(ye - pixel_edge) <= 1.0 ? ye : pixel_edge;
+  };
   for (int r = 0; r < n; ++r) {
     if (is_ground[r]) continue;
     const cv::Rect b = boxes[r] & cv::Rect(0, 0, labels.cols, labels.rows);
@@ -259,7 +278,7 @@ std::vector<std::vector<DisparityPoint>> GroundContactPoints(const cv::Mat1i& la
         if (y + 1 < labels.rows) {
           const int l = labels(y + 1, x);
           if (l >= 0 && l < n && is_ground[l]) {
-            const double ye = y + 0.5;
+            const double ye = edge_row(x, y);
             out[r].push_back({static_cast<double>(x), ye, ground.At(x, ye), weight});
           }
         }

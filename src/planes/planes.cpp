@@ -40,6 +40,9 @@ void PlanesOptions::Check() const {
               ground_contact_weight, "must be >= 0");
   CheckOption(ground_contact_step_px >= 1, "PlanesOptions.ground_contact_step_px",
               ground_contact_step_px, "must be >= 1");
+  CheckOption(std::isfinite(ground_contact_edge_contrast) && ground_contact_edge_contrast >= 0,
+              "PlanesOptions.ground_contact_edge_contrast", ground_contact_edge_contrast,
+              "must be >= 0");
   CheckOption(rematch_passes >= 0 && rematch_passes <= 5, "PlanesOptions.rematch_passes",
               rematch_passes, "must be in [0, 5]");
   CheckOption(fit_range_margin_px >= 0, "PlanesOptions.fit_range_margin_px", fit_range_margin_px,
@@ -124,8 +127,10 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   if (ground && o.ground_contact_weight > 0) {
     std::vector<cv::Rect> boxes(n);
     for (int r = 0; r < n; ++r) boxes[r] = seg.regions[r].bbox;
-    contact = fit::GroundContactPoints(seg.labels, boxes, res.ground_regions, *ground,
-                                       o.ground_contact_weight, o.ground_contact_step_px);
+    contact = fit::GroundContactPoints(
+        seg.labels, boxes, res.ground_regions, *ground, o.ground_contact_weight,
+        o.ground_contact_step_px, o.ground_contact_edge_contrast > 0 ? cv::Mat(left) : cv::Mat(),
+        o.ground_contact_edge_contrast);
   }
   auto with_contact = [&](int r, const std::vector<fit::DisparityPoint>& pts) {
     std::vector<fit::DisparityPoint> all = pts;

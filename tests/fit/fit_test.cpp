@@ -175,6 +175,22 @@ TEST(Fit, HypothesesLeavingTheDisparityRangeAreRefused) {
 // 0.1 px of disparity noise over a square of 120 px and over a strip 10 px wide (weak about its
 // axis). Over 300 draws the RMS angle to the truth is within 15 % of the mean stated sigma, and
 // the strip's is several times the square's.
+// The bounding boxes of a rendered frame's ground-truth planes taken as regions (by plane id).
+std::vector<cv::Rect> GroundTruthRegionBoxes(const synth::RenderedFrame& f) {
+  int n = 0;
+  for (const ScenePlane& p : f.scene.planes) n = std::max(n, p.id + 1);
+  std::vector<cv::Rect> boxes(n);
+  const cv::Mat1i& labels = f.scene.plane_labels;
+  for (int y = 0; y < labels.rows; ++y) {
+    for (int x = 0; x < labels.cols; ++x) {
+      const int id = labels(y, x);
+      if (id < 0 || id >= n) continue;
+      boxes[id] = boxes[id].empty() ? cv::Rect(x, y, 1, 1) : boxes[id] | cv::Rect(x, y, 1, 1);
+    }
+  }
+  return boxes;
+}
+
 // The default room with its ground-truth planes as regions: the box and the wall standing on the
 // floor get contact points along their bottom edges that lie on their own planes (within the
 // half pixel of the edge's placement); a region that does not reach the floor in the image (the
@@ -184,17 +200,10 @@ TEST(Fit, GroundContactPointsLieOnTheSurfacesStandingOnTheGround) {
   so.supersample = 2;
   const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);
   // Regions: the ground-truth plane ids (every pixel of the room shows a plane).
-  int n = 0;
-  for (const ScenePlane& p : f.scene.planes) n = std::max(n, p.id + 1);
-  std::vector<cv::Rect> boxes(n);
   const cv::Mat1i& labels = f.scene.plane_labels;
-  for (int y = 0; y < labels.rows; ++y) {
-    for (int x = 0; x < labels.cols; ++x) {
-      const int id = labels(y, x);
-      ASSERT_GE(id, 0);
-      boxes[id] = boxes[id].empty() ? cv::Rect(x, y, 1, 1) : boxes[id] | cv::Rect(x, y, 1, 1);
-    }
-  }
+  ASSERT_EQ(cv::countNonZero(labels < 0), 0);
+  const std::vector<cv::Rect> boxes = GroundTruthRegionBoxes(f);
+  const int n = static_cast<int>(boxes.size());
   auto find = [&](const std::string& name) -> const ScenePlane* {
     for (const ScenePlane& p : f.scene.planes) {
       if (p.name == name) return &p;
@@ -225,6 +234,48 @@ TEST(Fit, GroundContactPointsLieOnTheSurfacesStandingOnTheGround) {
   const ScenePlane* ceiling = find("ceiling");
   ASSERT_NE(ceiling, nullptr);
   EXPECT_TRUE(contact[ceiling->id].empty());
+}
+
+// The same on the textureless room, with the image: each contact sits at its column's
+// anti-aliased colour edge where both sides are uniform, which puts it on its own plane
+// closer than the pixel edge does (on the floor a row is about half a pixel of disparity).
+TEST(Fit, GroundContactPointsAtTheSubPixelEdgeLieCloserToTheirPlanes) {
+  synth::SynthOptions so;
+  so.texture = synth::TextureMode::kNone;
+  const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);
+  const cv::Mat1i& labels = f.scene.plane_labels;
+  const std::vector<cv::Rect> boxes = GroundTruthRegionBoxes(f);
+  const int n = static_cast<int>(boxes.size());
+  std::vector<bool> is_ground(n, false);
+  const ScenePlane* floor = nullptr;
+  for (const ScenePlane& p : f.scene.planes) {
+    if (p.name == "floor") floor = &p;
+  }
+  ASSERT_NE(floor, nullptr);
+  is_ground[floor->id] = true;
+  const auto pixel = GroundContactPoints(labels, boxes, is_ground, floor->disparity, 4.0, 3);
+  const auto edge =
+      GroundContactPoints(labels, boxes, is_ground, floor->disparity, 4.0, 3, f.left, 12.0);
+  for (const ScenePlane& p : f.scene.planes) {
+    if (p.name != "box1.front" && p.name != "wall_north") continue;
+    ASSERT_EQ(pixel[p.id].size(), edge[p.id].size()) << p.name;  // the same columns
+    ASSERT_GE(edge[p.id].size(), 20u) << p.name;
+    double ss_pixel = 0, ss_edge = 0;
+    for (std::size_t i = 0; i < edge[p.id].size(); ++i) {
+      const DisparityPoint &a = pixel[p.id][i], &b = edge[p.id][i];
+      EXPECT_EQ(a.x_px, b.x_px);
+      EXPECT_LE(std::abs(b.y_px - a.y_px), 1.0);
+      EXPECT_DOUBLE_EQ(b.disparity_px, floor->disparity.At(b.x_px, b.y_px));
+      ss_pixel += std::pow(a.disparity_px - p.disparity.At(a.x_px, a.y_px), 2);
+      ss_edge += std::pow(b.disparity_px - p.disparity.At(b.x_px, b.y_px), 2);
+    }
+    const double m = static_cast<double>(edge[p.id].size());
+    const double rms_pixel = std::sqrt(ss_pixel / m), rms_edge = std::sqrt(ss_edge / m);
+    std::printf("%s: contact RMS to the plane %.3f px at the pixel edge, %.3f at the colour edge\n",
+                p.name.c_str(), rms_pixel, rms_edge);
+    // box1.front 0.136 -> 0.018 px; wall_north, whose floor darkens towards it, 0.186 -> 0.119.
+    EXPECT_LT(rms_edge, 0.7 * rms_pixel) << p.name;
+  }
 }
 
 TEST(Fit, NormalSigmaMatchesTheScatterOfNoisyFits) {

@@ -233,6 +233,9 @@ TEST(Planes, OptionsAreChecked) {
   o = {};
   o.ground_contact_step_px = 0;
   EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.ground_contact_edge_contrast = -1;
+  EXPECT_THROW(o.Check(), Error);
 }
 
 TEST(Planes, SameInputSameOutput) {

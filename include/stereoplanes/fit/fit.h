@@ -109,14 +109,17 @@ std::vector<bool> KeepPointsNotOwnedByOccluders(
 /// disparity the ground plane gives even where the edge is horizontal and so unmatched. Per
 /// region (not ground) of `labels`, every `step_px` columns of its box, its lowest pixel of the
 /// column when the pixel below it is of a ground region (`is_ground`, per label): a point at
-/// the edge between them (half a pixel below the pixel's centre) with the ground's disparity
-/// and `weight` tickets. A region with fewer than 3 such points gets none. The points are a cue,
-/// not a measurement: an object in front of the ground but not on it (a shelf, a box against a
-/// step) has such an edge too, and the fit's RANSAC must weigh them against the matches.
-std::vector<std::vector<DisparityPoint>> GroundContactPoints(const cv::Mat1i& labels,
-                                                             const std::vector<cv::Rect>& boxes,
-                                                             const std::vector<bool>& is_ground,
-                                                             const DisparityPlane& ground,
-                                                             double weight, int step_px);
+/// the edge between them with the ground's disparity and `weight` tickets. The edge is half a
+/// pixel below the pixel's centre, or, given the reference `image` (8-bit grey or BGR, the
+/// labels' size), where the column's anti-aliasing puts it (SubPixelStep across the edge, when
+/// both sides are uniform and differ by at least `min_edge_contrast`, and within a pixel of the
+/// pixel edge): on the ground a row is about half a pixel of disparity. A region with fewer than 3
+/// such points gets none. The points are a cue, not a measurement: an object in front of the
+/// ground but not on it (a shelf, a box against a step) has such an edge too, and the fit's
+/// RANSAC must weigh them against the matches.
+std::vector<std::vector<DisparityPoint>> GroundContactPoints(
+    const cv::Mat1i& labels, const std::vector<cv::Rect>& boxes, const std::vector<bool>& is_ground,
+    const DisparityPlane& ground, double weight, int step_px, const cv::Mat& image = cv::Mat(),
+    double min_edge_contrast = 12);
 
 }  // namespace stereoplanes::fit

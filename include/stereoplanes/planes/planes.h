@@ -46,6 +46,11 @@ struct PlanesOptions {
   /// (merge::ApplyLinePrior).
   double ground_contact_weight = 4.0;
   int ground_contact_step_px = 3;  ///< columns between those points, >= 1
+  /// Where each contact sits on its column: at the sub-pixel row of the colour edge when both
+  /// sides are uniform and differ by at least this (grey levels, Euclidean), else half a pixel
+  /// below the region's lowest pixel; >= 0, 0 = always the pixel edge. On the ground a row is
+  /// about half a pixel of disparity (over eight layouts within 114 -> 117 of 235).
+  double ground_contact_edge_contrast = 12;
   /// Passes of slanted re-matching of each region's points along its plane and refitting
   /// (match::RematchAlongPlanes), [0, 5]; 0 = off.
   int rematch_passes = 1;
