@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <string>
 
@@ -170,11 +171,6 @@ TEST(Fit, HypothesesLeavingTheDisparityRangeAreRefused) {
   EXPECT_THROW(o.Check(), Error);
 }
 
-// The normal's stated uncertainty matches the scatter of least-squares normals over noisy draws
-// of the matched points: a slanted wall about 3 m away at a 12 cm baseline, 60 points with
-// 0.1 px of disparity noise over a square of 120 px and over a strip 10 px wide (weak about its
-// axis). Over 300 draws the RMS angle to the truth is within 15 % of the mean stated sigma, and
-// the strip's is several times the square's.
 // The bounding boxes of a rendered frame's ground-truth planes taken as regions (by plane id).
 std::vector<cv::Rect> GroundTruthRegionBoxes(const synth::RenderedFrame& f) {
   int n = 0;
@@ -278,6 +274,11 @@ TEST(Fit, GroundContactPointsAtTheSubPixelEdgeLieCloserToTheirPlanes) {
   }
 }
 
+// The normal's stated uncertainty matches the scatter of least-squares normals over noisy draws
+// of the matched points: a slanted wall about 3 m away at a 12 cm baseline, 60 points with
+// 0.1 px of disparity noise over a square of 120 px and over a strip 10 px wide (weak about its
+// axis). Over 300 draws the RMS angle to the truth is within 15 % of the mean stated sigma, and
+// the strip's is several times the square's.
 TEST(Fit, NormalSigmaMatchesTheScatterOfNoisyFits) {
   StereoCalibration calib;
   calib.fx = calib.fy = 500;
