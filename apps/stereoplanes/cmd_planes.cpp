@@ -170,6 +170,13 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "... or about as low, where the neighbour's contour runs on past the end of the "
                 "shared edge (a T-junction: the neighbour in front)")
       ->capture_default_str();
+  c->add_option("--gravity-snap", o.line_prior.gravity_snap_deg,
+                "with a ground plane, a plane within this many degrees of vertical or level takes "
+                "exactly that orientation when its points allow it (0 = off)")
+      ->capture_default_str();
+  c->add_option("--gravity-snap-chi2", o.line_prior.gravity_snap_max_chi2,
+                "... allowing its points' chi-square to rise by at most this")
+      ->capture_default_str();
   c->add_option("--refine-iterations", o.refine.iterations,
                 "photometric plane refinement steps (0 = off)")
       ->capture_default_str();

@@ -165,6 +165,10 @@ void LinePriorOptions::Check() const {
   CheckOption(occluder_max_straggler_share >= 0 && occluder_max_straggler_share < 1,
               "LinePriorOptions.occluder_max_straggler_share", occluder_max_straggler_share,
               "must be in [0, 1)");
+  CheckOption(std::isfinite(gravity_snap_deg) && gravity_snap_deg >= 0 && gravity_snap_deg <= 20,
+              "LinePriorOptions.gravity_snap_deg", gravity_snap_deg, "must be in [0, 20]");
+  CheckOption(gravity_snap_max_chi2 > 0, "LinePriorOptions.gravity_snap_max_chi2",
+              gravity_snap_max_chi2, "must be > 0");
   CheckOption(occluder_max_depth_ratio >= 1, "LinePriorOptions.occluder_max_depth_ratio",
               occluder_max_depth_ratio, "must be >= 1");
 }
@@ -506,6 +510,88 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
         out.source[g] = choice.source;
         out.reference_group[g] = choice.reference;
       }
+    }
+  }
+  // Gravity snap: a group measured in two directions whose normal is within gravity_snap_deg of
+  // vertical or horizontal takes the least-squares plane of that exact orientation when its
+  // points do not contradict it. m = n / offset maps linearly to (a, b, c + doffs), so a
+  // constrained orientation is a linear subspace of the disparity plane's parameters: vertical
+  // normals span two dimensions (the offset and the azimuth stay free), the horizontal one.
+  if (up_in_cam && o.gravity_snap_deg > 0) {
+    const double fb = calib.fx * calib.baseline_m;
+    Eigen::Matrix3d lin;
+    lin << -calib.baseline_m, 0, 0, 0, -fb / calib.fy, 0, fb * calib.cx / calib.fx,
+        fb * calib.cy / calib.fy, -fb;
+    const double snap_sin = std::sin(o.gravity_snap_deg * kDeg);
+    for (int g = 0; g < ng; ++g) {
+      if (merged.group_fixed[g] || out.source[g] != OrientationSource::kMeasured) continue;
+      if (static_cast<int>(pts[g].size()) < o.min_reference_points || seen_along_line(spread[g])) {
+        continue;
+      }
+      const auto current = PlaneFromDisparityPlane(out.group_plane[g], calib);
+      if (!current) continue;
+      const double along_up = current->normal.dot(up);
+      Eigen::MatrixXd basis;  // columns: the allowed directions of m
+      if (std::abs(along_up) < snap_sin) {
+        const Eigen::Vector3d e1 = (current->normal - along_up * up).normalized();
+        basis.resize(3, 2);
+        basis.col(0) = e1;
+        basis.col(1) = up.cross(e1).normalized();
+      } else if (std::abs(along_up) > std::sqrt(1 - snap_sin * snap_sin)) {
+        basis = up;
+      } else {
+        continue;
+      }
+      // Weighted least squares (the fits' tickets) of d + doffs over (a, b, c + doffs) = lin *
+      // basis * phi.
+      auto solve = [&](const Eigen::MatrixXd& dirs) -> std::optional<DisparityPlane> {
+        const Eigen::Index k = dirs.cols();
+        Eigen::MatrixXd ata = Eigen::MatrixXd::Zero(k, k);
+        Eigen::VectorXd atb = Eigen::VectorXd::Zero(k);
+        for (const auto& q : pts[g]) {
+          const Eigen::VectorXd row = (Eigen::RowVector3d(q.x_px, q.y_px, 1.0) * dirs).transpose();
+          ata += q.weight * row * row.transpose();
+          atb += q.weight * row * (q.disparity_px + calib.doffs_px);
+        }
+        const Eigen::LDLT<Eigen::MatrixXd> ldlt(ata);
+        if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-12)) return std::nullopt;
+        const Eigen::Vector3d theta = dirs * ldlt.solve(atb);
+        if (!theta.allFinite()) return std::nullopt;
+        return DisparityPlane{theta.x(), theta.y(), theta.z() - calib.doffs_px};
+      };
+      const auto snapped = solve(lin * basis);
+      if (!snapped) continue;
+      const auto snapped_plane = PlaneFromDisparityPlane(*snapped, calib);
+      if (!snapped_plane ||
+          snapped_plane->normal.dot(current->normal) < std::cos(o.gravity_snap_deg * kDeg)) {
+        continue;
+      }
+      // The points' noise about the group's plane, and their chi-square under a plane.
+      const DisparityPlane& fitted = out.group_plane[g];
+      double ssr = 0;
+      for (const auto& q : pts[g]) ssr += std::pow(q.disparity_px - fitted.At(q.x_px, q.y_px), 2);
+      const double sigma2 =
+          std::max(ssr / static_cast<double>(pts[g].size() - 3), o.min_sigma_px * o.min_sigma_px);
+      auto chi2 = [&](const DisparityPlane& dp) {
+        double sum = 0;
+        for (const auto& q : pts[g]) {
+          const double e = q.disparity_px - dp.At(q.x_px, q.y_px);
+          sum += std::min(e * e / sigma2, o.max_point_chi2);
+        }
+        return sum;
+      };
+      if (chi2(*snapped) - chi2(fitted) > o.gravity_snap_max_chi2) continue;
+      long px = 0;
+      const double before = group_cost(g, fitted, &px);
+      const double after = group_cost(g, *snapped, &px);
+      if (!(px > 0) || !std::isfinite(after) ||
+          !(after <= o.max_cost_factor * before + o.cost_slack * px)) {
+        continue;
+      }
+      out.group_plane[g] = *snapped;
+      out.group_cost[g] = after / static_cast<double>(px);
+      out.source[g] = OrientationSource::kGravity;
+      out.reference_group[g] = -1;
     }
   }
   return out;

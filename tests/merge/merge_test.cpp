@@ -1,7 +1,9 @@
 #include "stereoplanes/merge/merge.h"
 
 #include <map>
+#include <numbers>
 #include <optional>
+#include <random>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -356,6 +358,14 @@ LineCase MakeLineCase(bool occluded) {
   return c;
 }
 
+// The occluder cases run without the gravity snap (tested on its own below): the wall scene's
+// exact planes are vertical or level, and the snap would move them by rounding.
+LinePriorOptions NoSnap() {
+  LinePriorOptions o;
+  o.gravity_snap_deg = 0;
+  return o;
+}
+
 TEST(LinePrior, APlaneDrawnThroughAnOccludersEdgeTakesTheOrientationAlongItsOwnEdge) {
   LineCase c = MakeLineCase(true);
   ASSERT_GE(c.target, 0);
@@ -364,7 +374,7 @@ TEST(LinePrior, APlaneDrawnThroughAnOccludersEdgeTakesTheOrientationAlongItsOwnE
   const int g = c.merged.group_of_region[c.target];
   ASSERT_GT(AngleDeg(c.merged.group_plane[g], c.truth, calib), 5.0) << "the test's fit";
   const LinePriorResult r = ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points,
-                                           c.merged, calib, c.up, LinePriorOptions{}, 2);
+                                           c.merged, calib, c.up, NoSnap(), 2);
   EXPECT_LT(AngleDeg(r.group_plane[g], c.truth, calib), 1.0);
   const Eigen::Vector2d m = c.seg.regions[c.target].centroid_px;
   EXPECT_NEAR(r.group_plane[g].At(m.x(), m.y()), c.truth.At(m.x(), m.y()),
@@ -375,7 +385,7 @@ TEST(LinePrior, APlaneDrawnThroughAnOccludersEdgeTakesTheOrientationAlongItsOwnE
     EXPECT_EQ(r.group_plane[h].c, c.merged.group_plane[h].c);
   }
   // Off: the fit stays.
-  LinePriorOptions off;
+  LinePriorOptions off = NoSnap();
   off.occluder_radius_px = 0;
   const LinePriorResult r0 = ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points,
                                             c.merged, calib, c.up, off, 2);
@@ -391,16 +401,85 @@ TEST(LinePrior, ACreaseTheNeighboursPlaneExplainsIsNotReadAsItsEdge) {
   const int g = c.merged.group_of_region[c.target];
   ASSERT_LT(AngleDeg(c.merged.group_plane[g], c.truth, calib), 0.01) << "the test's fit";
   const LinePriorResult r = ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points,
-                                           c.merged, calib, c.up, LinePriorOptions{}, 2);
+                                           c.merged, calib, c.up, NoSnap(), 2);
   EXPECT_EQ(r.group_plane[g].a, c.merged.group_plane[g].a);
   EXPECT_EQ(r.source[g], OrientationSource::kMeasured);
   // It is the pixels that keep it: taking any candidate, however poorly it explains them,
   // misreads the crease.
-  LinePriorOptions lax;
+  LinePriorOptions lax = NoSnap();
   lax.occluder_cost_factor = 100;
   const LinePriorResult rl = ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points,
                                             c.merged, calib, c.up, lax, 2);
   EXPECT_GT(AngleDeg(rl.group_plane[g], c.truth, calib), 5.0);
+}
+
+// The gravity snap: the corridor's east wall (vertical) with noisy points (0.15 px) on a 6 px
+// grid and a fit tilted 2 degrees out of vertical about a horizontal line in it. With the ground's
+// normal as up the wall takes the least-squares vertical plane of its points; a tilt its points
+// measure (exact points on the tilted plane) is kept, and without up nothing snaps.
+TEST(LinePrior, AWallNearlyVerticalSnapsToVerticalUnlessItsPointsMeasureTheTilt) {
+  synth::SynthOptions so;
+  so.family = synth::SceneFamily::kCorridor;
+  so.texture = synth::TextureMode::kNone;
+  so.supersample = 2;
+  LineCase c;
+  std::map<int, int> region_of_id;
+  const cv::Mat1i labels = StartCase(so, &c, &region_of_id);
+  const auto& calib = c.frame.scene.calibration;
+  std::optional<Eigen::Vector3d> up;
+  const ScenePlane* wall = nullptr;
+  for (const auto& p : c.frame.scene.planes) {
+    if (p.name == "floor") up = p.plane_in_cam.normal;
+    if (p.name == "wall_east") wall = &p;
+  }
+  ASSERT_TRUE(up && wall);
+  // The wall tilted 2 degrees about the horizontal line through its centroid.
+  const Eigen::Vector3d axis = wall->plane_in_cam.normal.cross(*up).normalized();
+  const Eigen::Vector3d tilted_normal =
+      Eigen::AngleAxisd(2.0 * std::numbers::pi / 180, axis) * wall->plane_in_cam.normal;
+  const auto tilted3d =
+      Plane::FromNormalOffset(tilted_normal, -tilted_normal.dot(wall->centroid_in_cam));
+  ASSERT_TRUE(tilted3d);
+  const DisparityPlane tilted = *ToDisparityPlane(*tilted3d, calib);
+  auto run = [&](const DisparityPlane& points_plane, double noise_px,
+                 const std::optional<Eigen::Vector3d>& gravity) {
+    std::mt19937 rng(7);
+    std::normal_distribution<double> noise(0.0, noise_px);
+    for (const auto& [id, r] : region_of_id) {
+      const ScenePlane* gp = c.frame.scene.FindPlane(id);
+      const bool target = gp == wall;
+      c.points[r] = ExactPointsOnAGrid(labels, r, target ? points_plane : gp->disparity);
+      if (target) {
+        c.target = r;
+        for (auto& q : c.points[r]) q.disparity_px += noise(rng);
+      }
+      c.hyp[r].plane = target ? tilted : gp->disparity;
+      c.hyp[r].inliers = c.points[r];
+    }
+    c.merged = OneGroupPerRegion(c.hyp, c.points);
+    return ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points, c.merged, calib,
+                          gravity, LinePriorOptions{}, 2);
+  };
+  const LinePriorResult snapped = run(wall->disparity, 0.15, up);
+  const int g = c.merged.group_of_region[c.target];
+  ASSERT_GE(g, 0);
+  ASSERT_GT(c.points[c.target].size(), 100u);
+  ASSERT_NEAR(AngleDeg(c.merged.group_plane[g], wall->disparity, calib), 2.0, 0.01);
+  EXPECT_EQ(snapped.source[g], OrientationSource::kGravity);
+  EXPECT_LT(AngleDeg(snapped.group_plane[g], wall->disparity, calib), 0.2);
+  EXPECT_LT(std::abs(PlaneFromDisparityPlane(snapped.group_plane[g], calib)->normal.dot(*up)),
+            1e-9);
+  const Eigen::Vector2d centre = c.seg.regions[c.target].centroid_px;
+  EXPECT_NEAR(snapped.group_plane[g].At(centre.x(), centre.y()),
+              wall->disparity.At(centre.x(), centre.y()), 0.05);
+  // The points measure the tilt: kept.
+  const LinePriorResult kept = run(tilted, 0.02, up);
+  EXPECT_EQ(kept.source[g], OrientationSource::kMeasured);
+  EXPECT_EQ(kept.group_plane[g].a, tilted.a);
+  // No gravity: nothing snaps.
+  const LinePriorResult none = run(wall->disparity, 0.15, std::nullopt);
+  EXPECT_EQ(none.source[g], OrientationSource::kMeasured);
+  EXPECT_EQ(none.group_plane[g].a, tilted.a);
 }
 
 TEST(LinePrior, OptionsAreChecked) {
@@ -427,6 +506,12 @@ TEST(LinePrior, OptionsAreChecked) {
   EXPECT_THROW(o.Check(), Error);
   o = {};
   o.max_point_chi2 = 0;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.gravity_snap_deg = 30;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.gravity_snap_max_chi2 = 0;
   EXPECT_THROW(o.Check(), Error);
   EXPECT_NO_THROW(LinePriorOptions{}.Check());
 }

@@ -131,6 +131,15 @@ struct LinePriorOptions {
   /// No candidate may put the group's box corners beyond this times the depth of its farthest
   /// point, >= 1 (PlanesOptions::max_extrapolation_depth_ratio's default).
   double occluder_max_depth_ratio = 2.0;
+  /// Gravity snap (with the ground given): a group whose points spread in two directions and
+  /// whose normal is within this of vertical or of the ground's normal (degrees, [0, 20], 0 =
+  /// off) takes the least-squares plane of exactly that orientation (vertical: azimuth and offset
+  /// refitted; within the same angle of the fit) when its points' chi-square
+  /// (as above, each point capped) rises by at most gravity_snap_max_chi2 (> 0) and it explains
+  /// its pixels about as well (max_cost_factor, cost_slack). Walls, doors, box sides stand
+  /// vertical; floors, table tops, ceilings lie level.
+  double gravity_snap_deg = 5.0;
+  double gravity_snap_max_chi2 = 9.0;
   void Check() const;
 };
 
