@@ -380,6 +380,19 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
     }
     return sum;
   };
+  // The same with about 4000 samples a region: plenty for a 10 % comparison.
+  auto sampled_cost = [&](int g, const DisparityPlane& dp, long* px) {
+    double sum = 0;
+    *px = 0;
+    for (int r : merged.group_regions[g]) {
+      const int step =
+          std::max(cost_step,
+                   static_cast<int>(std::sqrt(static_cast<double>(seg.regions[r].area_px) / 4000)));
+      sum += seg.regions[r].area_px * match::RegionPlaneCost(left, right, seg, r, dp, step);
+      *px += seg.regions[r].area_px;
+    }
+    return sum;
+  };
   auto occluded_cost = [&](int g, const DisparityPlane& dp, const match::RightSpan& h, long* px) {
     double sum = 0;
     *px = 0;
@@ -582,8 +595,8 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       };
       if (chi2(*snapped) - chi2(fitted) > o.gravity_snap_max_chi2) continue;
       long px = 0;
-      const double before = group_cost(g, fitted, &px);
-      const double after = group_cost(g, *snapped, &px);
+      const double before = sampled_cost(g, fitted, &px);
+      const double after = sampled_cost(g, *snapped, &px);
       if (!(px > 0) || !std::isfinite(after) ||
           !(after <= o.max_cost_factor * before + o.cost_slack * px)) {
         continue;
