@@ -167,6 +167,9 @@ void LinePriorOptions::Check() const {
               "must be in [0, 1)");
   CheckOption(std::isfinite(gravity_snap_deg) && gravity_snap_deg >= 0 && gravity_snap_deg <= 20,
               "LinePriorOptions.gravity_snap_deg", gravity_snap_deg, "must be in [0, 20]");
+  CheckOption(
+      std::isfinite(manhattan_snap_deg) && manhattan_snap_deg >= 0 && manhattan_snap_deg <= 20,
+      "LinePriorOptions.manhattan_snap_deg", manhattan_snap_deg, "must be in [0, 20]");
   CheckOption(gravity_snap_max_chi2 > 0, "LinePriorOptions.gravity_snap_max_chi2",
               gravity_snap_max_chi2, "must be > 0");
   CheckOption(occluder_max_depth_ratio >= 1, "LinePriorOptions.occluder_max_depth_ratio",
@@ -531,10 +534,60 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
   // constrained orientation is a linear subspace of the disparity plane's parameters: vertical
   // normals span two dimensions (the offset and the azimuth stay free), the horizontal one.
   if (up_in_cam && o.gravity_snap_deg > 0) {
+    const Eigen::Vector3d& axis = up;
     const double fb = calib.fx * calib.baseline_m;
     Eigen::Matrix3d lin;
     lin << -calib.baseline_m, 0, 0, 0, -fb / calib.fy, 0, fb * calib.cx / calib.fx,
         fb * calib.cy / calib.fy, -fb;
+    // Weighted least squares (the fits' tickets) of group g's d + doffs over (a, b, c + doffs) =
+    // lin * basis * phi.
+    auto solve = [&](int g, const Eigen::MatrixXd& dirs) -> std::optional<DisparityPlane> {
+      const Eigen::Index k = dirs.cols();
+      Eigen::MatrixXd ata = Eigen::MatrixXd::Zero(k, k);
+      Eigen::VectorXd atb = Eigen::VectorXd::Zero(k);
+      for (const auto& q : pts[g]) {
+        const Eigen::VectorXd row = (Eigen::RowVector3d(q.x_px, q.y_px, 1.0) * dirs).transpose();
+        ata += q.weight * row * row.transpose();
+        atb += q.weight * row * (q.disparity_px + calib.doffs_px);
+      }
+      const Eigen::LDLT<Eigen::MatrixXd> ldlt(ata);
+      if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-12)) return std::nullopt;
+      const Eigen::Vector3d theta = dirs * ldlt.solve(atb);
+      if (!theta.allFinite()) return std::nullopt;
+      return DisparityPlane{theta.x(), theta.y(), theta.z() - calib.doffs_px};
+    };
+    // The points' noise about the group's plane, and their chi-square under a plane.
+    auto noise = [&](int g, const DisparityPlane& fitted) {
+      double ssr = 0;
+      for (const auto& q : pts[g]) ssr += std::pow(q.disparity_px - fitted.At(q.x_px, q.y_px), 2);
+      return std::max(ssr / static_cast<double>(pts[g].size() - 3),
+                      o.min_sigma_px * o.min_sigma_px);
+    };
+    auto chi2 = [&](int g, const DisparityPlane& dp, double sigma2) {
+      double sum = 0;
+      for (const auto& q : pts[g]) {
+        const double e = q.disparity_px - dp.At(q.x_px, q.y_px);
+        sum += std::min(e * e / sigma2, o.max_point_chi2);
+      }
+      return sum;
+    };
+    // Takes `snapped` for group g when its points and pixels allow it.
+    auto take = [&](int g, const DisparityPlane& snapped, OrientationSource source, int reference) {
+      const DisparityPlane fitted = out.group_plane[g];
+      const double sigma2 = noise(g, fitted);
+      if (chi2(g, snapped, sigma2) - chi2(g, fitted, sigma2) > o.gravity_snap_max_chi2) return;
+      long px = 0;
+      const double before = sampled_cost(g, fitted, &px);
+      const double after = sampled_cost(g, snapped, &px);
+      if (!(px > 0) || !std::isfinite(after) ||
+          !(after <= o.max_cost_factor * before + o.cost_slack * px)) {
+        return;
+      }
+      out.group_plane[g] = snapped;
+      out.group_cost[g] = after / static_cast<double>(px);
+      out.source[g] = source;
+      out.reference_group[g] = reference;
+    };
     const double snap_sin = std::sin(o.gravity_snap_deg * kDeg);
     for (int g = 0; g < ng; ++g) {
       if (merged.group_fixed[g] || out.source[g] != OrientationSource::kMeasured) continue;
@@ -543,68 +596,59 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       }
       const auto current = PlaneFromDisparityPlane(out.group_plane[g], calib);
       if (!current) continue;
-      const double along_up = current->normal.dot(up);
+      const double along_up = current->normal.dot(axis);
       Eigen::MatrixXd basis;  // columns: the allowed directions of m
       if (std::abs(along_up) < snap_sin) {
-        const Eigen::Vector3d e1 = (current->normal - along_up * up).normalized();
+        const Eigen::Vector3d e1 = (current->normal - along_up * axis).normalized();
         basis.resize(3, 2);
         basis.col(0) = e1;
-        basis.col(1) = up.cross(e1).normalized();
+        basis.col(1) = axis.cross(e1).normalized();
       } else if (std::abs(along_up) > std::sqrt(1 - snap_sin * snap_sin)) {
-        basis = up;
+        basis = axis;
       } else {
         continue;
       }
-      // Weighted least squares (the fits' tickets) of d + doffs over (a, b, c + doffs) = lin *
-      // basis * phi.
-      auto solve = [&](const Eigen::MatrixXd& dirs) -> std::optional<DisparityPlane> {
-        const Eigen::Index k = dirs.cols();
-        Eigen::MatrixXd ata = Eigen::MatrixXd::Zero(k, k);
-        Eigen::VectorXd atb = Eigen::VectorXd::Zero(k);
-        for (const auto& q : pts[g]) {
-          const Eigen::VectorXd row = (Eigen::RowVector3d(q.x_px, q.y_px, 1.0) * dirs).transpose();
-          ata += q.weight * row * row.transpose();
-          atb += q.weight * row * (q.disparity_px + calib.doffs_px);
-        }
-        const Eigen::LDLT<Eigen::MatrixXd> ldlt(ata);
-        if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-12)) return std::nullopt;
-        const Eigen::Vector3d theta = dirs * ldlt.solve(atb);
-        if (!theta.allFinite()) return std::nullopt;
-        return DisparityPlane{theta.x(), theta.y(), theta.z() - calib.doffs_px};
-      };
-      const auto snapped = solve(lin * basis);
+      const auto snapped = solve(g, lin * basis);
       if (!snapped) continue;
       const auto snapped_plane = PlaneFromDisparityPlane(*snapped, calib);
       if (!snapped_plane ||
           snapped_plane->normal.dot(current->normal) < std::cos(o.gravity_snap_deg * kDeg)) {
         continue;
       }
-      // The points' noise about the group's plane, and their chi-square under a plane.
-      const DisparityPlane& fitted = out.group_plane[g];
-      double ssr = 0;
-      for (const auto& q : pts[g]) ssr += std::pow(q.disparity_px - fitted.At(q.x_px, q.y_px), 2);
-      const double sigma2 =
-          std::max(ssr / static_cast<double>(pts[g].size() - 3), o.min_sigma_px * o.min_sigma_px);
-      auto chi2 = [&](const DisparityPlane& dp) {
-        double sum = 0;
-        for (const auto& q : pts[g]) {
-          const double e = q.disparity_px - dp.At(q.x_px, q.y_px);
-          sum += std::min(e * e / sigma2, o.max_point_chi2);
-        }
-        return sum;
-      };
-      if (chi2(*snapped) - chi2(fitted) > o.gravity_snap_max_chi2) continue;
-      long px = 0;
-      const double before = sampled_cost(g, fitted, &px);
-      const double after = sampled_cost(g, *snapped, &px);
-      if (!(px > 0) || !std::isfinite(after) ||
-          !(after <= o.max_cost_factor * before + o.cost_slack * px)) {
-        continue;
+      take(g, *snapped, OrientationSource::kGravity, -1);
+    }
+    // Manhattan azimuth: a vertical group within manhattan_snap_deg of parallel or perpendicular
+    // to the largest vertical reference (walls meet at right angles; cabinets and doors stand
+    // along them) takes that azimuth too, under the same tests (its offset refitted).
+    if (o.manhattan_snap_deg > 0) {
+      int wall = -1;
+      double wall_area = 0;
+      Eigen::Vector3d wall_normal = Eigen::Vector3d::Zero();
+      for (const Reference& ref : refs) {
+        if (merged.group_fixed[ref.group] || ref.area_px <= wall_area) continue;
+        const auto p = PlaneFromDisparityPlane(out.group_plane[ref.group], calib);
+        if (!p || std::abs(p->normal.dot(axis)) > 1e-6) continue;  // vertical (snapped) only
+        wall = ref.group, wall_area = ref.area_px, wall_normal = p->normal;
       }
-      out.group_plane[g] = *snapped;
-      out.group_cost[g] = after / static_cast<double>(px);
-      out.source[g] = OrientationSource::kGravity;
-      out.reference_group[g] = -1;
+      const double near_cos = std::cos(o.manhattan_snap_deg * kDeg);
+      for (int g = 0; g < ng && wall >= 0; ++g) {
+        if (g == wall || out.source[g] != OrientationSource::kGravity) continue;
+        const auto current = PlaneFromDisparityPlane(out.group_plane[g], calib);
+        if (!current || std::abs(current->normal.dot(axis)) > 1e-6) continue;
+        Eigen::Vector3d n = Eigen::Vector3d::Zero();
+        OrientationSource source = OrientationSource::kParallel;
+        const Eigen::Vector3d perp = axis.cross(wall_normal).normalized();
+        if (std::abs(current->normal.dot(wall_normal)) >= near_cos) {
+          n = wall_normal;
+        } else if (std::abs(current->normal.dot(perp)) >= near_cos) {
+          n = perp;
+          source = OrientationSource::kPerpendicular;
+        } else {
+          continue;
+        }
+        const auto snapped = solve(g, lin * n);
+        if (snapped) take(g, *snapped, source, wall);
+      }
     }
   }
   return out;

@@ -413,73 +413,115 @@ TEST(LinePrior, ACreaseTheNeighboursPlaneExplainsIsNotReadAsItsEdge) {
   EXPECT_GT(AngleDeg(rl.group_plane[g], c.truth, calib), 5.0);
 }
 
-// The gravity snap: the corridor's east wall (vertical) with noisy points (0.15 px) on a 6 px
-// grid and a fit tilted 2 degrees out of vertical about a horizontal line in it. With the ground's
-// normal as up the wall takes the least-squares vertical plane of its points; a tilt its points
-// measure (exact points on the tilted plane) is kept, and without up nothing snaps.
-TEST(LinePrior, AWallNearlyVerticalSnapsToVerticalUnlessItsPointsMeasureTheTilt) {
-  synth::SynthOptions so;
-  so.family = synth::SceneFamily::kCorridor;
-  so.texture = synth::TextureMode::kNone;
-  so.supersample = 2;
+// The gravity snap's test scene: the textureless corridor, its ground-truth planes the regions
+// with exact points on a 6 px grid, but `target`, a vertical wall, whose points (on
+// `points_plane`, plus Gaussian noise) come with a fit tilted 2 degrees out of vertical about a
+// horizontal line through its centroid.
+struct SnapCase {
   LineCase c;
+  cv::Mat1i labels;
   std::map<int, int> region_of_id;
-  const cv::Mat1i labels = StartCase(so, &c, &region_of_id);
-  const auto& calib = c.frame.scene.calibration;
   std::optional<Eigen::Vector3d> up;
-  const ScenePlane* wall = nullptr;
-  for (const auto& p : c.frame.scene.planes) {
-    if (p.name == "floor") up = p.plane_in_cam.normal;
-    if (p.name == "wall_east") wall = &p;
+  const ScenePlane* target = nullptr;
+  DisparityPlane tilted;
+
+  explicit SnapCase(const std::string& name) {
+    synth::SynthOptions so;
+    so.family = synth::SceneFamily::kCorridor;
+    so.texture = synth::TextureMode::kNone;
+    so.supersample = 2;
+    labels = StartCase(so, &c, &region_of_id);
+    for (const auto& p : c.frame.scene.planes) {
+      if (p.name == "floor") up = p.plane_in_cam.normal;
+      if (p.name == name) target = &p;
+    }
+    if (!up || !target) return;
+    const Eigen::Vector3d axis = target->plane_in_cam.normal.cross(*up).normalized();
+    const Eigen::Vector3d n =
+        Eigen::AngleAxisd(2.0 * std::numbers::pi / 180, axis) * target->plane_in_cam.normal;
+    tilted = *ToDisparityPlane(*Plane::FromNormalOffset(n, -n.dot(target->centroid_in_cam)),
+                               c.frame.scene.calibration);
   }
-  ASSERT_TRUE(up && wall);
-  // The wall tilted 2 degrees about the horizontal line through its centroid.
-  const Eigen::Vector3d axis = wall->plane_in_cam.normal.cross(*up).normalized();
-  const Eigen::Vector3d tilted_normal =
-      Eigen::AngleAxisd(2.0 * std::numbers::pi / 180, axis) * wall->plane_in_cam.normal;
-  const auto tilted3d =
-      Plane::FromNormalOffset(tilted_normal, -tilted_normal.dot(wall->centroid_in_cam));
-  ASSERT_TRUE(tilted3d);
-  const DisparityPlane tilted = *ToDisparityPlane(*tilted3d, calib);
-  auto run = [&](const DisparityPlane& points_plane, double noise_px,
-                 const std::optional<Eigen::Vector3d>& gravity) {
+  LinePriorResult Run(const DisparityPlane& points_plane, double noise_px,
+                      const std::optional<Eigen::Vector3d>& gravity,
+                      const LinePriorOptions& o = {}) {
     std::mt19937 rng(7);
     std::normal_distribution<double> noise(0.0, noise_px);
     for (const auto& [id, r] : region_of_id) {
       const ScenePlane* gp = c.frame.scene.FindPlane(id);
-      const bool target = gp == wall;
-      c.points[r] = ExactPointsOnAGrid(labels, r, target ? points_plane : gp->disparity);
-      if (target) {
+      const bool is_target = gp == target;
+      c.points[r] = ExactPointsOnAGrid(labels, r, is_target ? points_plane : gp->disparity);
+      if (is_target) {
         c.target = r;
         for (auto& q : c.points[r]) q.disparity_px += noise(rng);
       }
-      c.hyp[r].plane = target ? tilted : gp->disparity;
+      c.hyp[r].plane = is_target ? tilted : gp->disparity;
       c.hyp[r].inliers = c.points[r];
     }
     c.merged = OneGroupPerRegion(c.hyp, c.points);
-    return ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points, c.merged, calib,
-                          gravity, LinePriorOptions{}, 2);
-  };
-  const LinePriorResult snapped = run(wall->disparity, 0.15, up);
-  const int g = c.merged.group_of_region[c.target];
+    return ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points, c.merged,
+                          c.frame.scene.calibration, gravity, o, 2);
+  }
+};
+
+// The corridor's east wall with noisy points (0.15 px) and the tilted fit: with the ground's
+// normal as up it takes the least-squares vertical plane of its points; a tilt its points
+// measure (exact points on the tilted plane) is kept, and without up nothing snaps.
+TEST(LinePrior, AWallNearlyVerticalSnapsToVerticalUnlessItsPointsMeasureTheTilt) {
+  SnapCase k("wall_east");
+  ASSERT_TRUE(k.up && k.target);
+  const auto& calib = k.c.frame.scene.calibration;
+  const DisparityPlane truth = k.target->disparity;
+  const LinePriorResult snapped = k.Run(truth, 0.15, k.up);
+  const int g = k.c.merged.group_of_region[k.c.target];
   ASSERT_GE(g, 0);
-  ASSERT_GT(c.points[c.target].size(), 100u);
-  ASSERT_NEAR(AngleDeg(c.merged.group_plane[g], wall->disparity, calib), 2.0, 0.01);
+  ASSERT_GT(k.c.points[k.c.target].size(), 100u);
+  ASSERT_NEAR(AngleDeg(k.c.merged.group_plane[g], truth, calib), 2.0, 0.01);
   EXPECT_EQ(snapped.source[g], OrientationSource::kGravity);
-  EXPECT_LT(AngleDeg(snapped.group_plane[g], wall->disparity, calib), 0.2);
-  EXPECT_LT(std::abs(PlaneFromDisparityPlane(snapped.group_plane[g], calib)->normal.dot(*up)),
+  EXPECT_LT(AngleDeg(snapped.group_plane[g], truth, calib), 0.2);
+  EXPECT_LT(std::abs(PlaneFromDisparityPlane(snapped.group_plane[g], calib)->normal.dot(*k.up)),
             1e-9);
-  const Eigen::Vector2d centre = c.seg.regions[c.target].centroid_px;
-  EXPECT_NEAR(snapped.group_plane[g].At(centre.x(), centre.y()),
-              wall->disparity.At(centre.x(), centre.y()), 0.05);
+  const Eigen::Vector2d centre = k.c.seg.regions[k.c.target].centroid_px;
+  EXPECT_NEAR(snapped.group_plane[g].At(centre.x(), centre.y()), truth.At(centre.x(), centre.y()),
+              0.05);
   // The points measure the tilt: kept.
-  const LinePriorResult kept = run(tilted, 0.02, up);
+  const LinePriorResult kept = k.Run(k.tilted, 0.02, k.up);
   EXPECT_EQ(kept.source[g], OrientationSource::kMeasured);
-  EXPECT_EQ(kept.group_plane[g].a, tilted.a);
+  EXPECT_EQ(kept.group_plane[g].a, k.tilted.a);
   // No gravity: nothing snaps.
-  const LinePriorResult none = run(wall->disparity, 0.15, std::nullopt);
+  const LinePriorResult none = k.Run(truth, 0.15, std::nullopt);
   EXPECT_EQ(none.source[g], OrientationSource::kMeasured);
-  EXPECT_EQ(none.group_plane[g].a, tilted.a);
+  EXPECT_EQ(none.group_plane[g].a, k.tilted.a);
+}
+
+// The west wall the same way: once vertical, it is within the Manhattan snap's 3 degrees of
+// parallel to the largest vertical plane (the east wall) and takes its azimuth exactly; with the
+// Manhattan snap off it keeps the azimuth of its noisy points.
+TEST(LinePrior, AVerticalWallNearlyParallelToTheLargestTakesItsAzimuth) {
+  SnapCase k("wall_west");
+  ASSERT_TRUE(k.up && k.target);
+  const auto& calib = k.c.frame.scene.calibration;
+  const DisparityPlane truth = k.target->disparity;
+  const ScenePlane* east = k.c.frame.scene.FindPlane(k.target->id);
+  for (const auto& p : k.c.frame.scene.planes) {
+    if (p.name == "wall_east") east = &p;
+  }
+  ASSERT_NE(east, k.target);
+  const LinePriorResult r = k.Run(truth, 0.3, k.up);
+  const int g = k.c.merged.group_of_region[k.c.target];
+  ASSERT_GE(g, 0);
+  const int ge = k.c.merged.group_of_region.at(k.region_of_id.at(east->id));
+  EXPECT_EQ(r.source[g], OrientationSource::kParallel);
+  EXPECT_EQ(r.reference_group[g], ge);
+  // (The two walls face each other: parallel planes, opposite normals.)
+  const double between = AngleDeg(r.group_plane[g], r.group_plane[ge], calib);
+  EXPECT_LT(std::min(between, 180 - between), 1e-6);
+  EXPECT_LT(AngleDeg(r.group_plane[g], truth, calib), 1e-3);
+  LinePriorOptions off;
+  off.manhattan_snap_deg = 0;
+  const LinePriorResult r0 = k.Run(truth, 0.3, k.up, off);
+  EXPECT_EQ(r0.source[g], OrientationSource::kGravity);
+  EXPECT_GT(AngleDeg(r0.group_plane[g], truth, calib), 1e-3);
 }
 
 TEST(LinePrior, OptionsAreChecked) {
@@ -512,6 +554,9 @@ TEST(LinePrior, OptionsAreChecked) {
   EXPECT_THROW(o.Check(), Error);
   o = {};
   o.gravity_snap_max_chi2 = 0;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.manhattan_snap_deg = -1;
   EXPECT_THROW(o.Check(), Error);
   EXPECT_NO_THROW(LinePriorOptions{}.Check());
 }

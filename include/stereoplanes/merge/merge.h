@@ -140,6 +140,9 @@ struct LinePriorOptions {
   /// vertical; floors, table tops, ceilings lie level.
   double gravity_snap_deg = 5.0;
   double gravity_snap_max_chi2 = 9.0;
+  /// Then a vertical group within this of parallel or perpendicular to the largest vertical
+  /// reference (degrees, [0, 20], 0 = off) takes that azimuth under the same tests.
+  double manhattan_snap_deg = 3.0;
   void Check() const;
 };
 
