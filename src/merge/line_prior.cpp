@@ -571,9 +571,10 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       }
       return sum;
     };
-    // Takes `snapped` for group g when its points and pixels allow it.
+    // Takes `snapped` for group g when its points and pixels allow it, against its measured
+    // plane (one budget for both snaps).
     auto take = [&](int g, const DisparityPlane& snapped, OrientationSource source, int reference) {
-      const DisparityPlane fitted = out.group_plane[g];
+      const DisparityPlane& fitted = merged.group_plane[g];
       const double sigma2 = noise(g, fitted);
       if (chi2(g, snapped, sigma2) - chi2(g, fitted, sigma2) > o.gravity_snap_max_chi2) return;
       long px = 0;
