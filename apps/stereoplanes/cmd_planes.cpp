@@ -177,9 +177,11 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--gravity-snap-chi2", o.line_prior.gravity_snap_max_chi2,
                 "... allowing its points' chi-square to rise by at most this")
       ->capture_default_str();
-  c->add_option("--manhattan-snap", o.line_prior.manhattan_snap_deg,
-                "... and a vertical one within this many degrees of parallel or perpendicular to "
-                "the largest vertical plane takes that azimuth too (0 = off)")
+  c->add_option(
+       "--manhattan-snap", o.line_prior.manhattan_snap_deg,
+       "... and a vertical one within this many degrees of parallel or perpendicular to "
+       "the largest vertical plane takes that azimuth too (0 = off; a single frame's planes "
+       "gain, registration across frames loses)")
       ->capture_default_str();
   c->add_option("--refine-iterations", o.refine.iterations,
                 "photometric plane refinement steps (0 = off)")

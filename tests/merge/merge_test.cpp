@@ -494,9 +494,9 @@ TEST(LinePrior, AWallNearlyVerticalSnapsToVerticalUnlessItsPointsMeasureTheTilt)
   EXPECT_EQ(none.group_plane[g].a, k.tilted.a);
 }
 
-// The west wall the same way: once vertical, it is within the Manhattan snap's 3 degrees of
+// The west wall the same way: once vertical, it is within a Manhattan snap of 3 degrees of
 // parallel to the largest vertical plane (the east wall) and takes its azimuth exactly; with the
-// Manhattan snap off it keeps the azimuth of its noisy points.
+// Manhattan snap off (the default) it keeps the azimuth of its noisy points.
 TEST(LinePrior, AVerticalWallNearlyParallelToTheLargestTakesItsAzimuth) {
   SnapCase k("wall_west");
   ASSERT_TRUE(k.up && k.target);
@@ -507,7 +507,9 @@ TEST(LinePrior, AVerticalWallNearlyParallelToTheLargestTakesItsAzimuth) {
     if (p.name == "wall_east") east = &p;
   }
   ASSERT_NE(east, k.target);
-  const LinePriorResult r = k.Run(truth, 0.3, k.up);
+  LinePriorOptions manhattan;
+  manhattan.manhattan_snap_deg = 3;
+  const LinePriorResult r = k.Run(truth, 0.3, k.up, manhattan);
   const int g = k.c.merged.group_of_region[k.c.target];
   ASSERT_GE(g, 0);
   const int ge = k.c.merged.group_of_region.at(k.region_of_id.at(east->id));
@@ -517,9 +519,7 @@ TEST(LinePrior, AVerticalWallNearlyParallelToTheLargestTakesItsAzimuth) {
   const double between = AngleDeg(r.group_plane[g], r.group_plane[ge], calib);
   EXPECT_LT(std::min(between, 180 - between), 1e-6);
   EXPECT_LT(AngleDeg(r.group_plane[g], truth, calib), 1e-3);
-  LinePriorOptions off;
-  off.manhattan_snap_deg = 0;
-  const LinePriorResult r0 = k.Run(truth, 0.3, k.up, off);
+  const LinePriorResult r0 = k.Run(truth, 0.3, k.up);  // off by default
   EXPECT_EQ(r0.source[g], OrientationSource::kGravity);
   EXPECT_GT(AngleDeg(r0.group_plane[g], truth, calib), 1e-3);
 }

@@ -141,8 +141,11 @@ struct LinePriorOptions {
   double gravity_snap_deg = 5.0;
   double gravity_snap_max_chi2 = 9.0;
   /// Then a vertical group within this of parallel or perpendicular to the largest vertical
-  /// reference (degrees, [0, 20], 0 = off) takes that azimuth under the same tests.
-  double manhattan_snap_deg = 3.0;
+  /// reference (degrees, [0, 20], 0 = off) takes that azimuth under the same tests. Off by
+  /// default: a frame's planes come out closer to the truth (eight bench layouts within 124 -> 126
+  /// of 235 at 3), but every snapped plane then carries the reference's azimuth error, and
+  /// frame-to-frame registration of stereo planes gets worse (docs/BENCHMARKS.md, item 13).
+  double manhattan_snap_deg = 0.0;
   void Check() const;
 };
 
