@@ -60,7 +60,8 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
 /// (gravity) — man-made scenes are mostly parallel and perpendicular surfaces: the candidate the
 /// scene's planes support most (by area) that its own points do not contradict (chi-square) and
 /// that puts none of its matched points behind it, when it explains its pixels as well as the
-/// fit did.
+/// fit did. With the ground given, planes measured in two directions that are nearly vertical or
+/// level are then made exactly so when their points allow it (the gravity snap below).
 struct LinePriorOptions {
   bool enabled = true;
   /// A group is seen along a line when its points' image spread across their main direction is
@@ -131,13 +132,13 @@ struct LinePriorOptions {
   /// No candidate may put the group's box corners beyond this times the depth of its farthest
   /// point, >= 1 (PlanesOptions::max_extrapolation_depth_ratio's default).
   double occluder_max_depth_ratio = 2.0;
-  /// Gravity snap (with the ground given): a group whose points spread in two directions and
-  /// whose normal is within this of vertical or of the ground's normal (degrees, [0, 20], 0 =
-  /// off) takes the least-squares plane of exactly that orientation (vertical: azimuth and offset
-  /// refitted; within the same angle of the fit) when its points' chi-square
-  /// (as above, each point capped) rises by at most gravity_snap_max_chi2 (> 0) and it explains
-  /// its pixels about as well (max_cost_factor, cost_slack). Walls, doors, box sides stand
-  /// vertical; floors, table tops, ceilings lie level.
+  /// Gravity snap (with the ground given; part of the line prior, off with it): a group whose
+  /// points spread in two directions and whose normal is within this of vertical or of the
+  /// ground's normal (degrees, [0, 20], 0 = off) takes the weighted least-squares plane of exactly
+  /// that orientation (vertical: azimuth and offset refitted, the result within the same angle of
+  /// the fit) when its points' chi-square (as above, each point capped) rises by at most
+  /// gravity_snap_max_chi2 (> 0) and it explains its pixels about as well (max_cost_factor,
+  /// cost_slack). Walls, doors, box sides stand vertical; floors, table tops, ceilings lie level.
   double gravity_snap_deg = 5.0;
   double gravity_snap_max_chi2 = 9.0;
   /// Then a vertical group within this of parallel or perpendicular to the largest vertical
