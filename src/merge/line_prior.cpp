@@ -592,7 +592,9 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
     const double snap_sin = std::sin(o.gravity_snap_deg * kDeg);
     for (int g = 0; g < ng; ++g) {
       if (merged.group_fixed[g] || out.source[g] != OrientationSource::kMeasured) continue;
-      if (static_cast<int>(pts[g].size()) < o.min_reference_points || seen_along_line(spread[g])) {
+      // (At least 4 points: their noise about a plane has n - 3 degrees of freedom.)
+      if (static_cast<int>(pts[g].size()) < std::max(o.min_reference_points, 4) ||
+          seen_along_line(spread[g])) {
         continue;
       }
       const auto current = PlaneFromDisparityPlane(out.group_plane[g], calib);
