@@ -1,5 +1,6 @@
 #include "stereoplanes/merge/merge.h"
 
+#include <limits>
 #include <map>
 #include <numbers>
 #include <optional>
@@ -443,8 +444,8 @@ struct SnapCase {
                                c.frame.scene.calibration);
   }
   LinePriorResult Run(const DisparityPlane& points_plane, double noise_px,
-                      const std::optional<Eigen::Vector3d>& gravity,
-                      const LinePriorOptions& o = {}) {
+                      const std::optional<Eigen::Vector3d>& gravity, const LinePriorOptions& o = {},
+                      std::size_t target_points = std::numeric_limits<std::size_t>::max()) {
     std::mt19937 rng(7);
     std::normal_distribution<double> noise(0.0, noise_px);
     for (const auto& [id, r] : region_of_id) {
@@ -454,6 +455,7 @@ struct SnapCase {
       if (is_target) {
         c.target = r;
         for (auto& q : c.points[r]) q.disparity_px += noise(rng);
+        if (c.points[r].size() > target_points) c.points[r].resize(target_points);
       }
       c.hyp[r].plane = is_target ? tilted : gp->disparity;
       c.hyp[r].inliers = c.points[r];
@@ -492,6 +494,12 @@ TEST(LinePrior, AWallNearlyVerticalSnapsToVerticalUnlessItsPointsMeasureTheTilt)
   const LinePriorResult none = k.Run(truth, 0.15, std::nullopt);
   EXPECT_EQ(none.source[g], OrientationSource::kMeasured);
   EXPECT_EQ(none.group_plane[g].a, k.tilted.a);
+  // Three points measure no noise about a plane: no snap, whatever min_reference_points allows.
+  LinePriorOptions three;
+  three.min_reference_points = 3;
+  const LinePriorResult few = k.Run(truth, 0.15, k.up, three, 3);
+  EXPECT_EQ(few.source[g], OrientationSource::kMeasured);
+  EXPECT_EQ(few.group_plane[g].a, k.tilted.a);
 }
 
 // The west wall the same way: once vertical, it is within a Manhattan snap of 3 degrees of
