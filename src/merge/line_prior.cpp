@@ -13,6 +13,29 @@ namespace stereoplanes::merge {
 namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 
+// The points' disparity noise variance about `plane` (n - 3 degrees of freedom, n >= 4), floored
+// at min_sigma_px squared.
+double NoiseVariance(const std::vector<fit::DisparityPoint>& pts, const DisparityPlane& plane,
+                     double min_sigma_px) {
+  double ssr = 0;
+  for (const auto& q : pts) {
+    const double e = q.disparity_px - plane.At(q.x_px, q.y_px);
+    ssr += e * e;
+  }
+  return std::max(ssr / static_cast<double>(pts.size() - 3), min_sigma_px * min_sigma_px);
+}
+
+// The points' chi-square under `plane`, each point's share capped at `cap` (outliers).
+double CappedChi2(const std::vector<fit::DisparityPoint>& pts, const DisparityPlane& plane,
+                  double sigma2, double cap) {
+  double sum = 0;
+  for (const auto& q : pts) {
+    const double e = q.disparity_px - plane.At(q.x_px, q.y_px);
+    sum += std::min(e * e / sigma2, cap);
+  }
+  return sum;
+}
+
 // The points of `pts` on their main line: within max_dist_px of it in the image (the line
 // through two of the points with the most points near it, of a fixed set of pairs: no random
 // state) and within max_disp_px of the disparity's least-squares line along it (fitted twice:
@@ -236,10 +259,8 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
     // The 3D line: the points on the group's plane, their centroid and main direction.
     Eigen::Vector3d c = Eigen::Vector3d::Zero();
     std::vector<Eigen::Vector3d> xyz;
-    double ssr_fit = 0;
     for (const auto& p : line_pts) {
       const double d = fitted.At(p.x_px, p.y_px);
-      ssr_fit += (p.disparity_px - d) * (p.disparity_px - d);
       const double z = calib.DepthFromDisparity(d);
       if (!std::isfinite(z) || z <= 0) continue;
       xyz.push_back(calib.BackProject(p.x_px, p.y_px, z));
@@ -279,16 +300,9 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(scatter);
     const Eigen::Vector3d line = es.eigenvectors().col(2);
     // The points' disparity noise, for the consistency test of each candidate.
-    const double sigma2 = std::max(ssr_fit / static_cast<double>(line_pts.size() - 3),
-                                   o.min_sigma_px * o.min_sigma_px);
-    // The points' chi-square under a plane, each point's share capped (outliers).
+    const double sigma2 = NoiseVariance(line_pts, fitted, o.min_sigma_px);
     auto chi2 = [&](const DisparityPlane& dp) {
-      double sum = 0;
-      for (const auto& q : line_pts) {
-        const double e = q.disparity_px - dp.At(q.x_px, q.y_px);
-        sum += std::min(e * e / sigma2, o.max_point_chi2);
-      }
-      return sum;
+      return CappedChi2(line_pts, dp, sigma2, o.max_point_chi2);
     };
     const double chi2_fit = chi2(fitted);
     // Candidate orientations that contain the line: parallel to a reference, perpendicular to
@@ -383,15 +397,18 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
     }
     return sum;
   };
-  // The same with about 4000 samples a region: plenty for a 10 % comparison.
+  // About 4000 samples a region are plenty for a 10 % comparison.
+  auto comparison_step = [&](int r) {
+    return std::max(
+        cost_step, static_cast<int>(std::sqrt(static_cast<double>(seg.regions[r].area_px) / 4000)));
+  };
+  // group_cost on comparison_step's samples.
   auto sampled_cost = [&](int g, const DisparityPlane& dp, long* px) {
     double sum = 0;
     *px = 0;
     for (int r : merged.group_regions[g]) {
-      const int step =
-          std::max(cost_step,
-                   static_cast<int>(std::sqrt(static_cast<double>(seg.regions[r].area_px) / 4000)));
-      sum += seg.regions[r].area_px * match::RegionPlaneCost(left, right, seg, r, dp, step);
+      sum += seg.regions[r].area_px *
+             match::RegionPlaneCost(left, right, seg, r, dp, comparison_step(r));
       *px += seg.regions[r].area_px;
     }
     return sum;
@@ -400,12 +417,8 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
     double sum = 0;
     *px = 0;
     for (int r : merged.group_regions[g]) {
-      // About 4000 samples a region are plenty for a 10 % comparison.
-      const int step =
-          std::max(cost_step,
-                   static_cast<int>(std::sqrt(static_cast<double>(seg.regions[r].area_px) / 4000)));
       sum += seg.regions[r].area_px *
-             match::RegionPlaneCostNotOccluded(left, right, seg, r, dp, h, step);
+             match::RegionPlaneCostNotOccluded(left, right, seg, r, dp, h, comparison_step(r));
       *px += seg.regions[r].area_px;
     }
     return sum;
@@ -535,10 +548,15 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
   // normals span two dimensions (the offset and the azimuth stay free), the horizontal one.
   if (up_in_cam && o.gravity_snap_deg > 0) {
     const Eigen::Vector3d& axis = up;
-    const double fb = calib.fx * calib.baseline_m;
+    // The map m -> (a, b, c + doffs), column by column: ToDisparityPlane of unit m.
     Eigen::Matrix3d lin;
-    lin << -calib.baseline_m, 0, 0, 0, -fb / calib.fy, 0, fb * calib.cx / calib.fx,
-        fb * calib.cy / calib.fy, -fb;
+    for (int i = 0; i < 3; ++i) {
+      Plane unit;
+      unit.normal = Eigen::Vector3d::Unit(i);
+      unit.offset_m = 1;
+      const DisparityPlane dp = *ToDisparityPlane(unit, calib);
+      lin.col(i) = Eigen::Vector3d(dp.a, dp.b, dp.c + calib.doffs_px);
+    }
     // Weighted least squares (the fits' tickets) of group g's d + doffs over (a, b, c + doffs) =
     // lin * basis * phi.
     auto solve = [&](int g, const Eigen::MatrixXd& dirs) -> std::optional<DisparityPlane> {
@@ -556,27 +574,16 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       if (!theta.allFinite()) return std::nullopt;
       return DisparityPlane{theta.x(), theta.y(), theta.z() - calib.doffs_px};
     };
-    // The points' noise about the group's plane, and their chi-square under a plane.
-    auto noise = [&](int g, const DisparityPlane& fitted) {
-      double ssr = 0;
-      for (const auto& q : pts[g]) ssr += std::pow(q.disparity_px - fitted.At(q.x_px, q.y_px), 2);
-      return std::max(ssr / static_cast<double>(pts[g].size() - 3),
-                      o.min_sigma_px * o.min_sigma_px);
-    };
-    auto chi2 = [&](int g, const DisparityPlane& dp, double sigma2) {
-      double sum = 0;
-      for (const auto& q : pts[g]) {
-        const double e = q.disparity_px - dp.At(q.x_px, q.y_px);
-        sum += std::min(e * e / sigma2, o.max_point_chi2);
-      }
-      return sum;
-    };
     // Takes `snapped` for group g when its points and pixels allow it, against its measured
     // plane (one budget for both snaps).
     auto take = [&](int g, const DisparityPlane& snapped, OrientationSource source, int reference) {
       const DisparityPlane& fitted = merged.group_plane[g];
-      const double sigma2 = noise(g, fitted);
-      if (chi2(g, snapped, sigma2) - chi2(g, fitted, sigma2) > o.gravity_snap_max_chi2) return;
+      const double sigma2 = NoiseVariance(pts[g], fitted, o.min_sigma_px);
+      if (CappedChi2(pts[g], snapped, sigma2, o.max_point_chi2) -
+              CappedChi2(pts[g], fitted, sigma2, o.max_point_chi2) >
+          o.gravity_snap_max_chi2) {
+        return;
+      }
       long px = 0;
       const double before = sampled_cost(g, fitted, &px);
       const double after = sampled_cost(g, snapped, &px);
