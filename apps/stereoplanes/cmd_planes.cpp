@@ -158,6 +158,21 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "... placed at the sub-pixel colour edge where both sides are uniform and differ "
                 "by this (grey levels; 0 = at the pixel edge)")
       ->capture_default_str();
+  c->add_option("--ownership-radius", o.ownership.radius_px,
+                "a region's boundary point that a neighbour within this many px explains is "
+                "left out of its second fit when that neighbour lies in front of the region's "
+                "plane fitted without such points (0 = off)")
+      ->capture_default_str();
+  c->add_option("--ownership-margin", o.ownership.front_margin_px,
+                "... in front by more than this, px")
+      ->capture_default_str();
+  c->add_option("--right-view-tolerance", o.right_view_tolerance_px,
+                "a boundary point that a nearer neighbour hides from the right camera by this "
+                "many px is left out of its region's second fit (0 = off)")
+      ->capture_default_str();
+  c->add_option("--rematch-equiangular", o.match.rematch_equiangular,
+                "the re-match's sub-pixel offset from the equiangular line (else the parabola)")
+      ->capture_default_str();
   c->add_option("--occluder-radius", o.line_prior.occluder_radius_px,
                 "a plane drawn through its own edge and a neighbour's edge within this many px "
                 "tries the planes along its own edge with the neighbour in front or behind "

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <numbers>
 #include <random>
 
@@ -294,25 +295,96 @@ std::vector<std::vector<DisparityPoint>> GroundContactPoints(
 
 namespace stereoplanes::fit {
 
+void OwnershipOptions::Check() const {
+  CheckOption(radius_px >= 0, "OwnershipOptions.radius_px", radius_px, "must be >= 0");
+  CheckOption(std::isfinite(tolerance_px) && tolerance_px > 0, "OwnershipOptions.tolerance_px",
+              tolerance_px, "must be > 0");
+  CheckOption(std::isfinite(front_margin_px) && front_margin_px > 0,
+              "OwnershipOptions.front_margin_px", front_margin_px, "must be > 0");
+  CheckOption(std::isfinite(min_spread_px) && min_spread_px >= 0, "OwnershipOptions.min_spread_px",
+              min_spread_px, "must be >= 0");
+  CheckOption(min_matches >= 3, "OwnershipOptions.min_matches", min_matches, "must be >= 3");
+}
+
 std::vector<bool> KeepPointsNotOwnedByOccluders(
-    const std::vector<DisparityPoint>& points, int region, const cv::Mat1i& labels,
-    const std::vector<std::optional<DisparityPlane>>& plane_of_region,
-    const DisparityPlane& own_plane, int radius_px, double tolerance_px) {
+    const std::vector<DisparityPoint>& points, std::size_t n_matches, int region,
+    const cv::Mat1i& labels, const std::vector<std::optional<DisparityPlane>>& plane_of_region,
+    const FitOptions& fit, std::uint64_t seed_salt, const OwnershipOptions& o) {
+  o.Check();
+  SP_CHECK(n_matches <= points.size());
   std::vector<bool> keep(points.size(), true);
-  for (std::size_t i = 0; i < points.size(); ++i) {
+  if (o.radius_px == 0) return keep;
+  // Per suspect, the nearest (largest) disparity among the neighbours' planes that explain it.
+  constexpr double kNone = -std::numeric_limits<double>::infinity();
+  std::vector<double> front(points.size(), kNone);
+  bool any = false;
+  for (std::size_t i = 0; i < n_matches; ++i) {
     const DisparityPoint& p = points[i];
     const int px = static_cast<int>(p.x_px), py = static_cast<int>(p.y_px);
-    const double own = own_plane.At(p.x_px, p.y_px);
-    for (int dy = -radius_px; dy <= radius_px && keep[i]; ++dy) {
-      for (int dx = -radius_px; dx <= radius_px && keep[i]; ++dx) {
-        const int x = px + dx, y = py + dy;
-        if (x < 0 || y < 0 || x >= labels.cols || y >= labels.rows) continue;
+    for (int y = std::max(py - o.radius_px, 0); y <= std::min(py + o.radius_px, labels.rows - 1);
+         ++y) {
+      for (int x = std::max(px - o.radius_px, 0); x <= std::min(px + o.radius_px, labels.cols - 1);
+           ++x) {
         const int l = labels(y, x);
         if (l == region || l < 0 || !plane_of_region[l]) continue;
         const double other = plane_of_region[l]->At(p.x_px, p.y_px);
-        if (std::abs(other - p.disparity_px) <= tolerance_px && other > own + tolerance_px) {
-          keep[i] = false;
+        if (std::abs(other - p.disparity_px) <= o.tolerance_px) {
+          front[i] = std::max(front[i], other);
+          any = true;
         }
+      }
+    }
+  }
+  if (!any) return keep;
+  std::vector<DisparityPoint> rest;
+  int rest_matches = 0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (front[i] != kNone) continue;
+    rest.push_back(points[i]);
+    rest_matches += i < n_matches;
+  }
+  if (rest_matches < o.min_matches) return keep;
+  const PlaneFit f = FitDisparityPlane(rest, fit, seed_salt);
+  if (!f.success || f.spread_px < o.min_spread_px) return keep;
+  for (std::size_t i = 0; i < n_matches; ++i) {
+    if (front[i] == kNone) continue;
+    keep[i] = front[i] <= f.plane.At(points[i].x_px, points[i].y_px) + o.front_margin_px;
+  }
+  return keep;
+}
+
+}  // namespace stereoplanes::fit
+
+namespace stereoplanes::fit {
+
+std::vector<bool> KeepPointsVisibleInRightView(
+    const std::vector<DisparityPoint>& points, std::size_t n_matches, int region,
+    const cv::Mat1i& labels, const std::vector<std::optional<DisparityPlane>>& plane_of_region,
+    double max_disparity_px, double tolerance_px) {
+  SP_CHECK(n_matches <= points.size() && std::isfinite(max_disparity_px) && tolerance_px > 0);
+  std::vector<bool> keep(points.size(), true);
+  for (std::size_t i = 0; i < n_matches; ++i) {
+    const DisparityPoint& p = points[i];
+    const int px = static_cast<int>(std::lround(p.x_px)),
+              py = static_cast<int>(std::lround(p.y_px));
+    if (py < 0 || py >= labels.rows || px < 0 || px >= labels.cols) continue;
+    const int* row = labels[py];
+    // A pixel x of another region at disparity d covers the right-image position x - d; the point
+    // (matched at x_p - d_p) is hidden when some such pixel to its right has x - d <= x_p - d_p -
+    // tolerance, i.e. d - (x - x_p) >= d_p + tolerance. d - x falls along a run (|a| < 1), so each
+    // run of one label is tested at its first pixel.
+    const int last = std::min(labels.cols - 1,
+                              px + static_cast<int>(std::ceil(max_disparity_px - p.disparity_px)));
+    int prev = region;
+    for (int x = px + 1; x <= last; ++x) {
+      const int l = row[x];
+      if (l == prev) continue;
+      prev = l;
+      if (l == region || l < 0 || !plane_of_region[l]) continue;
+      const double d = plane_of_region[l]->At(x, py);
+      if (d - (x - p.x_px) >= p.disparity_px + tolerance_px) {
+        keep[i] = false;
+        break;
       }
     }
   }

@@ -52,6 +52,13 @@ double ParabolaVertex(double cm, double c0, double cp) {
   return denom > 1e-9 ? std::clamp(0.5 * (cm - cp) / denom, -0.5, 0.5) : 0.0;
 }
 
+// The same from the equiangular line fit: the V whose two arms, of opposite slopes, pass through
+// the minimum and the higher neighbour on one side and the lower one on the other.
+double EquiangularVertex(double cm, double c0, double cp) {
+  const double denom = 2 * (std::max(cm, cp) - c0);
+  return denom > 1e-9 ? std::clamp((cm - cp) / denom, -0.5, 0.5) : 0.0;
+}
+
 // The natural window of a region at a point (eq. 3) as runs of pixels, row by row, in image
 // coordinates: the region's pixels within a square of about a third of its smaller side, dilated
 // across the region boundary by mask_dilation_px (a square kernel; pixels outside the square do
@@ -661,7 +668,9 @@ std::vector<PointMatch> RematchAlongPlanes(const cv::Mat3b& left, const cv::Mat3
           continue;
         }
         const double c0 = cost[best];
-        const double sub = ParabolaVertex(cost[best - 1], c0, cost[best + 1]);
+        const double sub = o.rematch_equiangular
+                               ? EquiangularVertex(cost[best - 1], c0, cost[best + 1])
+                               : ParabolaVertex(cost[best - 1], c0, cost[best + 1]);
         pm.disparity_px = d0 + (best - steps + sub) * o.rematch_step_px;
         // Confidence against the worst end of the interval: how distinct the minimum is.
         const double far = std::max(cost.front(), cost.back());

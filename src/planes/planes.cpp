@@ -34,8 +34,9 @@ void PlanesOptions::Check() const {
   line_prior.Check();
   scene.Check();
   CheckOption(min_plane_px >= 1, "PlanesOptions.min_plane_px", min_plane_px, "must be >= 1");
-  CheckOption(occlusion_ownership_radius_px >= 0, "PlanesOptions.occlusion_ownership_radius_px",
-              occlusion_ownership_radius_px, "must be >= 0");
+  ownership.Check();
+  CheckOption(std::isfinite(right_view_tolerance_px) && right_view_tolerance_px >= 0,
+              "PlanesOptions.right_view_tolerance_px", right_view_tolerance_px, "must be >= 0");
   CheckOption(ground_contact_weight >= 0, "PlanesOptions.ground_contact_weight",
               ground_contact_weight, "must be >= 0");
   CheckOption(ground_contact_step_px >= 1, "PlanesOptions.ground_contact_step_px",
@@ -193,17 +194,26 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       continue;
     }
     if (!first[r]) continue;
-    // Second fit without the points whose edge belongs to an occluding neighbour.
+    // Second fit without the points whose edge belongs to an occluding neighbour, and without
+    // those a nearer neighbour hides from the right camera (neighbours' first planes).
     std::vector<fit::DisparityPoint> pts = with_contact(r, points[r]);
-    if (o.occlusion_ownership_radius_px > 0) {
-      const std::vector<bool> keep = fit::KeepPointsNotOwnedByOccluders(
-          pts, r, seg.labels, first, *first[r], o.occlusion_ownership_radius_px,
-          o.fit.inlier_threshold_px);
+    std::size_t n_matches = points[r].size();
+    auto drop = [&](const std::vector<bool>& keep) {
       std::vector<fit::DisparityPoint> kept;
+      std::size_t kept_matches = 0;
       for (std::size_t k = 0; k < pts.size(); ++k) {
-        if (keep[k]) kept.push_back(pts[k]);
+        if (!keep[k]) continue;
+        kept.push_back(pts[k]);
+        kept_matches += k < n_matches;
       }
       pts = std::move(kept);
+      n_matches = kept_matches;
+    };
+    drop(fit::KeepPointsNotOwnedByOccluders(pts, n_matches, r, seg.labels, first, fo,
+                                            static_cast<std::uint64_t>(r), o.ownership));
+    if (o.right_view_tolerance_px > 0) {
+      drop(fit::KeepPointsVisibleInRightView(pts, n_matches, r, seg.labels, first,
+                                             o.match.max_disparity_px, o.right_view_tolerance_px));
     }
     const fit::PlaneFit f = fit::FitDisparityPlane(pts, fo, static_cast<std::uint64_t>(r));
     if (!f.success) continue;

@@ -70,25 +70,130 @@ TEST(Fit, SameSeedSamePlaneAndTooFewPointsFail) {
 namespace stereoplanes::fit {
 namespace {
 
-// Region 0 (background, disparity 10) next to region 1 (an occluder in front, disparity 20) on
-// the right half. Points of region 0 along the shared edge that carry the occluder's disparity
-// are dropped; its own points and points far from the occluder are kept.
+// Region 0 (a box, x < 40) beside region 1 on the right half. Region 0's points: its left edge and
+// its top edge, on its own plane, and its right edge at column 39 with `right_edge` disparities.
+std::vector<DisparityPoint> BoxEdges(const DisparityPlane& own, double right_edge) {
+  std::vector<DisparityPoint> pts;
+  for (int k = 2; k <= 38; k += 4) {
+    pts.push_back({2, static_cast<double>(k), own.At(2, k), 4});  // left edge
+    pts.push_back({static_cast<double>(k), 2, own.At(k, 2), 4});  // top edge
+    pts.push_back({39, static_cast<double>(k), right_edge, 10});  // right edge, heavier
+  }
+  return pts;
+}
+
+cv::Mat1i TwoRegions() {
+  cv::Mat1i labels(40, 80, 0);
+  labels(cv::Rect(40, 0, 40, 40)).setTo(1);
+  return labels;
+}
+
+// The right edge of a box behind an occluder (a table leg at disparity 20) carries the leg's
+// disparity. Those points outweigh the box's own: its first fit goes through them, so a rule that
+// trusts the first fit keeps them. Refitted without them, the box lies 10 px behind the leg there:
+// they are the leg's and are dropped; the rest are kept.
 TEST(Fit, BoundaryPointsOwnedByAnOccluderAreDropped) {
-  cv::Mat1i labels(20, 40, 0);
-  labels(cv::Rect(20, 0, 20, 20)).setTo(1);
-  std::vector<std::optional<DisparityPlane>> planes = {DisparityPlane{0, 0, 10},
-                                                       DisparityPlane{0, 0, 20}};
+  const DisparityPlane box{0, 0, 10}, leg{0, 0, 20};
+  const std::vector<DisparityPoint> pts = BoxEdges(box, 20.0);
+  const cv::Mat1i labels = TwoRegions();
+  const PlaneFit first = FitDisparityPlane(pts, FitOptions{});
+  ASSERT_TRUE(first.success);
+  EXPECT_GT(first.plane.At(39, 20), 15.0);  // the first fit goes through the leg's disparity
+  const std::vector<std::optional<DisparityPlane>> planes = {first.plane, leg};
+  const std::vector<bool> keep =
+      KeepPointsNotOwnedByOccluders(pts, pts.size(), 0, labels, planes, FitOptions{}, 0, {});
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    EXPECT_EQ(keep[i], pts[i].x_px != 39) << i;
+  }
+  EXPECT_EQ(std::count(keep.begin(), keep.end(), false), 10);
+  // Off: everything kept.
+  OwnershipOptions off;
+  off.radius_px = 0;
+  const std::vector<bool> all =
+      KeepPointsNotOwnedByOccluders(pts, pts.size(), 0, labels, planes, FitOptions{}, 0, off);
+  EXPECT_EQ(std::count(all.begin(), all.end(), false), 0);
+}
+
+// Where the box meets its neighbour at a crease, both planes pass through the shared edge: its
+// points there are explained by the neighbour but the neighbour is not in front: kept.
+TEST(Fit, BoundaryPointsOnACreaseAreKept) {
+  const DisparityPlane box{0.5, 0, 10};
+  const DisparityPlane side{-0.3, 0, box.At(39.5, 0) + 0.3 * 39.5};  // meets it at x = 39.5
+  const std::vector<DisparityPoint> pts = BoxEdges(box, box.At(39, 0));
+  const std::vector<std::optional<DisparityPlane>> planes = {box, side};
+  const std::vector<bool> keep =
+      KeepPointsNotOwnedByOccluders(pts, pts.size(), 0, TwoRegions(), planes, FitOptions{}, 0, {});
+  EXPECT_EQ(std::count(keep.begin(), keep.end(), false), 0);
+}
+
+// The front region's edge points, even where the background's first plane was pulled through
+// them, are the front region's own: kept. And with too few points besides the suspects there is
+// no judge: kept as well.
+TEST(Fit, OwnershipKeepsTheFrontRegionsEdgeAndNeedsEvidenceBesidesTheSuspects) {
+  const DisparityPlane front{0, 0, 20};
+  std::vector<DisparityPoint> pts;
+  for (int k = 2; k <= 38; k += 4) {
+    pts.push_back({40, static_cast<double>(k), 20.0, 4});      // left edge, against region 0
+    pts.push_back({77, static_cast<double>(k), 20.0, 4});      // right edge
+    pts.push_back({static_cast<double>(k + 40), 2, 20.0, 4});  // top edge
+  }
+  const DisparityPlane pulled{0.25, 0, 10};  // region 0's plane, through 20 at x = 40
+  const std::vector<std::optional<DisparityPlane>> planes = {pulled, front};
+  cv::Mat1i labels = TwoRegions();
+  const std::vector<bool> keep =
+      KeepPointsNotOwnedByOccluders(pts, pts.size(), 1, labels, planes, FitOptions{}, 0, {});
+  EXPECT_EQ(std::count(keep.begin(), keep.end(), false), 0);
+
+  const DisparityPlane box{0, 0, 10}, leg{0, 0, 20};
+  std::vector<DisparityPoint> few;
+  for (int k = 2; k <= 38; k += 4) few.push_back({39, static_cast<double>(k), 20.0, 4});
+  for (const cv::Point p :
+       {cv::Point(2, 2), cv::Point(2, 18), cv::Point(2, 34), cv::Point(20, 2), cv::Point(36, 2)}) {
+    few.push_back({static_cast<double>(p.x), static_cast<double>(p.y), 10.0, 4});
+  }
+  const std::vector<std::optional<DisparityPlane>> p2 = {box, leg};
+  const std::vector<bool> k2 =
+      KeepPointsNotOwnedByOccluders(few, few.size(), 0, labels, p2, FitOptions{}, 0, {});
+  EXPECT_EQ(std::count(k2.begin(), k2.end(), false), 0);  // 5 matches besides: fewer than 6
+  OwnershipOptions five;
+  five.min_matches = 5;  // enough: the same points are then the leg's
+  FitOptions fit5;
+  fit5.min_inliers = 5;
+  const std::vector<bool> k3 =
+      KeepPointsNotOwnedByOccluders(few, few.size(), 0, labels, p2, fit5, 0, five);
+  EXPECT_EQ(std::count(k3.begin(), k3.end(), false), 10);
+}
+
+// Ground contacts (the points after n_matches) are never suspects; they join the refit.
+TEST(Fit, OwnershipNeverDropsContacts) {
+  const DisparityPlane box{0, 0, 10}, leg{0, 0, 20};
+  std::vector<DisparityPoint> pts = BoxEdges(box, 20.0);
+  const std::size_t n = pts.size();
+  pts.push_back({39, 39, 20.0, 4});  // a contact that the leg's plane would explain
+  const std::vector<std::optional<DisparityPlane>> planes = {box, leg};
+  const std::vector<bool> keep =
+      KeepPointsNotOwnedByOccluders(pts, n, 0, TwoRegions(), planes, FitOptions{}, 0, {});
+  EXPECT_TRUE(keep.back());
+  EXPECT_EQ(std::count(keep.begin(), keep.end(), false), 10);
+}
+
+// Region 0 (disparity 10) left of region 1 (disparity 20, nearer, x >= 40): in the right image
+// region 1 covers the 10 columns of region 0 next to it. A match of region 0 there is impossible;
+// one further left, or one claiming to be in front of region 1, is not hidden; contacts are not
+// tested.
+TEST(Fit, PointsHiddenFromTheRightCameraByANearerNeighbourAreDropped) {
+  const std::vector<std::optional<DisparityPlane>> planes = {DisparityPlane{0, 0, 10},
+                                                             DisparityPlane{0, 0, 20}};
   const std::vector<DisparityPoint> pts = {
-      {19, 5, 20.0, 1},  // on the edge, occluder's disparity: dropped
-      {19, 8, 10.1, 1},  // on the edge, own disparity: kept
-      {5, 5, 20.0, 1},   // far from the occluder: kept even though it is wrong
+      {35, 5, 10.0, 1},  // lands under region 1 (x >= 40) in the right image: dropped
+      {31, 5, 10.0, 1},  // 9 columns from region 1: still under it (20 - 9 >= 10 + 1): dropped
+      {25, 5, 10.0, 1},  // 15 columns away: visible
+      {35, 8, 20.5, 1},  // in front of region 1: visible
+      {35, 9, 10.0, 1},  // a contact: not a match, kept
   };
-  const auto keep = KeepPointsNotOwnedByOccluders(pts, 0, labels, planes, *planes[0], 2, 0.6);
-  EXPECT_EQ(keep, (std::vector<bool>{false, true, true}));
-  // Seen from the front region, the background does not own its edge points.
-  const std::vector<DisparityPoint> front = {{20, 5, 10.0, 1}};
-  EXPECT_EQ(KeepPointsNotOwnedByOccluders(front, 1, labels, planes, *planes[1], 2, 0.6),
-            std::vector<bool>{true});
+  const std::vector<bool> keep =
+      KeepPointsVisibleInRightView(pts, 4, 0, TwoRegions(), planes, 64, 1.0);
+  EXPECT_EQ(keep, (std::vector<bool>{false, false, true, true, true}));
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "stereoplanes/match/match.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <map>
 
 #include <gtest/gtest.h>
@@ -442,7 +443,8 @@ TEST(Match, LocalMatchEqualsThePixelByPixelReference) {
 // The spec of the re-match along a plane, pixel by pixel in double: candidates d_k = plane(p) +
 // (k - steps) step, each window pixel compared with the right image bilinearly at x - (d_k +
 // a (x - px) + b (y - py)) when that lies in [0, w - 1); a minimum at either end of the interval
-// is no match; the parabola's vertex; confidence against the larger end.
+// is no match; the equiangular line's vertex (or the parabola's); confidence against the larger
+// end.
 PointMatch ReferenceRematch(const cv::Mat3b& l, const cv::Mat3b& r, const Segmentation& seg,
                             const boundary::InterestPoint& ip, const DisparityPlane& pl,
                             const MatchOptions& o) {
@@ -476,8 +478,14 @@ PointMatch ReferenceRematch(const cv::Mat3b& l, const cv::Mat3b& r, const Segmen
     if (std::isfinite(c[k]) && (b < 0 || c[k] < c[b])) b = k;
   }
   if (b <= 0 || b >= 2 * steps || !std::isfinite(c[b - 1]) || !std::isfinite(c[b + 1])) return pm;
-  const double den = c[b - 1] - 2 * c[b] + c[b + 1];
-  const double sub = den > 1e-9 ? std::clamp(0.5 * (c[b - 1] - c[b + 1]) / den, -0.5, 0.5) : 0.0;
+  double sub = 0;
+  if (o.rematch_equiangular) {
+    const double den = 2 * (std::max(c[b - 1], c[b + 1]) - c[b]);
+    sub = den > 1e-9 ? std::clamp((c[b - 1] - c[b + 1]) / den, -0.5, 0.5) : 0.0;
+  } else {
+    const double den = c[b - 1] - 2 * c[b] + c[b + 1];
+    sub = den > 1e-9 ? std::clamp(0.5 * (c[b - 1] - c[b + 1]) / den, -0.5, 0.5) : 0.0;
+  }
   pm.disparity_px = dp + (b - steps + sub) * o.rematch_step_px;
   const double far = std::max(c.front(), c.back());
   pm.confidence = far > 0 && std::isfinite(far) ? c[b] / far : 1.0;
@@ -526,27 +534,45 @@ TEST(Match, RematchEqualsThePixelByPixelReference) {
   const std::vector<std::optional<DisparityPlane>> plane(
       4, DisparityPlane{truth.a, truth.b, truth.c + 0.31});
   // (step, radius): 1/4 px within 1/4 px has fewer candidates (3) than phases (4).
-  for (const auto& [step, radius] : {std::pair{0.5, 2.0}, {0.25, 2.0}, {0.4, 2.0}, {0.25, 0.25}}) {
-    MatchOptions o;
-    o.window_max_px = 15;
-    o.rematch_step_px = step;
-    o.rematch_radius_px = radius;
-    const std::vector<PointMatch> got = RematchAlongPlanes(l, r, seg, bnd, plane, o);
-    ASSERT_EQ(got.size(), bnd.points.size());
-    int matched = 0, near = 0;
-    for (std::size_t i = 0; i < got.size(); ++i) {
-      const PointMatch ref = ReferenceRematch(l, r, seg, bnd.points[i], *plane[0], o);
-      const cv::Point p = bnd.points[i].px;
-      EXPECT_EQ(got[i].reliable, ref.reliable) << "step " << step << " point " << p;
-      EXPECT_NEAR(got[i].disparity_px, ref.disparity_px, 1e-3) << "step " << step << " " << p;
-      EXPECT_NEAR(got[i].confidence, ref.confidence, 1e-4) << "step " << step << " " << p;
-      matched += ref.reliable;
-      near += ref.reliable && std::abs(ref.disparity_px - truth.At(p.x, p.y)) < 0.1;
+  double error_sum[2] = {0, 0};
+  int error_n[2] = {0, 0};
+  for (const bool v : {true, false}) {
+    for (const auto& [step, radius] :
+         {std::pair{0.5, 2.0}, {0.25, 2.0}, {0.4, 2.0}, {0.25, 0.25}}) {
+      MatchOptions o;
+      o.rematch_equiangular = v;
+      o.window_max_px = 15;
+      o.rematch_step_px = step;
+      o.rematch_radius_px = radius;
+      const std::vector<PointMatch> got = RematchAlongPlanes(l, r, seg, bnd, plane, o);
+      ASSERT_EQ(got.size(), bnd.points.size());
+      int matched = 0, near = 0;
+      for (std::size_t i = 0; i < got.size(); ++i) {
+        const PointMatch ref = ReferenceRematch(l, r, seg, bnd.points[i], *plane[0], o);
+        const cv::Point p = bnd.points[i].px;
+        EXPECT_EQ(got[i].reliable, ref.reliable) << "step " << step << " point " << p;
+        EXPECT_NEAR(got[i].disparity_px, ref.disparity_px, 1e-3) << "step " << step << " " << p;
+        EXPECT_NEAR(got[i].confidence, ref.confidence, 1e-4) << "step " << step << " " << p;
+        matched += ref.reliable;
+        near += ref.reliable && std::abs(ref.disparity_px - truth.At(p.x, p.y)) < 0.1;
+        if (ref.reliable && step == 0.5 && radius > 1) {
+          error_sum[v] += std::abs(ref.disparity_px - truth.At(p.x, p.y));
+          ++error_n[v];
+        }
+      }
+      if (radius < 1) continue;  // the truth, 0.31 px off the plane, is outside the interval
+      EXPECT_GT(matched, 60) << "step " << step;
+      EXPECT_GT(near, 0.9 * matched) << "step " << step;
     }
-    if (radius < 1) continue;  // the truth, 0.31 px off the plane, is outside the interval
-    EXPECT_GT(matched, 60) << "step " << step;
-    EXPECT_GT(near, 0.9 * matched) << "step " << step;
   }
+  // At half-pixel steps the parabola pulls the vertex towards the nearest candidate; the
+  // equiangular line, the model of a SAD minimum, less so.
+  ASSERT_GT(error_n[0], 0);
+  ASSERT_GT(error_n[1], 0);
+  const double parabola = error_sum[0] / error_n[0], equiangular = error_sum[1] / error_n[1];
+  std::printf("re-match mean error at 0.5 px steps: parabola %.4f px, equiangular %.4f px\n",
+              parabola, equiangular);
+  EXPECT_LT(equiangular, 0.8 * parabola);
 }
 
 }  // namespace

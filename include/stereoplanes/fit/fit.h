@@ -95,15 +95,47 @@ double NormalSigmaDeg(const std::vector<DisparityPoint>& inliers, const Disparit
 
 namespace stereoplanes::fit {
 
-/// Beyond seed 000: at an occlusion boundary the image edge moves with the front surface, so the
-/// boundary points of the region behind carry the occluder's disparity. A point of `region` is
-/// dropped when a neighbouring region (a label within `radius_px`) has a plane that explains the
-/// point's disparity within `tolerance_px` and lies in front of the region's own first fit
-/// there by more than `tolerance_px`. Returns, per point, whether it is kept.
+/// Occluder ownership (beyond seed 000). At an occlusion boundary the image edge moves with the
+/// front surface, so the boundary points of the region behind carry the occluder's disparity: a
+/// box's edge against a table leg in front of it matches at the leg's depth, and a plane through
+/// the box's other edge and that one turns by tens of degrees. A point of the region is a suspect
+/// when a neighbouring region's plane (a label within radius_px) explains its disparity within
+/// tolerance_px. The region's plane is fitted again without its suspects; when that fit stands on
+/// at least min_matches of the region's matches, its inliers spread at least min_spread_px across
+/// their main direction, a suspect is dropped where its neighbour lies more than
+/// front_margin_px in front of that plane. The plane without the suspects is the judge, not the
+/// region's first fit: that one went through them (an earlier rule that trusted it dropped good
+/// points: the arm scene's bad1 50 -> 84 %). A crease, where both planes pass through the shared
+/// edge, and a region in front of its neighbour keep their points.
+struct OwnershipOptions {
+  int radius_px = 3;             ///< pixels, >= 0; 0 = off
+  double tolerance_px = 1.0;     ///< pixels, > 0
+  double front_margin_px = 3.0;  ///< pixels, > 0
+  double min_spread_px = 5.0;    ///< pixels, >= 0
+  int min_matches = 6;           ///< >= 3
+  void Check() const;
+};
+
+/// Applies the ownership rule to `points`, whose first `n_matches` are the region's matches and
+/// the rest fixed points (ground contacts: joined to the refit, never suspects). The refit uses
+/// `fit` and `seed_salt` as FitDisparityPlane does. Returns, per point, whether it is kept.
 std::vector<bool> KeepPointsNotOwnedByOccluders(
-    const std::vector<DisparityPoint>& points, int region, const cv::Mat1i& labels,
-    const std::vector<std::optional<DisparityPlane>>& plane_of_region,
-    const DisparityPlane& own_plane, int radius_px, double tolerance_px);
+    const std::vector<DisparityPoint>& points, std::size_t n_matches, int region,
+    const cv::Mat1i& labels, const std::vector<std::optional<DisparityPlane>>& plane_of_region,
+    const FitOptions& fit, std::uint64_t seed_salt, const OwnershipOptions& options);
+
+/// Beyond seed 000: a match is impossible where a nearer surface covers its position in the right
+/// image. A point of `region` (disparity d_p at column x_p) is dropped when a pixel of another
+/// region with a plane, at column x > x_p of the same row and disparity d under that plane, lands
+/// at or left of it in the right image: d - (x - x_p) >= d_p + `tolerance_px`. The strip of a far
+/// surface just left of a nearer one is hidden from the right camera, and the region-shaped
+/// windows there mix the two surfaces into a disparity between them. Columns up to
+/// `max_disparity_px` - d_p to the right are searched. Only the first `n_matches` points are
+/// tested (the rest, ground contacts, are not matches). Returns, per point, whether it is kept.
+std::vector<bool> KeepPointsVisibleInRightView(
+    const std::vector<DisparityPoint>& points, std::size_t n_matches, int region,
+    const cv::Mat1i& labels, const std::vector<std::optional<DisparityPlane>>& plane_of_region,
+    double max_disparity_px, double tolerance_px);
 
 /// Beyond seed 000: a surface standing on the ground meets it along its bottom edge, whose
 /// disparity the ground plane gives even where the edge is horizontal and so unmatched. Per

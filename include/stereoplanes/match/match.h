@@ -48,6 +48,14 @@ struct MatchOptions {
   double rematch_radius_px = 2.0;
   /// in steps of this, pixels, in (0, rematch_radius_px].
   double rematch_step_px = 0.5;
+  /// The re-match's sub-pixel offset: from the equiangular (V) line through the three costs
+  /// around the minimum when true, else from the parabola through them. A window that follows
+  /// the surface gives a SAD curve with a V-shaped minimum, which the parabola pulls towards the
+  /// nearest step: a box edge matched 0.12 px far became 0.05 px (over eight layouts of the bench
+  /// scenes within 125 -> 129 of 235). The first match keeps the parabola: its fronto-parallel
+  /// windows round the curve on slanted surfaces (with the V there the arm's table top went
+  /// 0.8 -> 9.6 degrees in one layout).
+  bool rematch_equiangular = true;
   /// Memory per worker thread for the rows of SAD costs the local match reads, MiB (>= 0): a
   /// ring of window_max_px + 1 image rows, fewer when that exceeds this; fewer rows only means
   /// rows computed again (same result).

@@ -31,12 +31,14 @@ struct PlanesOptions {
   /// Planes smaller than this many pixels are dropped from the scene (their pixels stay
   /// without depth), >= 1.
   int min_plane_px = 150;
-  /// Boundary points within this distance of a neighbour whose plane explains them and lies in
-  /// front are left out of the region's fit (fit::KeepPointsNotOwnedByOccluders), pixels, >= 0;
-  /// 0 = off, the default: the fit's occlusion ordering (FitOptions::behind_penalty) handles the
-  /// occluders' edges without trusting the region's first plane, and this rule on top of it
-  /// dropped good points (arm scene bad1 50 % -> 84 %, docs/BENCHMARKS.md).
-  int occlusion_ownership_radius_px = 0;
+  /// Before the regions' second fit, their boundary points whose edge belongs to an occluding
+  /// neighbour are left out (fit::KeepPointsNotOwnedByOccluders; radius_px 0 = off). Over eight
+  /// layouts of the bench scenes with right_view_tolerance_px: within 124 -> 125 of 235, box
+  /// fronts behind table legs 51-66 -> 2.7-17 degrees, mean bad1 of the room scenes 8.0 -> 7.6 %.
+  fit::OwnershipOptions ownership;
+  /// ... and so are the points a nearer neighbour's first plane hides from the right camera by
+  /// at least this (fit::KeepPointsVisibleInRightView), pixels, >= 0; 0 = off.
+  double right_view_tolerance_px = 1.0;
   /// With a ground plane, each region's bottom edge above a ground region joins its fit as points
   /// at the ground's disparity (fit::GroundContactPoints, every ground_contact_step_px columns)
   /// with this many tickets each, >= 0, 0 = off: a box standing on the floor is fixed by one
