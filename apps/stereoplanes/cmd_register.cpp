@@ -168,6 +168,12 @@ void AddRegisterCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--min-constraint", o.min_constraint,
                 "weakest constraint share under which the motion is not determined")
       ->capture_default_str();
+  c->add_option("--refine-scale", o.pair_refine_scale_m,
+                "robust scale of the plane-pair refinement when a view has depth, m")
+      ->capture_default_str();
+  c->add_option("--refine-scale-no-range", o.pair_refine_scale_no_range_m,
+                "... when neither has (planes from stereo), m")
+      ->capture_default_str();
   c->callback([f, run] { *run = [f] { return RunGuarded("register", [&] { Run(*f); }); }; });
 }
 

@@ -239,7 +239,9 @@ template <typename MotionOf>
 Eigen::VectorXd Refine(const Context& c, const std::vector<PlanePair>& pairs, Eigen::VectorXd p,
                        MotionOf motion) {
   const int n = static_cast<int>(p.size());
-  const double scale = c.o.pair_refine_scale_m;
+  // Planes fitted to range data (either view has it) or from stereo (neither has).
+  const double scale = c.a.depth_m.empty() && c.b.depth_m.empty() ? c.o.pair_refine_scale_no_range_m
+                                                                  : c.o.pair_refine_scale_m;
   for (int it = 0; it < 15; ++it) {
     Eigen::VectorXd r0 = Residuals(c, pairs, motion(p));
     Eigen::VectorXd w(r0.size());
@@ -325,6 +327,9 @@ void RegisterOptions::Check() const {
               "must be >= 1");
   CheckOption(std::isfinite(pair_refine_scale_m) && pair_refine_scale_m > 0,
               "RegisterOptions.pair_refine_scale_m", pair_refine_scale_m, "must be > 0");
+  CheckOption(std::isfinite(pair_refine_scale_no_range_m) && pair_refine_scale_no_range_m > 0,
+              "RegisterOptions.pair_refine_scale_no_range_m", pair_refine_scale_no_range_m,
+              "must be > 0");
   CheckOption(min_agreeing >= 2, "RegisterOptions.min_agreeing", min_agreeing, "must be >= 2");
   CheckOption(min_constraint > 0 && min_constraint < 1, "RegisterOptions.min_constraint",
               min_constraint, "must be in (0, 1)");

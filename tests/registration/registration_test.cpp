@@ -1,12 +1,14 @@
 #include "stereoplanes/registration/registration.h"
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include <gtest/gtest.h>
 
 #include "stereoplanes/core/error.h"
 #include "stereoplanes/patches/patches.h"
+#include "stereoplanes/planes/planes.h"
 #include "stereoplanes/synth/synth.h"
 #include "test_util.h"
 
@@ -250,6 +252,60 @@ TEST(Register, PointToPlaneRefinementRemovesThePlanesFitErrors) {
     va.depth_m.release();
     EXPECT_EQ(RegisterViews(va, vb, RegisterOptions{}).refine_points, 0);
   }
+}
+
+// Planes from stereo (`planes` on each frame's rendered pair, the ground known, no range data)
+// disagree between frames by a degree or centimetres. With the refinement's scale at a depth
+// camera's 5 mm every pair looks like an outlier and the motion stays with the pairs of its
+// hypothesis; at the scale for views without range data it averages them.
+TEST(Register, ViewsWithoutRangeDataTakeTheRefinementScaleOfStereoPlanes) {
+  synth::SynthOptions so;
+  so.family = synth::SceneFamily::kRoom;
+  so.width = 320;
+  so.height = 240;
+  so.fx = 250;
+  so.supersample = 2;
+  so.frames = 30;
+  const synth::SynthScene scene = synth::MakeScene(so);
+  std::vector<View> views;
+  std::vector<Pose> world_from_cam;
+  for (int k = 0; k < so.frames; ++k) {
+    const synth::RenderedFrame f = synth::RenderFrame(scene, k);
+    View v;
+    for (const auto& p : f.scene.planes) {
+      if (p.name == "floor") v.ground_in_cam = p.plane_in_cam;
+    }
+    planes::PlanesOptions po;
+    po.match.max_disparity_px = 80;
+    v.scene =
+        planes::EstimatePlanes({f.left, f.right, f.scene.calibration, v.ground_in_cam}, po).scene;
+    v.image = f.left;
+    views.push_back(std::move(v));
+    world_from_cam.push_back(f.world_from_cam);
+  }
+  double rot[2] = {0, 0}, trans[2] = {0, 0};
+  int n[2] = {0, 0};
+  for (const bool adaptive : {false, true}) {
+    RegisterOptions o;
+    if (!adaptive) o.pair_refine_scale_no_range_m = o.pair_refine_scale_m;
+    for (int k = 0; k + 1 < so.frames; ++k) {
+      const RegisterResult r = RegisterViews(views[k], views[k + 1], o);
+      if (!r.success) continue;
+      const Pose delta =
+          (world_from_cam[k + 1].Inverse() * world_from_cam[k]).Inverse() * r.b_from_a;
+      rot[adaptive] += delta.RotationAngleDeg();
+      trans[adaptive] += delta.translation.norm();
+      ++n[adaptive];
+    }
+  }
+  ASSERT_EQ(n[0], n[1]);
+  ASSERT_GE(n[1], 5);
+  std::printf(
+      "%d frame pairs, mean errors: rotation %.3f -> %.3f deg, translation %.1f -> %.1f "
+      "mm\n",
+      n[1], rot[0] / n[0], rot[1] / n[1], 1000 * trans[0] / n[0], 1000 * trans[1] / n[1]);
+  EXPECT_LT(rot[1], 0.9 * rot[0]);
+  EXPECT_LT(trans[1], 0.9 * trans[0]);
 }
 
 TEST(Register, RefusesViewsWithoutLabelsAndBadOptions) {

@@ -53,6 +53,11 @@ struct RegisterOptions {
   /// planes' separation where they were seen (patch centroids), and radians of normal difference
   /// counted as metres (0.005 ~ 0.3 degrees).
   double pair_refine_scale_m = 0.005;
+  /// The same for two views without range data (planes from stereo, `planes`), > 0: their
+  /// planes disagree between frames by a degree or centimetres, and at a depth camera's scale
+  /// every pair weighs as an outlier, so the motion stays with the pairs of its hypothesis (the
+  /// stereo room sequence: rotation error 0.69 -> 0.43 degrees a frame pair, drift 13.7 -> 4.3 %).
+  double pair_refine_scale_no_range_m = 0.02;
   int min_agreeing = 2;  ///< agreeing pairs a motion needs (the paper: more than two), >= 2
   /// A direction is unconstrained when the agreeing normals' scatter matrix has an eigenvalue
   /// below this share of its trace (in the ground plane for 3 DOF), (0, 1).
