@@ -158,6 +158,9 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "... placed at the sub-pixel colour edge where both sides are uniform and differ "
                 "by this (grey levels; 0 = at the pixel edge)")
       ->capture_default_str();
+  c->add_option("--contact-edge-shift", o.ground_contact_max_edge_shift_px,
+                "... when that edge is within this many px of the region's pixel edge")
+      ->capture_default_str();
   c->add_option("--ownership-radius", o.ownership.radius_px,
                 "a region's boundary point that a neighbour within this many px explains is "
                 "left out of its second fit when that neighbour lies in front of the region's "

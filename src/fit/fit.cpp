@@ -248,8 +248,8 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
 std::vector<std::vector<DisparityPoint>> GroundContactPoints(
     const cv::Mat1i& labels, const std::vector<cv::Rect>& boxes, const std::vector<bool>& is_ground,
     const DisparityPlane& ground, double weight, int step_px, const cv::Mat& image,
-    double min_edge_contrast) {
-  SP_CHECK(boxes.size() == is_ground.size() && step_px >= 1);
+    double min_edge_contrast, double max_edge_shift_px) {
+  SP_CHECK(boxes.size() == is_ground.size() && step_px >= 1 && max_edge_shift_px >= 0);
   SP_CHECK(image.empty() || (image.size() == labels.size() && image.depth() == CV_8U &&
                              (image.channels() == 1 || image.channels() == 3)));
   const int n = static_cast<int>(boxes.size());
@@ -268,7 +268,7 @@ std::vector<std::vector<DisparityPoint>> GroundContactPoints(
     const double e = SubPixelStep(column, 0, 5, -1, min_edge_contrast);
     if (!std::isfinite(e)) return pixel_edge;
     const double ye = y - 5 + e;
-    return std::abs(ye - pixel_edge) <= 1.0 ? ye : pixel_edge;
+    return std::abs(ye - pixel_edge) <= max_edge_shift_px ? ye : pixel_edge;
   };
   for (int r = 0; r < n; ++r) {
     if (is_ground[r]) continue;

@@ -44,6 +44,10 @@ void PlanesOptions::Check() const {
   CheckOption(std::isfinite(ground_contact_edge_contrast) && ground_contact_edge_contrast >= 0,
               "PlanesOptions.ground_contact_edge_contrast", ground_contact_edge_contrast,
               "must be >= 0");
+  CheckOption(
+      std::isfinite(ground_contact_max_edge_shift_px) && ground_contact_max_edge_shift_px >= 0,
+      "PlanesOptions.ground_contact_max_edge_shift_px", ground_contact_max_edge_shift_px,
+      "must be >= 0");
   CheckOption(rematch_passes >= 0 && rematch_passes <= 5, "PlanesOptions.rematch_passes",
               rematch_passes, "must be in [0, 5]");
   CheckOption(fit_range_margin_px >= 0, "PlanesOptions.fit_range_margin_px", fit_range_margin_px,
@@ -131,7 +135,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     contact = fit::GroundContactPoints(
         seg.labels, boxes, res.ground_regions, *ground, o.ground_contact_weight,
         o.ground_contact_step_px, o.ground_contact_edge_contrast > 0 ? cv::Mat(left) : cv::Mat(),
-        o.ground_contact_edge_contrast);
+        o.ground_contact_edge_contrast, o.ground_contact_max_edge_shift_px);
   }
   auto with_contact = [&](int r, const std::vector<fit::DisparityPoint>& pts) {
     std::vector<fit::DisparityPoint> all = pts;

@@ -340,6 +340,31 @@ TEST(Fit, GroundContactPointsLieOnTheSurfacesStandingOnTheGround) {
 // The same on the textureless room, with the image: each contact sits at its column's
 // anti-aliased colour edge where both sides are uniform, which puts it on its own plane
 // closer than the pixel edge does (on the floor a row is about half a pixel of disparity).
+// A blurred bottom edge leaves a strip of mixed pixels that the segmentation gives to the ground:
+// the box's lowest pixel is row 19, the edge (its anti-aliasing: rows 20 and 21 mixed) at row
+// 20.9, 1.4 px below the pixel edge. Within the default shift of 1.5 px the contact sits at the
+// edge, with a limit of 1 px at the pixel edge (the ground's disparity a row, half a pixel, off).
+TEST(Fit, GroundContactsFindTheEdgeAcrossAStripOfMixedPixels) {
+  cv::Mat1i labels(40, 40, 0);
+  labels(cv::Rect(0, 20, 40, 20)).setTo(1);  // the ground from row 20
+  cv::Mat1b image(40, 40, uchar{50});        // the box's colour down to row 20
+  image.row(21).setTo(110);                  // 60 % floor: the edge at 20.9
+  image(cv::Rect(0, 22, 40, 18)).setTo(150);
+  const std::vector<cv::Rect> boxes = {cv::Rect(10, 0, 20, 20), cv::Rect(0, 20, 40, 20)};
+  const std::vector<bool> is_ground = {false, true};
+  const DisparityPlane ground{0, 0.5, -5};
+  const auto at_edge = GroundContactPoints(labels, boxes, is_ground, ground, 4.0, 3, image, 12.0);
+  const auto limited =
+      GroundContactPoints(labels, boxes, is_ground, ground, 4.0, 3, image, 12.0, 1.0);
+  ASSERT_GE(at_edge[0].size(), 5u);
+  ASSERT_EQ(limited[0].size(), at_edge[0].size());
+  for (std::size_t i = 0; i < at_edge[0].size(); ++i) {
+    EXPECT_NEAR(at_edge[0][i].y_px, 20.9, 0.05);
+    EXPECT_DOUBLE_EQ(at_edge[0][i].disparity_px, ground.At(at_edge[0][i].x_px, at_edge[0][i].y_px));
+    EXPECT_DOUBLE_EQ(limited[0][i].y_px, 19.5);
+  }
+}
+
 TEST(Fit, GroundContactPointsAtTheSubPixelEdgeLieCloserToTheirPlanes) {
   synth::SynthOptions so;
   so.texture = synth::TextureMode::kNone;
@@ -365,7 +390,7 @@ TEST(Fit, GroundContactPointsAtTheSubPixelEdgeLieCloserToTheirPlanes) {
     for (std::size_t i = 0; i < edge[p.id].size(); ++i) {
       const DisparityPoint &a = pixel[p.id][i], &b = edge[p.id][i];
       EXPECT_EQ(a.x_px, b.x_px);
-      EXPECT_LE(std::abs(b.y_px - a.y_px), 1.0);
+      EXPECT_LE(std::abs(b.y_px - a.y_px), 1.5);
       EXPECT_DOUBLE_EQ(b.disparity_px, floor->disparity.At(b.x_px, b.y_px));
       ss_pixel += std::pow(a.disparity_px - p.disparity.At(a.x_px, a.y_px), 2);
       ss_edge += std::pow(b.disparity_px - p.disparity.At(b.x_px, b.y_px), 2);

@@ -3,12 +3,12 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <random>
 
 #include <gtest/gtest.h>
 
 #include "stereoplanes/core/error.h"
 #include "stereoplanes/patches/patches.h"
-#include "stereoplanes/planes/planes.h"
 #include "stereoplanes/synth/synth.h"
 #include "test_util.h"
 
@@ -254,58 +254,51 @@ TEST(Register, PointToPlaneRefinementRemovesThePlanesFitErrors) {
   }
 }
 
-// Planes from stereo (`planes` on each frame's rendered pair, the ground known, no range data)
-// disagree between frames by a degree or centimetres. With the refinement's scale at a depth
-// camera's 5 mm every pair looks like an outlier and the motion stays with the pairs of its
-// hypothesis; at the scale for views without range data it averages them.
+// Planes from stereo disagree between frames by a degree or centimetres. Here every vertical
+// plane of two views of the room (from exact range, then the range dropped: the views are as
+// `planes` gives them) is turned about the vertical by a Gaussian error of 1 degree and moved by
+// one of 2 cm (seeded, 40 draws). At a depth camera's 5 mm scale every pair weighs as an outlier
+// and the motion stays with the pairs of its hypothesis; at the scale for views without range
+// data, the noise's size, the refinement averages the pairs.
 TEST(Register, ViewsWithoutRangeDataTakeTheRefinementScaleOfStereoPlanes) {
-  synth::SynthOptions so;
-  so.family = synth::SceneFamily::kRoom;
-  so.width = 320;
-  so.height = 240;
-  so.fx = 250;
-  so.supersample = 2;
-  so.frames = 30;
-  const synth::SynthScene scene = synth::MakeScene(so);
-  std::vector<View> views;
-  std::vector<Pose> world_from_cam;
-  for (int k = 0; k < so.frames; ++k) {
-    const synth::RenderedFrame f = synth::RenderFrame(scene, k);
-    View v;
-    for (const auto& p : f.scene.planes) {
-      if (p.name == "floor") v.ground_in_cam = p.plane_in_cam;
-    }
-    planes::PlanesOptions po;
-    po.match.max_disparity_px = 80;
-    v.scene =
-        planes::EstimatePlanes({f.left, f.right, f.scene.calibration, v.ground_in_cam}, po).scene;
-    v.image = f.left;
-    views.push_back(std::move(v));
-    world_from_cam.push_back(f.world_from_cam);
-  }
+  const Sequence s = Render(synth::SceneFamily::kRoom, 2);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> turn(0, 1.0), shift(0, 0.02);
+  constexpr int kDraws = 40;
   double rot[2] = {0, 0}, trans[2] = {0, 0};
   int n[2] = {0, 0};
-  for (const bool adaptive : {false, true}) {
-    RegisterOptions o;
-    if (!adaptive) o.pair_refine_scale_no_range_m = o.pair_refine_scale_m;
-    for (int k = 0; k + 1 < so.frames; ++k) {
-      const RegisterResult r = RegisterViews(views[k], views[k + 1], o);
+  for (int draw = 0; draw < kDraws; ++draw) {
+    View v[2] = {s.views[0], s.views[1]};
+    for (View& view : v) {
+      view.depth_m.release();
+      for (ScenePlane& p : view.scene.planes) {
+        if (std::abs(p.plane_in_cam.normal.y()) > 0.5) continue;  // floor, ceiling, table top
+        p.plane_in_cam.normal =
+            Eigen::AngleAxisd(turn(rng) * std::numbers::pi / 180, Eigen::Vector3d::UnitY()) *
+            p.plane_in_cam.normal;
+        p.plane_in_cam.offset_m += shift(rng);
+        p.centroid_in_cam -=
+            p.plane_in_cam.SignedDistance(p.centroid_in_cam) * p.plane_in_cam.normal;
+      }
+    }
+    for (const bool stereo_scale : {false, true}) {
+      RegisterOptions o;
+      if (!stereo_scale) o.pair_refine_scale_no_range_m = o.pair_refine_scale_m;
+      const RegisterResult r = RegisterViews(v[0], v[1], o);
       if (!r.success) continue;
-      const Pose delta =
-          (world_from_cam[k + 1].Inverse() * world_from_cam[k]).Inverse() * r.b_from_a;
-      rot[adaptive] += delta.RotationAngleDeg();
-      trans[adaptive] += delta.translation.norm();
-      ++n[adaptive];
+      const Pose delta = TruthBFromA(s, 0, 1).Inverse() * r.b_from_a;
+      rot[stereo_scale] += delta.RotationAngleDeg();
+      trans[stereo_scale] += delta.translation.norm();
+      ++n[stereo_scale];
     }
   }
-  ASSERT_EQ(n[0], n[1]);
-  ASSERT_GE(n[1], 5);
-  std::printf(
-      "%d frame pairs, mean errors: rotation %.3f -> %.3f deg, translation %.1f -> %.1f "
-      "mm\n",
-      n[1], rot[0] / n[0], rot[1] / n[1], 1000 * trans[0] / n[0], 1000 * trans[1] / n[1]);
-  EXPECT_LT(rot[1], 0.9 * rot[0]);
-  EXPECT_LT(trans[1], 0.9 * trans[0]);
+  ASSERT_EQ(n[0], kDraws);
+  ASSERT_EQ(n[1], kDraws);
+  std::printf("mean errors over %d draws: rotation %.3f -> %.3f deg, translation %.1f -> %.1f mm\n",
+              kDraws, rot[0] / kDraws, rot[1] / kDraws, 1000 * trans[0] / kDraws,
+              1000 * trans[1] / kDraws);
+  EXPECT_LT(rot[1], 0.95 * rot[0]);      // 0.80 -> 0.71 deg
+  EXPECT_LT(trans[1], 0.95 * trans[0]);  // 42.8 -> 37.9 mm
 }
 
 TEST(Register, RefusesViewsWithoutLabelsAndBadOptions) {

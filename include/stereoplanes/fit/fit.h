@@ -144,14 +144,16 @@ std::vector<bool> KeepPointsVisibleInRightView(
 /// the edge between them with the ground's disparity and `weight` tickets. The edge is half a
 /// pixel below the pixel's centre, or, given the reference `image` (8-bit grey or BGR, the
 /// labels' size), where the column's anti-aliasing puts it (SubPixelStep across the edge, when
-/// both sides are uniform and differ by at least `min_edge_contrast`, and within a pixel of the
-/// pixel edge): on the ground a row is about half a pixel of disparity. A region with fewer than 3
+/// both sides are uniform and differ by at least `min_edge_contrast`, and within
+/// `max_edge_shift_px` of the pixel edge: a blurred edge can leave a strip of mixed pixels
+/// between the region and the ground, labelled ground, with the edge in its middle): on the ground
+/// a row is about half a pixel of disparity. A region with fewer than 3
 /// such points gets none. The points are a cue, not a measurement: an object in front of the
 /// ground but not on it (a shelf, a box against a step) has such an edge too, and the fit's
 /// RANSAC must weigh them against the matches.
 std::vector<std::vector<DisparityPoint>> GroundContactPoints(
     const cv::Mat1i& labels, const std::vector<cv::Rect>& boxes, const std::vector<bool>& is_ground,
     const DisparityPlane& ground, double weight, int step_px, const cv::Mat& image = cv::Mat(),
-    double min_edge_contrast = 12);
+    double min_edge_contrast = 12, double max_edge_shift_px = 1.5);
 
 }  // namespace stereoplanes::fit

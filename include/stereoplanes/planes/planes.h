@@ -53,6 +53,10 @@ struct PlanesOptions {
   /// below the region's lowest pixel; >= 0, 0 = always the pixel edge. On the ground a row is
   /// about half a pixel of disparity (over eight layouts within 114 -> 117 of 235).
   double ground_contact_edge_contrast = 12;
+  /// ... and within this of the pixel edge, pixels, >= 0: a blurred edge leaves a strip of mixed
+  /// pixels, often labelled ground, with the edge in its middle (over eight layouts within
+  /// 129 -> 132 of 235 with 1.5 against 1: a door's contacts on a 3 px strip were a row high).
+  double ground_contact_max_edge_shift_px = 1.5;
   /// Passes of slanted re-matching of each region's points along its plane and refitting
   /// (match::RematchAlongPlanes), [0, 5]; 0 = off.
   int rematch_passes = 1;
