@@ -367,7 +367,10 @@ std::vector<bool> KeepPointsVisibleInRightView(
     const DisparityPoint& p = points[i];
     const int px = static_cast<int>(std::lround(p.x_px)),
               py = static_cast<int>(std::lround(p.y_px));
-    if (py < 0 || py >= labels.rows || px < 0 || px >= labels.cols) continue;
+    if (!std::isfinite(p.disparity_px) || py < 0 || py >= labels.rows || px < 0 ||
+        px >= labels.cols) {
+      continue;
+    }
     const int* row = labels[py];
     // A pixel x of another region at disparity d covers the right-image position x - d; the point
     // (matched at x_p - d_p) is hidden when some such pixel to its right has x - d <= x_p - d_p -

@@ -100,9 +100,9 @@ namespace stereoplanes::fit {
 /// box's edge against a table leg in front of it matches at the leg's depth, and a plane through
 /// the box's other edge and that one turns by tens of degrees. A point of the region is a suspect
 /// when a neighbouring region's plane (a label within radius_px) explains its disparity within
-/// tolerance_px. The region's plane is fitted again without its suspects; when that fit stands on
-/// at least min_matches of the region's matches, its inliers spread at least min_spread_px across
-/// their main direction, a suspect is dropped where its neighbour lies more than
+/// tolerance_px. The region's plane is fitted again without its suspects. When that fit stands on
+/// at least min_matches of the region's matches and its inliers spread at least min_spread_px
+/// across their main direction, a suspect is dropped where its neighbour lies more than
 /// front_margin_px in front of that plane. The plane without the suspects is the judge, not the
 /// region's first fit: that one went through them (an earlier rule that trusted it dropped good
 /// points: the arm scene's bad1 50 -> 84 %). A crease, where both planes pass through the shared
