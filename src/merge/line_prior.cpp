@@ -547,7 +547,6 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
   // constrained orientation is a linear subspace of the disparity plane's parameters: vertical
   // normals span two dimensions (the offset and the azimuth stay free), the horizontal one.
   if (up_in_cam && o.gravity_snap_deg > 0) {
-    const Eigen::Vector3d& axis = up;
     // The map m -> (a, b, c + doffs), column by column: ToDisparityPlane of unit m.
     Eigen::Matrix3d lin;
     for (int i = 0; i < 3; ++i) {
@@ -606,15 +605,15 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       }
       const auto current = PlaneFromDisparityPlane(out.group_plane[g], calib);
       if (!current) continue;
-      const double along_up = current->normal.dot(axis);
+      const double along_up = current->normal.dot(up);
       Eigen::MatrixXd basis;  // columns: the allowed directions of m
       if (std::abs(along_up) < snap_sin) {
-        const Eigen::Vector3d e1 = (current->normal - along_up * axis).normalized();
+        const Eigen::Vector3d e1 = (current->normal - along_up * up).normalized();
         basis.resize(3, 2);
         basis.col(0) = e1;
-        basis.col(1) = axis.cross(e1).normalized();
+        basis.col(1) = up.cross(e1).normalized();
       } else if (std::abs(along_up) > std::sqrt(1 - snap_sin * snap_sin)) {
-        basis = axis;
+        basis = up;
       } else {
         continue;
       }
@@ -637,17 +636,17 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       for (const Reference& ref : refs) {
         if (merged.group_fixed[ref.group] || ref.area_px <= wall_area) continue;
         const auto p = PlaneFromDisparityPlane(out.group_plane[ref.group], calib);
-        if (!p || std::abs(p->normal.dot(axis)) > 1e-6) continue;  // vertical (snapped) only
+        if (!p || std::abs(p->normal.dot(up)) > 1e-6) continue;  // vertical (snapped) only
         wall = ref.group, wall_area = ref.area_px, wall_normal = p->normal;
       }
       const double near_cos = std::cos(o.manhattan_snap_deg * kDeg);
+      const Eigen::Vector3d perp = up.cross(wall_normal).normalized();
       for (int g = 0; g < ng && wall >= 0; ++g) {
         if (g == wall || out.source[g] != OrientationSource::kGravity) continue;
         const auto current = PlaneFromDisparityPlane(out.group_plane[g], calib);
-        if (!current || std::abs(current->normal.dot(axis)) > 1e-6) continue;
+        if (!current || std::abs(current->normal.dot(up)) > 1e-6) continue;
         Eigen::Vector3d n = Eigen::Vector3d::Zero();
         OrientationSource source = OrientationSource::kParallel;
-        const Eigen::Vector3d perp = axis.cross(wall_normal).normalized();
         if (std::abs(current->normal.dot(wall_normal)) >= near_cos) {
           n = wall_normal;
         } else if (std::abs(current->normal.dot(perp)) >= near_cos) {

@@ -56,7 +56,8 @@ struct RegisterOptions {
   /// The same for two views without range data (planes from stereo, `planes`), > 0: their
   /// planes disagree between frames by a degree or centimetres, and at a depth camera's scale
   /// every pair weighs as an outlier, so the motion stays with the pairs of its hypothesis (the
-  /// stereo room sequence: rotation error 0.69 -> 0.43 degrees a frame pair, drift 13.7 -> 4.3 %).
+  /// bench's stereo room sequence, same planes: rotation error 0.69 -> 0.43 degrees a frame pair,
+  /// drift 13.7 -> 4.3 %; docs/BENCHMARKS.md has the current figures).
   double pair_refine_scale_no_range_m = 0.02;
   int min_agreeing = 2;  ///< agreeing pairs a motion needs (the paper: more than two), >= 2
   /// A direction is unconstrained when the agreeing normals' scatter matrix has an eigenvalue
