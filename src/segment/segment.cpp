@@ -210,9 +210,9 @@ cv::Mat1i MeanShiftSegment(const cv::Mat3b& img, const SegmentOptions& o) {
 // boundaries a pixel or two away from the edge that the matcher needs inside its windows. Every
 // region thinner than `max_thickness` (2 area / perimeter, about its width) is dissolved: its
 // pixels go, grown inwards from its border, to the adjacent wide region whose mean colour is
-// nearest to each pixel's own colour. `raw` holds dense ids in [0, n); the result a subset of them.
-cv::Mat1i AbsorbEdgeStrips(const cv::Mat1i& raw, int n, const cv::Mat3b& img,
-                           double max_thickness) {
+// nearest to each pixel's own colour. `raw` holds dense ids in [0, n), changed in place into a
+// subset of them.
+void AbsorbEdgeStrips(cv::Mat1i& raw, int n, const cv::Mat3b& img, double max_thickness) {
   const int w = raw.cols, h = raw.rows;
   std::vector<int> area(n, 0), perimeter(n, 0);
   std::vector<std::array<std::int64_t, 3>> sum(n, {0, 0, 0});
@@ -239,8 +239,8 @@ cv::Mat1i AbsorbEdgeStrips(const cv::Mat1i& raw, int n, const cv::Mat3b& img,
     strip[l] = perimeter[l] > 0 && 2.0 * area[l] < max_thickness * perimeter[l];
     any |= strip[l] != 0;
   }
-  if (!any) return raw;
-  cv::Mat1i out = raw.clone();
+  if (!any) return;
+  cv::Mat1i& out = raw;  // pixels are written only between passes: in place is order-free
   std::vector<int> frontier, next;
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
@@ -280,40 +280,33 @@ cv::Mat1i AbsorbEdgeStrips(const cv::Mat1i& raw, int n, const cv::Mat3b& img,
         progress = true;
       }
     }
-    if (!progress) {
-      // Strips with no wide neighbour at all (e.g. an image made only of strips) stay as they
-      // were.
-      for (int i : next) out(i / w, i % w) = raw(i / w, i % w);
-      break;
-    }
+    // Strips with no wide neighbour at all (e.g. an image made only of strips) stay as they
+    // were: their pixels were never written.
+    if (!progress) break;
     frontier.swap(next);
   }
-  return out;
 }
 
 // Renumbers non-negative ids below `bound` (default: the pixel count, which bounds the pixel
-// indices the segmenters use as ids) to 0..n-1 in raster order of first appearance. Runs of one id
-// along a row look the map up once.
-cv::Mat1i Relabel(const cv::Mat1i& raw, int bound = -1) {
+// indices the segmenters use as ids) to 0..n-1 in raster order of first appearance, in place.
+// Runs of one id along a row look the map up once.
+void Relabel(cv::Mat1i& labels, int bound = -1) {
   thread_local std::vector<int> map;  // kept between calls (see GraphScratch)
-  map.assign(bound < 0 ? raw.total() : static_cast<std::size_t>(bound), -1);
+  map.assign(bound < 0 ? labels.total() : static_cast<std::size_t>(bound), -1);
   int next = 0;
-  cv::Mat1i out(raw.size());
-  for (int y = 0; y < raw.rows; ++y) {
-    const int* r = raw[y];
-    int* o = out[y];
+  for (int y = 0; y < labels.rows; ++y) {
+    int* r = labels[y];
     int last = -1, last_id = -1;
-    for (int x = 0; x < raw.cols; ++x) {
+    for (int x = 0; x < labels.cols; ++x) {
       if (r[x] != last) {
         int& m = map[r[x]];
         if (m < 0) m = next++;
         last = r[x];
         last_id = m;
       }
-      o[x] = last_id;
+      r[x] = last_id;
     }
   }
-  return out;
 }
 
 }  // namespace
@@ -352,13 +345,15 @@ Segmentation SegmentImage(const cv::Mat& image, const SegmentOptions& o) {
   } else {
     smoothed = bgr;
   }
-  cv::Mat1i labels = Relabel(o.method == SegmentMethod::kGraph ? GraphSegment(smoothed, o)
-                                                               : MeanShiftSegment(smoothed, o));
+  cv::Mat1i labels = o.method == SegmentMethod::kGraph ? GraphSegment(smoothed, o)
+                                                       : MeanShiftSegment(smoothed, o);
+  Relabel(labels);
   if (o.max_strip_thickness_px > 0) {
     double max_label = 0;
     cv::minMaxLoc(labels, nullptr, &max_label);
     const int n = static_cast<int>(max_label) + 1;
-    labels = Relabel(AbsorbEdgeStrips(labels, n, bgr, o.max_strip_thickness_px), n);
+    AbsorbEdgeStrips(labels, n, bgr, o.max_strip_thickness_px);
+    Relabel(labels, n);
   }
   return BuildSegmentation(labels, bgr);
 }
