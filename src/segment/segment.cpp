@@ -345,8 +345,8 @@ Segmentation SegmentImage(const cv::Mat& image, const SegmentOptions& o) {
   } else {
     smoothed = bgr;
   }
-  cv::Mat1i labels = o.method == SegmentMethod::kGraph ? GraphSegment(smoothed, o)
-                                                       : MeanShiftSegment(smoothed, o);
+  cv::Mat1i labels =
+      o.method == SegmentMethod::kGraph ? GraphSegment(smoothed, o) : MeanShiftSegment(smoothed, o);
   Relabel(labels);
   if (o.max_strip_thickness_px > 0) {
     double max_label = 0;
