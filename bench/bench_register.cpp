@@ -1,6 +1,6 @@
 // Plane-based registration of consecutive views (issue 4 part 2; seed 001, section V).
 //   build/bench/bench_register [--frames N] [--runs N] [--point-refine ITERATIONS]
-//   [--stereo-only 1]
+//   [--stereo-only 1] [--velocity-prior 0]
 // Synthetic sequences of `stereoplanes synth` (640x480, fx 500, robot-height camera, 5 cm
 // forward and 0.5 deg of yaw a frame): a textured room and a textureless corridor. Each frame's
 // planar patches come from `patches` on the frame's image and range — the exact rendered depth,
@@ -8,13 +8,15 @@
 // kept, 5 % of those outliers) — or from `planes` on the frame's stereo pair (the paper's own
 // set-up: no range data, so no point refinement and no registration error). --point-refine sets
 // RegisterOptions::point_refine_iterations (default 10; 0 = the plane-based motion alone);
-// --stereo-only 1 runs the stereo sequences alone.
+// --stereo-only 1 runs the stereo sequences alone; --velocity-prior 0 turns
+// MapOptions::free_motion_from_velocity off for the maps.
 // Per sequence: frame-to-frame registration (3 DOF with the ground the robot knows; 6 DOF
 // without), the paper's registration error, the rotation and translation error against the
 // true motion, the chained trajectory's final drift as a share of the path length, and the
 // median time a registration takes (patches not included); then the map of the sequence
 // (mapping::BuildMap): how many of the ground-truth planes seen in every frame end as one map
-// plane.
+// plane, and the map's own trajectory (frames that do not register are registered to the last
+// that did; a motion free along one direction takes that component from the velocity).
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -61,11 +63,13 @@ const char* ToString(Range r) {
 int main(int argc, char** argv) {
   int frames = 30, runs = 3;
   bool stereo_only = false;
+  bool velocity_prior = true;
   registration::RegisterOptions ro;  // the library's defaults unless --point-refine
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--frames")) frames = std::max(2, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--runs")) runs = std::max(1, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--stereo-only")) stereo_only = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--velocity-prior")) velocity_prior = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--point-refine")) {
       ro.point_refine_iterations = std::max(0, std::atoi(argv[i + 1]));
     }
@@ -201,6 +205,7 @@ int main(int argc, char** argv) {
     // The map: planes seen (above 1 % of the image) in every frame should end as one plane each.
     mapping::MapOptions map_options;
     map_options.registration = ro;
+    map_options.free_motion_from_velocity = velocity_prior;
     const mapping::MapResult m = mapping::BuildMap(views, map_options);
     std::map<std::string, int> map_planes_of, fragments_of;
 
@@ -245,6 +250,21 @@ int main(int argc, char** argv) {
         "one map plane%s%s; %d misfit fragments (other orientation or offset) on them\n",
         m.planes.size(), frames, always, single, other.empty() ? "" : ", not:", other.c_str(),
         fragments);
+    // The map's own trajectory: frames that do not register are registered to the last that
+    // did, and a motion free along one direction takes it from the velocity.
+    std::vector<Pose> map_est;
+    int unregistered = 0, by_velocity = 0;
+    for (int k = 0; k < frames; ++k) {
+      map_est.push_back(gt.front() * m.world_from_cam[k]);
+      unregistered += !m.registered[k];
+      by_velocity += m.from_velocity[k];
+    }
+    const eval::TrajectoryReport mtr =
+        eval::EvaluateTrajectory(times, gt, times, map_est, eval::TrajectoryEvalOptions{});
+    std::printf(
+        "    map trajectory: drift %.3f %%, %d frames not registered, %d with the motion "
+        "along a free direction from the velocity\n",
+        mtr.final_drift_percent, unregistered, by_velocity);
   }
   return 0;
 }

@@ -150,6 +150,7 @@ nlohmann::json MapToJson(const mapping::MapResult& m) {
   for (std::size_t k = 0; k < m.world_from_cam.size(); ++k) {
     frames.push_back({{"frame", k},
                       {"registered", static_cast<bool>(m.registered[k])},
+                      {"motion_from_velocity", static_cast<bool>(m.from_velocity[k])},
                       {"failure", m.failures[k]}});
   }
   return {{"schema", "stereoplanes.map"},
@@ -308,6 +309,9 @@ void AddMapCommand(CLI::App& app, std::function<int()>* run) {
       ->capture_default_str();
   c->add_option("--merge-offset", o.merge_offset_m, "map planes merge within this offset, m")
       ->capture_default_str();
+  c->add_flag("!--no-velocity-prior", o.free_motion_from_velocity,
+              "a frame whose planes leave one direction free (a corridor) does not register, "
+              "instead of taking the motion along it from the last step's velocity");
   c->add_option("--merge-gap", o.merge_gap_m,
                 "map planes merge when their extents come this near, m")
       ->capture_default_str();

@@ -232,6 +232,9 @@ MapResult BuildMap(const std::vector<registration::View>& views, const MapOption
   MapResult res;
   if (views.empty()) return res;
   int last = 0;  // the last frame that registered
+  // The camera's displacement per frame over the last registered step, in the frame of the
+  // step's first camera; at rest before the first.
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
   for (std::size_t k = 0; k < views.size(); ++k) {
     if (views[k].scene.plane_labels.empty()) {
       ThrowBadInput("map: frame " + std::to_string(k) + " has no plane labels");
@@ -242,22 +245,38 @@ MapResult BuildMap(const std::vector<registration::View>& views, const MapOption
       res.world_from_cam.push_back(Pose::Identity());
       res.registered.push_back(true);
       res.failures.emplace_back();
+      res.from_velocity.push_back(false);
     } else {
       registration::RegisterResult r =
           registration::RegisterViews(views[last], views[k], o.registration);
-      if (r.success) {
-        res.world_from_cam.push_back(res.world_from_cam[last] * r.b_from_a.Inverse());
+      const int gap = static_cast<int>(k) - last;
+      const bool by_velocity = !r.success && r.unconstrained && o.free_motion_from_velocity;
+      if (r.success || by_velocity) {
+        Pose b_from_a = r.b_from_a;
+        const Eigen::Matrix3d rot = b_from_a.RotationMatrix();
+        Eigen::Vector3d centre = -rot.transpose() * b_from_a.translation;  // b's, in a
+        if (by_velocity) {
+          const Eigen::Vector3d u = r.weakest_direction.normalized();
+          centre += (gap * velocity - centre).dot(u) * u;
+          b_from_a = Pose::FromRotationTranslation(rot, -rot * centre);
+        }
+        velocity = centre / gap;
+        res.world_from_cam.push_back(res.world_from_cam[last] * b_from_a.Inverse());
         res.registered.push_back(true);
         res.failures.emplace_back();
+        res.from_velocity.push_back(by_velocity);
         last = static_cast<int>(k);
       } else {
         res.world_from_cam.push_back(res.world_from_cam[last]);
         res.registered.push_back(false);
         res.failures.push_back(r.failure);
+        res.from_velocity.push_back(false);
       }
       res.registrations.push_back(std::move(r));
       clock.Lap("register");
-      if (!res.registered.back()) continue;
+      // A frame placed in part by the velocity adds no planes: their extents would move with the
+      // assumed component.
+      if (!res.registered.back() || res.from_velocity.back()) continue;
     }
     for (const ScenePlane& sp : views[k].scene.planes) {
       if (sp.area_px < o.min_plane_px) continue;

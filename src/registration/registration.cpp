@@ -666,6 +666,7 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
                   "unconstrained (share %.3f of the constraint)",
                   d.x(), d.y(), d.z(), res.weakest_share);
     res.failure = buf;
+    res.unconstrained = true;
     return res;
   }
   res.registration_error_m =

@@ -1,10 +1,12 @@
 #include "stereoplanes/mapping/map.h"
 
 #include <map>
+#include <numbers>
 #include <set>
 
 #include <gtest/gtest.h>
 
+#include "registration/block_views.h"
 #include "stereoplanes/core/error.h"
 #include "stereoplanes/patches/patches.h"
 #include "stereoplanes/synth/synth.h"
@@ -101,6 +103,76 @@ TEST(Map, ChainsTheFramesAndMergesPlanesSeenAgain) {
   for (int k = 0; k < 3; ++k) {
     EXPECT_GE(mf.centroid_in_world[k], lo[k] - 0.01) << k;
     EXPECT_LE(mf.centroid_in_world[k], hi[k] + 0.01) << k;
+  }
+}
+
+// A corridor walked at a constant step (5 cm forward, 1 cm sideways, 0.5 deg of yaw): its end
+// wall is seen in frames 0 and 1 only (beyond a range sensor's reach later). From frame 2 the
+// walls and the floor leave the motion along the corridor free: the map takes it from the
+// velocity of the step before and says so; the poses follow the true ones (and with the end wall
+// never seen, the camera is taken at rest along the corridor). Without the velocity
+// prior those frames do not register.
+TEST(Map, AMotionFreeAlongTheCorridorTakesThatComponentFromTheVelocity) {
+  using stereoplanes::testing::BlockView;
+  using stereoplanes::testing::CorridorBlocks;
+  using stereoplanes::testing::CorridorPlanes;
+  using stereoplanes::testing::Moved;
+  const Pose step = Pose::FromRotationTranslation(
+      Eigen::AngleAxisd(0.5 * std::numbers::pi / 180, Eigen::Vector3d::UnitY()).toRotationMatrix(),
+      Eigen::Vector3d(-0.01, 0, -0.05));
+  std::vector<registration::View> views;
+  std::vector<Pose> cam_from_first;  // the truth
+  Pose pose = Pose::Identity();
+  for (int k = 0; k < 4; ++k) {
+    cv::Mat1i labels = CorridorBlocks(false);
+    if (k >= 2) labels.setTo(-1, labels == 1);  // the end wall, out of range
+    registration::View v = BlockView(labels, Moved(CorridorPlanes(1.0), pose));
+    for (const ScenePlane& p : v.scene.planes) {
+      if (p.id == 2) v.ground_in_cam = p.plane_in_cam;
+    }
+    views.push_back(std::move(v));
+    cam_from_first.push_back(pose);
+    pose = step * pose;
+  }
+  MapOptions o;
+  o.registration.point_refine_iterations = 0;  // the planes' motion, then the velocity
+  const MapResult m = BuildMap(views, o);
+  ASSERT_EQ(m.from_velocity.size(), 4u);
+  for (int k = 0; k < 4; ++k) {
+    ASSERT_TRUE(m.registered[k]) << k << ": " << m.failures[k];
+    EXPECT_EQ(m.from_velocity[k], k >= 2) << k;
+    const Pose delta = cam_from_first[k] * m.world_from_cam[k];  // identity when right
+    EXPECT_LT(delta.translation.norm(), 0.002) << k;
+    EXPECT_LT(delta.RotationAngleDeg(), 0.05) << k;
+  }
+  for (const MapPlane& p : m.planes) {
+    for (const Observation& ob : p.observations) {
+      EXPECT_LT(ob.frame, 2) << "a frame placed by the velocity adds no planes";
+    }
+  }
+  MapOptions off = o;
+  off.free_motion_from_velocity = false;
+  const MapResult n = BuildMap(views, off);
+  EXPECT_TRUE(n.registered[1]);
+  EXPECT_FALSE(n.registered[2]);
+  EXPECT_FALSE(n.registered[3]);
+  EXPECT_NE(n.failures[2].find("unconstrained"), std::string::npos) << n.failures[2];
+  // With the end wall never seen there is no measured step: the camera is taken at rest along
+  // the corridor, while its yaw and its sideways motion are measured.
+  std::vector<registration::View> blind = views;
+  for (registration::View& v : blind) {
+    v.scene.plane_labels.setTo(-1, v.scene.plane_labels == 1);
+    std::erase_if(v.scene.planes, [](const ScenePlane& p) { return p.id == 1; });
+  }
+  const MapResult b = BuildMap(blind, o);
+  for (int k = 1; k < 4; ++k) {
+    ASSERT_TRUE(b.registered[k]) << k << ": " << b.failures[k];
+    EXPECT_TRUE(b.from_velocity[k]) << k;
+    const Eigen::Vector3d truth = cam_from_first[k].Inverse().translation;
+    const Eigen::Vector3d est = b.world_from_cam[k].translation;
+    EXPECT_NEAR(est.x(), truth.x(), 0.002) << k;
+    EXPECT_NEAR(est.z(), 0.0, 0.001) << k << ": at rest along the corridor";
+    EXPECT_LT((cam_from_first[k] * b.world_from_cam[k]).RotationAngleDeg(), 0.05) << k;
   }
 }
 

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "registration/block_views.h"
 #include "stereoplanes/core/error.h"
 #include "stereoplanes/patches/patches.h"
 #include "stereoplanes/synth/synth.h"
@@ -14,6 +15,11 @@
 
 namespace stereoplanes::registration {
 namespace {
+
+using stereoplanes::testing::BlockView;
+using stereoplanes::testing::CorridorBlocks;
+using stereoplanes::testing::CorridorPlanes;
+using stereoplanes::testing::Moved;
 
 // Frames k and k + 1 of a rendered sequence (5 cm forward, 0.5 deg of yaw a frame), each turned
 // into planar patches from its rendered depth, with the ground the robot knows (its floor).
@@ -130,59 +136,6 @@ TEST(Register, ACorridorOfParallelWallsIsReportedUnconstrained) {
   const RegisterResult r6 = RegisterViews(v6, w6, RegisterOptions{});
   EXPECT_FALSE(r6.success);
   EXPECT_NE(r6.failure.find("not determined"), std::string::npos) << r6.failure;
-}
-
-// A view of planar blocks: plane id k covers the pixels labelled k; its depth is the plane's
-// at every labelled pixel (a perfect range sensor).
-View BlockView(const cv::Mat1i& labels, const std::vector<Plane>& planes) {
-  View v;
-  v.scene.calibration = stereoplanes::testing::SmallCalibration();
-  const StereoCalibration& c = v.scene.calibration;
-  v.scene.plane_labels = labels.clone();
-  v.depth_m = cv::Mat1f(labels.size(), 0.0f);
-  for (int id = 0; id < static_cast<int>(planes.size()); ++id) {
-    ScenePlane p;
-    p.id = id;
-    p.plane_in_cam = planes[id];
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    for (int y = 0; y < labels.rows; ++y) {
-      for (int x = 0; x < labels.cols; ++x) {
-        if (labels(y, x) != id) continue;
-        const double z = *p.plane_in_cam.DepthAtPixel(c, x, y);
-        ++p.area_px;
-        sum += c.BackProject(x, y, z);
-        v.depth_m(y, x) = static_cast<float>(z);
-      }
-    }
-    if (p.area_px == 0) continue;
-    p.centroid_in_cam = sum / p.area_px;
-    v.scene.planes.push_back(p);
-  }
-  return v;
-}
-
-// Left wall 0, end wall 1, floor 2, right wall 4 (3: a door in it, when given its own plane).
-cv::Mat1i CorridorBlocks(bool door) {
-  cv::Mat1i l(240, 320, -1);
-  l(cv::Rect(0, 0, 110, 240)).setTo(0);
-  l(cv::Rect(110, 0, 100, 130)).setTo(1);
-  l(cv::Rect(110, 130, 100, 110)).setTo(2);
-  l(cv::Rect(210, 0, 110, 240)).setTo(4);
-  if (door) l(cv::Rect(225, 20, 80, 200)).setTo(3);  // most of the right wall's image
-  return l;
-}
-
-std::vector<Plane> CorridorPlanes(double door_offset) {
-  const Eigen::Vector3d n[5] = {{1, 0, 0}, {0, 0, -1}, {0, -1, 0}, {-1, 0, 0}, {-1, 0, 0}};
-  const double d[5] = {1.0, 6.0, 0.5, door_offset, 1.0};
-  std::vector<Plane> out;
-  for (int k = 0; k < 5; ++k) out.push_back(Plane{n[k], d[k]});
-  return out;
-}
-
-std::vector<Plane> Moved(std::vector<Plane> planes, const Pose& b_from_a) {
-  for (Plane& p : planes) p = p.Transformed(b_from_a);
-  return planes;
 }
 
 // 5 cm forward, 1 cm sideways, 0.5 deg of yaw.

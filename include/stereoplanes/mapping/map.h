@@ -29,6 +29,14 @@ struct MapOptions {
   double merge_angle_deg = 3;
   double merge_offset_m = 0.04;
   double merge_gap_m = 0.3;
+  /// A registration the planes leave free along one direction only (RegisterResult::
+  /// unconstrained: a corridor of parallel walls and its floor) takes its motion along that
+  /// direction from the camera's velocity over the last registered step (constant velocity; at
+  /// rest before the first step); the frame then counts as registered, flagged in
+  /// MapResult::from_velocity, and the next frame is registered to it. It adds no planes to the
+  /// map (their extents would move with the assumed component). Off: such a frame does not
+  /// register. docs/BENCHMARKS.md has the bench's corridors with and without.
+  bool free_motion_from_velocity = true;
   void Check() const;
 };
 
@@ -54,6 +62,9 @@ struct MapResult {
   std::vector<Pose> world_from_cam;   ///< one per frame; the first is the identity
   std::vector<bool> registered;       ///< per frame: registered to the previous one (frame 0: true)
   std::vector<std::string> failures;  ///< per frame: why not ("" when registered)
+  /// Per frame: registered with its motion along the registration's weakest_direction taken
+  /// from the velocity (MapOptions::free_motion_from_velocity), not measured.
+  std::vector<bool> from_velocity;
   std::vector<registration::RegisterResult> registrations;  ///< per frame > 0
   std::vector<MapPlane> planes;
   /// Per frame: "register" (frames > 0) and "map" (adding its planes; absent when it did not
@@ -61,9 +72,10 @@ struct MapResult {
   std::vector<std::vector<StageTime>> timings;
 };
 
-/// Builds the map. A frame that does not register to its predecessor keeps the predecessor's
-/// pose (reported in `registered` and `failures`) and adds nothing to the map; the next frame is
-/// registered to the last frame that did. Error(kBadInput) for views without plane labels.
+/// Builds the map. A frame that does not register to its predecessor (nor by the velocity, see
+/// MapOptions::free_motion_from_velocity) keeps the predecessor's pose (reported in `registered`
+/// and `failures`) and adds nothing to the map; the next frame is registered to the last frame
+/// that did. Error(kBadInput) for views without plane labels.
 MapResult BuildMap(const std::vector<registration::View>& views, const MapOptions& options);
 
 }  // namespace stereoplanes::mapping

@@ -115,6 +115,11 @@ struct RegisterResult {
   /// when the registration fails for it, the direction the planes leave free.
   Eigen::Vector3d weakest_direction = Eigen::Vector3d::Zero();
   double weakest_share = 0;
+  /// The failure is that direction alone: a motion was agreed by `votes` pairs and `b_from_a`
+  /// holds it, right in every other direction and arbitrary along weakest_direction (e.g. a
+  /// corridor's walls and floor fix all but the motion along it). mapping::BuildMap can take
+  /// that component from the trajectory's velocity.
+  bool unconstrained = false;
   /// Mean distance between the transformed patches of a and b's measured points inside their
   /// counterparts, metres (NaN without b's depth); over `error_points` points.
   double registration_error_m = 0;
