@@ -226,10 +226,13 @@ int Run(MapFlags& f) {
   io::WritePly(Join(f.out, "map.ply"), MapMesh(m));
   io::WriteTumTrajectory(Join(f.out, "trajectory.txt"), t);
   io::WriteKittiTrajectory(Join(f.out, "trajectory_kitti.txt"), t);
-  int registered = 0;
+  int registered = 0, by_velocity = 0;
   for (bool r : m.registered) registered += r;
-  std::printf("%zu frames (%s layout), %d registered; %zu map planes\n", frames.size(),
-              io::ToString(seq.layout), registered, m.planes.size());
+  for (bool v : m.from_velocity) by_velocity += v;
+  std::printf(
+      "%zu frames (%s layout), %d registered (%d of them along a free direction by the "
+      "velocity); %zu map planes\n",
+      frames.size(), io::ToString(seq.layout), registered, by_velocity, m.planes.size());
   for (std::size_t k = 0; k < m.failures.size(); ++k) {
     if (!m.failures[k].empty())
       std::printf("frame %zu not registered: %s\n", k, m.failures[k].c_str());

@@ -68,7 +68,7 @@ struct MapResult {
   std::vector<registration::RegisterResult> registrations;  ///< per frame > 0
   std::vector<MapPlane> planes;
   /// Per frame: "register" (frames > 0) and "map" (adding its planes; absent when it did not
-  /// register).
+  /// register or was placed in part by the velocity).
   std::vector<std::vector<StageTime>> timings;
 };
 
