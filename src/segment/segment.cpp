@@ -210,16 +210,16 @@ cv::Mat1i MeanShiftSegment(const cv::Mat3b& img, const SegmentOptions& o) {
 // boundaries a pixel or two away from the edge that the matcher needs inside its windows. Every
 // region thinner than `max_thickness` (2 area / perimeter, about its width) is dissolved: its
 // pixels go, grown inwards from its border, to the adjacent wide region whose mean colour is
-// nearest to each pixel's own colour. `raw` holds dense ids in [0, n), changed in place into a
-// subset of them.
-void AbsorbEdgeStrips(cv::Mat1i& raw, int n, const cv::Mat3b& img, double max_thickness) {
-  const int w = raw.cols, h = raw.rows;
+// nearest to each pixel's own colour. `labels` holds dense ids in [0, n), changed in place into
+// a subset of them; pixels are written only between passes, so in place is order-free.
+void AbsorbEdgeStrips(cv::Mat1i& labels, int n, const cv::Mat3b& img, double max_thickness) {
+  const int w = labels.cols, h = labels.rows;
   std::vector<int> area(n, 0), perimeter(n, 0);
   std::vector<std::array<std::int64_t, 3>> sum(n, {0, 0, 0});
   for (int y = 0; y < h; ++y) {
-    const int* up = raw[std::max(y - 1, 0)];
-    const int* row = raw[y];
-    const int* down = raw[std::min(y + 1, h - 1)];
+    const int* up = labels[std::max(y - 1, 0)];
+    const int* row = labels[y];
+    const int* down = labels[std::min(y + 1, h - 1)];
     const cv::Vec3b* p = img[y];
     for (int x = 0; x < w; ++x) {
       const int l = row[x];
@@ -240,11 +240,10 @@ void AbsorbEdgeStrips(cv::Mat1i& raw, int n, const cv::Mat3b& img, double max_th
     any |= strip[l] != 0;
   }
   if (!any) return;
-  cv::Mat1i& out = raw;  // pixels are written only between passes: in place is order-free
   std::vector<int> frontier, next;
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
-      if (strip[raw(y, x)]) frontier.push_back(y * w + x);
+      if (strip[labels(y, x)]) frontier.push_back(y * w + x);
     }
   }
   // Grow the wide regions into the strips one pixel layer per pass (in raster order within a
@@ -259,7 +258,7 @@ void AbsorbEdgeStrips(cv::Mat1i& raw, int n, const cv::Mat3b& img, double max_th
       const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
       for (int k = 0; k < 4; ++k) {
         if (nx[k] < 0 || ny[k] < 0 || nx[k] >= w || ny[k] >= h) continue;
-        const int l = out(ny[k], nx[k]);
+        const int l = labels(ny[k], nx[k]);
         if (strip[l]) continue;
         const double d = std::abs(p[0] - static_cast<double>(sum[l][0]) / area[l]) +
                          std::abs(p[1] - static_cast<double>(sum[l][1]) / area[l]) +
@@ -276,7 +275,7 @@ void AbsorbEdgeStrips(cv::Mat1i& raw, int n, const cv::Mat3b& img, double max_th
       if (assign[i] < 0) {
         next.push_back(frontier[i]);
       } else {
-        out(frontier[i] / w, frontier[i] % w) = assign[i];
+        labels(frontier[i] / w, frontier[i] % w) = assign[i];
         progress = true;
       }
     }
