@@ -8,13 +8,18 @@
 //    image than the table.
 // 2. Speed: median over runs of the whole pipeline and of OpenCV StereoSGBM (peer_sgbm.py
 //    settings) on the same pair, single thread, as a ratio; per-stage medians.
-// 3. Middlebury scenes of ../shared/data with the mbeval.py protocol, when present.
+// 3. Middlebury scenes of ../shared/data with the mbeval.py protocol, when present; on the
+//    Middlebury 2014 scenes (metric calibration) also the planes' metric accuracy against the
+//    true 3D points of their pixels (eval::EvaluatePlanesMetric, `stereoplanes eval
+//    planes-metric`). On the synthetic room the same metric protocol is printed beside the
+//    ground-truth planes' figures, as a check of it.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <map>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -24,6 +29,8 @@
 #include "bench_util.h"
 #include "stereoplanes/eval/disparity_eval.h"
 #include "stereoplanes/eval/plane_eval.h"
+#include "stereoplanes/eval/plane_metric_eval.h"
+#include "stereoplanes/io/calib_io.h"
 #include "stereoplanes/io/disparity_io.h"
 #include "stereoplanes/io/image_io.h"
 #include "stereoplanes/planes/planes.h"
@@ -125,6 +132,86 @@ SceneScore ScoreScene(const synth::RenderedFrame& f, const SceneCase& c, int ref
   return sc;
 }
 
+// The first of `names` that exists in `dir`, or "".
+std::string FirstExisting(const std::filesystem::path& dir,
+                          std::initializer_list<const char*> names) {
+  for (const char* n : names) {
+    if (std::filesystem::exists(dir / n)) return (dir / n).string();
+  }
+  return "";
+}
+
+// Middlebury 2014 scenes (any folder under `root` holding im0.png, im1.png, calib.txt and
+// disp0.pfm or disp0GT.pfm): bad1 nonocc as above (mask0nocc.png when present, else from the two
+// ground truths), and the planes' metric accuracy against the true 3D points of their pixels.
+void Middlebury2014(const std::string& root) {
+  std::printf("\nMiddlebury 2014 (%s): bad1%% nonocc, and the planes' metric accuracy\n",
+              root.c_str());
+  std::vector<std::filesystem::path> dirs;
+  if (std::filesystem::is_directory(root)) {
+    for (const auto& e : std::filesystem::recursive_directory_iterator(root)) {
+      if (e.is_directory() && std::filesystem::exists(e.path() / "im0.png") &&
+          std::filesystem::exists(e.path() / "im1.png") &&
+          std::filesystem::exists(e.path() / "calib.txt") &&
+          !FirstExisting(e.path(), {"disp0.pfm", "disp0GT.pfm"}).empty()) {
+        dirs.push_back(e.path());
+      }
+    }
+  }
+  std::sort(dirs.begin(), dirs.end());
+  if (dirs.empty()) {
+    std::printf("  (no Middlebury 2014 scenes: skipped)\n");
+    return;
+  }
+  std::printf("  %-24s %9s %9s  %s\n", "scene", "ours", "SGBM",
+              "planes within 1 deg / 1 % of the truth's fit, median normal error, pixels within "
+              "1 % depth, RMS to the truth");
+  for (const auto& dir : dirs) {
+    const std::string name = dir.filename().string();
+    try {
+      const cv::Mat l = io::ReadImage((dir / "im0.png").string());
+      const cv::Mat r = io::ReadImage((dir / "im1.png").string());
+      const io::CalibrationFile cf = io::ReadCalibrationFile((dir / "calib.txt").string());
+      if (!cf.rectified) throw std::runtime_error("calib.txt is not a rectified calibration");
+      StereoCalibration calib = *cf.rectified;
+      calib.width = l.cols;
+      calib.height = l.rows;
+      const cv::Mat1f gl = io::ReadDisparity(FirstExisting(dir, {"disp0.pfm", "disp0GT.pfm"}));
+      const std::string gr_path = FirstExisting(dir, {"disp1.pfm", "disp1GT.pfm"});
+      const cv::Mat1f gr = gr_path.empty() ? cv::Mat1f() : io::ReadDisparity(gr_path);
+      const eval::DisparityEvalOptions eo;
+      eval::DisparityMasks masks = eval::DeriveDisparityMasks(gl, gr, eo);
+      cv::Mat1b nonocc_img;
+      const std::string mask_path = FirstExisting(dir, {"mask0nocc.png"});
+      if (!mask_path.empty()) {
+        io::ImageReadOptions grey;
+        grey.mode = io::ImageMode::kGrey;
+        nonocc_img = io::ReadImage(mask_path, grey);
+        nonocc_img = nonocc_img == 255;
+        masks.nonocc = eval::MaskFromImage(nonocc_img, gl, eo.border_px);
+      }
+      const int ndisp = calib.ndisp > 0 ? calib.ndisp : 256;
+      planes::PlanesOptions po;
+      po.match.max_disparity_px = ndisp - 1;
+      const planes::PlanesResult pr = planes::EstimatePlanes({l, r, calib, std::nullopt}, po);
+      // Named reports: Find points into them.
+      const eval::DisparityReport ours_r = eval::EvaluateDisparity(gl, pr.disparity_px, masks, eo);
+      const eval::DisparityReport peer_r =
+          eval::EvaluateDisparity(gl, Sgbm(l, r, ((ndisp + 15) / 16) * 16), masks, eo);
+      const eval::MaskScore* ours = ours_r.Find("nonocc");
+      const eval::MaskScore* peer = peer_r.Find("nonocc");
+      const eval::PlaneMetricReport pm =
+          eval::EvaluatePlanesMetric(pr.scene, gl, calib, nonocc_img, {});
+      std::printf("  %-24s %9.2f %9.2f  %d of %d, %.2f deg, %.1f %%, %.1f mm\n", name.c_str(),
+                  ours ? ours->bad_percent[1] : -1.0, peer ? peer->bad_percent[1] : -1.0, pm.within,
+                  pm.summarised, pm.median_normal_error_deg, pm.within_depth_percent,
+                  pm.mean_rms_to_estimate_mm);
+    } catch (const std::exception& e) {
+      std::printf("  %-24s failed: %s\n", name.c_str(), e.what());
+    }
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -183,6 +270,13 @@ int main(int argc, char** argv) {
       std::printf("%-14s %5s %5s %6s %9s %10s %8.2f %8.1f  (StereoSGBM, same pair)\n", "", "", "",
                   "", "", "", se.Find("nonocc")->bad_percent[1],
                   se.Find("nonocc")->coverage_percent);
+      const planes::PlanesResult pr = planes::EstimatePlanes(in, po);
+      const eval::PlaneMetricReport pm = eval::EvaluatePlanesMetric(
+          pr.scene, f.disparity_left, f.scene.calibration, cv::Mat1b(), {});
+      std::printf(
+          "%-14s metric protocol (truth: disparity + calibration): %d of %d estimated planes "
+          "within, median normal error %.2f deg, %.1f %% of plane pixels within 1 %% depth\n",
+          "", pm.within, pm.summarised, pm.median_normal_error_deg, pm.within_depth_percent);
       for (int k = 0; k < runs; ++k) {
         auto t = std::chrono::steady_clock::now();
         const planes::PlanesResult rr = planes::EstimatePlanes(in, po);
@@ -287,5 +381,6 @@ int main(int argc, char** argv) {
     std::printf("  %-11s stereoplanes %6.2f   StereoSGBM %6.2f\n", m.name, ours, peer);
   }
   if (!any) std::printf("  (no Middlebury scenes under %s: skipped)\n", data.c_str());
+  Middlebury2014(data + "/middlebury2014");
   return 0;
 }

@@ -38,11 +38,6 @@ sp_add_stage(synth
   PUBLIC_DEPS stereoplanes_core
   PRIVATE_DEPS opencv_imgproc)
 
-sp_add_stage(eval
-  SOURCES eval/disparity_eval.cpp eval/plane_eval.cpp eval/trajectory_eval.cpp
-  PUBLIC_DEPS stereoplanes_core
-  PRIVATE_DEPS opencv_imgproc)
-
 sp_add_stage(segment
   SOURCES segment/segment.cpp
   PUBLIC_DEPS stereoplanes_core
@@ -61,6 +56,13 @@ sp_add_stage(match
 sp_add_stage(fit
   SOURCES fit/fit.cpp fit/refine.cpp
   PUBLIC_DEPS stereoplanes_core)
+
+# Scores against ground truth; after fit, whose robust plane fit judges the truth's own points.
+sp_add_stage(eval
+  SOURCES eval/disparity_eval.cpp eval/plane_eval.cpp eval/plane_metric_eval.cpp
+          eval/trajectory_eval.cpp
+  PUBLIC_DEPS stereoplanes_core
+  PRIVATE_DEPS stereoplanes_fit opencv_imgproc)
 
 sp_add_stage(merge
   SOURCES merge/merge.cpp merge/line_prior.cpp

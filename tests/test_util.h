@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "stereoplanes/core/calibration.h"
+#include "stereoplanes/synth/synth.h"
 
 namespace stereoplanes::testing {
 
@@ -41,6 +42,17 @@ class TempDir {
  private:
   std::filesystem::path path_;
 };
+
+/// The default room rendered small and fast (160x120, fx 130, one sample a pixel), frame 0: the
+/// evaluation tests' ground truth.
+inline synth::RenderedFrame TinyRoomFrame() {
+  synth::SynthOptions o;
+  o.width = 160;
+  o.height = 120;
+  o.fx = 130;
+  o.supersample = 1;
+  return synth::RenderFrame(synth::MakeScene(o), 0);
+}
 
 /// The small synthetic frames' rectified rig: 320x240, fx = fy = 250, centred, 12 cm baseline.
 inline StereoCalibration SmallCalibration() {

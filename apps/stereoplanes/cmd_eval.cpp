@@ -1,5 +1,5 @@
-// stereoplanes eval disparity|planes|trajectory: scores against ground truth, prints a table and
-// optionally writes a JSON report (docs/SCHEMA.md).
+// stereoplanes eval disparity|planes|planes-metric|trajectory: scores against ground truth, prints
+// a table and optionally writes a JSON report (docs/SCHEMA.md).
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -10,6 +10,7 @@
 #include "stereoplanes/core/error.h"
 #include "stereoplanes/eval/disparity_eval.h"
 #include "stereoplanes/eval/plane_eval.h"
+#include "stereoplanes/eval/plane_metric_eval.h"
 #include "stereoplanes/eval/trajectory_eval.h"
 #include "stereoplanes/io/disparity_io.h"
 #include "stereoplanes/io/image_io.h"
@@ -147,6 +148,92 @@ int RunPlanes(const PlaneFlags& f) {
   return kExitOk;
 }
 
+struct PlaneMetricFlags {
+  std::string est_planes, est_labels, gt, mask_nonocc, json_out;
+  double gt_scale = 1.0;
+  CalibFlags calib;
+  eval::PlaneMetricEvalOptions options;
+};
+
+int RunPlaneMetric(const PlaneMetricFlags& f) {
+  f.options.Check();
+  const PlanarScene est = LoadScene(f.est_planes, f.est_labels);
+  const cv::Mat1f gt = io::ReadDisparity(f.gt, f.gt_scale);
+  const io::CalibrationFile cf = f.calib.Load(gt.size());
+  if (!cf.rectified) {
+    ThrowBadInput(f.calib.file + ": the metric evaluation needs a rectified calibration");
+  }
+  cv::Mat1b mask;
+  if (!f.mask_nonocc.empty()) {
+    io::ImageReadOptions grey;
+    grey.mode = io::ImageMode::kGrey;
+    mask = io::ReadImage(f.mask_nonocc, grey);
+    // Middlebury 2014's mask0nocc.png: 255 non-occluded, 128 occluded, 0 unknown.
+    mask = mask == 255;
+  }
+  const eval::PlaneMetricReport r =
+      eval::EvaluatePlanesMetric(est, gt, *cf.rectified, mask, f.options);
+  std::printf("%-5s %8s %8s %7s %7s %10s %10s %9s %9s %8s\n", "est", "area_px", "gt_px", "planar",
+              "inlier%", "normal_deg", "depth_err%", "rms_mm", "flat_mm", "in_1%");
+  json planes = json::array();
+  for (const eval::PlaneMetricMatch& m : r.matches) {
+    std::printf("%-5d %8d %8d %7s %7.1f %10.3f %10.3f %9.2f %9.2f %8.1f%s\n", m.est_id, m.area_px,
+                m.gt_pixels, m.planar ? "yes" : "no", 100.0 * m.inlier_fraction, m.normal_error_deg,
+                100.0 * m.depth_error_relative, m.rms_to_estimate_mm, m.gt_rms_mm,
+                100.0 * m.within_depth_fraction,
+                m.summarised ? (m.within ? "  within" : "") : "  (not summarised)");
+    planes.push_back(
+        {{"est_id", m.est_id},
+         {"area_px", m.area_px},
+         {"gt_pixels", m.gt_pixels},
+         {"planar", m.planar},
+         {"summarised", m.summarised},
+         {"inlier_fraction", m.inlier_fraction},
+         {"gt_normal", {m.gt_plane.normal.x(), m.gt_plane.normal.y(), m.gt_plane.normal.z()}},
+         {"gt_offset_m", m.gt_plane.offset_m},
+         {"gt_rms_mm", m.gt_rms_mm},
+         {"normal_error_deg", Finite(m.normal_error_deg)},
+         {"depth_error_relative", Finite(m.depth_error_relative)},
+         {"rms_to_estimate_mm", Finite(m.rms_to_estimate_mm)},
+         {"within_depth_fraction", m.within_depth_fraction},
+         {"within", m.within}});
+  }
+  std::printf(
+      "%d of %d planes (planar in truth, above %.1f%% of the image) within %.2f deg / %.2f%%; "
+      "normal error median %.3f mean %.3f max %.3f deg; depth error mean %.3f%% max %.3f%%; "
+      "RMS to the truth %.2f mm; %.2f%% of the labelled pixels within %.2f%% in depth; "
+      "%.2f%% of the valid pixels labelled\n",
+      r.within, r.summarised, 100.0 * f.options.min_area_fraction, f.options.max_normal_error_deg,
+      100.0 * f.options.depth_tolerance_relative, r.median_normal_error_deg,
+      r.mean_normal_error_deg, r.max_normal_error_deg, 100.0 * r.mean_depth_error_relative,
+      100.0 * r.max_depth_error_relative, r.mean_rms_to_estimate_mm, r.within_depth_percent,
+      100.0 * f.options.depth_tolerance_relative, r.labelled_percent);
+  if (!f.json_out.empty()) {
+    io::WriteJson(f.json_out, {{"schema", "stereoplanes.eval.planes_metric"},
+                               {"version", 1},
+                               {"gt", f.gt},
+                               {"border_px", f.options.border_px},
+                               {"min_area_fraction", f.options.min_area_fraction},
+                               {"inlier_tolerance_px", f.options.inlier_tolerance_px},
+                               {"min_planar_fraction", f.options.min_planar_fraction},
+                               {"depth_tolerance_relative", f.options.depth_tolerance_relative},
+                               {"max_normal_error_deg", f.options.max_normal_error_deg},
+                               {"summary",
+                                {{"summarised", r.summarised},
+                                 {"within", r.within},
+                                 {"median_normal_error_deg", r.median_normal_error_deg},
+                                 {"mean_normal_error_deg", r.mean_normal_error_deg},
+                                 {"max_normal_error_deg", r.max_normal_error_deg},
+                                 {"mean_depth_error_relative", Finite(r.mean_depth_error_relative)},
+                                 {"max_depth_error_relative", Finite(r.max_depth_error_relative)},
+                                 {"mean_rms_to_estimate_mm", Finite(r.mean_rms_to_estimate_mm)},
+                                 {"within_depth_percent", r.within_depth_percent},
+                                 {"labelled_percent", r.labelled_percent}}},
+                               {"planes", planes}});
+  }
+  return kExitOk;
+}
+
 struct TrajectoryFlags {
   std::string gt, est, json_out;
   eval::TrajectoryEvalOptions options;
@@ -228,6 +315,41 @@ void AddEvalCommand(CLI::App& app, std::function<int()>* run) {
   pc->add_option("--json", p->json_out, "write the report as JSON");
   pc->callback(
       [p, run] { *run = [p] { return RunGuarded("eval planes", [&] { RunPlanes(*p); }); }; });
+
+  auto pm = std::make_shared<PlaneMetricFlags>();
+  CLI::App* pmc = e->add_subcommand(
+      "planes-metric",
+      "planes against a ground-truth disparity map and its metric calibration (Middlebury 2014)");
+  pmc->add_option("--est-planes", pm->est_planes, "estimated planes.json")->required();
+  pmc->add_option("--est-labels", pm->est_labels, "estimated plane label PNG (plane_id.png)")
+      ->required();
+  pmc->add_option("--gt", pm->gt, "ground-truth disparity (.pfm, or PGM/PNG with --gt-scale)")
+      ->required();
+  pmc->add_option("--gt-scale", pm->gt_scale, "ground-truth integer scale")->capture_default_str();
+  pm->calib.Add(*pmc);
+  pmc->add_option("--mask-nonocc", pm->mask_nonocc,
+                  "mask image, 255 = evaluated (Middlebury 2014 mask0nocc.png)");
+  pmc->add_option("--border", pm->options.border_px, "border left out, pixels")
+      ->capture_default_str();
+  pmc->add_option("--min-area", pm->options.min_area_fraction,
+                  "smallest plane in the summary, fraction of the image")
+      ->capture_default_str();
+  pmc->add_option("--inlier-tolerance", pm->options.inlier_tolerance_px,
+                  "true disparity within this of the truth's plane fit, pixels")
+      ->capture_default_str();
+  pmc->add_option("--min-planar", pm->options.min_planar_fraction,
+                  "share of inliers for a plane's pixels to be planar in truth")
+      ->capture_default_str();
+  pmc->add_option("--depth-tolerance", pm->options.depth_tolerance_relative,
+                  "relative depth error for a pixel or plane to count as right")
+      ->capture_default_str();
+  pmc->add_option("--max-normal-error", pm->options.max_normal_error_deg,
+                  "normal error for a plane to count as within, degrees")
+      ->capture_default_str();
+  pmc->add_option("--json", pm->json_out, "write the report as JSON");
+  pmc->callback([pm, run] {
+    *run = [pm] { return RunGuarded("eval planes-metric", [&] { RunPlaneMetric(*pm); }); };
+  });
 
   auto t = std::make_shared<TrajectoryFlags>();
   CLI::App* tc = e->add_subcommand("trajectory", "absolute and relative pose errors");

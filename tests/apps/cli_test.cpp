@@ -93,6 +93,26 @@ TEST(Cli, SynthWritesEverythingAndEvalScoresItPerfect) {
                       "/plane_id.png");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("normal error mean 0.000 max 0.000"), std::string::npos) << r.out;
+  // The ground-truth planes on the ground-truth disparity and calibration (Middlebury 2014's
+  // files): every plane within, the report written.
+  r = RunCli(dir, "eval planes-metric --est-planes " + s + "/planes.json --est-labels " + s +
+                      "/plane_id.png --gt " + s + "/disp_left.pfm --calib " + s +
+                      "/calib.txt --json " + (dir / "m.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("normal error median 0.000 mean 0.000 max 0.000"), std::string::npos)
+      << r.out;
+  const nlohmann::json m = nlohmann::json::parse(Slurp(dir / "m.json"));
+  EXPECT_GT(m["summary"]["summarised"].get<int>(), 3);
+  EXPECT_EQ(m["summary"]["within"], m["summary"]["summarised"]);
+  // A ground truth of another size: one line, exit 3, no report.
+  cv::imwrite(dir / "small.png", cv::Mat1b(12, 16, 10));
+  ExpectCleanFailures(dir,
+                      {{"metric size",
+                        "eval planes-metric --est-planes " + s + "/planes.json --est-labels " + s +
+                            "/plane_id.png --gt " + (dir / "small.png") + " --calib " + s +
+                            "/calib.txt --json " + (dir / "m2.json"),
+                        "plane labels are 160x120, the ground-truth disparity 16x12", 3}},
+                      dir / "m2.json");
   r = RunCli(dir,
              "eval trajectory --gt " + s + "/poses.txt --est " + s + "/poses_kitti.txt --max-dt 1");
   EXPECT_EQ(r.code, 3) << "a single pose cannot be evaluated: " << r.out << r.err;

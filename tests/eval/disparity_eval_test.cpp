@@ -18,17 +18,8 @@ namespace {
 
 using stereoplanes::testing::TempDir;
 
-synth::RenderedFrame Scene() {
-  synth::SynthOptions o;
-  o.width = 160;
-  o.height = 120;
-  o.fx = 130;
-  o.supersample = 1;
-  return synth::RenderFrame(synth::MakeScene(o), 0);
-}
-
 TEST(DisparityEval, GroundTruthAgainstItselfIsPerfect) {
-  const auto f = Scene();
+  const auto f = stereoplanes::testing::TinyRoomFrame();
   const DisparityEvalOptions o;
   const DisparityMasks m = DeriveDisparityMasks(f.disparity_left, f.disparity_right, o);
   const DisparityReport r = EvaluateDisparity(f.disparity_left, f.disparity_left, m, o);
@@ -48,7 +39,7 @@ TEST(DisparityEval, GroundTruthAgainstItselfIsPerfect) {
 // A perturbed copy scores exactly as bad as the perturbation: +1.5 px on the pixels with
 // (x + y) % 5 == 0 and invalid estimates on those with (x * 7 + y) % 31 == 0.
 TEST(DisparityEval, PerturbedCopyIsExactlyAsBadAsThePerturbation) {
-  const auto f = Scene();
+  const auto f = stereoplanes::testing::TinyRoomFrame();
   cv::Mat1f est = f.disparity_left.clone();
   const DisparityEvalOptions o;
   const DisparityMasks m = DeriveDisparityMasks(f.disparity_left, f.disparity_right, o);
@@ -109,7 +100,7 @@ TEST(DisparityEval, AgreesWithReferenceMbeval) {
       std::system("/usr/bin/python3 -c 'import cv2, numpy' >/dev/null 2>&1") != 0) {
     GTEST_SKIP() << "mbeval.py or python3-opencv not available";
   }
-  const auto f = Scene();
+  const auto f = stereoplanes::testing::TinyRoomFrame();
   TempDir dir;
   // Ground truth quantised to 1/8 px as Middlebury 2001 stores it.
   cv::Mat1f gt_l = f.disparity_left.clone(), gt_r = f.disparity_right.clone();

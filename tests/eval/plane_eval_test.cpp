@@ -4,18 +4,12 @@
 
 #include "stereoplanes/core/error.h"
 #include "stereoplanes/synth/synth.h"
+#include "test_util.h"
 
 namespace stereoplanes::eval {
 namespace {
 
-PlanarScene Gt() {
-  synth::SynthOptions o;
-  o.width = 160;
-  o.height = 120;
-  o.fx = 130;
-  o.supersample = 1;
-  return synth::RenderFrame(synth::MakeScene(o), 0).scene;
-}
+PlanarScene Gt() { return stereoplanes::testing::TinyRoomFrame().scene; }
 
 TEST(PlaneEval, GroundTruthAgainstItselfIsPerfect) {
   const PlanarScene gt = Gt();
