@@ -1,6 +1,6 @@
 // Plane-based registration of consecutive views (issue 4 part 2; seed 001, section V).
 //   build/bench/bench_register [--frames N] [--runs N] [--point-refine ITERATIONS]
-//   [--stereo-only 1] [--velocity-prior 0]
+//   [--stereo-only 1] [--velocity-prior 0] [--photometric ITERATIONS] [--per-pair 1]
 // Synthetic sequences of `stereoplanes synth` (640x480, fx 500, robot-height camera, 5 cm
 // forward and 0.5 deg of yaw a frame): a textured room and a textureless corridor. Each frame's
 // planar patches come from `patches` on the frame's image and range — the exact rendered depth,
@@ -9,7 +9,9 @@
 // set-up: no range data, so no point refinement and no registration error). --point-refine sets
 // RegisterOptions::point_refine_iterations (default 10; 0 = the plane-based motion alone);
 // --stereo-only 1 runs the stereo sequences alone; --velocity-prior 0 turns
-// MapOptions::free_motion_from_velocity off for the maps.
+// MapOptions::free_motion_from_velocity off for the maps; --photometric sets
+// RegisterOptions::photometric.iterations (0 = no photometric alignment); --per-pair 1 prints
+// every frame pair's errors.
 // Per sequence: frame-to-frame registration (3 DOF with the ground the robot knows; 6 DOF
 // without), the paper's registration error, the rotation and translation error against the
 // true motion, the chained trajectory's final drift as a share of the path length, and the
@@ -64,12 +66,17 @@ int main(int argc, char** argv) {
   int frames = 30, runs = 3;
   bool stereo_only = false;
   bool velocity_prior = true;
+  bool per_pair = false;             // one line per frame pair
   registration::RegisterOptions ro;  // the library's defaults unless --point-refine
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--frames")) frames = std::max(2, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--runs")) runs = std::max(1, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--stereo-only")) stereo_only = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--velocity-prior")) velocity_prior = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--per-pair")) per_pair = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--photometric")) {
+      ro.photometric.iterations = std::max(0, std::atoi(argv[i + 1]));
+    }
     if (!std::strcmp(argv[i], "--point-refine")) {
       ro.point_refine_iterations = std::max(0, std::atoi(argv[i + 1]));
     }
@@ -174,6 +181,10 @@ int main(int argc, char** argv) {
       }
       ms.push_back(Median(t));
       if (!r.success) {
+        if (per_pair) {
+          std::printf("    pair %2d-%-2d failed: %s (photometric sigma %.2f mm)\n", k, k + 1,
+                      r.failure.c_str(), 1000 * r.photometric_sigma_m);
+        }
         if (first_failure.empty()) first_failure = r.failure;
         est.push_back(est.back());  // a failed registration keeps the last pose
         continue;
@@ -183,6 +194,14 @@ int main(int argc, char** argv) {
       const Pose delta = truth.Inverse() * r.b_from_a;
       rot_err.push_back(delta.RotationAngleDeg());
       trans_err.push_back(1000 * delta.translation.norm());
+      if (per_pair) {
+        std::printf(
+            "    pair %2d-%-2d rot %.3f deg  trans %.2f mm  votes %d  photometric %d (%ld px, "
+            "sigma %.2f mm, moved %.2f deg %.1f mm)\n",
+            k, k + 1, rot_err.back(), trans_err.back(), r.votes, r.photometric ? 1 : 0,
+            r.photometric_points, 1000 * r.photometric_sigma_m, r.photometric_change_deg,
+            1000 * r.photometric_change_m);
+      }
       if (std::isfinite(r.registration_error_m)) reg_err.push_back(1000 * r.registration_error_m);
       est.push_back(est.back() * r.b_from_a.Inverse());
     }

@@ -80,8 +80,9 @@ sp_add_stage(patches
   PUBLIC_DEPS stereoplanes_segment)
 
 sp_add_stage(registration
-  SOURCES registration/registration.cpp
-  PUBLIC_DEPS stereoplanes_core)
+  SOURCES registration/registration.cpp registration/photometric.cpp
+  PUBLIC_DEPS stereoplanes_core
+  PRIVATE_DEPS opencv_imgproc)
 
 sp_add_stage(mapping
   SOURCES mapping/map.cpp

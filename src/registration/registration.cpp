@@ -302,6 +302,68 @@ void Constraint(const std::vector<Eigen::Vector3d>& normals, bool planar,
   }
 }
 
+// View a's depth for the photometric alignment: its measured range where it has one, else the
+// depth of its planes (those taking part in the registration) along each pixel's ray.
+cv::Mat1f AlignmentDepth(const View& v, const RegisterOptions& o) {
+  if (!v.depth_m.empty()) return v.depth_m;
+  const PlanarScene& s = v.scene;
+  std::map<int, const Plane*> plane_of;
+  for (const ScenePlane& p : s.planes) {
+    if (p.area_px >= o.min_plane_px) plane_of[p.id] = &p.plane_in_cam;
+  }
+  cv::Mat1f depth(s.plane_labels.size(), 0.f);
+  for (int y = 0; y < depth.rows; ++y) {
+    const int* lab = s.plane_labels[y];
+    for (int x = 0; x < depth.cols; ++x) {
+      const auto it = plane_of.find(lab[x]);
+      if (it == plane_of.end()) continue;
+      if (const auto z = it->second->DepthAtPixel(s.calibration, x, y)) {
+        depth(y, x) = static_cast<float>(*z);
+      }
+    }
+  }
+  return depth;
+}
+
+// The photometric alignment from the planes' motion `start` and from no motion; `free_in_b`
+// (unit, b's frame) a direction the planes left free, whose translation component the start
+// does not know. Returns the aligned motion when the rules of RegisterOptions keep it.
+std::optional<Pose> AlignByImage(const View& a, const View& b, const RegisterOptions& o,
+                                 const Pose& start, const std::optional<Eigen::Vector3d>& free_in_b,
+                                 RegisterResult* res) {
+  if (o.photometric.iterations == 0 || a.image.empty() || b.image.empty()) return std::nullopt;
+  PhotometricInput in;
+  in.image_a = a.image;
+  in.image_b = b.image;
+  in.depth_a = AlignmentDepth(a, o);
+  in.calibration = a.scene.calibration;
+  if (a.ground_in_cam && b.ground_in_cam) in.ground_normal_in_b = b.ground_in_cam->normal;
+  Pose planes = start;
+  if (free_in_b) planes.translation -= free_in_b->dot(start.translation) * *free_in_b;
+  std::optional<PhotometricResult> best;
+  for (const Pose& from : {planes, Pose::Identity()}) {
+    in.b_from_a = from;
+    PhotometricResult pr = AlignPhotometric(in, o.photometric);
+    if (!pr.success || !(pr.final_cost < pr.initial_cost)) continue;
+    if (pr.b_from_a.RotationAngleDeg() > o.max_rotation_deg ||
+        pr.b_from_a.translation.norm() > o.max_translation_m) {
+      continue;
+    }
+    if (!best || pr.residual_sigma < best->residual_sigma) best = std::move(pr);
+  }
+  if (!best) return std::nullopt;
+  const Eigen::Vector3d free_dir =
+      free_in_b ? *free_in_b : (start.RotationMatrix() * res->weakest_direction).normalized();
+  res->photometric_sigma_m = best->TranslationSigma(free_dir);
+  if (free_in_b && !(res->photometric_sigma_m <= o.photometric_max_sigma_m)) return std::nullopt;
+  res->photometric_points = best->points;
+  res->photometric_change_deg = (best->b_from_a * planes.Inverse()).RotationAngleDeg();
+  Eigen::Vector3d dt = best->b_from_a.translation - planes.translation;
+  if (free_in_b) dt -= free_in_b->dot(dt) * *free_in_b;
+  res->photometric_change_m = dt.norm();
+  return best->b_from_a;
+}
+
 }  // namespace
 
 void RegisterOptions::Check() const {
@@ -344,6 +406,9 @@ void RegisterOptions::Check() const {
               point_refine_scale_m, "must be > 0");
   CheckOption(point_refine_max_m > 0, "RegisterOptions.point_refine_max_m", point_refine_max_m,
               "must be > 0");
+  photometric.Check();
+  CheckOption(std::isfinite(photometric_max_sigma_m) && photometric_max_sigma_m > 0,
+              "RegisterOptions.photometric_max_sigma_m", photometric_max_sigma_m, "must be > 0");
   CheckOption(point_refine_min_points >= 1, "RegisterOptions.point_refine_min_points",
               point_refine_min_points, "must be >= 1");
 }
@@ -660,11 +725,24 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
   }
   if (res.weakest_share < o.min_constraint) {
     const Eigen::Vector3d& d = res.weakest_direction;
-    char buf[160];
+    const Eigen::Vector3d free_in_b = (best.RotationMatrix() * d).normalized();
+    if (const auto aligned = AlignByImage(a, b, o, best, free_in_b, &res)) {
+      // The image determines what the planes left free.
+      best = *aligned;
+      res.b_from_a = best;
+      res.photometric = true;
+      for (PlanePair& p : res.pairs) Agrees(FindA(c, p.a), c.pb[c.b_index.at(p.b)], best, o, &p);
+      res.registration_error_m =
+          RegistrationError(a, b, best, res.pairs, o.error_step_px, &res.error_points);
+      res.success = true;
+      return res;
+    }
+    char buf[200];
     std::snprintf(buf, sizeof buf,
                   "the planes leave the motion along (%.2f, %.2f, %.2f) in camera a "
-                  "unconstrained (share %.3f of the constraint)",
-                  d.x(), d.y(), d.z(), res.weakest_share);
+                  "unconstrained (share %.3f of the constraint)%s",
+                  d.x(), d.y(), d.z(), res.weakest_share,
+                  res.photometric_sigma_m > 0 ? ", and the image does not determine it" : "");
     res.failure = buf;
     res.unconstrained = true;
     return res;
@@ -686,6 +764,20 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
       res.refine_points = used;
       for (PlanePair& p : res.pairs) {
         Agrees(FindA(c, p.a), c.pb[c.b_index.at(p.b)], refined, o, &p);
+      }
+    }
+  }
+  if (const auto aligned = AlignByImage(a, b, o, res.b_from_a, std::nullopt, &res)) {
+    long points = 0;
+    const double err = RegistrationError(a, b, *aligned, res.pairs, o.error_step_px, &points);
+    // With range data the paper's error is the judge, as for the point refinement.
+    if (!std::isfinite(res.registration_error_m) || err <= res.registration_error_m) {
+      res.b_from_a = *aligned;
+      res.registration_error_m = err;
+      res.error_points = points;
+      res.photometric = true;
+      for (PlanePair& p : res.pairs) {
+        Agrees(FindA(c, p.a), c.pb[c.b_index.at(p.b)], *aligned, o, &p);
       }
     }
   }

@@ -207,6 +207,24 @@ TEST(Register, PointToPlaneRefinementRemovesThePlanesFitErrors) {
   }
 }
 
+// Two views made as `planes` gives them: the range dropped, every vertical plane (not the
+// floor, ceiling or table top) turned about the vertical by a Gaussian error of 1 degree and
+// moved by one of 2 cm.
+void WithStereoPlaneErrors(View (&v)[2], std::mt19937& rng) {
+  std::normal_distribution<double> turn(0, 1.0), shift(0, 0.02);
+  for (View& view : v) {
+    view.depth_m.release();
+    for (ScenePlane& p : view.scene.planes) {
+      if (std::abs(p.plane_in_cam.normal.y()) > 0.5) continue;
+      p.plane_in_cam.normal =
+          Eigen::AngleAxisd(turn(rng) * std::numbers::pi / 180, Eigen::Vector3d::UnitY()) *
+          p.plane_in_cam.normal;
+      p.plane_in_cam.offset_m += shift(rng);
+      p.centroid_in_cam -= p.plane_in_cam.SignedDistance(p.centroid_in_cam) * p.plane_in_cam.normal;
+    }
+  }
+}
+
 // Planes from stereo disagree between frames by a degree or centimetres. Here every vertical
 // plane of two views of the room (from exact range, then the range dropped: the views are as
 // `planes` gives them) is turned about the vertical by a Gaussian error of 1 degree and moved by
@@ -216,26 +234,15 @@ TEST(Register, PointToPlaneRefinementRemovesThePlanesFitErrors) {
 TEST(Register, ViewsWithoutRangeDataTakeTheRefinementScaleOfStereoPlanes) {
   const Sequence s = Render(synth::SceneFamily::kRoom, 2);
   std::mt19937 rng(5);
-  std::normal_distribution<double> turn(0, 1.0), shift(0, 0.02);
   constexpr int kDraws = 40;
   double rot[2] = {0, 0}, trans[2] = {0, 0};
   int n[2] = {0, 0};
   for (int draw = 0; draw < kDraws; ++draw) {
     View v[2] = {s.views[0], s.views[1]};
-    for (View& view : v) {
-      view.depth_m.release();
-      for (ScenePlane& p : view.scene.planes) {
-        if (std::abs(p.plane_in_cam.normal.y()) > 0.5) continue;  // floor, ceiling, table top
-        p.plane_in_cam.normal =
-            Eigen::AngleAxisd(turn(rng) * std::numbers::pi / 180, Eigen::Vector3d::UnitY()) *
-            p.plane_in_cam.normal;
-        p.plane_in_cam.offset_m += shift(rng);
-        p.centroid_in_cam -=
-            p.plane_in_cam.SignedDistance(p.centroid_in_cam) * p.plane_in_cam.normal;
-      }
-    }
+    WithStereoPlaneErrors(v, rng);
     for (const bool stereo_scale : {false, true}) {
       RegisterOptions o;
+      o.photometric.iterations = 0;  // the planes' motion alone (the image's: the next test)
       if (!stereo_scale) o.pair_refine_scale_no_range_m = o.pair_refine_scale_m;
       const RegisterResult r = RegisterViews(v[0], v[1], o);
       if (!r.success) continue;
@@ -250,8 +257,70 @@ TEST(Register, ViewsWithoutRangeDataTakeTheRefinementScaleOfStereoPlanes) {
   std::printf("mean errors over %d draws: rotation %.3f -> %.3f deg, translation %.1f -> %.1f mm\n",
               kDraws, rot[0] / kDraws, rot[1] / kDraws, 1000 * trans[0] / kDraws,
               1000 * trans[1] / kDraws);
-  EXPECT_LT(rot[1], 0.95 * rot[0]);      // 0.80 -> 0.71 deg
-  EXPECT_LT(trans[1], 0.95 * trans[0]);  // 42.8 -> 37.9 mm
+  EXPECT_LT(rot[1], 0.95 * rot[0]);      // 0.63 -> 0.59 deg
+  EXPECT_LT(trans[1], 0.95 * trans[0]);  // 46.3 -> 42.6 mm
+}
+
+// The same planes' errors (1 degree, 2 cm), now with the images: the photometric alignment
+// starts from the planes' motion and from no motion, and takes the motion to within a few
+// hundredths of a degree and a few millimetres, whatever the planes' error.
+TEST(Register, TheImagesCorrectTheMotionOfPlanesWithErrors) {
+  const Sequence s = Render(synth::SceneFamily::kRoom, 2);
+  std::mt19937 rng(5);
+  constexpr int kDraws = 8;
+  double rot[2] = {0, 0}, trans[2] = {0, 0};
+  for (int draw = 0; draw < kDraws; ++draw) {
+    View v[2] = {s.views[0], s.views[1]};
+    WithStereoPlaneErrors(v, rng);  // the planes' depth is wrong too
+    for (const bool photometric : {false, true}) {
+      RegisterOptions o;
+      if (!photometric) o.photometric.iterations = 0;
+      const RegisterResult r = RegisterViews(v[0], v[1], o);
+      ASSERT_TRUE(r.success) << r.failure;
+      EXPECT_EQ(r.photometric, photometric);
+      const Pose delta = TruthBFromA(s, 0, 1).Inverse() * r.b_from_a;
+      rot[photometric] += delta.RotationAngleDeg() / kDraws;
+      trans[photometric] += delta.translation.norm() / kDraws;
+    }
+  }
+  std::printf("mean errors over %d draws: rotation %.3f -> %.3f deg, translation %.1f -> %.1f mm\n",
+              kDraws, rot[0], rot[1], 1000 * trans[0], 1000 * trans[1]);
+  EXPECT_GT(rot[0], 0.3);
+  EXPECT_LT(rot[1], 0.05);
+  EXPECT_GT(trans[0], 0.01);
+  EXPECT_LT(trans[1], 0.003);
+}
+
+// The corridor without its end wall: its walls and floor leave the motion along it free. The
+// planes alone report that; with the images (the doors' and the floor's edges move in the
+// image) the photometric alignment determines it.
+TEST(Register, TheImagesDetermineWhatTheCorridorsPlanesLeaveFree) {
+  const Sequence s = Render(synth::SceneFamily::kCorridor, 2);
+  View v[2] = {s.views[0], s.views[1]};
+  for (View& view : v) {
+    view.depth_m.release();
+    std::vector<ScenePlane> kept;
+    for (const ScenePlane& p : view.scene.planes) {
+      if (std::abs(p.plane_in_cam.normal.z()) > 0.3) {
+        view.scene.plane_labels.setTo(-1, view.scene.plane_labels == p.id);
+      } else {
+        kept.push_back(p);
+      }
+    }
+    view.scene.planes = kept;
+  }
+  RegisterOptions off;
+  off.photometric.iterations = 0;
+  const RegisterResult r0 = RegisterViews(v[0], v[1], off);
+  ASSERT_FALSE(r0.success);
+  EXPECT_TRUE(r0.unconstrained) << r0.failure;
+  EXPECT_GT(std::abs(r0.weakest_direction.z()), 0.9);
+  const RegisterResult r = RegisterViews(v[0], v[1], RegisterOptions{});
+  ASSERT_TRUE(r.success) << r.failure;
+  EXPECT_TRUE(r.photometric);
+  EXPECT_FALSE(r.unconstrained);
+  EXPECT_LT(r.photometric_sigma_m, 0.005);
+  ExpectNear(r.b_from_a, TruthBFromA(s, 0, 1), 0.005, 0.05);
 }
 
 TEST(Register, RefusesViewsWithoutLabelsAndBadOptions) {

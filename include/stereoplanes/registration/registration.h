@@ -26,6 +26,7 @@
 #include "stereoplanes/core/plane.h"
 #include "stereoplanes/core/pose.h"
 #include "stereoplanes/core/scene.h"
+#include "stereoplanes/registration/photometric.h"
 
 namespace stereoplanes::registration {
 
@@ -83,6 +84,21 @@ struct RegisterOptions {
   double point_refine_scale_m = 0.002;
   double point_refine_max_m = 0.02;
   long point_refine_min_points = 100;
+  /// Photometric alignment (beyond seed 001, registration/photometric.h), after the plane-based
+  /// motion and the point refinement, when both views have images: view b's image aligned to
+  /// view a's under a's depth (its measured range, else its planes'; planes below min_plane_px
+  /// give none), from two starts — the planes' motion and no motion (consecutive frames) — of
+  /// which the one whose residuals end with the smaller robust scale is taken. A wrong plane
+  /// pairing can put the planes' motion a degree or a decimetre off, and the image still pulls
+  /// the second start to the right motion. `photometric.iterations` 0 turns it off. The aligned
+  /// motion is kept when it lowers the photometric cost from its start, stays within
+  /// max_rotation_deg and max_translation_m, and, with both views' range, does not raise the
+  /// registration error. A motion the planes leave free along one direction (see
+  /// RegisterResult::unconstrained) starts without its component along that direction, and
+  /// registers when the image determines it: the aligned translation's standard deviation along
+  /// it at most photometric_max_sigma_m (> 0).
+  PhotometricOptions photometric;
+  double photometric_max_sigma_m = 0.005;
   void Check() const;
 };
 
@@ -126,6 +142,14 @@ struct RegisterResult {
   long error_points = 0;
   /// Point-to-plane refinement: points of a used in its last step (0 = not run or not kept).
   long refine_points = 0;
+  /// Photometric alignment: kept (b_from_a is the aligned motion), the pixels of its last step,
+  /// its translation's standard deviation along weakest_direction, metres (0 when not run), and
+  /// how far it moved from the planes' motion (degrees, metres): large when the planes' pairing
+  /// was wrong.
+  bool photometric = false;
+  long photometric_points = 0;
+  double photometric_sigma_m = 0;
+  double photometric_change_deg = 0, photometric_change_m = 0;
 };
 
 /// Throws Error(kBadInput) when a view's plane_labels are missing or its image has another size;

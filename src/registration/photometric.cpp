@@ -1,0 +1,323 @@
+#include "stereoplanes/registration/photometric.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <Eigen/Geometry>
+#include <opencv2/imgproc.hpp>
+
+#include "stereoplanes/core/error.h"
+
+namespace stereoplanes::registration {
+namespace {
+
+cv::Mat1f Grey(const cv::Mat& img) {
+  cv::Mat grey;
+  if (img.channels() == 3) {
+    cv::cvtColor(img, grey, cv::COLOR_BGR2GRAY);
+  } else {
+    grey = img;
+  }
+  cv::Mat1f f;
+  grey.convertTo(f, CV_32F);
+  return f;
+}
+
+// Bilinear sample at (x, y); the caller keeps (x, y) within [0, cols - 1) x [0, rows - 1).
+float Sample(const cv::Mat1f& m, double x, double y) {
+  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+  const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
+  const float* r0 = m[y0];
+  const float* r1 = m[y0 + 1];
+  return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) +
+         fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
+}
+
+double Huber(double r, double c) {
+  const double a = std::abs(r);
+  return a <= c ? 0.5 * r * r : c * (a - 0.5 * c);
+}
+
+double MedianAbs(std::vector<double>& v) {
+  if (v.empty()) return 0;
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+struct Level {
+  cv::Mat1f a, b, bgx, bgy;
+  double fx, fy, cx, cy;
+  std::vector<Eigen::Vector3d> points;  // a's selected pixels in camera a
+  std::vector<float> values;            // their intensities in a
+};
+
+// The basis of the allowed twists (translation, rotation): all six, or with a ground normal the
+// rotation about it and the translations across it.
+Eigen::Matrix<double, 6, Eigen::Dynamic> Basis(const std::optional<Eigen::Vector3d>& n) {
+  if (!n) return Eigen::Matrix<double, 6, 6>::Identity();
+  const Eigen::Vector3d u = n->normalized();
+  const Eigen::Vector3d e1 = u.unitOrthogonal(), e2 = u.cross(e1);
+  Eigen::Matrix<double, 6, Eigen::Dynamic> b = Eigen::Matrix<double, 6, 3>::Zero();
+  b.block<3, 1>(0, 0) = e1;
+  b.block<3, 1>(0, 1) = e2;
+  b.block<3, 1>(3, 2) = u;
+  return b;
+}
+
+// Residuals and (when wanted) the normal equations of the pixels of `lv` under `m`.
+struct Linearised {
+  std::vector<double> residuals;
+  Eigen::MatrixXd h;
+  Eigen::VectorXd g;
+  double cost = 0;  // Huber mean at `scale`
+  long used = 0;
+};
+
+Linearised Linearise(const Level& lv, const Pose& m,
+                     const Eigen::Matrix<double, 6, Eigen::Dynamic>& basis, double scale_c,
+                     bool normal_equations) {
+  Linearised out;
+  const int k = static_cast<int>(basis.cols());
+  if (normal_equations) {
+    out.h = Eigen::MatrixXd::Zero(k, k);
+    out.g = Eigen::VectorXd::Zero(k);
+  }
+  const Eigen::Matrix3d r = m.RotationMatrix();
+  const double wmax = lv.b.cols - 2.0, hmax = lv.b.rows - 2.0;
+  out.residuals.reserve(lv.points.size());
+  double cost = 0;
+  for (std::size_t i = 0; i < lv.points.size(); ++i) {
+    const Eigen::Vector3d x = r * lv.points[i] + m.translation;
+    if (x.z() < 1e-3) continue;
+    const double iz = 1.0 / x.z();
+    const double u = lv.fx * x.x() * iz + lv.cx, v = lv.fy * x.y() * iz + lv.cy;
+    if (!(u >= 1 && v >= 1 && u < wmax && v < hmax)) continue;
+    const double res = Sample(lv.b, u, v) - lv.values[i];
+    out.residuals.push_back(res);
+    cost += Huber(res, scale_c);
+    ++out.used;
+    if (!normal_equations) continue;
+    const double gx = Sample(lv.bgx, u, v), gy = Sample(lv.bgy, u, v);
+    Eigen::Matrix<double, 1, 6> j;
+    const Eigen::Vector3d jt(gx * lv.fx * iz, gy * lv.fy * iz,
+                             -(gx * lv.fx * x.x() + gy * lv.fy * x.y()) * iz * iz);
+    j.head<3>() = jt.transpose();
+    j.tail<3>() = x.cross(jt).transpose();  // d/d omega of jt . (omega x X)
+    const double w = std::abs(res) <= scale_c ? 1.0 : scale_c / std::abs(res);
+    const Eigen::RowVectorXd jb = j * basis;
+    out.h.noalias() += w * jb.transpose() * jb;
+    out.g.noalias() += w * res * jb.transpose();
+  }
+  out.cost = out.used > 0 ? cost / static_cast<double>(out.used) : 0.0;
+  return out;
+}
+
+Pose Step(const Pose& m, const Eigen::Matrix<double, 6, 1>& xi) {
+  const Eigen::Vector3d w = xi.tail<3>();
+  const Eigen::Matrix3d dr = w.norm() > 0
+                                 ? Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix()
+                                 : Eigen::Matrix3d::Identity();
+  return Pose::FromRotationTranslation(dr * m.RotationMatrix(), dr * m.translation + xi.head<3>());
+}
+
+// The inverse of a Gauss-Newton Hessian on the directions the data determine, and the matching
+// covariance: the Hessian scaled to unit diagonal, eigen-decomposed, and inverted on the
+// eigenvalues above a relative floor. Along the others the step does not move and the variance
+// is kUndetermined; a parameter with no information at all (zero diagonal) is undetermined too.
+constexpr double kUndetermined = 1e12;
+Eigen::MatrixXd DeterminedInverse(const Eigen::MatrixXd& h, bool covariance) {
+  const int k = static_cast<int>(h.rows());
+  const double max_diag = h.diagonal().maxCoeff();
+  Eigen::VectorXd s(k);  // D^-1/2, 0 for a parameter without information
+  for (int i = 0; i < k; ++i) s[i] = h(i, i) > 1e-12 * max_diag ? 1.0 / std::sqrt(h(i, i)) : 0.0;
+  const Eigen::MatrixXd hn = s.asDiagonal() * h * s.asDiagonal();
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(hn);
+  const double floor = 1e-9 * std::max(1.0, es.eigenvalues()[k - 1]);
+  Eigen::MatrixXd inv = Eigen::MatrixXd::Zero(k, k);
+  for (int j = 0; j < k; ++j) {
+    const double l = es.eigenvalues()[j];
+    const Eigen::VectorXd v = es.eigenvectors().col(j);
+    if (l > floor) {
+      inv += (1.0 / l) * v * v.transpose();
+    } else if (covariance) {
+      inv += kUndetermined * v * v.transpose();
+    }
+  }
+  inv = s.asDiagonal() * inv * s.asDiagonal();
+  if (covariance) {
+    for (int i = 0; i < k; ++i) {
+      if (s[i] == 0) inv(i, i) = kUndetermined;
+    }
+  }
+  return inv;
+}
+
+double RobustSigma(std::vector<double> residuals, double floor) {
+  for (double& v : residuals) v = std::abs(v);
+  return std::max(floor, 1.4826 * MedianAbs(residuals));
+}
+
+}  // namespace
+
+void PhotometricOptions::Check() const {
+  CheckOption(iterations >= 0, "PhotometricOptions.iterations", iterations, "must be >= 0");
+  CheckOption(levels >= 1 && levels <= 6, "PhotometricOptions.levels", levels, "must be in [1, 6]");
+  CheckOption(max_points >= 50, "PhotometricOptions.max_points", max_points, "must be >= 50");
+  CheckOption(std::isfinite(min_gradient) && min_gradient >= 0, "PhotometricOptions.min_gradient",
+              min_gradient, "must be >= 0");
+  CheckOption(std::isfinite(huber_k) && huber_k > 0, "PhotometricOptions.huber_k", huber_k,
+              "must be > 0");
+  CheckOption(std::isfinite(min_sigma) && min_sigma > 0, "PhotometricOptions.min_sigma", min_sigma,
+              "must be > 0");
+  CheckOption(std::isfinite(min_step) && min_step > 0, "PhotometricOptions.min_step", min_step,
+              "must be > 0");
+}
+
+double PhotometricResult::TranslationSigma(const Eigen::Vector3d& d) const {
+  const Eigen::Vector3d u = d.normalized();
+  return std::sqrt(std::max(0.0, u.dot(covariance.topLeftCorner<3, 3>() * u)));
+}
+
+PhotometricResult AlignPhotometric(const PhotometricInput& in, const PhotometricOptions& o) {
+  o.Check();
+  in.calibration.Check("photometric alignment");
+  for (const cv::Mat* m : {&in.image_a, &in.image_b}) {
+    if (m->empty() || m->depth() != CV_8U || (m->channels() != 1 && m->channels() != 3)) {
+      ThrowBadInput("photometric alignment: the images must be 8-bit grey or BGR and not empty");
+    }
+  }
+  if (in.image_a.size() != in.image_b.size() || in.depth_a.size() != in.image_a.size()) {
+    ThrowBadInput("photometric alignment: the images and the depth of view a differ in size");
+  }
+  PhotometricResult res;
+  res.b_from_a = in.b_from_a;
+  if (o.iterations == 0) {
+    res.failure = "no iterations";
+    return res;
+  }
+  const Eigen::Matrix<double, 6, Eigen::Dynamic> basis = Basis(in.ground_normal_in_b);
+  // The pyramid, finest level first.
+  std::vector<Level> levels;
+  cv::Mat1f a = Grey(in.image_a), b = Grey(in.image_b);
+  for (int l = 0; l < o.levels; ++l) {
+    if (l > 0) {
+      if (a.cols < 40 || a.rows < 30) break;
+      cv::Mat1f a2, b2;
+      cv::pyrDown(a, a2);
+      cv::pyrDown(b, b2);
+      a = a2;
+      b = b2;
+    }
+    Level lv;
+    lv.a = a;
+    lv.b = b;
+    cv::Sobel(b, lv.bgx, CV_32F, 1, 0, 3, 1.0 / 8);
+    cv::Sobel(b, lv.bgy, CV_32F, 0, 1, 3, 1.0 / 8);
+    cv::Mat1f agx, agy;
+    cv::Sobel(a, agx, CV_32F, 1, 0, 3, 1.0 / 8);
+    cv::Sobel(a, agy, CV_32F, 0, 1, 3, 1.0 / 8);
+    const int s = 1 << l;
+    lv.fx = in.calibration.fx / s;
+    lv.fy = in.calibration.fy / s;
+    lv.cx = (in.calibration.cx + 0.5) / s - 0.5;
+    lv.cy = (in.calibration.cy + 0.5) / s - 0.5;
+    // Pixels of strong gradient whose full-resolution block has one depth (no depth edge).
+    std::vector<cv::Point> cand;
+    std::vector<double> cand_z;
+    const double g2 = o.min_gradient * o.min_gradient;
+    for (int y = 2; y < a.rows - 2; ++y) {
+      for (int x = 2; x < a.cols - 2; ++x) {
+        const double gx = agx(y, x), gy = agy(y, x);
+        if (gx * gx + gy * gy < g2) continue;
+        double zmin = 1e300, zmax = 0;
+        for (int yy = y * s; yy < (y + 1) * s && yy < in.depth_a.rows; ++yy) {
+          for (int xx = x * s; xx < (x + 1) * s && xx < in.depth_a.cols; ++xx) {
+            const float z = in.depth_a(yy, xx);
+            if (!(z > 0) || !std::isfinite(z)) {
+              zmin = 0;
+              break;
+            }
+            zmin = std::min<double>(zmin, z);
+            zmax = std::max<double>(zmax, z);
+          }
+          if (zmin == 0) break;
+        }
+        if (!(zmin > 0) || zmax > 1.05 * zmin) continue;
+        cand.emplace_back(x, y);
+        cand_z.push_back(0.5 * (zmin + zmax));
+      }
+    }
+    const std::size_t n = cand.size();
+    const std::size_t keep = std::min<std::size_t>(n, static_cast<std::size_t>(o.max_points));
+    for (std::size_t i = 0; i < keep; ++i) {
+      const std::size_t j = i * n / keep;
+      const double z = cand_z[j];
+      lv.points.emplace_back((cand[j].x - lv.cx) / lv.fx * z, (cand[j].y - lv.cy) / lv.fy * z, z);
+      lv.values.push_back(a(cand[j].y, cand[j].x));
+    }
+    levels.push_back(std::move(lv));
+  }
+  if (levels.front().points.size() < 50) {
+    res.failure = "fewer than 50 textured pixels of view a have depth";
+    return res;
+  }
+  // The start's cost on the finest level, at the start's own robust scale.
+  const Linearised start = Linearise(levels.front(), in.b_from_a, basis, 1e300, false);
+  if (start.used < 50) {
+    res.failure = "fewer than 50 textured pixels of view a land in view b";
+    return res;
+  }
+  const double start_sigma = RobustSigma(start.residuals, o.min_sigma);
+  const double start_c = o.huber_k * start_sigma;
+  res.initial_cost = Linearise(levels.front(), in.b_from_a, basis, start_c, false).cost;
+  Pose m = in.b_from_a;
+  Linearised last;
+  double last_sigma = start_sigma;
+  for (int l = static_cast<int>(levels.size()) - 1; l >= 0; --l) {
+    const Level& lv = levels[l];
+    if (lv.points.size() < 50) continue;
+    for (int it = 0; it < o.iterations; ++it) {
+      const Linearised pre = Linearise(lv, m, basis, 1e300, false);
+      if (pre.used < 50) break;
+      const double sigma = RobustSigma(pre.residuals, o.min_sigma);
+      const double c = o.huber_k * sigma;
+      const Linearised lin = Linearise(lv, m, basis, c, true);
+      if (!(lin.h.diagonal().maxCoeff() > 0)) break;
+      const Eigen::VectorXd delta = -DeterminedInverse(lin.h, false) * lin.g;
+      if (!delta.allFinite()) break;
+      const Eigen::Matrix<double, 6, 1> xi = basis * delta;
+      const Pose next = Step(m, xi);
+      const Linearised after = Linearise(lv, next, basis, c, false);
+      if (after.used < 50 || after.cost > lin.cost) break;  // no descent: this level is done
+      m = next;
+      if (xi.norm() < o.min_step) break;
+    }
+  }
+  // The result's cost, scale and covariance on the finest level.
+  {
+    const Linearised pre = Linearise(levels.front(), m, basis, 1e300, false);
+    if (pre.used < 50) {
+      res.failure = "the aligned motion moves view a's pixels out of view b";
+      return res;
+    }
+    last_sigma = RobustSigma(pre.residuals, o.min_sigma);
+    last = Linearise(levels.front(), m, basis, o.huber_k * last_sigma, true);
+    res.final_cost = Linearise(levels.front(), m, basis, start_c, false).cost;
+  }
+  if (!(last.h.diagonal().maxCoeff() > 0)) {
+    res.failure = "the image does not constrain the motion (no gradient where a's pixels land)";
+    return res;
+  }
+  const Eigen::MatrixXd cov_k = last_sigma * last_sigma * DeterminedInverse(last.h, true);
+  res.covariance = basis * cov_k * basis.transpose();
+  res.residual_sigma = last_sigma;
+  res.points = last.used;
+  res.b_from_a = m;
+  res.success = true;
+  return res;
+}
+
+}  // namespace stereoplanes::registration
