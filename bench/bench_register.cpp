@@ -1,6 +1,7 @@
 // Plane-based registration of consecutive views (issue 4 part 2; seed 001, section V).
 //   build/bench/bench_register [--frames N] [--runs N] [--point-refine ITERATIONS]
 //   [--stereo-only 1] [--velocity-prior 0] [--photometric ITERATIONS] [--per-pair 1]
+//   [--only "corridor/none sensor"]
 // Synthetic sequences of `stereoplanes synth` (640x480, fx 500, robot-height camera, 5 cm
 // forward and 0.5 deg of yaw a frame): a textured room and a textureless corridor. Each frame's
 // planar patches come from `patches` on the frame's image and range — the exact rendered depth,
@@ -11,7 +12,8 @@
 // --stereo-only 1 runs the stereo sequences alone; --velocity-prior 0 turns
 // MapOptions::free_motion_from_velocity off for the maps; --photometric sets
 // RegisterOptions::photometric.iterations (0 = no photometric alignment); --per-pair 1 prints
-// every frame pair's errors.
+// every frame pair's errors; --only runs the sequences whose "name range" (e.g. "room/mixed
+// exact", "... , range planes", " 6" for 6 DOF) contains the text.
 // Per sequence: frame-to-frame registration (3 DOF with the ground the robot knows; 6 DOF
 // without), the paper's registration error, the rotation and translation error against the
 // true motion, the chained trajectory's final drift as a share of the path length, and the
@@ -67,6 +69,7 @@ int main(int argc, char** argv) {
   bool stereo_only = false;
   bool velocity_prior = true;
   bool per_pair = false;             // one line per frame pair
+  std::string only;                  // run the sequences whose "name range" label contains this
   registration::RegisterOptions ro;  // the library's defaults unless --point-refine
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--frames")) frames = std::max(2, std::atoi(argv[i + 1]));
@@ -74,6 +77,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--stereo-only")) stereo_only = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--velocity-prior")) velocity_prior = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--per-pair")) per_pair = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--only")) only = argv[i + 1];
     if (!std::strcmp(argv[i], "--photometric")) {
       ro.photometric.iterations = std::max(0, std::atoi(argv[i + 1]));
     }
@@ -112,6 +116,9 @@ int main(int argc, char** argv) {
               "reg'd", "regerr_mm", "max_mm", "rot_deg", "max_deg", "trans_mm", "drift%", "ms");
   for (const Case& c : cases) {
     if (stereo_only && c.range != Range::kStereo) continue;
+    const std::string label = std::string(c.name) + " " + ToString(c.range) +
+                              (c.range_planes ? ", range planes" : "") + (c.ground ? "" : " 6");
+    if (!only.empty() && label.find(only) == std::string::npos) continue;
     synth::SynthOptions so;
     so.family = c.family;
     so.texture = c.texture;

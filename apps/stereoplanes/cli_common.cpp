@@ -70,6 +70,23 @@ void CalibFlags::Add(CLI::App& app) {
       ->check(CLI::IsMember({"m", "mm"}));
 }
 
+void AddPhotometricFlags(CLI::App& app, registration::RegisterOptions& o) {
+  app.add_option("--photometric", o.photometric.iterations,
+                 "photometric alignment steps per pyramid level with both views' images, after "
+                 "the planes' motion (0 = off)")
+      ->capture_default_str();
+  app.add_option("--photometric-levels", o.photometric.levels,
+                 "photometric alignment: pyramid levels")
+      ->capture_default_str();
+  app.add_option("--photometric-gradient", o.photometric.min_gradient,
+                 "photometric alignment: pixels of at least this gradient, grey levels per pixel")
+      ->capture_default_str();
+  app.add_option("--photometric-max-sigma", o.photometric_max_sigma_m,
+                 "a direction the planes leave free is taken from the image when its standard "
+                 "deviation is at most this, m")
+      ->capture_default_str();
+}
+
 io::CalibrationFile CalibFlags::Load(cv::Size image_size) const {
   if (!file.empty()) {
     io::CalibReadOptions o;

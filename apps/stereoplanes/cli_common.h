@@ -17,6 +17,7 @@
 #include "stereoplanes/core/segmentation.h"
 #include "stereoplanes/core/timing.h"
 #include "stereoplanes/io/calib_io.h"
+#include "stereoplanes/registration/registration.h"
 
 namespace stereoplanes::cli {
 
@@ -53,6 +54,9 @@ struct CalibFlags {
   /// point is missing without an image size; Error(kBadInput) when the values are bad.
   io::CalibrationFile Load(cv::Size image_size = {}) const;
 };
+
+/// The photometric alignment's flags of RegisterOptions (`register`, `map`).
+void AddPhotometricFlags(CLI::App& app, registration::RegisterOptions& options);
 
 /// The ground plane from --ground-plane nx,ny,nz,d or --ground-height H [--ground-pitch P
 /// --ground-roll R]. Registered on a subcommand with Add().

@@ -308,6 +308,7 @@ void AddMapCommand(CLI::App& app, std::function<int()>* run) {
                 "point-to-plane refinement steps of each registration with the frames' depth "
                 "(0 = off)")
       ->capture_default_str();
+  AddPhotometricFlags(*c, o.registration);
   c->add_option("--merge-angle", o.merge_angle_deg, "map planes merge within this angle, deg")
       ->capture_default_str();
   c->add_option("--merge-offset", o.merge_offset_m, "map planes merge within this offset, m")

@@ -95,7 +95,12 @@ nlohmann::json ToJson(const registration::RegisterResult& r) {
        {r.weakest_direction.x(), r.weakest_direction.y(), r.weakest_direction.z()}},
       {"weakest_share", r.weakest_share},
       {"error_points", r.error_points},
-      {"refine_points", r.refine_points}};
+      {"refine_points", r.refine_points},
+      {"photometric", r.photometric},
+      {"photometric_points", r.photometric_points},
+      {"photometric_sigma_m", r.photometric_sigma_m},
+      {"photometric_change_deg", r.photometric_change_deg},
+      {"photometric_change_m", r.photometric_change_m}};
   j["registration_error_m"] = std::isfinite(r.registration_error_m)
                                   ? nlohmann::json(r.registration_error_m)
                                   : nlohmann::json(nullptr);
@@ -122,6 +127,12 @@ int Run(RegisterFlags& f) {
   if (std::isfinite(r.registration_error_m)) {
     std::printf("registration error %.2f mm over %ld points\n", 1000 * r.registration_error_m,
                 r.error_points);
+  }
+  if (r.photometric) {
+    std::printf(
+        "photometric alignment over %ld pixels: moved the planes' motion by %.3f deg and %.1f "
+        "mm\n",
+        r.photometric_points, r.photometric_change_deg, 1000 * r.photometric_change_m);
   }
   std::printf("wrote %s\n", f.out.c_str());
   return kExitOk;
@@ -165,6 +176,7 @@ void AddRegisterCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--point-refine", o.point_refine_iterations,
                 "point-to-plane refinement steps with both views' depth (0 = off)")
       ->capture_default_str();
+  AddPhotometricFlags(*c, o);
   c->add_option("--min-constraint", o.min_constraint,
                 "weakest constraint share under which the motion is not determined")
       ->capture_default_str();

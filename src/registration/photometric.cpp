@@ -160,46 +160,8 @@ double RobustSigma(std::vector<double> residuals, double floor) {
   return std::max(floor, 1.4826 * MedianAbs(residuals));
 }
 
-}  // namespace
-
-void PhotometricOptions::Check() const {
-  CheckOption(iterations >= 0, "PhotometricOptions.iterations", iterations, "must be >= 0");
-  CheckOption(levels >= 1 && levels <= 6, "PhotometricOptions.levels", levels, "must be in [1, 6]");
-  CheckOption(max_points >= 50, "PhotometricOptions.max_points", max_points, "must be >= 50");
-  CheckOption(std::isfinite(min_gradient) && min_gradient >= 0, "PhotometricOptions.min_gradient",
-              min_gradient, "must be >= 0");
-  CheckOption(std::isfinite(huber_k) && huber_k > 0, "PhotometricOptions.huber_k", huber_k,
-              "must be > 0");
-  CheckOption(std::isfinite(min_sigma) && min_sigma > 0, "PhotometricOptions.min_sigma", min_sigma,
-              "must be > 0");
-  CheckOption(std::isfinite(min_step) && min_step > 0, "PhotometricOptions.min_step", min_step,
-              "must be > 0");
-}
-
-double PhotometricResult::TranslationSigma(const Eigen::Vector3d& d) const {
-  const Eigen::Vector3d u = d.normalized();
-  return std::sqrt(std::max(0.0, u.dot(covariance.topLeftCorner<3, 3>() * u)));
-}
-
-PhotometricResult AlignPhotometric(const PhotometricInput& in, const PhotometricOptions& o) {
-  o.Check();
-  in.calibration.Check("photometric alignment");
-  for (const cv::Mat* m : {&in.image_a, &in.image_b}) {
-    if (m->empty() || m->depth() != CV_8U || (m->channels() != 1 && m->channels() != 3)) {
-      ThrowBadInput("photometric alignment: the images must be 8-bit grey or BGR and not empty");
-    }
-  }
-  if (in.image_a.size() != in.image_b.size() || in.depth_a.size() != in.image_a.size()) {
-    ThrowBadInput("photometric alignment: the images and the depth of view a differ in size");
-  }
-  PhotometricResult res;
-  res.b_from_a = in.b_from_a;
-  if (o.iterations == 0) {
-    res.failure = "no iterations";
-    return res;
-  }
-  const Eigen::Matrix<double, 6, Eigen::Dynamic> basis = Basis(in.ground_normal_in_b);
-  // The pyramid, finest level first.
+// The pyramid, finest level first, with each level's pixels of a.
+std::vector<Level> BuildLevels(const PhotometricInput& in, const PhotometricOptions& o) {
   std::vector<Level> levels;
   cv::Mat1f a = Grey(in.image_a), b = Grey(in.image_b);
   for (int l = 0; l < o.levels; ++l) {
@@ -224,30 +186,39 @@ PhotometricResult AlignPhotometric(const PhotometricInput& in, const Photometric
     lv.fy = in.calibration.fy / s;
     lv.cx = (in.calibration.cx + 0.5) / s - 0.5;
     lv.cy = (in.calibration.cy + 0.5) / s - 0.5;
-    // Pixels of strong gradient whose full-resolution block has one depth (no depth edge).
+    // Pixels of strong gradient with a depth and no depth edge under the gradient's 3x3 support
+    // (at full resolution, the 3s x 3s block around the pixel's own s x s block): a pixel next to
+    // an occluding edge has the edge's gradient but either surface's depth, and the edge moves
+    // with the nearer surface, not with the pixel's own.
     std::vector<cv::Point> cand;
     std::vector<double> cand_z;
     const double g2 = o.min_gradient * o.min_gradient;
+    const int dw = in.depth_a.cols, dh = in.depth_a.rows;
     for (int y = 2; y < a.rows - 2; ++y) {
       for (int x = 2; x < a.cols - 2; ++x) {
         const double gx = agx(y, x), gy = agy(y, x);
         if (gx * gx + gy * gy < g2) continue;
-        double zmin = 1e300, zmax = 0;
-        for (int yy = y * s; yy < (y + 1) * s && yy < in.depth_a.rows; ++yy) {
-          for (int xx = x * s; xx < (x + 1) * s && xx < in.depth_a.cols; ++xx) {
-            const float z = in.depth_a(yy, xx);
+        double zmin = 1e300, zmax = 0, zsum = 0;
+        int own = 0;
+        bool valid = true;
+        for (int yy = (y - 1) * s; valid && yy < (y + 2) * s; ++yy) {
+          for (int xx = (x - 1) * s; xx < (x + 2) * s; ++xx) {
+            const double z = yy < dh && xx < dw ? static_cast<double>(in.depth_a(yy, xx)) : 0.0;
             if (!(z > 0) || !std::isfinite(z)) {
-              zmin = 0;
+              valid = false;
               break;
             }
-            zmin = std::min<double>(zmin, z);
-            zmax = std::max<double>(zmax, z);
+            zmin = std::min(zmin, z);
+            zmax = std::max(zmax, z);
+            if (yy >= y * s && yy < (y + 1) * s && xx >= x * s && xx < (x + 1) * s) {
+              zsum += z;
+              ++own;
+            }
           }
-          if (zmin == 0) break;
         }
-        if (!(zmin > 0) || zmax > 1.05 * zmin) continue;
+        if (!valid || own == 0 || zmax > 1.05 * zmin) continue;
         cand.emplace_back(x, y);
-        cand_z.push_back(0.5 * (zmin + zmax));
+        cand_z.push_back(zsum / own);
       }
     }
     const std::size_t n = cand.size();
@@ -260,20 +231,29 @@ PhotometricResult AlignPhotometric(const PhotometricInput& in, const Photometric
     }
     levels.push_back(std::move(lv));
   }
+  return levels;
+}
+
+// Coarse to fine from `start`.
+PhotometricResult AlignFrom(const std::vector<Level>& levels,
+                            const Eigen::Matrix<double, 6, Eigen::Dynamic>& basis,
+                            const Pose& start_pose, const PhotometricOptions& o) {
+  PhotometricResult res;
+  res.b_from_a = start_pose;
   if (levels.front().points.size() < 50) {
     res.failure = "fewer than 50 textured pixels of view a have depth";
     return res;
   }
   // The start's cost on the finest level, at the start's own robust scale.
-  const Linearised start = Linearise(levels.front(), in.b_from_a, basis, 1e300, false);
+  const Linearised start = Linearise(levels.front(), start_pose, basis, 1e300, false);
   if (start.used < 50) {
     res.failure = "fewer than 50 textured pixels of view a land in view b";
     return res;
   }
   const double start_sigma = RobustSigma(start.residuals, o.min_sigma);
   const double start_c = o.huber_k * start_sigma;
-  res.initial_cost = Linearise(levels.front(), in.b_from_a, basis, start_c, false).cost;
-  Pose m = in.b_from_a;
+  res.initial_cost = Linearise(levels.front(), start_pose, basis, start_c, false).cost;
+  Pose m = start_pose;
   Linearised last;
   double last_sigma = start_sigma;
   for (int l = static_cast<int>(levels.size()) - 1; l >= 0; --l) {
@@ -318,6 +298,60 @@ PhotometricResult AlignPhotometric(const PhotometricInput& in, const Photometric
   res.b_from_a = m;
   res.success = true;
   return res;
+}
+
+}  // namespace
+
+void PhotometricOptions::Check() const {
+  CheckOption(iterations >= 0, "PhotometricOptions.iterations", iterations, "must be >= 0");
+  CheckOption(levels >= 1 && levels <= 6, "PhotometricOptions.levels", levels, "must be in [1, 6]");
+  CheckOption(max_points >= 50, "PhotometricOptions.max_points", max_points, "must be >= 50");
+  CheckOption(std::isfinite(min_gradient) && min_gradient >= 0, "PhotometricOptions.min_gradient",
+              min_gradient, "must be >= 0");
+  CheckOption(std::isfinite(huber_k) && huber_k > 0, "PhotometricOptions.huber_k", huber_k,
+              "must be > 0");
+  CheckOption(std::isfinite(min_sigma) && min_sigma > 0, "PhotometricOptions.min_sigma", min_sigma,
+              "must be > 0");
+  CheckOption(std::isfinite(min_step) && min_step > 0, "PhotometricOptions.min_step", min_step,
+              "must be > 0");
+}
+
+double PhotometricResult::TranslationSigma(const Eigen::Vector3d& d) const {
+  const Eigen::Vector3d u = d.normalized();
+  return std::sqrt(std::max(0.0, u.dot(covariance.topLeftCorner<3, 3>() * u)));
+}
+
+std::vector<PhotometricResult> AlignPhotometricFrom(const PhotometricInput& in,
+                                                    const std::vector<Pose>& starts,
+                                                    const PhotometricOptions& o) {
+  o.Check();
+  in.calibration.Check("photometric alignment");
+  for (const cv::Mat* m : {&in.image_a, &in.image_b}) {
+    if (m->empty() || m->depth() != CV_8U || (m->channels() != 1 && m->channels() != 3)) {
+      ThrowBadInput("photometric alignment: the images must be 8-bit grey or BGR and not empty");
+    }
+  }
+  if (in.image_a.size() != in.image_b.size() || in.depth_a.size() != in.image_a.size()) {
+    ThrowBadInput("photometric alignment: the images and the depth of view a differ in size");
+  }
+  std::vector<PhotometricResult> out;
+  if (o.iterations == 0) {
+    for (const Pose& start : starts) {
+      PhotometricResult res;
+      res.b_from_a = start;
+      res.failure = "no iterations";
+      out.push_back(res);
+    }
+    return out;
+  }
+  const Eigen::Matrix<double, 6, Eigen::Dynamic> basis = Basis(in.ground_normal_in_b);
+  const std::vector<Level> levels = BuildLevels(in, o);
+  for (const Pose& start : starts) out.push_back(AlignFrom(levels, basis, start, o));
+  return out;
+}
+
+PhotometricResult AlignPhotometric(const PhotometricInput& in, const PhotometricOptions& o) {
+  return AlignPhotometricFrom(in, {in.b_from_a}, o).front();
 }
 
 }  // namespace stereoplanes::registration

@@ -325,6 +325,10 @@ cv::Mat1f AlignmentDepth(const View& v, const RegisterOptions& o) {
   return depth;
 }
 
+// A photometric run has converged when its residuals' robust scale is within this factor of the
+// best run's.
+constexpr double kConvergedSigmaRatio = 1.2;
+
 // The photometric alignment from the planes' motion `start` and from no motion; `free_in_b`
 // (unit, b's frame) a direction the planes left free, whose translation component the start
 // does not know. Returns the aligned motion when the rules of RegisterOptions keep it.
@@ -340,16 +344,49 @@ std::optional<Pose> AlignByImage(const View& a, const View& b, const RegisterOpt
   if (a.ground_in_cam && b.ground_in_cam) in.ground_normal_in_b = b.ground_in_cam->normal;
   Pose planes = start;
   if (free_in_b) planes.translation -= free_in_b->dot(start.translation) * *free_in_b;
-  std::optional<PhotometricResult> best;
-  for (const Pose& from : {planes, Pose::Identity()}) {
-    in.b_from_a = from;
-    PhotometricResult pr = AlignPhotometric(in, o.photometric);
-    if (!pr.success || !(pr.final_cost < pr.initial_cost)) continue;
-    if (pr.b_from_a.RotationAngleDeg() > o.max_rotation_deg ||
-        pr.b_from_a.translation.norm() > o.max_translation_m) {
-      continue;
+  // Starts: the planes' motion and no motion; along a free direction also the planes' motion
+  // with that component at +- photometric_free_probe_m, and the runs that converge must all end
+  // at one motion.
+  std::vector<Pose> starts{planes, Pose::Identity()};
+  if (free_in_b) {
+    for (const double f : {1.0, -1.0}) {
+      Pose p = planes;
+      p.translation += f * o.photometric_free_probe_m * *free_in_b;
+      starts.push_back(p);
     }
-    if (!best || pr.residual_sigma < best->residual_sigma) best = std::move(pr);
+  }
+  // The runs that converged: the cost fell, the motion is within the limits, and the residuals'
+  // robust scale is near the best run's (a run that ends far above it fell into another
+  // minimum: a failed start, not a second reading of the image).
+  std::vector<PhotometricResult> runs;
+  for (PhotometricResult& pr : AlignPhotometricFrom(in, starts, o.photometric)) {
+    if (pr.success && pr.final_cost < pr.initial_cost &&
+        pr.b_from_a.RotationAngleDeg() <= o.max_rotation_deg &&
+        pr.b_from_a.translation.norm() <= o.max_translation_m) {
+      runs.push_back(std::move(pr));
+    }
+  }
+  std::optional<PhotometricResult> best;
+  for (const PhotometricResult& pr : runs) {
+    if (!best || pr.residual_sigma < best->residual_sigma) best = pr;
+  }
+  if (free_in_b && best) {
+    // At least two converged runs, all at one motion: two readings of the image that fit it
+    // equally well at different positions along the direction mean the image does not fix it.
+    if (best->points < o.photometric_free_min_points) return std::nullopt;
+    int converged = 0;
+    for (const PhotometricResult& pr : runs) {
+      if (pr.residual_sigma > kConvergedSigmaRatio * best->residual_sigma) continue;
+      ++converged;
+      const Pose& e = pr.b_from_a;
+      if (std::abs(free_in_b->dot(e.translation - best->b_from_a.translation)) >
+              o.photometric_max_sigma_m ||
+          (e * best->b_from_a.Inverse()).RotationAngleDeg() > o.photometric_agree_deg) {
+        res->photometric_sigma_m = best->TranslationSigma(*free_in_b);
+        return std::nullopt;
+      }
+    }
+    if (converged < 2) return std::nullopt;
   }
   if (!best) return std::nullopt;
   const Eigen::Vector3d free_dir =
@@ -407,6 +444,12 @@ void RegisterOptions::Check() const {
   CheckOption(point_refine_max_m > 0, "RegisterOptions.point_refine_max_m", point_refine_max_m,
               "must be > 0");
   photometric.Check();
+  CheckOption(std::isfinite(photometric_free_probe_m) && photometric_free_probe_m >= 0,
+              "RegisterOptions.photometric_free_probe_m", photometric_free_probe_m, "must be >= 0");
+  CheckOption(photometric_free_min_points >= 1, "RegisterOptions.photometric_free_min_points",
+              photometric_free_min_points, "must be >= 1");
+  CheckOption(std::isfinite(photometric_agree_deg) && photometric_agree_deg > 0,
+              "RegisterOptions.photometric_agree_deg", photometric_agree_deg, "must be > 0");
   CheckOption(std::isfinite(photometric_max_sigma_m) && photometric_max_sigma_m > 0,
               "RegisterOptions.photometric_max_sigma_m", photometric_max_sigma_m, "must be > 0");
   CheckOption(point_refine_min_points >= 1, "RegisterOptions.point_refine_min_points",

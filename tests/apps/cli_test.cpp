@@ -449,6 +449,13 @@ TEST(Cli, RegisterTwoViewsOfARoom) {
   r = RunCli(dir, args + (dir / "again.json"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(Slurp(dir / "pose.json"), Slurp(dir / "again.json"));
+  // The photometric alignment is reported, and off with --photometric 0.
+  ASSERT_TRUE(j.contains("photometric"));
+  r = RunCli(dir, args + (dir / "planes_only.json") + " --photometric 0");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json j0 = nlohmann::json::parse(Slurp(dir / "planes_only.json"));
+  EXPECT_FALSE(j0["photometric"].get<bool>());
+  EXPECT_EQ(j0["photometric_points"], 0);
   const std::string json = dir / "none.json";
   ExpectCleanFailures(
       dir,

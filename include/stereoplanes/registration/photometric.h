@@ -13,6 +13,7 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
@@ -69,5 +70,10 @@ struct PhotometricResult {
 /// with depth lands in b) is a result with success = false.
 PhotometricResult AlignPhotometric(const PhotometricInput& input,
                                    const PhotometricOptions& options);
+/// The same from each of `starts` (input.b_from_a is not used), one result each: the pyramid and
+/// the pixels of a are built once.
+std::vector<PhotometricResult> AlignPhotometricFrom(const PhotometricInput& input,
+                                                    const std::vector<Pose>& starts,
+                                                    const PhotometricOptions& options);
 
 }  // namespace stereoplanes::registration

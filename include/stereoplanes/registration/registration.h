@@ -95,10 +95,20 @@ struct RegisterOptions {
   /// max_rotation_deg and max_translation_m, and, with both views' range, does not raise the
   /// registration error. A motion the planes leave free along one direction (see
   /// RegisterResult::unconstrained) starts without its component along that direction, and
-  /// registers when the image determines it: the aligned translation's standard deviation along
-  /// it at most photometric_max_sigma_m (> 0).
+  /// registers when the image determines it: aligned from that start, from no motion and from
+  /// starts photometric_free_probe_m (>= 0) either way along the direction, at least two runs
+  /// converge (their residuals' robust scale within 1.2x the best run's) and all of those arrive at
+  /// one motion — within photometric_max_sigma_m (> 0) along it and photometric_agree_deg (> 0) in
+  /// rotation —, the best run's last step used at least photometric_free_min_points (>= 1)
+  /// pixels, and its translation's standard deviation along it is at most
+  /// photometric_max_sigma_m. (A textureless corridor seen by a depth sensor to 4.5 m shows little
+  /// more than its creases, which run along the corridor, and about 1000 pixels: the runs
+  /// disagree, or agree on a motion 0.3 degrees off, and the pair stays unconstrained.)
   PhotometricOptions photometric;
   double photometric_max_sigma_m = 0.005;
+  double photometric_free_probe_m = 0.02;
+  double photometric_agree_deg = 0.1;
+  long photometric_free_min_points = 1500;
   void Check() const;
 };
 
