@@ -161,9 +161,61 @@ double RobustSigma(std::vector<double> residuals, double floor) {
 }
 
 // The pyramid, finest level first, with each level's pixels of a.
+// Depth over 2^l x 2^l blocks of the full-resolution depth: its minimum, maximum and sum, 0 in
+// all three where a pixel of the block has no depth or lies outside the image.
+struct DepthBlocks {
+  cv::Mat1f zmin, zmax;
+  cv::Mat1d zsum;
+};
+
+DepthBlocks DepthLevel0(const cv::Mat1f& depth) {
+  DepthBlocks d{cv::Mat1f(depth.size(), 0.f), cv::Mat1f(depth.size(), 0.f),
+                cv::Mat1d(depth.size(), 0.0)};
+  for (int y = 0; y < depth.rows; ++y) {
+    for (int x = 0; x < depth.cols; ++x) {
+      const float z = depth(y, x);
+      if (!(z > 0) || !std::isfinite(z)) continue;
+      d.zmin(y, x) = d.zmax(y, x) = z;
+      d.zsum(y, x) = z;
+    }
+  }
+  return d;
+}
+
+DepthBlocks DepthHalf(const DepthBlocks& f) {
+  const int w = (f.zmin.cols + 1) / 2, h = (f.zmin.rows + 1) / 2;
+  DepthBlocks d{cv::Mat1f(h, w, 0.f), cv::Mat1f(h, w, 0.f), cv::Mat1d(h, w, 0.0)};
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      if (2 * x + 1 >= f.zmin.cols || 2 * y + 1 >= f.zmin.rows) continue;
+      float lo = 1e30f, hi = 0;
+      double sum = 0;
+      bool valid = true;
+      for (int dy = 0; dy < 2 && valid; ++dy) {
+        for (int dx = 0; dx < 2; ++dx) {
+          const float m = f.zmin(2 * y + dy, 2 * x + dx);
+          if (!(m > 0)) {
+            valid = false;
+            break;
+          }
+          lo = std::min(lo, m);
+          hi = std::max(hi, f.zmax(2 * y + dy, 2 * x + dx));
+          sum += f.zsum(2 * y + dy, 2 * x + dx);
+        }
+      }
+      if (!valid) continue;
+      d.zmin(y, x) = lo;
+      d.zmax(y, x) = hi;
+      d.zsum(y, x) = sum;
+    }
+  }
+  return d;
+}
+
 std::vector<Level> BuildLevels(const PhotometricInput& in, const PhotometricOptions& o) {
   std::vector<Level> levels;
   cv::Mat1f a = Grey(in.image_a), b = Grey(in.image_b);
+  DepthBlocks blocks = DepthLevel0(in.depth_a);
   for (int l = 0; l < o.levels; ++l) {
     if (l > 0) {
       if (a.cols < 40 || a.rows < 30) break;
@@ -172,6 +224,7 @@ std::vector<Level> BuildLevels(const PhotometricInput& in, const PhotometricOpti
       cv::pyrDown(b, b2);
       a = a2;
       b = b2;
+      blocks = DepthHalf(blocks);
     }
     Level lv;
     lv.a = a;
@@ -193,32 +246,27 @@ std::vector<Level> BuildLevels(const PhotometricInput& in, const PhotometricOpti
     std::vector<cv::Point> cand;
     std::vector<double> cand_z;
     const double g2 = o.min_gradient * o.min_gradient;
-    const int dw = in.depth_a.cols, dh = in.depth_a.rows;
-    for (int y = 2; y < a.rows - 2; ++y) {
-      for (int x = 2; x < a.cols - 2; ++x) {
+    const int bw = blocks.zmin.cols, bh = blocks.zmin.rows;
+    for (int y = 2; y < a.rows - 2 && y + 1 < bh; ++y) {
+      for (int x = 2; x < a.cols - 2 && x + 1 < bw; ++x) {
         const double gx = agx(y, x), gy = agy(y, x);
         if (gx * gx + gy * gy < g2) continue;
-        double zmin = 1e300, zmax = 0, zsum = 0;
-        int own = 0;
+        float lo = 1e30f, hi = 0;
         bool valid = true;
-        for (int yy = (y - 1) * s; valid && yy < (y + 2) * s; ++yy) {
-          for (int xx = (x - 1) * s; xx < (x + 2) * s; ++xx) {
-            const double z = yy < dh && xx < dw ? static_cast<double>(in.depth_a(yy, xx)) : 0.0;
-            if (!(z > 0) || !std::isfinite(z)) {
+        for (int yy = y - 1; valid && yy <= y + 1; ++yy) {
+          for (int xx = x - 1; xx <= x + 1; ++xx) {
+            const float m = blocks.zmin(yy, xx);
+            if (!(m > 0)) {
               valid = false;
               break;
             }
-            zmin = std::min(zmin, z);
-            zmax = std::max(zmax, z);
-            if (yy >= y * s && yy < (y + 1) * s && xx >= x * s && xx < (x + 1) * s) {
-              zsum += z;
-              ++own;
-            }
+            lo = std::min(lo, m);
+            hi = std::max(hi, blocks.zmax(yy, xx));
           }
         }
-        if (!valid || own == 0 || zmax > 1.05 * zmin) continue;
+        if (!valid || static_cast<double>(hi) > 1.05 * static_cast<double>(lo)) continue;
         cand.emplace_back(x, y);
-        cand_z.push_back(zsum / own);
+        cand_z.push_back(blocks.zsum(y, x) / (s * s));
       }
     }
     const std::size_t n = cand.size();
@@ -259,8 +307,10 @@ PhotometricResult AlignFrom(const std::vector<Level>& levels,
   for (int l = static_cast<int>(levels.size()) - 1; l >= 0; --l) {
     const Level& lv = levels[l];
     if (lv.points.size() < 50) continue;
+    // The residuals at the current motion: those of the last accepted step's trial (the same
+    // motion, and residuals do not depend on the Huber scale), else computed.
+    Linearised pre = Linearise(lv, m, basis, 1e300, false);
     for (int it = 0; it < o.iterations; ++it) {
-      const Linearised pre = Linearise(lv, m, basis, 1e300, false);
       if (pre.used < 50) break;
       const double sigma = RobustSigma(pre.residuals, o.min_sigma);
       const double c = o.huber_k * sigma;
@@ -270,10 +320,11 @@ PhotometricResult AlignFrom(const std::vector<Level>& levels,
       if (!delta.allFinite()) break;
       const Eigen::Matrix<double, 6, 1> xi = basis * delta;
       const Pose next = Step(m, xi);
-      const Linearised after = Linearise(lv, next, basis, c, false);
+      Linearised after = Linearise(lv, next, basis, c, false);
       if (after.used < 50 || after.cost > lin.cost) break;  // no descent: this level is done
       m = next;
       if (xi.norm() < o.min_step) break;
+      pre = std::move(after);
     }
   }
   // The result's cost, scale and covariance on the finest level.
