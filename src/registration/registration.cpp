@@ -785,7 +785,9 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
                   "the planes leave the motion along (%.2f, %.2f, %.2f) in camera a "
                   "unconstrained (share %.3f of the constraint)%s",
                   d.x(), d.y(), d.z(), res.weakest_share,
-                  res.photometric_sigma_m > 0 ? ", and the image does not determine it" : "");
+                  o.photometric.iterations > 0 && !a.image.empty() && !b.image.empty()
+                      ? ", and the images do not determine it"
+                      : "");
     res.failure = buf;
     res.unconstrained = true;
     return res;

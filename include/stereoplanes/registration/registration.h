@@ -152,10 +152,11 @@ struct RegisterResult {
   long error_points = 0;
   /// Point-to-plane refinement: points of a used in its last step (0 = not run or not kept).
   long refine_points = 0;
-  /// Photometric alignment: kept (b_from_a is the aligned motion), the pixels of its last step,
-  /// its translation's standard deviation along weakest_direction, metres (0 when not run), and
-  /// how far it moved from the planes' motion (degrees, metres): large when the planes' pairing
-  /// was wrong.
+  /// Photometric alignment: kept (b_from_a is the aligned motion); the chosen run's pixels in its
+  /// last step and how far it moved from the planes' motion (degrees, metres: large when the
+  /// planes' pairing was wrong), also when the registration error refused it (0 when no run was
+  /// chosen); its translation's standard deviation along weakest_direction, metres (0 when not
+  /// computed).
   bool photometric = false;
   long photometric_points = 0;
   double photometric_sigma_m = 0;
