@@ -123,7 +123,8 @@ registration::View FrameView(const MapFlags& f, const io::Sequence& seq,
     const planes::PlanesResult r = planes::EstimatePlanes(in, po);
     times.insert(times.end(), r.timings.begin(), r.timings.end());
     v.scene = r.scene;
-    v.depth_m = r.depth_m;
+    // No range data: the planes' depth is not a measurement (registration would judge the
+    // planes against themselves); the photometric alignment takes the depth from the planes.
     v.ground_in_cam = ground;
   }
   return v;

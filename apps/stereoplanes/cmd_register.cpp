@@ -47,18 +47,14 @@ registration::View LoadView(const std::string& dir, const std::string& image) {
 }
 
 // The measured depth of a view: the flag's file, else the filled depth `patches` wrote in its
-// folder, else the planes' depth `planes` wrote (then the error measures the planes against
-// themselves).
+// folder. A `planes` folder's depth.png is its planes' own depth, not a measurement: taken as
+// one, the registration error and the point refinement would judge the planes against
+// themselves, and the photometric alignment would be refused by that judge.
 cv::Mat1f LoadDepth(const std::string& given, const std::string& dir, const char* view,
                     const cv::Size& size) {
   std::string path = given;
-  if (path.empty()) {
-    for (const char* name : {"depth_filled.png", "depth.png"}) {
-      if (std::filesystem::exists(Join(dir, name))) {
-        path = Join(dir, name);
-        break;
-      }
-    }
+  if (path.empty() && std::filesystem::exists(Join(dir, "depth_filled.png"))) {
+    path = Join(dir, "depth_filled.png");
   }
   if (path.empty()) return {};
   cv::Mat1f d = io::LowerExtension(path) == "pfm" ? io::ReadPfm(path) : io::ReadDepthPngMm(path);
@@ -151,7 +147,7 @@ void AddRegisterCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--image-b", f->image_b, "view b's image");
   c->add_option("--depth-b", f->depth_b,
                 "view b's measured depth for the registration error (16-bit PNG in mm or PFM "
-                "in m; default: the folder's depth_filled.png or depth.png)");
+                "in m; default: the folder's depth_filled.png, which `patches` writes)");
   c->add_option("--depth-a", f->depth_a,
                 "view a's measured depth for the point-to-plane refinement (as --depth-b)");
   c->add_option("--out", f->out, "the motion, JSON (stereoplanes.registration)")->required();

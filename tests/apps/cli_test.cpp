@@ -581,6 +581,19 @@ TEST(Cli, MapReadsKittiListAndTumLayouts) {
   r = RunCli(dir, "map --stereo " + s + "/list.txt" + g + (dir / "ml"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("3 frames (list-file layout)"), std::string::npos) << r.out;
+  // The stereo map's trajectory against the synthetic one: the frames' planes, then the images'
+  // photometric alignment (no range data is passed: the planes' depth is not a measurement).
+  r = RunCli(dir, "eval trajectory --gt " + s + "/poses.txt --est " + (dir / "ms/trajectory.txt") +
+                      " --align");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::size_t rpe = r.out.find("RPE   translation rmse ");
+  ASSERT_NE(rpe, std::string::npos) << r.out;
+  EXPECT_LT(std::stod(r.out.substr(rpe + 23)), 0.001) << r.out;
+  // 0.004 deg; 0.015 deg when the planes' depth was passed as range (the registration error,
+  // planes against planes, then refused the photometric motion).
+  const std::size_t rot = r.out.find("rotation rmse ", rpe);
+  ASSERT_NE(rot, std::string::npos) << r.out;
+  EXPECT_LT(std::stod(r.out.substr(rot + 14)), 0.01) << r.out;
   const std::string poses = Slurp(dir / "ms/trajectory_kitti.txt");
   EXPECT_EQ(Lines(poses), 3);
   EXPECT_EQ(Slurp(dir / "mk/trajectory_kitti.txt"), poses);
