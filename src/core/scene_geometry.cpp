@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/core/stats.h"
 
 namespace stereoplanes {
 namespace {
@@ -21,13 +22,6 @@ struct BoundaryStats {
   std::vector<double> steps_m;   // |Z_a - Z_b| at the boundary midpoints
   std::vector<double> jumps_px;  // |disp_a - disp_b| at the same points
 };
-
-double Median(std::vector<double>& v) {
-  if (v.empty()) return 0;
-  auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
 
 }  // namespace
 
@@ -199,8 +193,8 @@ void DescribeScene(const SceneGeometryOptions& options, PlanarScene& scene) {
       r.line_point_in_cam = line->point;
       r.line_direction_in_cam = line->direction;
     }
-    r.step_m = Median(s.steps_m);
-    const double jump_px = Median(s.jumps_px);
+    r.step_m = UpperMedian(s.steps_m);
+    const double jump_px = UpperMedian(s.jumps_px);
     const bool parallel =
         std::min(r.dihedral_deg, 180.0 - r.dihedral_deg) <= options.parallel_tolerance_deg;
     if (s.steps_m.empty() || parallel ||

@@ -7,6 +7,7 @@
 #include <optional>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/core/stats.h"
 #include "stereoplanes/fit/fit.h"
 
 namespace stereoplanes::eval {
@@ -43,15 +44,6 @@ std::optional<DisparityPlane> FitTruth(const std::vector<fit::DisparityPoint>& p
     plane = ls;
   }
   return plane;
-}
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const std::size_t m = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m), v.end());
-  const double hi = v[m];
-  if (v.size() % 2) return hi;
-  return 0.5 * (hi + *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m)));
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/core/stats.h"
 
 namespace stereoplanes::registration {
 namespace {
@@ -40,11 +41,11 @@ double Huber(double r, double c) {
   return a <= c ? 0.5 * r * r : c * (a - 0.5 * c);
 }
 
-double MedianAbs(std::vector<double>& v) {
-  if (v.empty()) return 0;
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
+// The Huber mean of residuals at threshold c (0 for none).
+double HuberMean(const std::vector<double>& residuals, double c) {
+  double sum = 0;
+  for (double r : residuals) sum += Huber(r, c);
+  return residuals.empty() ? 0.0 : sum / static_cast<double>(residuals.size());
 }
 
 struct Level {
@@ -157,10 +158,9 @@ Eigen::MatrixXd DeterminedInverse(const Eigen::MatrixXd& h, bool covariance) {
 
 double RobustSigma(std::vector<double> residuals, double floor) {
   for (double& v : residuals) v = std::abs(v);
-  return std::max(floor, 1.4826 * MedianAbs(residuals));
+  return std::max(floor, 1.4826 * UpperMedian(residuals));
 }
 
-// The pyramid, finest level first, with each level's pixels of a.
 // Depth over 2^l x 2^l blocks of the full-resolution depth: its minimum, maximum and sum, 0 in
 // all three where a pixel of the block has no depth or lies outside the image.
 struct DepthBlocks {
@@ -212,6 +212,7 @@ DepthBlocks DepthHalf(const DepthBlocks& f) {
   return d;
 }
 
+// The pyramid, finest level first, with each level's pixels of a.
 std::vector<Level> BuildLevels(const PhotometricInput& in, const PhotometricOptions& o) {
   std::vector<Level> levels;
   cv::Mat1f a = Grey(in.image_a), b = Grey(in.image_b);
@@ -264,7 +265,8 @@ std::vector<Level> BuildLevels(const PhotometricInput& in, const PhotometricOpti
             hi = std::max(hi, blocks.zmax(yy, xx));
           }
         }
-        if (!valid || static_cast<double>(hi) > 1.05 * static_cast<double>(lo)) continue;
+        if (!valid || static_cast<double>(hi) > o.max_depth_ratio * static_cast<double>(lo))
+          continue;
         cand.emplace_back(x, y);
         cand_z.push_back(blocks.zsum(y, x) / (s * s));
       }
@@ -288,30 +290,29 @@ PhotometricResult AlignFrom(const std::vector<Level>& levels,
                             const Pose& start_pose, const PhotometricOptions& o) {
   PhotometricResult res;
   res.b_from_a = start_pose;
-  if (levels.front().points.size() < 50) {
-    res.failure = "fewer than 50 textured pixels of view a have depth";
+  if (static_cast<long>(levels.front().points.size()) < o.min_points) {
+    res.failure = "too few textured pixels of view a have depth (PhotometricOptions.min_points)";
     return res;
   }
   // The start's cost on the finest level, at the start's own robust scale.
   const Linearised start = Linearise(levels.front(), start_pose, basis, 1e300, false);
-  if (start.used < 50) {
-    res.failure = "fewer than 50 textured pixels of view a land in view b";
+  if (start.used < o.min_points) {
+    res.failure =
+        "too few textured pixels of view a land in view b (PhotometricOptions.min_points)";
     return res;
   }
   const double start_sigma = RobustSigma(start.residuals, o.min_sigma);
   const double start_c = o.huber_k * start_sigma;
-  res.initial_cost = Linearise(levels.front(), start_pose, basis, start_c, false).cost;
+  res.initial_cost = HuberMean(start.residuals, start_c);
   Pose m = start_pose;
-  Linearised last;
-  double last_sigma = start_sigma;
   for (int l = static_cast<int>(levels.size()) - 1; l >= 0; --l) {
     const Level& lv = levels[l];
-    if (lv.points.size() < 50) continue;
+    if (static_cast<long>(lv.points.size()) < o.min_points) continue;
     // The residuals at the current motion: those of the last accepted step's trial (the same
     // motion, and residuals do not depend on the Huber scale), else computed.
     Linearised pre = Linearise(lv, m, basis, 1e300, false);
     for (int it = 0; it < o.iterations; ++it) {
-      if (pre.used < 50) break;
+      if (pre.used < o.min_points) break;
       const double sigma = RobustSigma(pre.residuals, o.min_sigma);
       const double c = o.huber_k * sigma;
       const Linearised lin = Linearise(lv, m, basis, c, true);
@@ -321,23 +322,22 @@ PhotometricResult AlignFrom(const std::vector<Level>& levels,
       const Eigen::Matrix<double, 6, 1> xi = basis * delta;
       const Pose next = Step(m, xi);
       Linearised after = Linearise(lv, next, basis, c, false);
-      if (after.used < 50 || after.cost > lin.cost) break;  // no descent: this level is done
+      if (after.used < o.min_points || after.cost > lin.cost)
+        break;  // no descent: this level is done
       m = next;
       if (xi.norm() < o.min_step) break;
       pre = std::move(after);
     }
   }
   // The result's cost, scale and covariance on the finest level.
-  {
-    const Linearised pre = Linearise(levels.front(), m, basis, 1e300, false);
-    if (pre.used < 50) {
-      res.failure = "the aligned motion moves view a's pixels out of view b";
-      return res;
-    }
-    last_sigma = RobustSigma(pre.residuals, o.min_sigma);
-    last = Linearise(levels.front(), m, basis, o.huber_k * last_sigma, true);
-    res.final_cost = Linearise(levels.front(), m, basis, start_c, false).cost;
+  const Linearised pre = Linearise(levels.front(), m, basis, 1e300, false);
+  if (pre.used < o.min_points) {
+    res.failure = "the aligned motion moves view a's pixels out of view b";
+    return res;
   }
+  const double last_sigma = RobustSigma(pre.residuals, o.min_sigma);
+  const Linearised last = Linearise(levels.front(), m, basis, o.huber_k * last_sigma, true);
+  res.final_cost = HuberMean(pre.residuals, start_c);
   if (!(last.h.diagonal().maxCoeff() > 0)) {
     res.failure = "the image does not constrain the motion (no gradient where a's pixels land)";
     return res;
@@ -356,7 +356,11 @@ PhotometricResult AlignFrom(const std::vector<Level>& levels,
 void PhotometricOptions::Check() const {
   CheckOption(iterations >= 0, "PhotometricOptions.iterations", iterations, "must be >= 0");
   CheckOption(levels >= 1 && levels <= 6, "PhotometricOptions.levels", levels, "must be in [1, 6]");
-  CheckOption(max_points >= 50, "PhotometricOptions.max_points", max_points, "must be >= 50");
+  CheckOption(min_points >= 3, "PhotometricOptions.min_points", min_points, "must be >= 3");
+  CheckOption(max_points >= min_points, "PhotometricOptions.max_points", max_points,
+              "must be >= min_points");
+  CheckOption(std::isfinite(max_depth_ratio) && max_depth_ratio >= 1,
+              "PhotometricOptions.max_depth_ratio", max_depth_ratio, "must be >= 1");
   CheckOption(std::isfinite(min_gradient) && min_gradient >= 0, "PhotometricOptions.min_gradient",
               min_gradient, "must be >= 0");
   CheckOption(std::isfinite(huber_k) && huber_k > 0, "PhotometricOptions.huber_k", huber_k,

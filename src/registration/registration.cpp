@@ -325,10 +325,6 @@ cv::Mat1f AlignmentDepth(const View& v, const RegisterOptions& o) {
   return depth;
 }
 
-// A photometric run has converged when its residuals' robust scale is within this factor of the
-// best run's.
-constexpr double kConvergedSigmaRatio = 1.2;
-
 // The photometric alignment from the planes' motion `start` and from no motion; `free_in_b`
 // (unit, b's frame) a direction the planes left free, whose translation component the start
 // does not know. Returns the aligned motion when the rules of RegisterOptions keep it.
@@ -376,7 +372,7 @@ std::optional<Pose> AlignByImage(const View& a, const View& b, const RegisterOpt
     if (best->points < o.photometric_free_min_points) return std::nullopt;
     int converged = 0;
     for (const PhotometricResult& pr : runs) {
-      if (pr.residual_sigma > kConvergedSigmaRatio * best->residual_sigma) continue;
+      if (pr.residual_sigma > o.photometric_converged_ratio * best->residual_sigma) continue;
       ++converged;
       const Pose& e = pr.b_from_a;
       if (std::abs(free_in_b->dot(e.translation - best->b_from_a.translation)) >
@@ -448,6 +444,9 @@ void RegisterOptions::Check() const {
               "RegisterOptions.photometric_free_probe_m", photometric_free_probe_m, "must be >= 0");
   CheckOption(photometric_free_min_points >= 1, "RegisterOptions.photometric_free_min_points",
               photometric_free_min_points, "must be >= 1");
+  CheckOption(std::isfinite(photometric_converged_ratio) && photometric_converged_ratio >= 1,
+              "RegisterOptions.photometric_converged_ratio", photometric_converged_ratio,
+              "must be >= 1");
   CheckOption(std::isfinite(photometric_agree_deg) && photometric_agree_deg > 0,
               "RegisterOptions.photometric_agree_deg", photometric_agree_deg, "must be > 0");
   CheckOption(std::isfinite(photometric_max_sigma_m) && photometric_max_sigma_m > 0,

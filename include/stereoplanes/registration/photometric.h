@@ -26,8 +26,13 @@ namespace stereoplanes::registration {
 struct PhotometricOptions {
   /// Gauss-Newton steps per pyramid level, >= 0 (0 = no alignment).
   int iterations = 20;
-  int levels = 4;             ///< pyramid levels (each half the size), [1, 6]
-  int max_points = 6000;      ///< pixels of a used per level (evenly thinned), >= 50
+  int levels = 4;         ///< pyramid levels (each half the size), [1, 6]
+  int max_points = 6000;  ///< pixels of a used per level (evenly thinned), >= min_points
+  /// A level, and a step, needs this many of a's pixels (landing in b), >= 3.
+  long min_points = 50;
+  /// A pixel is used only when the depth under its gradient's 3x3 support varies by at most this
+  /// factor (max / min, >= 1): no occluding edge under it.
+  double max_depth_ratio = 1.05;
   double min_gradient = 6.0;  ///< grey levels per pixel at the level, >= 0
   double huber_k = 1.345;     ///< Huber threshold in robust sigmas, > 0
   double min_sigma = 1.0;     ///< floor of the residuals' robust scale, grey levels, > 0

@@ -97,7 +97,8 @@ struct RegisterOptions {
   /// RegisterResult::unconstrained) starts without its component along that direction, and
   /// registers when the image determines it: aligned from that start, from no motion and from
   /// starts photometric_free_probe_m (>= 0) either way along the direction, at least two runs
-  /// converge (their residuals' robust scale within 1.2x the best run's) and all of those arrive at
+  /// converge (their residuals' robust scale within photometric_converged_ratio, >= 1, of the best
+  /// run's) and all of those arrive at
   /// one motion — within photometric_max_sigma_m (> 0) along it and photometric_agree_deg (> 0) in
   /// rotation —, the best run's last step used at least photometric_free_min_points (>= 1)
   /// pixels, and its translation's standard deviation along it is at most
@@ -107,6 +108,7 @@ struct RegisterOptions {
   PhotometricOptions photometric;
   double photometric_max_sigma_m = 0.005;
   double photometric_free_probe_m = 0.02;
+  double photometric_converged_ratio = 1.2;
   double photometric_agree_deg = 0.1;
   long photometric_free_min_points = 1500;
   void Check() const;
