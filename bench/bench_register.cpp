@@ -69,6 +69,7 @@ int main(int argc, char** argv) {
   bool stereo_only = false;
   bool velocity_prior = true;
   bool per_pair = false;             // one line per frame pair
+  bool predict = true;               // the last motion as the photometric alignment's extra start
   std::string only;                  // run the sequences whose "name range" label contains this
   registration::RegisterOptions ro;  // the library's defaults unless --point-refine
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -77,6 +78,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--stereo-only")) stereo_only = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--velocity-prior")) velocity_prior = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--per-pair")) per_pair = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--predict")) predict = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--only")) only = argv[i + 1];
     if (!std::strcmp(argv[i], "--photometric")) {
       ro.photometric.iterations = std::max(0, std::atoi(argv[i + 1]));
@@ -178,12 +180,14 @@ int main(int argc, char** argv) {
     std::vector<double> times;
     int ok = 0;
     std::string first_failure;
+    std::optional<Pose> last_motion;  // the last registered pair's: constant velocity
     for (int k = 0; k + 1 < frames; ++k) {
       registration::RegisterResult r;
       std::vector<double> t;
       for (int run = 0; run < runs; ++run) {
         const auto start = std::chrono::steady_clock::now();
-        r = registration::RegisterViews(views[k], views[k + 1], ro);
+        r = registration::RegisterViews(views[k], views[k + 1], ro,
+                                        predict ? last_motion : std::nullopt);
         t.push_back(Ms(start));
       }
       ms.push_back(Median(t));
@@ -210,6 +214,7 @@ int main(int argc, char** argv) {
             1000 * r.photometric_change_m);
       }
       if (std::isfinite(r.registration_error_m)) reg_err.push_back(1000 * r.registration_error_m);
+      last_motion = r.b_from_a;
       est.push_back(est.back() * r.b_from_a.Inverse());
     }
     for (int k = 0; k < frames; ++k) times.push_back(k);

@@ -3,6 +3,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -19,7 +22,7 @@ namespace stereoplanes::cli {
 namespace {
 
 struct RegisterFlags {
-  std::string a, b, image_a, image_b, depth_a, depth_b, out;
+  std::string a, b, image_a, image_b, depth_a, depth_b, out, predicted;
   GroundFlags ground;
   registration::RegisterOptions options;
 };
@@ -62,6 +65,38 @@ cv::Mat1f LoadDepth(const std::string& given, const std::string& dir, const char
     ThrowBadInput(path + ": not the size of view " + view + "'s plane labels");
   }
   return d;
+}
+
+// The b_from_a of a pose.json (stereoplanes.registration), e.g. the previous pair's.
+Pose ReadPredicted(const std::string& path) {
+  const nlohmann::json j = io::ReadJson(path);
+  const auto bad = [&](const std::string& what) {
+    ThrowBadInput(path + ": " + what + " (expected a stereoplanes.registration pose.json)");
+  };
+  if (!j.is_object() || j.value("schema", "") != "stereoplanes.registration") {
+    bad("not a registration");
+  }
+  if (!j.contains("b_from_a") || !j["b_from_a"].is_object()) bad("no b_from_a");
+  const nlohmann::json& m = j["b_from_a"];
+  const auto numbers = [&](const char* key, std::size_t n) {
+    std::vector<double> v;
+    if (m.contains(key) && m[key].is_array() && m[key].size() == n) {
+      for (const auto& x : m[key]) {
+        if (!x.is_number() || !std::isfinite(x.get<double>())) break;
+        v.push_back(x.get<double>());
+      }
+    }
+    if (v.size() != n)
+      bad(std::string("b_from_a.") + key + " is not " + std::to_string(n) + " finite numbers");
+    return v;
+  };
+  const std::vector<double> q = numbers("rotation_wxyz", 4), t = numbers("translation_m", 3);
+  Eigen::Quaterniond rot(q[0], q[1], q[2], q[3]);
+  if (!(std::abs(rot.norm() - 1) < 1e-3)) bad("b_from_a.rotation_wxyz is not a unit quaternion");
+  Pose p;
+  p.rotation = rot.normalized();
+  p.translation = Eigen::Vector3d(t[0], t[1], t[2]);
+  return p;
 }
 
 nlohmann::json ToJson(const registration::RegisterResult& r) {
@@ -112,7 +147,9 @@ int Run(RegisterFlags& f) {
     // A robot's camera rides at a fixed height and attitude: the same ground in both views.
     a.ground_in_cam = b.ground_in_cam = *g;
   }
-  const registration::RegisterResult r = registration::RegisterViews(a, b, f.options);
+  std::optional<Pose> predicted;
+  if (!f.predicted.empty()) predicted = ReadPredicted(f.predicted);
+  const registration::RegisterResult r = registration::RegisterViews(a, b, f.options, predicted);
   if (!r.success) ThrowRuntime("views " + f.a + " and " + f.b + ": " + r.failure);
   io::WriteJson(f.out, ToJson(r));
   const Eigen::Vector3d& t = r.b_from_a.translation;
@@ -151,6 +188,10 @@ void AddRegisterCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--depth-a", f->depth_a,
                 "view a's measured depth for the point-to-plane refinement (as --depth-b)");
   c->add_option("--out", f->out, "the motion, JSON (stereoplanes.registration)")->required();
+  c->add_option("--predicted", f->predicted,
+                "a pose.json whose b_from_a is the motion expected (the previous pair's, for "
+                "constant velocity, or odometry's): one more start of the photometric alignment, "
+                "not a measurement");
   f->ground.Add(*c);
   c->add_option("--colour-distance", o.max_colour_distance,
                 "largest Hellinger distance of candidate colour distributions")

@@ -217,6 +217,15 @@ void MergeMapPlanes(std::vector<MapPlane>& map, const MapOptions& o) {
   for (std::size_t k = 0; k < map.size(); ++k) map[k].id = static_cast<int>(k);
 }
 
+// The motion of one frame under constant velocity, from the motion over `gap` frames.
+Pose PerFrame(const Pose& b_from_a, int gap) {
+  if (gap <= 1) return b_from_a;
+  Pose p;
+  p.rotation = Eigen::Quaterniond::Identity().slerp(1.0 / gap, b_from_a.rotation).normalized();
+  p.translation = b_from_a.translation / gap;
+  return p;
+}
+
 }  // namespace
 
 void MapOptions::Check() const {
@@ -235,6 +244,9 @@ MapResult BuildMap(const std::vector<registration::View>& views, const MapOption
   // The camera's displacement per frame over the last registered step, in the frame of the
   // step's first camera; at rest before the first.
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();
+  // The motion per frame over the last registered step (b_from_a for one frame), for the next
+  // registration's predicted motion (constant velocity); none before the first step.
+  std::optional<Pose> per_frame;
   for (std::size_t k = 0; k < views.size(); ++k) {
     if (views[k].scene.plane_labels.empty()) {
       ThrowBadInput("map: frame " + std::to_string(k) + " has no plane labels");
@@ -247,9 +259,14 @@ MapResult BuildMap(const std::vector<registration::View>& views, const MapOption
       res.failures.emplace_back();
       res.from_velocity.push_back(false);
     } else {
-      registration::RegisterResult r =
-          registration::RegisterViews(views[last], views[k], o.registration);
       const int gap = static_cast<int>(k) - last;
+      std::optional<Pose> predicted;
+      if (per_frame) {
+        predicted = Pose::Identity();
+        for (int i = 0; i < gap; ++i) predicted = *per_frame * *predicted;
+      }
+      registration::RegisterResult r =
+          registration::RegisterViews(views[last], views[k], o.registration, predicted);
       const bool by_velocity = !r.success && r.unconstrained && o.free_motion_from_velocity;
       if (r.success || by_velocity) {
         Pose b_from_a = r.b_from_a;
@@ -261,6 +278,7 @@ MapResult BuildMap(const std::vector<registration::View>& views, const MapOption
           b_from_a = Pose::FromRotationTranslation(rot, -rot * centre);
         }
         velocity = centre / gap;
+        per_frame = PerFrame(b_from_a, gap);
         res.world_from_cam.push_back(res.world_from_cam[last] * b_from_a.Inverse());
         res.registered.push_back(true);
         res.failures.emplace_back();

@@ -41,11 +41,20 @@ double Huber(double r, double c) {
   return a <= c ? 0.5 * r * r : c * (a - 0.5 * c);
 }
 
-// The Huber mean of residuals at threshold c (0 for none).
-double HuberMean(const std::vector<double>& residuals, double c) {
+// The cost of one of a's pixels that does not land in b: that of a residual at 1.5 c, a
+// moderate outlier. A mean over the pixels that land in b alone would make a motion that pushes
+// the hard pixels out of view look better (steps on the coarse levels had lost a fifth of their
+// pixels and been accepted for a lower mean).
+double OutOfViewCost(double c) { return c * c; }
+
+// The Huber mean at threshold c over `total` pixels of a: `residuals` of those landing in b,
+// the others at OutOfViewCost.
+double HuberMean(const std::vector<double>& residuals, double c, std::size_t total) {
   double sum = 0;
   for (double r : residuals) sum += Huber(r, c);
-  return residuals.empty() ? 0.0 : sum / static_cast<double>(residuals.size());
+  const std::size_t n = std::max(total, residuals.size());
+  if (n > residuals.size()) sum += static_cast<double>(n - residuals.size()) * OutOfViewCost(c);
+  return n == 0 ? 0.0 : sum / static_cast<double>(n);
 }
 
 struct Level {
@@ -73,7 +82,7 @@ struct Linearised {
   std::vector<double> residuals;
   Eigen::MatrixXd h;
   Eigen::VectorXd g;
-  double cost = 0;  // Huber mean at `scale`
+  double cost = 0;  // Huber mean at `scale` over the level's pixels (HuberMean)
   long used = 0;
 };
 
@@ -112,7 +121,11 @@ Linearised Linearise(const Level& lv, const Pose& m,
     out.h.noalias() += w * jb.transpose() * jb;
     out.g.noalias() += w * res * jb.transpose();
   }
-  out.cost = out.used > 0 ? cost / static_cast<double>(out.used) : 0.0;
+  const std::size_t n = lv.points.size();
+  if (n > out.residuals.size()) {
+    cost += static_cast<double>(n - out.residuals.size()) * OutOfViewCost(scale_c);
+  }
+  out.cost = n > 0 ? cost / static_cast<double>(n) : 0.0;
   return out;
 }
 
@@ -303,11 +316,13 @@ PhotometricResult AlignFrom(const std::vector<Level>& levels,
   }
   const double start_sigma = RobustSigma(start.residuals, o.min_sigma);
   const double start_c = o.huber_k * start_sigma;
-  res.initial_cost = HuberMean(start.residuals, start_c);
+  res.initial_cost = HuberMean(start.residuals, start_c, levels.front().points.size());
   Pose m = start_pose;
   for (int l = static_cast<int>(levels.size()) - 1; l >= 0; --l) {
     const Level& lv = levels[l];
     if (static_cast<long>(lv.points.size()) < o.min_points) continue;
+    const Pose entry = m;
+    bool moved = false;
     // The residuals at the current motion: those of the last accepted step's trial (the same
     // motion, and residuals do not depend on the Huber scale), else computed.
     Linearised pre = Linearise(lv, m, basis, 1e300, false);
@@ -325,8 +340,23 @@ PhotometricResult AlignFrom(const std::vector<Level>& levels,
       if (after.used < o.min_points || after.cost > lin.cost)
         break;  // no descent: this level is done
       m = next;
+      moved = true;
       if (xi.norm() < o.min_step) break;
       pre = std::move(after);
+    }
+    // A coarse level's motion must fit the next finer level at least as well as the motion it
+    // started from. A few hundred blurred pixels can leave a valley (a turn traded for a sideways
+    // shift, seen on far structure) along which their cost falls away from a right start.
+    if (l > 0 && moved) {
+      const Level& finer = levels[l - 1];
+      const Linearised at_entry = Linearise(finer, entry, basis, 1e300, false);
+      if (at_entry.used >= o.min_points) {
+        const double c = o.huber_k * RobustSigma(at_entry.residuals, o.min_sigma);
+        const std::size_t n = finer.points.size();
+        const double cost_entry = HuberMean(at_entry.residuals, c, n);
+        const double cost_now = HuberMean(Linearise(finer, m, basis, 1e300, false).residuals, c, n);
+        if (cost_now > cost_entry) m = entry;
+      }
     }
   }
   // The result's cost, scale and covariance on the finest level.
@@ -337,7 +367,7 @@ PhotometricResult AlignFrom(const std::vector<Level>& levels,
   }
   const double last_sigma = RobustSigma(pre.residuals, o.min_sigma);
   const Linearised last = Linearise(levels.front(), m, basis, o.huber_k * last_sigma, true);
-  res.final_cost = HuberMean(pre.residuals, start_c);
+  res.final_cost = HuberMean(pre.residuals, start_c, levels.front().points.size());
   if (!(last.h.diagonal().maxCoeff() > 0)) {
     res.failure = "the image does not constrain the motion (no gradient where a's pixels land)";
     return res;

@@ -330,7 +330,7 @@ cv::Mat1f AlignmentDepth(const View& v, const RegisterOptions& o) {
 // does not know. Returns the aligned motion when the rules of RegisterOptions keep it.
 std::optional<Pose> AlignByImage(const View& a, const View& b, const RegisterOptions& o,
                                  const Pose& start, const std::optional<Eigen::Vector3d>& free_in_b,
-                                 RegisterResult* res) {
+                                 const std::optional<Pose>& predicted, RegisterResult* res) {
   if (o.photometric.iterations == 0 || a.image.empty() || b.image.empty()) return std::nullopt;
   PhotometricInput in;
   in.image_a = a.image;
@@ -350,6 +350,13 @@ std::optional<Pose> AlignByImage(const View& a, const View& b, const RegisterOpt
       p.translation += f * o.photometric_free_probe_m * *free_in_b;
       starts.push_back(p);
     }
+  }
+  // The predicted motion, unless a start already lies where its run would end.
+  if (predicted && std::none_of(starts.begin(), starts.end(), [&](const Pose& s) {
+        return (s.translation - predicted->translation).norm() <= o.photometric_max_sigma_m &&
+               (s * predicted->Inverse()).RotationAngleDeg() <= o.photometric_agree_deg;
+      })) {
+    starts.push_back(*predicted);
   }
   // The runs that converged: the cost fell, the motion is within the limits, and the residuals'
   // robust scale is near the best run's (a run that ends far above it fell into another
@@ -573,7 +580,8 @@ double RegistrationError(const View& a, const View& b, const Pose& b_from_a,
   return n ? sum / static_cast<double>(n) : std::numeric_limits<double>::quiet_NaN();
 }
 
-RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions& o) {
+RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions& o,
+                             const std::optional<Pose>& predicted) {
   o.Check();
   Context c{a, b, o, Patches(a, o, "a"), Patches(b, o, "b"), {}};
   for (std::size_t j = 0; j < c.pb.size(); ++j) c.b_index[c.pb[j].id] = static_cast<int>(j);
@@ -768,7 +776,7 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
   if (res.weakest_share < o.min_constraint) {
     const Eigen::Vector3d& d = res.weakest_direction;
     const Eigen::Vector3d free_in_b = (best.RotationMatrix() * d).normalized();
-    if (const auto aligned = AlignByImage(a, b, o, best, free_in_b, &res)) {
+    if (const auto aligned = AlignByImage(a, b, o, best, free_in_b, predicted, &res)) {
       // The image determines what the planes left free.
       best = *aligned;
       res.b_from_a = best;
@@ -811,7 +819,7 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
       }
     }
   }
-  if (const auto aligned = AlignByImage(a, b, o, res.b_from_a, std::nullopt, &res)) {
+  if (const auto aligned = AlignByImage(a, b, o, res.b_from_a, std::nullopt, predicted, &res)) {
     long points = 0;
     const double err = RegistrationError(a, b, *aligned, res.pairs, o.error_step_px, &points);
     // With range data the paper's error is the judge, as for the point refinement.

@@ -456,10 +456,18 @@ TEST(Cli, RegisterTwoViewsOfARoom) {
   const nlohmann::json j0 = nlohmann::json::parse(Slurp(dir / "planes_only.json"));
   EXPECT_FALSE(j0["photometric"].get<bool>());
   EXPECT_EQ(j0["photometric_points"], 0);
+  // The motion just found as the predicted motion (as for the next pair of a steady robot):
+  // the same motion to well under a millimetre; a file that is no pose.json is refused.
+  r = RunCli(dir, args + (dir / "predicted.json") + " --predicted " + (dir / "pose.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto tp = nlohmann::json::parse(Slurp(dir / "predicted.json"))["b_from_a"]["translation_m"];
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(tp[i].get<double>(), t[i].get<double>(), 5e-4);
   const std::string json = dir / "none.json";
   ExpectCleanFailures(
       dir,
-      {{"missing view",
+      {{"predicted motion not a pose", args + json + " --predicted " + (dir / "p0/planes.json"),
+        "not a registration", 3},
+       {"missing view",
         "register --a " + (dir / "p0") + " --b " + (dir / "nowhere") + " --out " + json,
         "nowhere/planes.json", 3},
        {"image of another size",

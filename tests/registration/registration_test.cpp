@@ -1,5 +1,6 @@
 #include "stereoplanes/registration/registration.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -10,6 +11,7 @@
 #include "registration/block_views.h"
 #include "stereoplanes/core/error.h"
 #include "stereoplanes/patches/patches.h"
+#include "stereoplanes/planes/planes.h"
 #include "stereoplanes/synth/synth.h"
 #include "test_util.h"
 
@@ -321,6 +323,49 @@ TEST(Register, TheImagesDetermineWhatTheCorridorsPlanesLeaveFree) {
   EXPECT_FALSE(r.unconstrained);
   EXPECT_LT(r.photometric_sigma_m, 0.005);
   ExpectNear(r.b_from_a, TruthBFromA(s, 0, 1), 0.005, 0.05);
+}
+
+// Frames 9, 10 and 11 of the textureless corridor at the bench's 640x480, each seen by the
+// stereo pipeline (no range data). Pair 10-11's planes pair wrongly (their motion 5.5 deg and
+// 45 cm off) and leave a direction free, and the photometric runs from the planes' motion and
+// from no motion do not agree: without a prediction the pair must not return a pose unless it is
+// right. With the motion of pair 9-10 as registered (constant velocity, as mapping::BuildMap
+// predicts) the pair registers to the true motion.
+TEST(Register, APredictedMotionRegistersACorridorPairWhosePlanesPairWrongly) {
+  synth::SynthOptions so;
+  so.family = synth::SceneFamily::kCorridor;
+  so.texture = synth::TextureMode::kNone;
+  so.frames = 12;
+  const synth::SynthScene scene = synth::MakeScene(so);
+  View v[3];
+  std::vector<Pose> world_from_cam;
+  for (int k = 9; k <= 11; ++k) {
+    const synth::RenderedFrame f = synth::RenderFrame(scene, k);
+    world_from_cam.push_back(f.world_from_cam);
+    std::optional<Plane> ground;
+    for (const auto& p : f.scene.planes) {
+      if (p.name == "floor") ground = p.plane_in_cam;
+    }
+    double max_d = 0;
+    for (const float d : f.disparity_left) {
+      if (std::isfinite(d)) max_d = std::max(max_d, static_cast<double>(d));
+    }
+    planes::PlanesOptions po;
+    po.match.max_disparity_px = std::min(255, static_cast<int>(1.1 * max_d) + 2);
+    View& view = v[k - 9];
+    view.scene = planes::EstimatePlanes({f.left, f.right, f.scene.calibration, ground}, po).scene;
+    view.image = f.left;
+    view.ground_in_cam = ground;
+  }
+  const RegisterResult previous = RegisterViews(v[0], v[1], RegisterOptions{});
+  ASSERT_TRUE(previous.success) << previous.failure;
+  const Pose truth = world_from_cam[2].Inverse() * world_from_cam[1];
+  const RegisterResult r0 = RegisterViews(v[1], v[2], RegisterOptions{});
+  if (r0.success) ExpectNear(r0.b_from_a, truth, 0.005, 0.05);
+  const RegisterResult r = RegisterViews(v[1], v[2], RegisterOptions{}, previous.b_from_a);
+  ASSERT_TRUE(r.success) << r.failure;
+  EXPECT_TRUE(r.photometric);
+  ExpectNear(r.b_from_a, truth, 0.005, 0.05);
 }
 
 TEST(Register, RefusesViewsWithoutLabelsAndBadOptions) {

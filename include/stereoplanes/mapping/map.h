@@ -72,7 +72,9 @@ struct MapResult {
   std::vector<std::vector<StageTime>> timings;
 };
 
-/// Builds the map. A frame that does not register to its predecessor (nor by the velocity, see
+/// Builds the map. Each registration gets the motion the last registered step predicts under
+/// constant velocity (per frame, times the frames since) as registration::RegisterViews'
+/// `predicted`. A frame that does not register to its predecessor (nor by the velocity, see
 /// MapOptions::free_motion_from_velocity) keeps the predecessor's pose (reported in `registered`
 /// and `failures`) and adds nothing to the map; the next frame is registered to the last frame
 /// that did. Error(kBadInput) for views without plane labels.

@@ -58,7 +58,8 @@ struct PhotometricResult {
   Pose b_from_a;        ///< the aligned motion (the start when !success)
   long points = 0;      ///< pixels of a in the finest level's last step
   /// Robust (Huber) mean cost of the finest level's pixels at the start and at the result, grey
-  /// levels squared; the same pixels and scale for both.
+  /// levels squared; the same pixels and scale for both, a pixel that does not land in b counted
+  /// as a moderate outlier (a residual of 1.5 Huber thresholds).
   double initial_cost = 0, final_cost = 0;
   double residual_sigma = 0;  ///< robust scale of the final residuals, grey levels
   /// Covariance of the result's twist (translation, then rotation; left perturbation in b's
@@ -76,7 +77,8 @@ struct PhotometricResult {
 PhotometricResult AlignPhotometric(const PhotometricInput& input,
                                    const PhotometricOptions& options);
 /// The same from each of `starts` (input.b_from_a is not used), one result each: the pyramid and
-/// the pixels of a are built once.
+/// the pixels of a are built once. Each start runs coarse to fine; a coarse level's motion is
+/// kept only when it fits the next finer level at least as well as the motion it started from.
 std::vector<PhotometricResult> AlignPhotometricFrom(const PhotometricInput& input,
                                                     const std::vector<Pose>& starts,
                                                     const PhotometricOptions& options);

@@ -87,8 +87,9 @@ struct RegisterOptions {
   /// Photometric alignment (beyond seed 001, registration/photometric.h), after the plane-based
   /// motion and the point refinement, when both views have images: view b's image aligned to
   /// view a's under a's depth (its measured range, else its planes'; planes below min_plane_px
-  /// give none), from two starts — the planes' motion and no motion (consecutive frames) — of
-  /// which the one whose residuals end with the smaller robust scale is taken. A wrong plane
+  /// give none), from two starts — the planes' motion and no motion (consecutive frames), and a
+  /// third when RegisterViews is given a predicted motion — of which the one whose residuals end
+  /// with the smaller robust scale is taken. A wrong plane
   /// pairing can put the planes' motion a degree or a decimetre off, and the image still pulls
   /// the second start to the right motion. `photometric.iterations` 0 turns it off. The aligned
   /// motion is kept when it lowers the photometric cost from its start, stays within
@@ -168,7 +169,12 @@ struct RegisterResult {
 /// Throws Error(kBadInput) when a view's plane_labels are missing or its image has another size;
 /// Error(kInvalidArgument) for bad options. A motion that cannot be found or is not determined
 /// is a result with success = false and a reason, not an exception.
-RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions& options);
+/// `predicted` (optional): a motion b_from_a expected from elsewhere — the last step's under
+/// constant velocity (mapping::BuildMap passes it), or wheel odometry. It is one more start of
+/// the photometric alignment (and, along a direction the planes leave free, its probes start
+/// from it too); it never replaces a measurement: the planes and the image decide as without it.
+RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions& options,
+                             const std::optional<Pose>& predicted = std::nullopt);
 
 /// The paper's registration error of a motion over given pairs (a-id, b-id): mean distance of
 /// b's measured points inside plane b-id to plane a-id moved into b. Points of b's patch farther
