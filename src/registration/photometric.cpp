@@ -77,56 +77,75 @@ Eigen::Matrix<double, 6, Eigen::Dynamic> Basis(const std::optional<Eigen::Vector
   return b;
 }
 
-// Residuals and (when wanted) the normal equations of the pixels of `lv` under `m`.
+// The pixels of a level under a motion: the residuals of those landing in b and, when wanted,
+// their Jacobians in the basis's coordinates (k per pixel), from which the normal equations are
+// assembled at any Huber scale without sampling the images again.
 struct Linearised {
   std::vector<double> residuals;
-  Eigen::MatrixXd h;
-  Eigen::VectorXd g;
-  double cost = 0;  // Huber mean at `scale` over the level's pixels (HuberMean)
+  std::vector<double> jacobians;  // k per residual, when computed
+  int k = 0;
   long used = 0;
 };
 
-Linearised Linearise(const Level& lv, const Pose& m,
-                     const Eigen::Matrix<double, 6, Eigen::Dynamic>& basis, double scale_c,
-                     bool normal_equations) {
+template <int K>
+Linearised LineariseK(const Level& lv, const Pose& m,
+                      const Eigen::Matrix<double, 6, Eigen::Dynamic>& basis_in, bool jacobians) {
   Linearised out;
-  const int k = static_cast<int>(basis.cols());
-  if (normal_equations) {
-    out.h = Eigen::MatrixXd::Zero(k, k);
-    out.g = Eigen::VectorXd::Zero(k);
-  }
+  out.k = K;
+  const Eigen::Matrix<double, 6, K> basis = basis_in;
   const Eigen::Matrix3d r = m.RotationMatrix();
   const double wmax = lv.b.cols - 2.0, hmax = lv.b.rows - 2.0;
   out.residuals.reserve(lv.points.size());
-  double cost = 0;
+  if (jacobians) out.jacobians.reserve(K * lv.points.size());
   for (std::size_t i = 0; i < lv.points.size(); ++i) {
     const Eigen::Vector3d x = r * lv.points[i] + m.translation;
     if (x.z() < 1e-3) continue;
     const double iz = 1.0 / x.z();
     const double u = lv.fx * x.x() * iz + lv.cx, v = lv.fy * x.y() * iz + lv.cy;
     if (!(u >= 1 && v >= 1 && u < wmax && v < hmax)) continue;
-    const double res = Sample(lv.b, u, v) - lv.values[i];
-    out.residuals.push_back(res);
-    cost += Huber(res, scale_c);
+    out.residuals.push_back(Sample(lv.b, u, v) - lv.values[i]);
     ++out.used;
-    if (!normal_equations) continue;
+    if (!jacobians) continue;
     const double gx = Sample(lv.bgx, u, v), gy = Sample(lv.bgy, u, v);
     Eigen::Matrix<double, 1, 6> j;
     const Eigen::Vector3d jt(gx * lv.fx * iz, gy * lv.fy * iz,
                              -(gx * lv.fx * x.x() + gy * lv.fy * x.y()) * iz * iz);
     j.head<3>() = jt.transpose();
     j.tail<3>() = x.cross(jt).transpose();  // d/d omega of jt . (omega x X)
-    const double w = std::abs(res) <= scale_c ? 1.0 : scale_c / std::abs(res);
-    const Eigen::RowVectorXd jb = j * basis;
-    out.h.noalias() += w * jb.transpose() * jb;
-    out.g.noalias() += w * res * jb.transpose();
+    const Eigen::Matrix<double, 1, K> jb = j * basis;
+    for (int c = 0; c < K; ++c) out.jacobians.push_back(jb[c]);
   }
-  const std::size_t n = lv.points.size();
-  if (n > out.residuals.size()) {
-    cost += static_cast<double>(n - out.residuals.size()) * OutOfViewCost(scale_c);
-  }
-  out.cost = n > 0 ? cost / static_cast<double>(n) : 0.0;
   return out;
+}
+
+Linearised Linearise(const Level& lv, const Pose& m,
+                     const Eigen::Matrix<double, 6, Eigen::Dynamic>& basis, bool jacobians) {
+  return basis.cols() == 3 ? LineariseK<3>(lv, m, basis, jacobians)
+                           : LineariseK<6>(lv, m, basis, jacobians);
+}
+
+struct NormalEquations {
+  Eigen::MatrixXd h;
+  Eigen::VectorXd g;
+};
+
+template <int K>
+NormalEquations AssembleK(const Linearised& lin, double c) {
+  Eigen::Matrix<double, K, K> h = Eigen::Matrix<double, K, K>::Zero();
+  Eigen::Matrix<double, K, 1> g = Eigen::Matrix<double, K, 1>::Zero();
+  for (std::size_t i = 0; i < lin.residuals.size(); ++i) {
+    const double res = lin.residuals[i];
+    const Eigen::Map<const Eigen::Matrix<double, 1, K>> jb(&lin.jacobians[K * i]);
+    const double w = std::abs(res) <= c ? 1.0 : c / std::abs(res);
+    h.noalias() += w * jb.transpose() * jb;
+    g.noalias() += w * res * jb.transpose();
+  }
+  return {h, g};
+}
+
+// The Huber-weighted normal equations at threshold c of a Linearised with Jacobians.
+NormalEquations Assemble(const Linearised& lin, double c) {
+  return lin.k == 3 ? AssembleK<3>(lin, c) : AssembleK<6>(lin, c);
 }
 
 Pose Step(const Pose& m, const Eigen::Matrix<double, 6, 1>& xi) {
@@ -308,7 +327,8 @@ PhotometricResult AlignFrom(const std::vector<Level>& levels,
     return res;
   }
   // The start's cost on the finest level, at the start's own robust scale.
-  const Linearised start = Linearise(levels.front(), start_pose, basis, 1e300, false);
+  const std::size_t n0 = levels.front().points.size();
+  const Linearised start = Linearise(levels.front(), start_pose, basis, false);
   if (start.used < o.min_points) {
     res.failure =
         "too few textured pixels of view a land in view b (PhotometricOptions.min_points)";
@@ -316,29 +336,32 @@ PhotometricResult AlignFrom(const std::vector<Level>& levels,
   }
   const double start_sigma = RobustSigma(start.residuals, o.min_sigma);
   const double start_c = o.huber_k * start_sigma;
-  res.initial_cost = HuberMean(start.residuals, start_c, levels.front().points.size());
+  res.initial_cost = HuberMean(start.residuals, start_c, n0);
   Pose m = start_pose;
   for (int l = static_cast<int>(levels.size()) - 1; l >= 0; --l) {
     const Level& lv = levels[l];
-    if (static_cast<long>(lv.points.size()) < o.min_points) continue;
+    const std::size_t n = lv.points.size();
+    if (static_cast<long>(n) < o.min_points) continue;
     const Pose entry = m;
     bool moved = false;
-    // The residuals at the current motion: those of the last accepted step's trial (the same
-    // motion, and residuals do not depend on the Huber scale), else computed.
-    Linearised pre = Linearise(lv, m, basis, 1e300, false);
+    // The residuals and Jacobians at the current motion: those of the last accepted step's
+    // trial (the same motion), else computed.
+    Linearised pre = Linearise(lv, m, basis, true);
     for (int it = 0; it < o.iterations; ++it) {
       if (pre.used < o.min_points) break;
       const double sigma = RobustSigma(pre.residuals, o.min_sigma);
       const double c = o.huber_k * sigma;
-      const Linearised lin = Linearise(lv, m, basis, c, true);
-      if (!(lin.h.diagonal().maxCoeff() > 0)) break;
-      const Eigen::VectorXd delta = -DeterminedInverse(lin.h, false) * lin.g;
+      const NormalEquations ne = Assemble(pre, c);
+      if (!(ne.h.diagonal().maxCoeff() > 0)) break;
+      const Eigen::VectorXd delta = -DeterminedInverse(ne.h, false) * ne.g;
       if (!delta.allFinite()) break;
       const Eigen::Matrix<double, 6, 1> xi = basis * delta;
       const Pose next = Step(m, xi);
-      Linearised after = Linearise(lv, next, basis, c, false);
-      if (after.used < o.min_points || after.cost > lin.cost)
+      Linearised after = Linearise(lv, next, basis, true);
+      if (after.used < o.min_points ||
+          HuberMean(after.residuals, c, n) > HuberMean(pre.residuals, c, n)) {
         break;  // no descent: this level is done
+      }
       m = next;
       moved = true;
       if (xi.norm() < o.min_step) break;
@@ -349,30 +372,30 @@ PhotometricResult AlignFrom(const std::vector<Level>& levels,
     // shift, seen on far structure) along which their cost falls away from a right start.
     if (l > 0 && moved) {
       const Level& finer = levels[l - 1];
-      const Linearised at_entry = Linearise(finer, entry, basis, 1e300, false);
+      const Linearised at_entry = Linearise(finer, entry, basis, false);
       if (at_entry.used >= o.min_points) {
         const double c = o.huber_k * RobustSigma(at_entry.residuals, o.min_sigma);
-        const std::size_t n = finer.points.size();
-        const double cost_entry = HuberMean(at_entry.residuals, c, n);
-        const double cost_now = HuberMean(Linearise(finer, m, basis, 1e300, false).residuals, c, n);
+        const std::size_t nf = finer.points.size();
+        const double cost_entry = HuberMean(at_entry.residuals, c, nf);
+        const double cost_now = HuberMean(Linearise(finer, m, basis, false).residuals, c, nf);
         if (cost_now > cost_entry) m = entry;
       }
     }
   }
   // The result's cost, scale and covariance on the finest level.
-  const Linearised pre = Linearise(levels.front(), m, basis, 1e300, false);
-  if (pre.used < o.min_points) {
+  const Linearised last = Linearise(levels.front(), m, basis, true);
+  if (last.used < o.min_points) {
     res.failure = "the aligned motion moves view a's pixels out of view b";
     return res;
   }
-  const double last_sigma = RobustSigma(pre.residuals, o.min_sigma);
-  const Linearised last = Linearise(levels.front(), m, basis, o.huber_k * last_sigma, true);
-  res.final_cost = HuberMean(pre.residuals, start_c, levels.front().points.size());
-  if (!(last.h.diagonal().maxCoeff() > 0)) {
+  const double last_sigma = RobustSigma(last.residuals, o.min_sigma);
+  const NormalEquations ne = Assemble(last, o.huber_k * last_sigma);
+  res.final_cost = HuberMean(last.residuals, start_c, n0);
+  if (!(ne.h.diagonal().maxCoeff() > 0)) {
     res.failure = "the image does not constrain the motion (no gradient where a's pixels land)";
     return res;
   }
-  const Eigen::MatrixXd cov_k = last_sigma * last_sigma * DeterminedInverse(last.h, true);
+  const Eigen::MatrixXd cov_k = last_sigma * last_sigma * DeterminedInverse(ne.h, true);
   res.covariance = basis * cov_k * basis.transpose();
   res.residual_sigma = last_sigma;
   res.points = last.used;

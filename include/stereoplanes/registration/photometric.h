@@ -37,7 +37,7 @@ struct PhotometricOptions {
   double huber_k = 1.345;     ///< Huber threshold in robust sigmas, > 0
   double min_sigma = 1.0;     ///< floor of the residuals' robust scale, grey levels, > 0
   /// A level stops when a step moves less than this (metres, and radians counted as metres).
-  double min_step = 1e-7;  ///< > 0
+  double min_step = 1e-5;  ///< > 0
   void Check() const;
 };
 
