@@ -9,8 +9,10 @@ For each synthetic RGB-D sequence of `stereoplanes synth` (640x480, fx 500, robo
 5 cm forward and 0.5 deg of yaw a frame; a textured room and a textureless corridor) both methods
 register each frame to the previous one from the exact rendered depth:
 - stereoplanes: `stereoplanes map --rgbd` (per frame: planar patches from the image's
-  segmentation or, `--planes-from range`, from the depth alone; plane-based registration), 3 DOF
-  with the ground the robot knows, and 6 DOF without;
+  segmentation or, `--planes-from range`, from the depth alone; plane-based registration), with
+  the ground the robot knows and without it (then `patches` estimates each frame's ground from its
+  range; the row says the degrees of freedom the registrations had: 3 with a ground in both
+  frames, else 6);
 - Open3D 0.16: the depth back-projected, a 2 cm voxel grid, normals (radius 10 cm, 30 neighbours),
   point-to-plane ICP (5 cm correspondence distance, 50 iterations, from the identity), one thread.
 Per sequence: the mean and largest translation (mm) and rotation (deg) error of the frame-to-frame
@@ -20,6 +22,7 @@ and plane extraction included; Open3D: back-projection, voxel grid, normals and 
 included). Both run in this process's machine, one thread, in the same run: compare the ratio.
 """
 import argparse
+import json
 import os
 import subprocess
 import sys
@@ -125,7 +128,11 @@ def ours_sequence(cli, seq, frames, out, ground, source):
     elapsed = time.perf_counter() - t0
     if r.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)}: {r.stderr.strip()}")
-    return read_tum(os.path.join(out, "trajectory.txt")), elapsed / frames
+    # The degrees of freedom the registrations had: without a given ground, `patches` estimates
+    # it from the range, and a frame pair with both grounds registers in 3 DOF.
+    with open(os.path.join(out, "map.json")) as f:
+        dofs = sorted({fr["dof"] for fr in json.load(f)["frames"] if fr["frame"] > 0})
+    return read_tum(os.path.join(out, "trajectory.txt")), elapsed / frames, "/".join(map(str, dofs))
 
 
 def main():
@@ -138,7 +145,7 @@ def main():
         sys.exit(f"peer_open3d: {a.cli}: not an executable (make build first)")
     os.makedirs(a.work, exist_ok=True)
     print(f"{a.frames} frames a sequence, 640x480, exact depth; frame-to-frame motion errors")
-    print(f"{'sequence':<15} {'method':<30} {'mean mm':>8} {'max mm':>8} {'mean deg':>9} "
+    print(f"{'sequence':<15} {'method':<42} {'mean mm':>8} {'max mm':>8} {'mean deg':>9} "
           f"{'max deg':>8} {'drift %':>8} {'ms/frame':>9}")
     for scene, texture in (("room", "mixed"), ("corridor", "none")):
         seq = os.path.join(a.work, f"{scene}_{texture}")
@@ -150,15 +157,16 @@ def main():
         rows = []
         for source in ("image", "range"):
             for ground in (True, False):
-                est, ms = ours_sequence(a.cli, seq, a.frames,
-                                        os.path.join(a.work, f"map_{scene}_{source}_{int(ground)}"),
-                                        ground, source)
-                rows.append((f"stereoplanes {source} ({3 if ground else 6} DOF)", est, ms))
+                est, ms, dof = ours_sequence(
+                    a.cli, seq, a.frames,
+                    os.path.join(a.work, f"map_{scene}_{source}_{int(ground)}"), ground, source)
+                given = "ground given" if ground else "no ground"
+                rows.append((f"stereoplanes {source}, {given} ({dof} DOF)", est, ms))
         est, sec = open3d_sequence(seq, a.frames, intr)
         rows.append(("Open3D point-to-plane ICP", est, sec))
         for name, est, sec in rows:
             e = np.array(motion_errors(gt, est))
-            print(f"{scene + '/' + texture:<15} {name:<30} {1000 * e[:, 0].mean():8.2f} "
+            print(f"{scene + '/' + texture:<15} {name:<42} {1000 * e[:, 0].mean():8.2f} "
                   f"{1000 * e[:, 0].max():8.2f} {e[:, 1].mean():9.3f} {e[:, 1].max():8.3f} "
                   f"{100 * drift(gt, est):8.2f} {1000 * sec:9.1f}")
 

@@ -149,8 +149,13 @@ nlohmann::json MapToJson(const mapping::MapResult& m) {
   }
   nlohmann::json frames = nlohmann::json::array();
   for (std::size_t k = 0; k < m.world_from_cam.size(); ++k) {
+    // Frame k > 0 was registered (or tried) as registrations[k - 1]: 3 DOF when both views had
+    // a ground plane (given or estimated), else 6.
+    const registration::RegisterResult* r = k > 0 ? &m.registrations[k - 1] : nullptr;
     frames.push_back({{"frame", k},
                       {"registered", static_cast<bool>(m.registered[k])},
+                      {"dof", r ? r->dof : 0},
+                      {"photometric", r && r->photometric},
                       {"motion_from_velocity", static_cast<bool>(m.from_velocity[k])},
                       {"failure", m.failures[k]}});
   }

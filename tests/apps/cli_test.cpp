@@ -497,6 +497,8 @@ TEST(Cli, MapOfAnRgbdSequence) {
   const nlohmann::json j = nlohmann::json::parse(Slurp(dir / "m/map.json"));
   EXPECT_EQ(j["schema"], "stereoplanes.map");
   ASSERT_EQ(j["frames"].size(), 4u);
+  // The ground given: every registration in 3 DOF (frame 0 is not registered: 0).
+  for (std::size_t k = 0; k < 4; ++k) EXPECT_EQ(j["frames"][k]["dof"], k == 0 ? 0 : 3) << k;
   std::size_t seen_in_all = 0;
   for (const auto& p : j["planes"]) {
     std::set<int> frames;
