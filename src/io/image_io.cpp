@@ -1,5 +1,6 @@
 #include "stereoplanes/io/image_io.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cstring>
 #include <filesystem>
@@ -21,6 +22,40 @@ std::vector<unsigned char> ReadPrefix(const std::string& path, std::size_t n) {
   f.read(reinterpret_cast<char*>(buf.data()), static_cast<std::streamsize>(n));
   buf.resize(static_cast<std::size_t>(f.gcount()));
   return buf;
+}
+
+std::vector<unsigned char> ReadSuffix(const std::string& path, std::size_t n) {
+  std::ifstream f(path, std::ios::binary | std::ios::ate);
+  if (!f) ThrowBadInput(path + ": cannot be read");
+  const std::streamoff size = f.tellg();
+  const std::streamoff start = std::max<std::streamoff>(0, size - static_cast<std::streamoff>(n));
+  f.seekg(start);
+  std::vector<unsigned char> buf(static_cast<std::size_t>(size - start));
+  f.read(reinterpret_cast<char*>(buf.data()), static_cast<std::streamsize>(buf.size()));
+  buf.resize(static_cast<std::size_t>(f.gcount()));
+  return buf;
+}
+
+// A PNG ends with its IEND chunk, a JPEG with its end-of-image marker. A file cut short (an
+// interrupted copy) has neither: libpng then prints its own error on the terminal, and libjpeg
+// warns and returns the image with its missing rows grey — a wrong image, not an error. Both are
+// refused here, before decoding. (A few bytes after the end are allowed.)
+void RequireComplete(const std::string& path, const std::vector<unsigned char>& head) {
+  static const unsigned char kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  const bool png = head.size() >= 8 && std::memcmp(head.data(), kPng, 8) == 0;
+  const bool jpeg = head.size() >= 3 && head[0] == 0xFF && head[1] == 0xD8;
+  if (!png && !jpeg) return;
+  const std::vector<unsigned char> tail = ReadSuffix(path, 64);
+  const auto contains = [&](const unsigned char* pat, std::size_t n) {
+    return std::search(tail.begin(), tail.end(), pat, pat + n) != tail.end();
+  };
+  static const unsigned char kIend[8] = {'I', 'E', 'N', 'D', 0xAE, 0x42, 0x60, 0x82};
+  static const unsigned char kEoi[2] = {0xFF, 0xD9};
+  if (png && !contains(kIend, 8))
+    ThrowBadInput(path + ": truncated PNG (no IEND chunk at its end)");
+  if (jpeg && !contains(kEoi, 2)) {
+    ThrowBadInput(path + ": truncated JPEG (no end-of-image marker at its end)");
+  }
 }
 
 // Parses whitespace-separated header tokens of a PNM/PFM file, skipping '#' comments.
@@ -114,6 +149,7 @@ cv::Mat ReadImage(const std::string& path, const ImageReadOptions& options) {
                     " pixels, more than the limit of " + std::to_string(options.max_pixels));
     }
   }
+  RequireComplete(path, ReadPrefix(path, 8));
   int flags = cv::IMREAD_COLOR;
   if (options.mode == ImageMode::kGrey) flags = cv::IMREAD_GRAYSCALE;
   if (options.mode == ImageMode::kUnchanged) flags = cv::IMREAD_UNCHANGED;

@@ -197,6 +197,10 @@ TEST(Cli, BadInputGivesOneClearLineAndExitCode) {
     std::ofstream(dir / "huge.pgm", std::ios::binary) << "P5\n60000 60000\n255\n"
                                                       << std::string(64, '\0');
     std::ofstream(dir / "small.pfm", std::ios::binary) << "Pf\n2 2\n-1\n" << std::string(16, '\0');
+    // The left image cut short, as an interrupted copy leaves it.
+    std::ifstream in(s + "/left.png", std::ios::binary);
+    const std::string png((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::ofstream(dir / "cut.png", std::ios::binary) << png.substr(0, png.size() / 2);
   }
   const std::vector<Case> cases = {
       {"missing file",
@@ -225,6 +229,10 @@ TEST(Cli, BadInputGivesOneClearLineAndExitCode) {
        "calib --fx 500 --baseline 0.1 --left " + s + "/left.png --right " + (dir / "huge.pgm") +
            " --out " + json,
        "huge.pgm", 3},
+      {"image cut short",
+       "calib --fx 500 --baseline 0.1 --left " + (dir / "cut.png") + " --right " + s +
+           "/right.png --out " + json,
+       "cut.png: truncated PNG", 3},
       {"bad option value", "synth --out " + (dir / "x") + " --width 3", "SynthOptions.width = 3",
        2},
       {"unknown flag", "synth --out " + (dir / "x") + " --colour red", "--colour", 2},

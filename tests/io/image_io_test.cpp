@@ -91,6 +91,34 @@ TEST(ImageIo, RefusesMissingUndecodableAndTooLargeImages) {
   EXPECT_THROW(ReadImage(dir / "trunc.png"), Error);
 }
 
+// A file cut short (an interrupted copy) is an error naming the file, not an image with grey
+// rows (libjpeg) nor a message of the decoder's own on the terminal (libpng); a complete file
+// with a few bytes after its end still reads.
+TEST(ImageIo, RefusesImagesCutShort) {
+  TempDir dir;
+  cv::Mat3b img(60, 80);
+  cv::randu(img, 0, 255);
+  for (const std::string ext : {"png", "jpg"}) {
+    const std::string full = dir / ("full." + ext), cut = dir / ("cut." + ext),
+                      padded = dir / ("padded." + ext);
+    WriteImage(full, img);
+    std::ifstream in(full, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    ASSERT_GT(bytes.size(), 200u);
+    std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() * 2 / 3);
+    std::ofstream(padded, std::ios::binary) << bytes << std::string(5, '\0');
+    try {
+      ReadImage(cut);
+      FAIL() << ext << ": a file cut short was read";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
+      EXPECT_NE(std::string(e.what()).find("truncated"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(cut), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(ReadImage(padded).size(), img.size()) << ext;
+  }
+}
+
 TEST(ImageIo, LabelImagesRoundTripWithNone) {
   TempDir dir;
   cv::Mat1i labels(4, 5, -1);
