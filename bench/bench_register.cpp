@@ -1,7 +1,7 @@
 // Plane-based registration of consecutive views (issue 4 part 2; seed 001, section V).
 //   build/bench/bench_register [--frames N] [--runs N] [--point-refine ITERATIONS]
 //   [--stereo-only 1] [--velocity-prior 0] [--photometric ITERATIONS] [--per-pair 1]
-//   [--only "corridor/none sensor"]
+//   [--only "corridor/none sensor"] [--predict 0] [--photometric-affine 1]
 // Synthetic sequences of `stereoplanes synth` (640x480, fx 500, robot-height camera, 5 cm
 // forward and 0.5 deg of yaw a frame): a textured room and a textureless corridor. Each frame's
 // planar patches come from `patches` on the frame's image and range — the exact rendered depth,
@@ -13,7 +13,9 @@
 // MapOptions::free_motion_from_velocity off for the maps; --photometric sets
 // RegisterOptions::photometric.iterations (0 = no photometric alignment); --per-pair 1 prints
 // every frame pair's errors; --only runs the sequences whose "name range" (e.g. "room/mixed
-// exact", "... , range planes", " 6" for 6 DOF) contains the text.
+// exact", "... , range planes", " 6" for 6 DOF) contains the text; --predict 0 registers each
+// pair without the last pair's motion as the predicted one (the map always has it);
+// --photometric-affine 1 sets PhotometricOptions::affine_brightness.
 // Per sequence: frame-to-frame registration (3 DOF with the ground the robot knows; 6 DOF
 // without), the paper's registration error, the rotation and translation error against the
 // true motion, the chained trajectory's final drift as a share of the path length, and the
@@ -79,6 +81,9 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--velocity-prior")) velocity_prior = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--per-pair")) per_pair = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--predict")) predict = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--photometric-affine")) {
+      ro.photometric.affine_brightness = std::atoi(argv[i + 1]) != 0;
+    }
     if (!std::strcmp(argv[i], "--only")) only = argv[i + 1];
     if (!std::strcmp(argv[i], "--photometric")) {
       ro.photometric.iterations = std::max(0, std::atoi(argv[i + 1]));

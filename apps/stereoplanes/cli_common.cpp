@@ -81,6 +81,9 @@ void AddPhotometricFlags(CLI::App& app, registration::RegisterOptions& o) {
   app.add_option("--photometric-gradient", o.photometric.min_gradient,
                  "photometric alignment: pixels of at least this gradient, grey levels per pixel")
       ->capture_default_str();
+  app.add_flag("--photometric-affine", o.photometric.affine_brightness,
+               "photometric alignment: estimate the brightness change between the images (gain "
+               "and offset; for auto-exposure cameras)");
   app.add_option("--photometric-max-sigma", o.photometric_max_sigma_m,
                  "a direction the planes leave free is taken from the image when its standard "
                  "deviation is at most this, m")

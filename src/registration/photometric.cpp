@@ -77,9 +77,16 @@ Eigen::Matrix<double, 6, Eigen::Dynamic> Basis(const std::optional<Eigen::Vector
   return b;
 }
 
+// The motion and the brightness transfer b -> a (a's intensity ~ gain * b's + offset).
+struct Motion {
+  Pose pose;
+  double gain = 1, offset = 0;
+};
+
 // The pixels of a level under a motion: the residuals of those landing in b and, when wanted,
-// their Jacobians in the basis's coordinates (k per pixel), from which the normal equations are
-// assembled at any Huber scale without sampling the images again.
+// their Jacobians (k per pixel: the basis's coordinates of the twist, then gain and offset when
+// the brightness transfer is estimated), from which the normal equations are assembled at any
+// Huber scale without sampling the images again.
 struct Linearised {
   std::vector<double> residuals;
   std::vector<double> jacobians;  // k per residual, when computed
@@ -87,26 +94,30 @@ struct Linearised {
   long used = 0;
 };
 
-template <int K>
-Linearised LineariseK(const Level& lv, const Pose& m,
+template <int K, bool kAffine>
+Linearised LineariseK(const Level& lv, const Motion& m,
                       const Eigen::Matrix<double, 6, Eigen::Dynamic>& basis_in, bool jacobians) {
+  constexpr int D = K + (kAffine ? 2 : 0);
   Linearised out;
-  out.k = K;
+  out.k = D;
   const Eigen::Matrix<double, 6, K> basis = basis_in;
-  const Eigen::Matrix3d r = m.RotationMatrix();
+  const Eigen::Matrix3d r = m.pose.RotationMatrix();
+  const Eigen::Vector3d& t = m.pose.translation;
   const double wmax = lv.b.cols - 2.0, hmax = lv.b.rows - 2.0;
   out.residuals.reserve(lv.points.size());
-  if (jacobians) out.jacobians.reserve(K * lv.points.size());
+  if (jacobians) out.jacobians.reserve(D * lv.points.size());
   for (std::size_t i = 0; i < lv.points.size(); ++i) {
-    const Eigen::Vector3d x = r * lv.points[i] + m.translation;
+    const Eigen::Vector3d x = r * lv.points[i] + t;
     if (x.z() < 1e-3) continue;
     const double iz = 1.0 / x.z();
     const double u = lv.fx * x.x() * iz + lv.cx, v = lv.fy * x.y() * iz + lv.cy;
     if (!(u >= 1 && v >= 1 && u < wmax && v < hmax)) continue;
-    out.residuals.push_back(Sample(lv.b, u, v) - lv.values[i]);
+    const double ib = Sample(lv.b, u, v);
+    out.residuals.push_back(m.gain * ib + m.offset - static_cast<double>(lv.values[i]));
     ++out.used;
     if (!jacobians) continue;
-    const double gx = Sample(lv.bgx, u, v), gy = Sample(lv.bgy, u, v);
+    const double gx = m.gain * static_cast<double>(Sample(lv.bgx, u, v));
+    const double gy = m.gain * static_cast<double>(Sample(lv.bgy, u, v));
     Eigen::Matrix<double, 1, 6> j;
     const Eigen::Vector3d jt(gx * lv.fx * iz, gy * lv.fy * iz,
                              -(gx * lv.fx * x.x() + gy * lv.fy * x.y()) * iz * iz);
@@ -114,14 +125,23 @@ Linearised LineariseK(const Level& lv, const Pose& m,
     j.tail<3>() = x.cross(jt).transpose();  // d/d omega of jt . (omega x X)
     const Eigen::Matrix<double, 1, K> jb = j * basis;
     for (int c = 0; c < K; ++c) out.jacobians.push_back(jb[c]);
+    if constexpr (kAffine) {
+      out.jacobians.push_back(ib);
+      out.jacobians.push_back(1.0);
+    }
   }
   return out;
 }
 
-Linearised Linearise(const Level& lv, const Pose& m,
-                     const Eigen::Matrix<double, 6, Eigen::Dynamic>& basis, bool jacobians) {
-  return basis.cols() == 3 ? LineariseK<3>(lv, m, basis, jacobians)
-                           : LineariseK<6>(lv, m, basis, jacobians);
+Linearised Linearise(const Level& lv, const Motion& m,
+                     const Eigen::Matrix<double, 6, Eigen::Dynamic>& basis, bool affine,
+                     bool jacobians) {
+  if (basis.cols() == 3) {
+    return affine ? LineariseK<3, true>(lv, m, basis, jacobians)
+                  : LineariseK<3, false>(lv, m, basis, jacobians);
+  }
+  return affine ? LineariseK<6, true>(lv, m, basis, jacobians)
+                : LineariseK<6, false>(lv, m, basis, jacobians);
 }
 
 struct NormalEquations {
@@ -129,13 +149,13 @@ struct NormalEquations {
   Eigen::VectorXd g;
 };
 
-template <int K>
+template <int D>
 NormalEquations AssembleK(const Linearised& lin, double c) {
-  Eigen::Matrix<double, K, K> h = Eigen::Matrix<double, K, K>::Zero();
-  Eigen::Matrix<double, K, 1> g = Eigen::Matrix<double, K, 1>::Zero();
+  Eigen::Matrix<double, D, D> h = Eigen::Matrix<double, D, D>::Zero();
+  Eigen::Matrix<double, D, 1> g = Eigen::Matrix<double, D, 1>::Zero();
   for (std::size_t i = 0; i < lin.residuals.size(); ++i) {
     const double res = lin.residuals[i];
-    const Eigen::Map<const Eigen::Matrix<double, 1, K>> jb(&lin.jacobians[K * i]);
+    const Eigen::Map<const Eigen::Matrix<double, 1, D>> jb(&lin.jacobians[D * i]);
     const double w = std::abs(res) <= c ? 1.0 : c / std::abs(res);
     h.noalias() += w * jb.transpose() * jb;
     g.noalias() += w * res * jb.transpose();
@@ -145,7 +165,16 @@ NormalEquations AssembleK(const Linearised& lin, double c) {
 
 // The Huber-weighted normal equations at threshold c of a Linearised with Jacobians.
 NormalEquations Assemble(const Linearised& lin, double c) {
-  return lin.k == 3 ? AssembleK<3>(lin, c) : AssembleK<6>(lin, c);
+  switch (lin.k) {
+    case 3:
+      return AssembleK<3>(lin, c);
+    case 5:
+      return AssembleK<5>(lin, c);
+    case 6:
+      return AssembleK<6>(lin, c);
+    default:
+      return AssembleK<8>(lin, c);
+  }
 }
 
 Pose Step(const Pose& m, const Eigen::Matrix<double, 6, 1>& xi) {
@@ -326,9 +355,12 @@ PhotometricResult AlignFrom(const std::vector<Level>& levels,
     res.failure = "too few textured pixels of view a have depth (PhotometricOptions.min_points)";
     return res;
   }
+  const bool affine = o.affine_brightness;
+  const int k = static_cast<int>(basis.cols());
   // The start's cost on the finest level, at the start's own robust scale.
   const std::size_t n0 = levels.front().points.size();
-  const Linearised start = Linearise(levels.front(), start_pose, basis, false);
+  Motion m{start_pose, 1.0, 0.0};
+  const Linearised start = Linearise(levels.front(), m, basis, affine, false);
   if (start.used < o.min_points) {
     res.failure =
         "too few textured pixels of view a land in view b (PhotometricOptions.min_points)";
@@ -337,16 +369,15 @@ PhotometricResult AlignFrom(const std::vector<Level>& levels,
   const double start_sigma = RobustSigma(start.residuals, o.min_sigma);
   const double start_c = o.huber_k * start_sigma;
   res.initial_cost = HuberMean(start.residuals, start_c, n0);
-  Pose m = start_pose;
   for (int l = static_cast<int>(levels.size()) - 1; l >= 0; --l) {
     const Level& lv = levels[l];
     const std::size_t n = lv.points.size();
     if (static_cast<long>(n) < o.min_points) continue;
-    const Pose entry = m;
+    const Motion entry = m;
     bool moved = false;
     // The residuals and Jacobians at the current motion: those of the last accepted step's
     // trial (the same motion), else computed.
-    Linearised pre = Linearise(lv, m, basis, true);
+    Linearised pre = Linearise(lv, m, basis, affine, true);
     for (int it = 0; it < o.iterations; ++it) {
       if (pre.used < o.min_points) break;
       const double sigma = RobustSigma(pre.residuals, o.min_sigma);
@@ -355,9 +386,15 @@ PhotometricResult AlignFrom(const std::vector<Level>& levels,
       if (!(ne.h.diagonal().maxCoeff() > 0)) break;
       const Eigen::VectorXd delta = -DeterminedInverse(ne.h, false) * ne.g;
       if (!delta.allFinite()) break;
-      const Eigen::Matrix<double, 6, 1> xi = basis * delta;
-      const Pose next = Step(m, xi);
-      Linearised after = Linearise(lv, next, basis, true);
+      const Eigen::Matrix<double, 6, 1> xi = basis * delta.head(k);
+      Motion next{Step(m.pose, xi), m.gain, m.offset};
+      if (affine) {
+        next.gain += delta[k];
+        next.offset += delta[k + 1];
+        // A camera's exposure does not change by more than this between two frames.
+        if (!(next.gain > 0.25 && next.gain < 4)) break;
+      }
+      Linearised after = Linearise(lv, next, basis, affine, true);
       if (after.used < o.min_points ||
           HuberMean(after.residuals, c, n) > HuberMean(pre.residuals, c, n)) {
         break;  // no descent: this level is done
@@ -372,18 +409,19 @@ PhotometricResult AlignFrom(const std::vector<Level>& levels,
     // shift, seen on far structure) along which their cost falls away from a right start.
     if (l > 0 && moved) {
       const Level& finer = levels[l - 1];
-      const Linearised at_entry = Linearise(finer, entry, basis, false);
+      const Linearised at_entry = Linearise(finer, entry, basis, affine, false);
       if (at_entry.used >= o.min_points) {
         const double c = o.huber_k * RobustSigma(at_entry.residuals, o.min_sigma);
         const std::size_t nf = finer.points.size();
         const double cost_entry = HuberMean(at_entry.residuals, c, nf);
-        const double cost_now = HuberMean(Linearise(finer, m, basis, false).residuals, c, nf);
+        const double cost_now =
+            HuberMean(Linearise(finer, m, basis, affine, false).residuals, c, nf);
         if (cost_now > cost_entry) m = entry;
       }
     }
   }
   // The result's cost, scale and covariance on the finest level.
-  const Linearised last = Linearise(levels.front(), m, basis, true);
+  const Linearised last = Linearise(levels.front(), m, basis, affine, true);
   if (last.used < o.min_points) {
     res.failure = "the aligned motion moves view a's pixels out of view b";
     return res;
@@ -395,11 +433,16 @@ PhotometricResult AlignFrom(const std::vector<Level>& levels,
     res.failure = "the image does not constrain the motion (no gradient where a's pixels land)";
     return res;
   }
-  const Eigen::MatrixXd cov_k = last_sigma * last_sigma * DeterminedInverse(ne.h, true);
+  // The twist's covariance with the brightness transfer marginalised out (the top-left block of
+  // the whole inverse).
+  const Eigen::MatrixXd cov_all = last_sigma * last_sigma * DeterminedInverse(ne.h, true);
+  const Eigen::MatrixXd cov_k = cov_all.topLeftCorner(k, k);
   res.covariance = basis * cov_k * basis.transpose();
   res.residual_sigma = last_sigma;
   res.points = last.used;
-  res.b_from_a = m;
+  res.b_from_a = m.pose;
+  res.brightness_gain = m.gain;
+  res.brightness_offset = m.offset;
   res.success = true;
   return res;
 }

@@ -1,6 +1,7 @@
 #include "stereoplanes/registration/photometric.h"
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include <gtest/gtest.h>
@@ -74,6 +75,31 @@ TEST(Photometric, AStartADegreeAndSeveralCentimetresOffConverges) {
   const PhotometricResult r = AlignPhotometric(InputOf(p, off * p.truth), {});
   ASSERT_TRUE(r.success) << r.failure;
   ExpectNear(r.b_from_a, p.truth, 0.002, 0.05);
+}
+
+// View b taken with 20 % more gain and 6 grey levels more offset (b' = 1.2 b + 6, so a's
+// intensity = b' / 1.2 - 5). Under brightness constancy the alignment from no motion is lost;
+// with the brightness transfer estimated it finds the motion and the transfer.
+TEST(Photometric, AnExposureChangeIsEstimatedWithTheAffineBrightnessTerm) {
+  Pair p = RoomPair();
+  cv::Mat brighter;
+  p.b.left.convertTo(brighter, -1, 1.2, 6.0);  // saturates at 255 like a sensor
+  p.b.left = brighter;
+  PhotometricOptions constancy, affine;
+  affine.affine_brightness = true;
+  const PhotometricResult r0 = AlignPhotometric(InputOf(p, Pose::Identity()), constancy);
+  const PhotometricResult r = AlignPhotometric(InputOf(p, Pose::Identity()), affine);
+  ASSERT_TRUE(r.success) << r.failure;
+  ExpectNear(r.b_from_a, p.truth, 0.002, 0.05);
+  EXPECT_NEAR(r.brightness_gain, 1 / 1.2, 0.02);
+  EXPECT_NEAR(r.brightness_offset, -6 / 1.2, 3.0);
+  EXPECT_LT(r.residual_sigma, 0.5 * r0.residual_sigma);
+  if (r0.success) {
+    const Pose d0 = p.truth.Inverse() * r0.b_from_a, d = p.truth.Inverse() * r.b_from_a;
+    std::printf("constancy: %.2f mm %.3f deg, sigma %.2f; affine: %.2f mm %.3f deg, sigma %.2f\n",
+                1000 * d0.translation.norm(), d0.RotationAngleDeg(), r0.residual_sigma,
+                1000 * d.translation.norm(), d.RotationAngleDeg(), r.residual_sigma);
+  }
 }
 
 TEST(Photometric, UntexturedImagesGiveAFailureNotAPose) {

@@ -36,6 +36,12 @@ struct PhotometricOptions {
   double min_gradient = 6.0;  ///< grey levels per pixel at the level, >= 0
   double huber_k = 1.345;     ///< Huber threshold in robust sigmas, > 0
   double min_sigma = 1.0;     ///< floor of the residuals' robust scale, grey levels, > 0
+  /// Estimate the brightness transfer between the images (a's intensity = gain x b's + offset,
+  /// two more unknowns of the Gauss-Newton step; both start at 1 and 0), for a camera whose
+  /// exposure or gain changes between frames (auto-exposure). Off by default: brightness
+  /// constancy, which the synthetic sequences hold and where the two more unknowns cost accuracy
+  /// (docs/BENCHMARKS.md: the textureless corridor's drift 0.41 -> 1.5 %).
+  bool affine_brightness = false;
   /// A level stops when a step moves less than this (metres, and radians counted as metres).
   double min_step = 1e-5;  ///< > 0
   void Check() const;
@@ -62,8 +68,12 @@ struct PhotometricResult {
   /// as a moderate outlier (a residual of 1.5 Huber thresholds).
   double initial_cost = 0, final_cost = 0;
   double residual_sigma = 0;  ///< robust scale of the final residuals, grey levels
+  /// The brightness transfer found (PhotometricOptions::affine_brightness): a's intensity =
+  /// brightness_gain x b's + brightness_offset (grey levels); 1 and 0 when not estimated.
+  double brightness_gain = 1, brightness_offset = 0;
   /// Covariance of the result's twist (translation, then rotation; left perturbation in b's
-  /// frame), from the finest level's Gauss-Newton Hessian and the residual scale; in 3 DOF the
+  /// frame), from the finest level's Gauss-Newton Hessian and the residual scale (the brightness
+  /// transfer marginalised out); in 3 DOF the
   /// directions outside the motion's have zero variance. A direction the image leaves free (its
   /// edges all run along it) has a variance of 1e12 and was not moved from the start.
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
