@@ -131,7 +131,9 @@ nlohmann::json ToJson(const registration::RegisterResult& r) {
       {"photometric_points", r.photometric_points},
       {"photometric_sigma_m", r.photometric_sigma_m},
       {"photometric_change_deg", r.photometric_change_deg},
-      {"photometric_change_m", r.photometric_change_m}};
+      {"photometric_change_m", r.photometric_change_m},
+      {"photometric_gain", r.photometric_gain},
+      {"photometric_offset", r.photometric_offset}};
   j["registration_error_m"] = std::isfinite(r.registration_error_m)
                                   ? nlohmann::json(r.registration_error_m)
                                   : nlohmann::json(nullptr);

@@ -401,6 +401,8 @@ std::optional<Pose> AlignByImage(const View& a, const View& b, const RegisterOpt
   Eigen::Vector3d dt = best->b_from_a.translation - planes.translation;
   if (free_in_b) dt -= free_in_b->dot(dt) * *free_in_b;
   res->photometric_change_m = dt.norm();
+  res->photometric_gain = best->brightness_gain;
+  res->photometric_offset = best->brightness_offset;
   return best->b_from_a;
 }
 

@@ -463,6 +463,20 @@ TEST(Cli, RegisterTwoViewsOfARoom) {
   ASSERT_EQ(r.code, 0) << r.err;
   const nlohmann::json j0 = nlohmann::json::parse(Slurp(dir / "planes_only.json"));
   EXPECT_FALSE(j0["photometric"].get<bool>());
+  // Without --photometric-affine the brightness transfer is the identity.
+  EXPECT_EQ(j["photometric_gain"], 1.0);
+  EXPECT_EQ(j["photometric_offset"], 0.0);
+  // With it, on frames of one exposure, the same motion and a transfer near the identity (on
+  // these small frames rendered without supersampling a gain of about 0.94: the aliased edges
+  // the alignment uses lose contrast between the views, and the gain takes that up).
+  r = RunCli(dir, args + (dir / "affine.json") + " --photometric-affine");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json ja = nlohmann::json::parse(Slurp(dir / "affine.json"));
+  EXPECT_NEAR(ja["photometric_gain"].get<double>(), 1.0, 0.1);
+  EXPECT_NEAR(ja["photometric_offset"].get<double>(), 0.0, 12.0);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(ja["b_from_a"]["translation_m"][i].get<double>(), t[i].get<double>(), 0.002);
+  }
   EXPECT_EQ(j0["photometric_points"], 0);
   // The motion just found as the predicted motion (as for the next pair of a steady robot):
   // the same motion to well under a millimetre; a file that is no pose.json is refused.

@@ -164,6 +164,9 @@ struct RegisterResult {
   long photometric_points = 0;
   double photometric_sigma_m = 0;
   double photometric_change_deg = 0, photometric_change_m = 0;
+  /// The chosen run's brightness transfer (a's intensity = gain x b's + offset): 1 and 0 unless
+  /// photometric.affine_brightness.
+  double photometric_gain = 1, photometric_offset = 0;
 };
 
 /// Throws Error(kBadInput) when a view's plane_labels are missing or its image has another size;
