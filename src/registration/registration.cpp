@@ -351,12 +351,23 @@ std::optional<Pose> AlignByImage(const View& a, const View& b, const RegisterOpt
       starts.push_back(p);
     }
   }
-  // The predicted motion, unless a start already lies where its run would end.
-  if (predicted && std::none_of(starts.begin(), starts.end(), [&](const Pose& s) {
-        return (s.translation - predicted->translation).norm() <= o.photometric_max_sigma_m &&
-               (s * predicted->Inverse()).RotationAngleDeg() <= o.photometric_agree_deg;
+  // The predicted motion, unless a start already lies where its run would end. In 3 DOF only
+  // its part the alignment can move: the turn about the ground's normal (the twist of its
+  // rotation's swing-twist decomposition) and the translation across the normal.
+  std::optional<Pose> guess = predicted;
+  if (guess && in.ground_normal_in_b) {
+    const Eigen::Vector3d n = in.ground_normal_in_b->normalized();
+    const Eigen::Quaterniond q = guess->rotation.normalized();
+    const Eigen::Vector3d along = q.vec().dot(n) * n;
+    Eigen::Quaterniond twist(q.w(), along.x(), along.y(), along.z());
+    guess->rotation = twist.norm() > 1e-12 ? twist.normalized() : Eigen::Quaterniond::Identity();
+    guess->translation -= n.dot(guess->translation) * n;
+  }
+  if (guess && std::none_of(starts.begin(), starts.end(), [&](const Pose& s) {
+        return (s.translation - guess->translation).norm() <= o.photometric_max_sigma_m &&
+               (s * guess->Inverse()).RotationAngleDeg() <= o.photometric_agree_deg;
       })) {
-    starts.push_back(*predicted);
+    starts.push_back(*guess);
   }
   // The runs that converged: the cost fell, the motion is within the limits, and the residuals'
   // robust scale is near the best run's (a run that ends far above it fell into another

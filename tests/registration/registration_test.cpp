@@ -330,12 +330,13 @@ TEST(Register, TheImagesDetermineWhatTheCorridorsPlanesLeaveFree) {
 // 45 cm off) and leave a direction free, and the photometric runs from the planes' motion and
 // from no motion do not agree: without a prediction the pair must not return a pose unless it is
 // right. With the motion of pair 9-10 as registered (constant velocity, as mapping::BuildMap
-// predicts) the pair registers to the true motion.
+// predicts) the pair registers to the true motion. (Before the coarse levels were checked
+// against the finer ones, the run from that prediction walked off on the blurred third level.)
 TEST(Register, APredictedMotionRegistersACorridorPairWhosePlanesPairWrongly) {
   synth::SynthOptions so;
   so.family = synth::SceneFamily::kCorridor;
   so.texture = synth::TextureMode::kNone;
-  so.frames = 12;
+  so.frames = 30;  // the bench's sequence (its layout depends on the length)
   const synth::SynthScene scene = synth::MakeScene(so);
   View v[3];
   std::vector<Pose> world_from_cam;
@@ -366,6 +367,19 @@ TEST(Register, APredictedMotionRegistersACorridorPairWhosePlanesPairWrongly) {
   ASSERT_TRUE(r.success) << r.failure;
   EXPECT_TRUE(r.photometric);
   ExpectNear(r.b_from_a, truth, 0.005, 0.05);
+  // A prediction that also lifts the camera 3 cm and tilts it 1 deg (odometry's, say): in 3 DOF
+  // its part about and across the ground is the start, and the result is the same (from the
+  // prediction as given, which the 3 DOF steps cannot level, the pair did not register).
+  const Eigen::Vector3d n = v[2].ground_in_cam->normal;
+  Pose tilted = previous.b_from_a;
+  tilted.translation += 0.03 * n;
+  tilted.rotation =
+      Eigen::Quaterniond(Eigen::AngleAxisd(std::numbers::pi / 180, n.unitOrthogonal())) *
+      tilted.rotation;
+  const RegisterResult rt = RegisterViews(v[1], v[2], RegisterOptions{}, tilted);
+  ASSERT_TRUE(rt.success) << rt.failure;
+  EXPECT_LT(std::abs(n.dot(rt.b_from_a.translation)), 1e-9);
+  ExpectNear(rt.b_from_a, truth, 0.005, 0.05);
 }
 
 TEST(Register, RefusesViewsWithoutLabelsAndBadOptions) {
