@@ -174,8 +174,9 @@ struct RegisterResult {
 /// is a result with success = false and a reason, not an exception.
 /// `predicted` (optional): a motion b_from_a expected from elsewhere — the last step's under
 /// constant velocity (mapping::BuildMap passes it), or wheel odometry. It is one more start of
-/// the photometric alignment (and, along a direction the planes leave free, its probes start
-/// from it too); it never replaces a measurement: the planes and the image decide as without it.
+/// the photometric alignment (none when another start lies within photometric_max_sigma_m and
+/// photometric_agree_deg of it; in 3 DOF its turn about the ground's normal and its translation
+/// across it); it never replaces a measurement: its run passes the same tests as the others'.
 RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions& options,
                              const std::optional<Pose>& predicted = std::nullopt);
 
