@@ -73,7 +73,8 @@ Pose ReadPredicted(const std::string& path) {
   const auto bad = [&](const std::string& what) {
     ThrowBadInput(path + ": " + what + " (expected a stereoplanes.registration pose.json)");
   };
-  if (!j.is_object() || j.value("schema", "") != "stereoplanes.registration") {
+  if (!j.is_object() || !j.contains("schema") || !j["schema"].is_string() ||
+      j["schema"].get<std::string>() != "stereoplanes.registration") {
     bad("not a registration");
   }
   if (!j.contains("b_from_a") || !j["b_from_a"].is_object()) bad("no b_from_a");

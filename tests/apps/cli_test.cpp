@@ -485,10 +485,14 @@ TEST(Cli, RegisterTwoViewsOfARoom) {
   const auto tp = nlohmann::json::parse(Slurp(dir / "predicted.json"))["b_from_a"]["translation_m"];
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(tp[i].get<double>(), t[i].get<double>(), 5e-4);
   const std::string json = dir / "none.json";
+  const std::string numeric = dir / "numeric_schema.json";
+  std::ofstream(numeric) << R"({"schema": 5})";
   ExpectCleanFailures(
       dir,
       {{"predicted motion not a pose", args + json + " --predicted " + (dir / "p0/planes.json"),
         "not a registration", 3},
+       {"predicted motion with a numeric schema", args + json + " --predicted " + numeric,
+        "numeric_schema.json: not a registration", 3},
        {"missing view",
         "register --a " + (dir / "p0") + " --b " + (dir / "nowhere") + " --out " + json,
         "nowhere/planes.json", 3},
