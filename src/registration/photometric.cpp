@@ -392,7 +392,7 @@ PhotometricResult AlignFrom(const std::vector<Level>& levels,
         next.gain += delta[k];
         next.offset += delta[k + 1];
         // A camera's exposure does not change by more than this between two frames.
-        if (!(next.gain > 0.25 && next.gain < 4)) break;
+        if (!(next.gain > 1 / o.max_brightness_gain && next.gain < o.max_brightness_gain)) break;
       }
       Linearised after = Linearise(lv, next, basis, affine, true);
       if (after.used < o.min_points ||
@@ -453,6 +453,8 @@ void PhotometricOptions::Check() const {
   CheckOption(iterations >= 0, "PhotometricOptions.iterations", iterations, "must be >= 0");
   CheckOption(levels >= 1 && levels <= 6, "PhotometricOptions.levels", levels, "must be in [1, 6]");
   CheckOption(min_points >= 3, "PhotometricOptions.min_points", min_points, "must be >= 3");
+  CheckOption(std::isfinite(max_brightness_gain) && max_brightness_gain > 1,
+              "PhotometricOptions.max_brightness_gain", max_brightness_gain, "must be > 1");
   CheckOption(max_points >= min_points, "PhotometricOptions.max_points", max_points,
               "must be >= min_points");
   CheckOption(std::isfinite(max_depth_ratio) && max_depth_ratio >= 1,

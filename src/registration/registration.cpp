@@ -325,7 +325,8 @@ cv::Mat1f AlignmentDepth(const View& v, const RegisterOptions& o) {
   return depth;
 }
 
-// The photometric alignment from the planes' motion `start` and from no motion; `free_in_b`
+// The photometric alignment from the planes' motion `start`, from no motion and from
+// `predicted` when given; `free_in_b`
 // (unit, b's frame) a direction the planes left free, whose translation component the start
 // does not know. Returns the aligned motion when the rules of RegisterOptions keep it.
 std::optional<Pose> AlignByImage(const View& a, const View& b, const RegisterOptions& o,

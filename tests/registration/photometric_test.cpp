@@ -93,9 +93,11 @@ TEST(Photometric, AnExposureChangeIsEstimatedWithTheAffineBrightnessTerm) {
   ExpectNear(r.b_from_a, p.truth, 0.002, 0.05);
   EXPECT_NEAR(r.brightness_gain, 1 / 1.2, 0.02);
   EXPECT_NEAR(r.brightness_offset, -6 / 1.2, 3.0);
-  EXPECT_LT(r.residual_sigma, 0.5 * r0.residual_sigma);
+  // Constancy either fails or lands far off with residuals well above the affine run's.
   if (r0.success) {
+    EXPECT_LT(r.residual_sigma, 0.5 * r0.residual_sigma);
     const Pose d0 = p.truth.Inverse() * r0.b_from_a, d = p.truth.Inverse() * r.b_from_a;
+    EXPECT_GT(d0.translation.norm(), 0.01);
     std::printf("constancy: %.2f mm %.3f deg, sigma %.2f; affine: %.2f mm %.3f deg, sigma %.2f\n",
                 1000 * d0.translation.norm(), d0.RotationAngleDeg(), r0.residual_sigma,
                 1000 * d.translation.norm(), d.RotationAngleDeg(), r.residual_sigma);

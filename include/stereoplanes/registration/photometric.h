@@ -42,6 +42,8 @@ struct PhotometricOptions {
   /// constancy, which the synthetic sequences hold and where the two more unknowns cost accuracy
   /// (docs/BENCHMARKS.md: the textureless corridor's drift 0.41 -> 1.5 %).
   bool affine_brightness = false;
+  /// Its gain stays within [1 / this, this] (> 1): a step beyond ends the level.
+  double max_brightness_gain = 4;
   /// A level stops when a step moves less than this (metres, and radians counted as metres).
   double min_step = 1e-5;  ///< > 0
   void Check() const;
