@@ -1,6 +1,7 @@
 // Accuracy and speed of `stereoplanes planes` (issue 3's "must reach" figures).
 //   build/bench/bench_planes [--runs N] [--data ../shared/data] [--refine ITERATIONS] [--speed-only
-//   1] [--per-plane 1|2] [--seeds N] [--line-prior 0|1]   (--per-plane 2: every layout too)
+//   1] [--per-plane 1|2] [--seeds N] [--line-prior 0|1] [--ground 0|1]   (--per-plane 2: every
+//   layout too; --ground 0: no scene is given its ground plane)
 // 1. Synthetic scenes (640x480, fx 500, 12 cm baseline): per scene the ground-truth planes larger
 //    than 1% of the image, how many were found (IoU >= 0.5), how many within 1 degree and 1% of
 //    their depth, the worst errors, and bad-1px (nonocc) of the dense disparity.
@@ -63,6 +64,7 @@ struct SceneCase {
 };
 
 bool g_line_prior = true;  // --line-prior
+bool g_ground = true;      // --ground: give the ground to the scenes that have one
 
 struct Setup {
   planes::PlanesInput input;
@@ -80,7 +82,7 @@ Setup MakeSetup(const synth::RenderedFrame& f, const SceneCase& c, int refine) {
     if (IsValidDisparity(d)) max_d = std::max(max_d, static_cast<double>(d));
   }
   s.options.match.max_disparity_px = std::min(255, static_cast<int>(max_d * 1.1) + 2);
-  if (c.ground) {
+  if (c.ground && g_ground) {
     for (const auto& p : f.scene.planes) {
       if (p.name == "floor" || (c.family == synth::SceneFamily::kWall && p.name == "wall_west")) {
         s.input.ground_in_cam = p.plane_in_cam;
@@ -229,6 +231,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--per-plane")) per_plane = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--seeds")) seeds = std::max(0, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--line-prior")) line_prior = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--ground")) g_ground = std::atoi(argv[i + 1]) != 0;
   }
   bench::SetUpProcess();  // one thread, large buffers kept in the heap (as the CLI does)
   g_line_prior = line_prior;

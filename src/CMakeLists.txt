@@ -54,7 +54,7 @@ sp_add_stage(match
   PRIVATE_DEPS opencv_imgproc)
 
 sp_add_stage(fit
-  SOURCES fit/fit.cpp fit/refine.cpp
+  SOURCES fit/fit.cpp fit/ground.cpp fit/refine.cpp
   PUBLIC_DEPS stereoplanes_core)
 
 # Scores against ground truth; after fit, whose robust plane fit judges the truth's own points.

@@ -62,6 +62,14 @@ int Run(PlanesFlags& f) {
   std::printf("%zu regions, %zu interest points (%d reliable matches), %zu planes, %zu relations\n",
               r.segmentation.regions.size(), r.boundaries.points.size(), r.reliable_matches,
               r.scene.planes.size(), r.scene.relations.size());
+  if (r.ground_estimated && r.ground_in_cam) {
+    const Plane& g = *r.ground_in_cam;
+    std::printf(
+        "ground estimated (none given) on %zu regions: normal (%.3f, %.3f, %.3f) +- %.2f deg, "
+        "camera %.3f m above it\n",
+        r.ground_estimate_regions.size(), g.normal.x(), g.normal.y(), g.normal.z(),
+        r.ground_normal_sigma_deg, g.offset_m);
+  }
   if (r.gain_bias.pixels > 0) {
     const match::GainBias& g = r.gain_bias;
     std::printf(
@@ -99,6 +107,13 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
       ->capture_default_str();
   c->add_option("--max-confidence", o.match.max_confidence_ratio,
                 "largest SAD1/SAD2 of a reliable match")
+      ->capture_default_str();
+  c->add_option("--estimate-ground", o.ground_estimate.enabled,
+                "without a ground plane given, estimate it: the largest surface within "
+                "--ground-tilt of the camera's up, from the regions' first planes")
+      ->capture_default_str();
+  c->add_option("--ground-tilt", o.ground_estimate.max_tilt_deg,
+                "largest angle of an estimated ground to the camera's up (image -y), degrees")
       ->capture_default_str();
   c->add_option("--ground-sad", o.match.ground_max_mean_sad,
                 "largest mean SAD of a ground region, grey levels")

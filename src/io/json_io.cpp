@@ -122,12 +122,18 @@ json SceneToJson(const PlanarScene& scene) {
                          {"line_point_in_cam", Vec(r.line_point_in_cam)},
                          {"line_direction_in_cam", Vec(r.line_direction_in_cam)}});
   }
-  return {{"schema", kSceneSchema},
-          {"version", kSceneSchemaVersion},
-          {"calibration", CalibrationToJson(scene.calibration)},
-          {"up_in_cam", Vec(scene.up_in_cam)},
-          {"planes", planes},
-          {"relations", relations}};
+  json out = {{"schema", kSceneSchema},
+              {"version", kSceneSchemaVersion},
+              {"calibration", CalibrationToJson(scene.calibration)},
+              {"up_in_cam", Vec(scene.up_in_cam)},
+              {"planes", planes},
+              {"relations", relations}};
+  if (scene.ground_in_cam) {
+    out["ground"] = {{"normal_in_cam", Vec(scene.ground_in_cam->normal)},
+                     {"offset_m", scene.ground_in_cam->offset_m},
+                     {"source", scene.ground_estimated ? "estimated" : "given"}};
+  }
+  return out;
 }
 
 static PlanarScene SceneFromJsonUnchecked(const json& j, const std::string& source) {
@@ -135,6 +141,16 @@ static PlanarScene SceneFromJsonUnchecked(const json& j, const std::string& sour
   PlanarScene scene;
   scene.calibration = CalibrationFromJson(Field(j, source, "", "calibration"), source);
   if (j.contains("up_in_cam")) scene.up_in_cam = Vector<3>(j["up_in_cam"], source, "up_in_cam");
+  if (j.contains("ground")) {
+    const json& g = j["ground"];
+    const auto n =
+        Vector<3>(Field(g, source, "ground.", "normal_in_cam"), source, "ground.normal_in_cam");
+    scene.ground_in_cam = Plane::FromNormalOffset(n, Number(g, source, "ground.", "offset_m"));
+    if (!scene.ground_in_cam)
+      ThrowBadInput(source + ": ground.normal_in_cam is zero or not finite");
+    scene.ground_estimated =
+        g.contains("source") && g["source"].is_string() && g["source"] == "estimated";
+  }
   const json& planes = Field(j, source, "", "planes");
   if (!planes.is_array()) ThrowBadInput(source + ": field 'planes' must be an array");
   for (std::size_t i = 0; i < planes.size(); ++i) {

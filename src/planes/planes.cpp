@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/fit/ground.h"
 
 namespace stereoplanes::planes {
 namespace {
@@ -33,6 +34,7 @@ void PlanesOptions::Check() const {
   refine.Check();
   line_prior.Check();
   scene.Check();
+  ground_estimate.Check();
   CheckOption(min_plane_px >= 1, "PlanesOptions.min_plane_px", min_plane_px, "must be >= 1");
   ownership.Check();
   CheckOption(std::isfinite(right_view_tolerance_px) && right_view_tolerance_px >= 0,
@@ -104,21 +106,6 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   res.boundaries = boundary::ExtractBoundaries(seg, o.boundary);
   clock.Lap("boundary");
 
-  std::optional<DisparityPlane> ground;
-  if (in.ground_in_cam) ground = ToDisparityPlane(*in.ground_in_cam, calib);
-  res.ground_regions.assign(n, false);
-  if (ground) {
-    res.ground_regions =
-        match::MatchGround(left, right, seg, res.boundaries, *ground, o.match).is_ground;
-  }
-  if (ground && o.match.compensate_gain) {
-    res.gain_bias = match::EstimateGainBias(left, right, seg, res.ground_regions, *ground, o.match);
-    if (res.gain_bias.pixels > 0) right = match::CompensateGainBias(right, res.gain_bias);
-  }
-  clock.Lap("ground");
-  res.matches = match::MatchPoints(left, right, seg, res.boundaries, res.ground_regions, o.match);
-  clock.Lap("match");
-
   // Planes keep their disparities near the searched range over their regions.
   fit::FitOptions fo = o.fit;
   const double margin = o.fit_range_margin_px;
@@ -129,68 +116,112 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   std::vector<std::optional<DisparityPlane>> first(n);
   // Ground contacts: points of the fits (with the matches), not matches.
   std::vector<std::vector<fit::DisparityPoint>> contact(n);
-  if (ground && o.ground_contact_weight > 0) {
-    std::vector<cv::Rect> boxes(n);
-    for (int r = 0; r < n; ++r) boxes[r] = seg.regions[r].bbox;
-    contact = fit::GroundContactPoints(
-        seg.labels, boxes, res.ground_regions, *ground, o.ground_contact_weight,
-        o.ground_contact_step_px, o.ground_contact_edge_contrast > 0 ? cv::Mat(left) : cv::Mat(),
-        o.ground_contact_edge_contrast, o.ground_contact_max_edge_shift_px);
-  }
+  std::optional<Plane> ground_cam = in.ground_in_cam;
+  std::optional<DisparityPlane> ground;
   auto with_contact = [&](int r, const std::vector<fit::DisparityPoint>& pts) {
     std::vector<fit::DisparityPoint> all = pts;
     all.insert(all.end(), contact[r].begin(), contact[r].end());
     return all;
   };
-  for (int r = 0; r < n; ++r) {
-    if (res.ground_regions[r]) {
-      first[r] = *ground;
-      continue;
+  // Stages 3-5 under the ground known so far: the global match, the right camera's response,
+  // the local match and the regions' first planes, re-matched along them.
+  auto match_and_fit = [&] {
+    ground.reset();
+    if (ground_cam) ground = ToDisparityPlane(*ground_cam, calib);
+    right = AsBgr(in.right);
+    res.ground_regions.assign(n, false);
+    res.gain_bias = {};
+    if (ground) {
+      res.ground_regions =
+          match::MatchGround(left, right, seg, res.boundaries, *ground, o.match).is_ground;
     }
-    for (int i = res.boundaries.first_point[r]; i < res.boundaries.first_point[r + 1]; ++i) {
-      const match::PointMatch& m = res.matches[i];
-      if (!m.reliable) continue;
-      const cv::Point p = res.boundaries.points[i].px;
-      points[r].push_back({static_cast<double>(p.x), static_cast<double>(p.y), m.disparity_px,
-                           fit::Tickets(m.confidence, o.fit.max_tickets)});
+    if (ground && o.match.compensate_gain) {
+      res.gain_bias =
+          match::EstimateGainBias(left, right, seg, res.ground_regions, *ground, o.match);
+      if (res.gain_bias.pixels > 0) right = match::CompensateGainBias(right, res.gain_bias);
     }
-    res.reliable_matches += static_cast<int>(points[r].size());
-    // A region seen along one line of its own keeps to the line prior's orientations.
-    if (fit::SpreadOf(points[r], {}, false).across_px < o.line_prior.max_spread_px) {
-      contact[r].clear();
+    clock.Lap("ground");
+    res.matches = match::MatchPoints(left, right, seg, res.boundaries, res.ground_regions, o.match);
+    clock.Lap("match");
+    for (auto& c : contact) c.clear();
+    if (ground && o.ground_contact_weight > 0) {
+      std::vector<cv::Rect> boxes(n);
+      for (int r = 0; r < n; ++r) boxes[r] = seg.regions[r].bbox;
+      contact = fit::GroundContactPoints(
+          seg.labels, boxes, res.ground_regions, *ground, o.ground_contact_weight,
+          o.ground_contact_step_px, o.ground_contact_edge_contrast > 0 ? cv::Mat(left) : cv::Mat(),
+          o.ground_contact_edge_contrast, o.ground_contact_max_edge_shift_px);
     }
-    const fit::PlaneFit f =
-        fit::FitDisparityPlane(with_contact(r, points[r]), fo, static_cast<std::uint64_t>(r));
-    if (f.success) first[r] = f.plane;
-  }
-  clock.Lap("fit");
-  // Slanted re-matching: every region's points matched again along its first plane, then the
-  // plane refitted on them (kept only when the refit succeeds).
-  for (int pass = 0; pass < o.rematch_passes; ++pass) {
-    std::vector<std::optional<DisparityPlane>> own = first;
+    res.reliable_matches = 0;
     for (int r = 0; r < n; ++r) {
-      if (res.ground_regions[r]) own[r].reset();
-    }
-    const std::vector<match::PointMatch> again =
-        match::RematchAlongPlanes(left, right, seg, res.boundaries, own, o.match);
-    for (int r = 0; r < n; ++r) {
-      if (!own[r]) continue;
-      std::vector<fit::DisparityPoint> pts;
+      points[r].clear();
+      first[r].reset();
+      if (res.ground_regions[r]) {
+        first[r] = *ground;
+        continue;
+      }
       for (int i = res.boundaries.first_point[r]; i < res.boundaries.first_point[r + 1]; ++i) {
-        const match::PointMatch& m = again[i];
+        const match::PointMatch& m = res.matches[i];
         if (!m.reliable) continue;
         const cv::Point p = res.boundaries.points[i].px;
-        pts.push_back({static_cast<double>(p.x), static_cast<double>(p.y), m.disparity_px,
-                       fit::Tickets(m.confidence, o.fit.max_tickets)});
+        points[r].push_back({static_cast<double>(p.x), static_cast<double>(p.y), m.disparity_px,
+                             fit::Tickets(m.confidence, o.fit.max_tickets)});
+      }
+      res.reliable_matches += static_cast<int>(points[r].size());
+      // A region seen along one line of its own keeps to the line prior's orientations.
+      if (fit::SpreadOf(points[r], {}, false).across_px < o.line_prior.max_spread_px) {
+        contact[r].clear();
       }
       const fit::PlaneFit f =
-          fit::FitDisparityPlane(with_contact(r, pts), fo, static_cast<std::uint64_t>(r));
-      if (!f.success) continue;
-      first[r] = f.plane;
-      points[r] = std::move(pts);
+          fit::FitDisparityPlane(with_contact(r, points[r]), fo, static_cast<std::uint64_t>(r));
+      if (f.success) first[r] = f.plane;
+    }
+    clock.Lap("fit");
+    // Slanted re-matching: every region's points matched again along its first plane, then the
+    // plane refitted on them (kept only when the refit succeeds).
+    for (int pass = 0; pass < o.rematch_passes; ++pass) {
+      std::vector<std::optional<DisparityPlane>> own = first;
+      for (int r = 0; r < n; ++r) {
+        if (res.ground_regions[r]) own[r].reset();
+      }
+      const std::vector<match::PointMatch> again =
+          match::RematchAlongPlanes(left, right, seg, res.boundaries, own, o.match);
+      for (int r = 0; r < n; ++r) {
+        if (!own[r]) continue;
+        std::vector<fit::DisparityPoint> pts;
+        for (int i = res.boundaries.first_point[r]; i < res.boundaries.first_point[r + 1]; ++i) {
+          const match::PointMatch& m = again[i];
+          if (!m.reliable) continue;
+          const cv::Point p = res.boundaries.points[i].px;
+          pts.push_back({static_cast<double>(p.x), static_cast<double>(p.y), m.disparity_px,
+                         fit::Tickets(m.confidence, o.fit.max_tickets)});
+        }
+        const fit::PlaneFit f =
+            fit::FitDisparityPlane(with_contact(r, pts), fo, static_cast<std::uint64_t>(r));
+        if (!f.success) continue;
+        first[r] = f.plane;
+        points[r] = std::move(pts);
+      }
+    }
+    clock.Lap("rematch");
+  };
+  match_and_fit();
+  // Without a given ground, the ground from the first planes, and stages 3-5 again under it.
+  if (!ground_cam && o.ground_estimate.enabled) {
+    std::vector<int> area(n);
+    for (int r = 0; r < n; ++r) area[r] = seg.regions[r].area_px;
+    const auto est = fit::EstimateGround(first, points, area, static_cast<long>(left.total()),
+                                         calib, fo, o.ground_estimate);
+    clock.Lap("estimate");
+    if (est) {
+      ground_cam = est->plane_in_cam;
+      res.ground_estimated = true;
+      res.ground_estimate_regions = est->regions;
+      res.ground_normal_sigma_deg = est->normal_sigma_deg;
+      match_and_fit();
     }
   }
-  clock.Lap("rematch");
+  res.ground_in_cam = ground_cam;
   for (int r = 0; r < n; ++r) {
     if (res.ground_regions[r]) {
       hyp[r].plane = *ground;
@@ -230,7 +261,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   const merge::MergeResult merged = merge::MergePlanes(left, right, seg, hyp, calib, o.merge, fo);
   clock.Lap("merge");
   std::optional<Eigen::Vector3d> up;
-  if (in.ground_in_cam) up = in.ground_in_cam->normal;
+  if (ground_cam) up = ground_cam->normal;
   const merge::LinePriorResult prior = merge::ApplyLinePrior(
       left, right, seg, hyp, points, merged, calib, up, o.line_prior, o.merge.cost_sample_step_px);
   clock.Lap("prior");
@@ -288,7 +319,11 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   scene.calibration = calib;
   scene.calibration.width = left.cols;
   scene.calibration.height = left.rows;
-  if (in.ground_in_cam) scene.up_in_cam = in.ground_in_cam->normal;
+  if (ground_cam) {
+    scene.up_in_cam = ground_cam->normal;
+    scene.ground_in_cam = ground_cam;
+    scene.ground_estimated = res.ground_estimated;
+  }
   std::vector<int> plane_of_group(merged.group_plane.size(), -1);
   for (std::size_t g = 0; g < merged.group_plane.size(); ++g) {
     long px = 0;

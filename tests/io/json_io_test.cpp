@@ -86,6 +86,33 @@ TEST(JsonIo, SceneRoundTripsExactly) {
   EXPECT_EQ(back.calibration.baseline_m, 0.12);
   // Writing the read scene again gives the same bytes (deterministic output).
   EXPECT_EQ(SceneToJson(back).dump(), SceneToJson(s).dump());
+  EXPECT_FALSE(back.ground_in_cam);
+  EXPECT_FALSE(SceneToJson(s).contains("ground"));
+}
+
+TEST(JsonIo, TheGroundAndWhereItCameFromRoundTrip) {
+  PlanarScene s = Example();
+  s.ground_in_cam = Plane::FromNormalOffset({0.01, -1, 0.02}, 0.25);
+  s.ground_estimated = true;
+  nlohmann::json j = SceneToJson(s);
+  EXPECT_EQ(j["ground"]["source"], "estimated");
+  PlanarScene back = SceneFromJson(j, "planes.json");
+  ASSERT_TRUE(back.ground_in_cam);
+  EXPECT_EQ(back.ground_in_cam->normal, s.ground_in_cam->normal);
+  EXPECT_EQ(back.ground_in_cam->offset_m, s.ground_in_cam->offset_m);
+  EXPECT_TRUE(back.ground_estimated);
+  s.ground_estimated = false;
+  back = SceneFromJson(SceneToJson(s), "planes.json");
+  EXPECT_FALSE(back.ground_estimated);
+  EXPECT_EQ(SceneToJson(s)["ground"]["source"], "given");
+  // A ground without a normal is refused naming the field.
+  j["ground"].erase("normal_in_cam");
+  try {
+    SceneFromJson(j, "planes.json");
+    FAIL() << "a ground without its normal was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("ground.normal_in_cam"), std::string::npos) << e.what();
+  }
 }
 
 TEST(JsonIo, RefusesOtherSchemasVersionsAndMissingFields) {

@@ -1,5 +1,7 @@
 #include "stereoplanes/planes/planes.h"
 
+#include <algorithm>
+
 #include <gtest/gtest.h>
 
 #include "stereoplanes/core/error.h"
@@ -236,6 +238,9 @@ TEST(Planes, OptionsAreChecked) {
   o = {};
   o.ground_contact_edge_contrast = -1;
   EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.ground_estimate.max_tilt_deg = 0;
+  EXPECT_THROW(o.Check(), Error);
 }
 
 TEST(Planes, SameInputSameOutput) {
@@ -280,6 +285,53 @@ TEST(Planes, BadInputIsRefused) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("no plane found"), std::string::npos);
   }
+}
+
+// Without a given ground the pipeline estimates it from the regions' first planes and then runs
+// as if it had been given: the room's floor to a few hundredths of a degree and a millimetre,
+// and the same floor, box and dense disparity as with the true ground given.
+TEST(Planes, EstimatesTheGroundWhenNoneIsGiven) {
+  const auto f = Room();
+  const Plane truth = WithTheFloor(f).ground_in_cam.value();
+  PlanesInput in{f.left, f.right, f.scene.calibration, std::nullopt};
+  const PlanesResult r = EstimatePlanes(in, Options());
+  ASSERT_TRUE(r.ground_estimated);
+  ASSERT_TRUE(r.ground_in_cam);
+  EXPECT_LT(r.ground_in_cam->AngleToDeg(truth), 0.05);
+  EXPECT_NEAR(r.ground_in_cam->offset_m, truth.offset_m, 0.001);
+  EXPECT_LT(r.ground_normal_sigma_deg, 0.05);
+  EXPECT_GT(r.ground_estimate_regions.size(), 1u);
+  // The scene says so, and its gravity is the estimate's.
+  ASSERT_TRUE(r.scene.ground_in_cam);
+  EXPECT_TRUE(r.scene.ground_estimated);
+  EXPECT_EQ(r.scene.up_in_cam, r.ground_in_cam->normal);
+  // The global match ran under it: ground regions, and the right camera's response (the renderer
+  // gives the right camera a gain of 1.03).
+  EXPECT_GT(std::count(r.ground_regions.begin(), r.ground_regions.end(), true), 0);
+  EXPECT_NEAR(r.gain_bias.gain[1], 1.03, 0.01);
+  const eval::PlaneEvalReport e = eval::EvaluatePlanes(f.scene, r.scene, eval::PlaneEvalOptions{});
+  const eval::PlaneMatch* floor = Find(e, "floor");
+  ASSERT_NE(floor, nullptr);
+  EXPECT_TRUE(floor->found);
+  EXPECT_LT(floor->normal_error_deg, 0.05);
+  EXPECT_EQ(r.scene.FindPlane(floor->est_id)->plane_class, PlaneClass::kFloor);
+  const eval::PlaneMatch* box = Find(e, "box1.front");
+  ASSERT_NE(box, nullptr);
+  EXPECT_TRUE(box->found);
+  EXPECT_LT(box->depth_error_relative, 0.01);
+  // Without the estimate (and without a ground) none of that happens.
+  PlanesOptions off = Options();
+  off.ground_estimate.enabled = false;
+  const PlanesResult n = EstimatePlanes(in, off);
+  EXPECT_FALSE(n.ground_estimated);
+  EXPECT_FALSE(n.ground_in_cam);
+  EXPECT_FALSE(n.scene.ground_in_cam);
+  EXPECT_EQ(std::count(n.ground_regions.begin(), n.ground_regions.end(), true), 0);
+  // A given ground is used as given.
+  const PlanesResult g = EstimatePlanes(WithTheFloor(f), Options());
+  EXPECT_FALSE(g.ground_estimated);
+  ASSERT_TRUE(g.ground_in_cam);
+  EXPECT_EQ(g.ground_in_cam->normal, truth.normal);
 }
 
 TEST(Planes, GroundFromAttitude) {

@@ -2,6 +2,7 @@
 // renderer writes as ground truth (same type, same JSON schema: docs/SCHEMA.md).
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -87,6 +88,9 @@ struct PlanarScene {
   cv::Mat1i plane_labels;
   /// Gravity "up" direction in the camera frame (unit), used for plane classes.
   Eigen::Vector3d up_in_cam = Eigen::Vector3d(0, -1, 0);
+  /// The ground plane the scene was computed with (given or estimated), when there was one.
+  std::optional<Plane> ground_in_cam;
+  bool ground_estimated = false;  ///< ground_in_cam was estimated, not given
 
   /// The plane with this id, or nullptr.
   const ScenePlane* FindPlane(int id) const;

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <chrono>
+#include <cstring>
 #include <vector>
 
 namespace stereoplanes {
@@ -11,14 +12,22 @@ struct StageTime {
   double ms;
 };
 
-/// Appends the time since the previous lap (or construction) to `out` under a stage name.
+/// Appends the time since the previous lap (or construction) to `out` under a stage name; a
+/// stage run again (a second pass) adds to its entry.
 class Stopwatch {
  public:
   explicit Stopwatch(std::vector<StageTime>& out) : out_(out) {}
   void Lap(const char* stage) {
     const auto now = std::chrono::steady_clock::now();
-    out_.push_back({stage, std::chrono::duration<double, std::milli>(now - last_).count()});
+    const double ms = std::chrono::duration<double, std::milli>(now - last_).count();
     last_ = now;
+    for (StageTime& t : out_) {
+      if (!std::strcmp(t.stage, stage)) {
+        t.ms += ms;
+        return;
+      }
+    }
+    out_.push_back({stage, ms});
   }
 
  private:

@@ -12,6 +12,7 @@
 #include "stereoplanes/core/scene_geometry.h"
 #include "stereoplanes/core/timing.h"
 #include "stereoplanes/fit/fit.h"
+#include "stereoplanes/fit/ground.h"
 #include "stereoplanes/fit/refine.h"
 #include "stereoplanes/match/match.h"
 #include "stereoplanes/merge/merge.h"
@@ -28,6 +29,10 @@ struct PlanesOptions {
   merge::LinePriorOptions line_prior;
   fit::RefineOptions refine;
   SceneGeometryOptions scene;
+  /// Without a given ground: the ground from the regions' first planes (fit::EstimateGround),
+  /// then the global match, the right camera's response, the local match and the first fits
+  /// again under it, as with a given one.
+  fit::GroundEstimateOptions ground_estimate;
   /// Planes smaller than this many pixels are dropped from the scene (their pixels stay
   /// without depth), >= 1.
   int min_plane_px = 150;
@@ -83,7 +88,9 @@ Plane GroundPlaneFromAttitude(double height_m, double pitch_deg, double roll_deg
 struct PlanesInput {
   cv::Mat left, right;  ///< rectified, 8-bit BGR or grey, same size
   StereoCalibration calibration;
-  std::optional<Plane> ground_in_cam;  ///< enables the global match (stage 3)
+  /// Enables the global match (stage 3); without it the ground is estimated
+  /// (PlanesOptions::ground_estimate).
+  std::optional<Plane> ground_in_cam;
 };
 
 using stereoplanes::StageTime;
@@ -93,7 +100,12 @@ struct PlanesResult {
   Segmentation segmentation;
   boundary::Boundaries boundaries;
   std::vector<match::PointMatch> matches;
-  std::vector<bool> ground_regions;  ///< per region: labelled ground by the global match
+  std::vector<bool> ground_regions;    ///< per region: labelled ground by the global match
+  std::optional<Plane> ground_in_cam;  ///< the ground used: given, estimated, or none
+  bool ground_estimated = false;       ///< ground_in_cam was estimated
+  /// The estimated ground's regions and the standard uncertainty of its normal, degrees.
+  std::vector<int> ground_estimate_regions;
+  double ground_normal_sigma_deg = 0;
   /// The right camera's response estimated on the ground and compensated before the local match
   /// (identity without a ground plane).
   match::GainBias gain_bias;

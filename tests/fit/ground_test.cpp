@@ -1,0 +1,154 @@
+#include "stereoplanes/fit/ground.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "stereoplanes/core/error.h"
+
+namespace stereoplanes::fit {
+namespace {
+
+StereoCalibration Calib() {
+  StereoCalibration c;
+  c.fx = c.fy = 500;
+  c.cx = 319.5;
+  c.cy = 239.5;
+  c.baseline_m = 0.12;
+  c.width = 640;
+  c.height = 480;
+  return c;
+}
+
+// A camera-frame plane with normal `n` (towards the camera) and offset d, in disparity space.
+DisparityPlane Disp(const Eigen::Vector3d& n, double d) {
+  return *ToDisparityPlane(*Plane::FromNormalOffset(n, d), Calib());
+}
+
+// `count` points of a region on `plane` with 0.1 px noise, inside the image box [x0, x1) x
+// [y0, y1); a `outliers` share of them off it by 3-10 px.
+std::vector<DisparityPoint> Points(const DisparityPlane& plane, int count, double x0, double x1,
+                                   double y0, double y1, double outliers, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> ux(x0, x1), uy(y0, y1), off(3, 10);
+  std::normal_distribution<double> noise(0, 0.1);
+  std::vector<DisparityPoint> pts;
+  for (int i = 0; i < count; ++i) {
+    const double x = ux(rng), y = uy(rng);
+    const double d = plane.At(x, y) + noise(rng) + (i < outliers * count ? off(rng) : 0.0);
+    pts.push_back({x, y, d, 5.0});
+  }
+  return pts;
+}
+
+struct Regions {
+  std::vector<std::optional<DisparityPlane>> plane;
+  std::vector<std::vector<DisparityPoint>> points;
+  std::vector<int> area;
+  void Add(const std::vector<DisparityPoint>& pts, int area_px, bool fitted = true) {
+    plane.push_back(fitted ? LeastSquaresPlane(pts) : std::nullopt);
+    points.push_back(pts);
+    area.push_back(area_px);
+  }
+};
+
+const double kDeg = std::numbers::pi / 180.0;
+// The floor 0.3 m below a camera pitched 5 degrees down (up_in_cam = Rx(pitch) (0, -1, 0)).
+const Eigen::Vector3d kUp(0, -std::cos(5 * kDeg), -std::sin(5 * kDeg));
+
+// A room's regions: two pieces of floor (one with 10 % outliers), a wall larger than both, a
+// smaller table top (also level, 0.1 m below the camera), a ceiling and a region without a plane.
+Regions Room() {
+  Regions g;
+  const DisparityPlane floor = Disp(kUp, 0.3);
+  g.Add(Points(floor, 30, 0, 300, 300, 480, 0.0, 1), 40000);
+  g.Add(Points(floor, 25, 340, 640, 330, 480, 0.1, 2), 30000);
+  g.Add(Points(Disp({0, 0, -1}, 3.0), 40, 0, 640, 0, 250, 0.0, 3), 90000);
+  g.Add(Points(Disp(kUp, 0.1), 20, 250, 400, 260, 300, 0.0, 4), 20000);
+  g.Add(Points(Disp(-kUp, 2.0), 20, 0, 640, 0, 100, 0.0, 5), 60000);
+  g.Add(Points(floor, 2, 300, 340, 400, 480, 0.0, 6), 500, false);
+  return g;
+}
+
+TEST(Ground, TheLargestLevelSurfaceBelowTheCameraIsTheGround) {
+  const Regions g = Room();
+  const auto est = EstimateGround(g.plane, g.points, g.area, 640 * 480, Calib(), FitOptions{},
+                                  GroundEstimateOptions{});
+  ASSERT_TRUE(est);
+  // Not the larger wall, the ceiling or the smaller table top; both floor pieces.
+  EXPECT_EQ(est->regions, (std::vector<int>{0, 1}));
+  EXPECT_LT(std::acos(std::min(1.0, est->plane_in_cam.normal.dot(kUp))) / kDeg, 0.3);
+  EXPECT_NEAR(est->plane_in_cam.offset_m, 0.3, 0.003);
+  EXPECT_GE(est->points, 50);
+  EXPECT_LT(est->normal_sigma_deg, 0.5);
+  // Its disparity form is its camera-frame form.
+  const DisparityPlane back = *ToDisparityPlane(est->plane_in_cam, Calib());
+  EXPECT_NEAR(back.At(320, 400), est->plane.At(320, 400), 1e-9);
+}
+
+TEST(Ground, NoneWithoutALevelSurfaceOfSomeSize) {
+  Regions g = Room();
+  // Only the wall and the ceiling: none.
+  Regions walls;
+  walls.Add(g.points[2], g.area[2]);
+  walls.Add(g.points[4], g.area[4]);
+  EXPECT_FALSE(EstimateGround(walls.plane, walls.points, walls.area, 640 * 480, Calib(),
+                              FitOptions{}, GroundEstimateOptions{}));
+  // The floor's pieces too small a share of the image: none either (the table top is smaller).
+  GroundEstimateOptions o;
+  o.min_area_fraction = 0.5;
+  EXPECT_FALSE(EstimateGround(g.plane, g.points, g.area, 640 * 480, Calib(), FitOptions{}, o));
+  // A floor tilted further from the camera's up than allowed is not the ground.
+  o = {};
+  o.max_tilt_deg = 4;
+  EXPECT_FALSE(EstimateGround(g.plane, g.points, g.area, 640 * 480, Calib(), FitOptions{}, o));
+}
+
+TEST(Ground, AFloorSeenAlongOneEdgeIsNotTrusted) {
+  // The floor's points along its far edge (a band 2 px high, with 0.1 px noise) fix its tilt
+  // about that edge poorly.
+  const DisparityPlane floor = Disp(kUp, 0.3);
+  Regions g;
+  std::vector<DisparityPoint> edge;
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0, 0.1);
+  for (int i = 0; i < 40; ++i) {
+    const double x = 10.0 + 15 * i, y = 299.0 + (i % 3);
+    edge.push_back({x, y, floor.At(x, y) + noise(rng), 5.0});
+  }
+  g.plane.push_back(floor);  // as if its fit had found the truth
+  g.points.push_back(edge);
+  g.area.push_back(100000);
+  EXPECT_FALSE(EstimateGround(g.plane, g.points, g.area, 640 * 480, Calib(), FitOptions{},
+                              GroundEstimateOptions{}));
+  // It is the normal's uncertainty that refuses it: allowed any, the fit stands.
+  GroundEstimateOptions any;
+  any.max_normal_sigma_deg = 90;
+  const auto est = EstimateGround(g.plane, g.points, g.area, 640 * 480, Calib(), FitOptions{}, any);
+  ASSERT_TRUE(est);
+  EXPECT_GT(est->normal_sigma_deg, 0.25);
+}
+
+TEST(Ground, OptionsAreChecked) {
+  const Regions g = Room();
+  GroundEstimateOptions o;
+  o.max_tilt_deg = 90;
+  EXPECT_THROW(EstimateGround(g.plane, g.points, g.area, 640 * 480, Calib(), FitOptions{}, o),
+               Error);
+  o = {};
+  o.min_area_fraction = 0;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.min_points = 2;
+  EXPECT_THROW(o.Check(), Error);
+  std::vector<int> short_area(g.area.begin(), g.area.end() - 1);
+  EXPECT_THROW(EstimateGround(g.plane, g.points, short_area, 640 * 480, Calib(), FitOptions{},
+                              GroundEstimateOptions{}),
+               Error);
+}
+
+}  // namespace
+}  // namespace stereoplanes::fit
