@@ -1,7 +1,8 @@
 // Accuracy and speed of `stereoplanes planes` (issue 3's "must reach" figures).
 //   build/bench/bench_planes [--runs N] [--data ../shared/data] [--refine ITERATIONS] [--speed-only
-//   1] [--per-plane 1|2] [--seeds N] [--line-prior 0|1] [--ground 0|1]   (--per-plane 2: every
-//   layout too; --ground 0: no scene is given its ground plane)
+//   1] [--per-plane 1|2] [--seeds N] [--line-prior 0|1] [--ground 0|1] [--estimate-ground 0|1]
+//   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
+//   --estimate-ground 0: nor is it estimated)
 // 1. Synthetic scenes (640x480, fx 500, 12 cm baseline): per scene the ground-truth planes larger
 //    than 1% of the image, how many were found (IoU >= 0.5), how many within 1 degree and 1% of
 //    their depth, the worst errors, and bad-1px (nonocc) of the dense disparity.
@@ -63,8 +64,9 @@ struct SceneCase {
   bool ground;  // give the ground plane (robot-height cameras on the floor)
 };
 
-bool g_line_prior = true;  // --line-prior
-bool g_ground = true;      // --ground: give the ground to the scenes that have one
+bool g_line_prior = true;       // --line-prior
+bool g_ground = true;           // --ground: give the ground to the scenes that have one
+bool g_estimate_ground = true;  // --estimate-ground
 
 struct Setup {
   planes::PlanesInput input;
@@ -77,6 +79,7 @@ Setup MakeSetup(const synth::RenderedFrame& f, const SceneCase& c, int refine) {
   Setup s{{f.left, f.right, f.scene.calibration, std::nullopt}, {}};
   s.options.refine.iterations = refine;
   s.options.line_prior.enabled = g_line_prior;
+  s.options.ground_estimate.enabled = g_estimate_ground;
   double max_d = 0;
   for (float d : f.disparity_left) {
     if (IsValidDisparity(d)) max_d = std::max(max_d, static_cast<double>(d));
@@ -232,6 +235,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--seeds")) seeds = std::max(0, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--line-prior")) line_prior = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--ground")) g_ground = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--estimate-ground")) g_estimate_ground = std::atoi(argv[i + 1]) != 0;
   }
   bench::SetUpProcess();  // one thread, large buffers kept in the heap (as the CLI does)
   g_line_prior = line_prior;
@@ -323,8 +327,8 @@ int main(int argc, char** argv) {
   std::printf("  planes %.1f ms, StereoSGBM %.1f ms, ratio planes/SGBM = %.2f\n", Median(ours_ms),
               Median(sgbm_ms), Median(ours_ms) / Median(sgbm_ms));
   std::printf("  stages:");
-  for (const char* s : {"segment", "boundary", "ground", "match", "fit", "rematch", "refit",
-                        "merge", "prior", "refine", "scene"}) {
+  for (const char* s : {"segment", "boundary", "ground", "match", "fit", "rematch", "estimate",
+                        "refit", "merge", "prior", "refine", "scene"}) {
     std::printf(" %s %.1f", s, Median(stage_ms[s]));
   }
   std::printf(" (ms)\n");

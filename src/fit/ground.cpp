@@ -37,6 +37,12 @@ bool Agrees(const std::vector<DisparityPoint>& pts, const DisparityPlane& plane,
 
 }  // namespace
 
+bool NearUp(const DisparityPlane& plane, const StereoCalibration& calib, double max_tilt_deg) {
+  const auto p = PlaneFromDisparityPlane(plane, calib);
+  return p && p->normal.dot(Eigen::Vector3d(0, -1, 0)) >=
+                  std::cos(max_tilt_deg * std::numbers::pi / 180.0);
+}
+
 std::optional<GroundEstimate> EstimateGround(
     const std::vector<std::optional<DisparityPlane>>& plane_of_region,
     const std::vector<std::vector<DisparityPoint>>& points, const std::vector<int>& area_px,
@@ -48,12 +54,7 @@ std::optional<GroundEstimate> EstimateGround(
   if (static_cast<int>(points.size()) != n || static_cast<int>(area_px.size()) != n) {
     ThrowInvalidArgument("EstimateGround: plane_of_region, points and area_px differ in size");
   }
-  const Eigen::Vector3d up(0, -1, 0);
-  const double cos_tilt = std::cos(o.max_tilt_deg * std::numbers::pi / 180.0);
-  auto near_up = [&](const DisparityPlane& dp) {
-    const auto p = PlaneFromDisparityPlane(dp, calib);
-    return p && p->normal.dot(up) >= cos_tilt;
-  };
+  auto near_up = [&](const DisparityPlane& dp) { return NearUp(dp, calib, o.max_tilt_deg); };
   const double band = fit.inlier_threshold_px;
   // The best supported candidate: the area of the regions that agree with it.
   int best = -1;

@@ -123,9 +123,38 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     all.insert(all.end(), contact[r].begin(), contact[r].end());
     return all;
   };
+  // Slanted re-matching: the selected regions' points matched again along their first planes,
+  // then the planes refitted on them (kept only when the refit succeeds). Regions are
+  // independent: a subset now and the rest later is the same as all at once.
+  auto rematch = [&](const std::vector<bool>& select) {
+    for (int pass = 0; pass < o.rematch_passes; ++pass) {
+      std::vector<std::optional<DisparityPlane>> own = first;
+      for (int r = 0; r < n; ++r) {
+        if (res.ground_regions[r] || !select[r]) own[r].reset();
+      }
+      const std::vector<match::PointMatch> again =
+          match::RematchAlongPlanes(left, right, seg, res.boundaries, own, o.match);
+      for (int r = 0; r < n; ++r) {
+        if (!own[r]) continue;
+        std::vector<fit::DisparityPoint> pts;
+        for (int i = res.boundaries.first_point[r]; i < res.boundaries.first_point[r + 1]; ++i) {
+          const match::PointMatch& m = again[i];
+          if (!m.reliable) continue;
+          const cv::Point p = res.boundaries.points[i].px;
+          pts.push_back({static_cast<double>(p.x), static_cast<double>(p.y), m.disparity_px,
+                         fit::Tickets(m.confidence, o.fit.max_tickets)});
+        }
+        const fit::PlaneFit f =
+            fit::FitDisparityPlane(with_contact(r, pts), fo, static_cast<std::uint64_t>(r));
+        if (!f.success) continue;
+        first[r] = f.plane;
+        points[r] = std::move(pts);
+      }
+    }
+  };
   // Stages 3-5 under the ground known so far: the global match, the right camera's response,
   // the local match and the regions' first planes, re-matched along them.
-  auto match_and_fit = [&] {
+  auto match_and_fit = [&](bool estimating) {
     ground.reset();
     if (ground_cam) ground = ToDisparityPlane(*ground_cam, calib);
     right = AsBgr(in.right);
@@ -177,37 +206,20 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       if (f.success) first[r] = f.plane;
     }
     clock.Lap("fit");
-    // Slanted re-matching: every region's points matched again along its first plane, then the
-    // plane refitted on them (kept only when the refit succeeds).
-    for (int pass = 0; pass < o.rematch_passes; ++pass) {
-      std::vector<std::optional<DisparityPlane>> own = first;
-      for (int r = 0; r < n; ++r) {
-        if (res.ground_regions[r]) own[r].reset();
-      }
-      const std::vector<match::PointMatch> again =
-          match::RematchAlongPlanes(left, right, seg, res.boundaries, own, o.match);
-      for (int r = 0; r < n; ++r) {
-        if (!own[r]) continue;
-        std::vector<fit::DisparityPoint> pts;
-        for (int i = res.boundaries.first_point[r]; i < res.boundaries.first_point[r + 1]; ++i) {
-          const match::PointMatch& m = again[i];
-          if (!m.reliable) continue;
-          const cv::Point p = res.boundaries.points[i].px;
-          pts.push_back({static_cast<double>(p.x), static_cast<double>(p.y), m.disparity_px,
-                         fit::Tickets(m.confidence, o.fit.max_tickets)});
-        }
-        const fit::PlaneFit f =
-            fit::FitDisparityPlane(with_contact(r, pts), fo, static_cast<std::uint64_t>(r));
-        if (!f.success) continue;
-        first[r] = f.plane;
-        points[r] = std::move(pts);
-      }
+    std::vector<bool> select(n);
+    for (int r = 0; r < n; ++r) {
+      // Before a ground estimate only its candidates need the re-match's precision.
+      select[r] = !estimating ||
+                  (first[r] && fit::NearUp(*first[r], calib, o.ground_estimate.max_tilt_deg));
     }
+    rematch(select);
     clock.Lap("rematch");
+    return select;
   };
-  match_and_fit();
+  const bool estimate = !ground_cam && o.ground_estimate.enabled;
+  const std::vector<bool> rematched = match_and_fit(estimate);
   // Without a given ground, the ground from the first planes, and stages 3-5 again under it.
-  if (!ground_cam && o.ground_estimate.enabled) {
+  if (estimate) {
     std::vector<int> area(n);
     for (int r = 0; r < n; ++r) area[r] = seg.regions[r].area_px;
     const auto est = fit::EstimateGround(first, points, area, static_cast<long>(left.total()),
@@ -218,7 +230,13 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       res.ground_estimated = true;
       res.ground_estimate_regions = est->regions;
       res.ground_normal_sigma_deg = est->normal_sigma_deg;
-      match_and_fit();
+      match_and_fit(false);
+    } else {
+      // No ground: the regions left out re-matched as they would have been.
+      std::vector<bool> rest(n);
+      for (int r = 0; r < n; ++r) rest[r] = !rematched[r];
+      rematch(rest);
+      clock.Lap("rematch");
     }
   }
   res.ground_in_cam = ground_cam;

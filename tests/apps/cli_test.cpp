@@ -166,6 +166,19 @@ TEST(Cli, PlanesWritesItsOutputsAndRefusesAnAllBlackImage) {
                       (dir / "p/plane_id.png"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("floor              floor"), std::string::npos) << r.out;
+  // planes.json says the ground was given; without one it is estimated, and said so.
+  EXPECT_EQ(nlohmann::json::parse(Slurp(dir / "p/planes.json"))["ground"]["source"], "given");
+  r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
+                      "/calib.txt --out " + (dir / "e"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("ground estimated (none given)"), std::string::npos) << r.out;
+  const nlohmann::json e = nlohmann::json::parse(Slurp(dir / "e/planes.json"));
+  EXPECT_EQ(e["ground"]["source"], "estimated");
+  EXPECT_NEAR(e["ground"]["offset_m"].get<double>(), 0.25, 0.005);
+  r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
+                      "/calib.txt --estimate-ground 0 --out " + (dir / "n"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_FALSE(nlohmann::json::parse(Slurp(dir / "n/planes.json")).contains("ground"));
   // An all-black left image: one clear line, exit 3, no output folder.
   cv::imwrite(dir / "black.png", cv::Mat3b(240, 320, cv::Vec3b(0, 0, 0)));
   r = RunCli(dir, "planes --left " + (dir / "black.png") + " --right " + s + "/right.png --calib " +

@@ -45,6 +45,10 @@ struct GroundEstimate {
   double normal_sigma_deg = 90;
 };
 
+/// Whether a disparity plane's camera-frame normal is within `max_tilt_deg` of the camera's
+/// assumed up (0, -1, 0): a ground candidate.
+bool NearUp(const DisparityPlane& plane, const StereoCalibration& calib, double max_tilt_deg);
+
 /// The ground from the regions' first planes (`plane_of_region`) and their matched points
 /// (`points`, per region), `area_px` per region and `image_px` the image's size: every region
 /// whose plane is near the assumed up and below the camera seeds a candidate; a candidate's
