@@ -125,7 +125,8 @@ registration::View FrameView(const MapFlags& f, const io::Sequence& seq,
     v.scene = r.scene;
     // No range data: the planes' depth is not a measurement (registration would judge the
     // planes against themselves); the photometric alignment takes the depth from the planes.
-    v.ground_in_cam = ground;
+    // The ground as given, or as the pipeline estimated it (3 DOF when both views have one).
+    v.ground_in_cam = r.ground_in_cam;
   }
   return v;
 }

@@ -33,6 +33,8 @@ registration::View LoadView(const std::string& dir, const std::string& image) {
   const std::string planes = Join(dir, "planes.json"), labels = Join(dir, "plane_id.png");
   v.scene = io::SceneFromJson(io::ReadJson(planes), planes);
   v.scene.plane_labels = io::ReadLabelImage(labels);
+  // The ground the folder's planes were computed with (given or estimated), when any.
+  v.ground_in_cam = v.scene.ground_in_cam;
   if (v.scene.plane_labels.cols != v.scene.calibration.width ||
       v.scene.plane_labels.rows != v.scene.calibration.height) {
     ThrowBadInput(labels + ": " + std::to_string(v.scene.plane_labels.cols) + "x" +

@@ -470,6 +470,17 @@ TEST(Cli, RegisterTwoViewsOfARoom) {
   r = RunCli(dir, args + (dir / "again.json"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(Slurp(dir / "pose.json"), Slurp(dir / "again.json"));
+  // Without the flag, the ground the folders' planes.json carry (given to `patches` here): the
+  // same 3-DOF motion.
+  r = RunCli(dir, "register --a " + (dir / "p0") + " --b " + (dir / "p1") + " --image-a " + s +
+                      "/frame_000000/left.png --image-b " + s + "/frame_000001/left.png --out " +
+                      (dir / "folder_ground.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json jf = nlohmann::json::parse(Slurp(dir / "folder_ground.json"));
+  EXPECT_EQ(jf["dof"], 3);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(jf["b_from_a"]["translation_m"][i].get<double>(), t[i].get<double>(), 1e-6);
+  }
   // The photometric alignment is reported, and off with --photometric 0.
   ASSERT_TRUE(j.contains("photometric"));
   r = RunCli(dir, args + (dir / "planes_only.json") + " --photometric 0");
@@ -643,6 +654,18 @@ TEST(Cli, MapReadsKittiListAndTumLayouts) {
   const std::size_t rot = r.out.find("rotation rmse ", rpe);
   ASSERT_NE(rot, std::string::npos) << r.out;
   EXPECT_LT(std::stod(r.out.substr(rot + 14)), 0.01) << r.out;
+  // Without the ground flag the frames' planes estimate it, and the registrations use it (3 DOF).
+  r = RunCli(dir, "map --stereo " + s + " --no-progress --out " + (dir / "me"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json me = nlohmann::json::parse(Slurp(dir / "me/map.json"));
+  ASSERT_EQ(me["frames"].size(), 3u);
+  for (int i = 1; i < 3; ++i) EXPECT_EQ(me["frames"][i]["dof"], 3) << i;
+  r = RunCli(dir, "eval trajectory --gt " + s + "/poses.txt --est " + (dir / "me/trajectory.txt") +
+                      " --align");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::size_t rpe_e = r.out.find("RPE   translation rmse ");
+  ASSERT_NE(rpe_e, std::string::npos) << r.out;
+  EXPECT_LT(std::stod(r.out.substr(rpe_e + 23)), 0.001) << r.out;
   const std::string poses = Slurp(dir / "ms/trajectory_kitti.txt");
   EXPECT_EQ(Lines(poses), 3);
   EXPECT_EQ(Slurp(dir / "mk/trajectory_kitti.txt"), poses);
