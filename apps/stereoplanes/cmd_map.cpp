@@ -142,6 +142,7 @@ nlohmann::json MapToJson(const mapping::MapResult& m) {
                       {"normal", {n.x(), n.y(), n.z()}},
                       {"offset_m", p.plane_in_world.offset_m},
                       {"class", ToString(p.plane_class)},
+                      {"ground", p.ground},
                       {"centroid_in_world",
                        {p.centroid_in_world.x(), p.centroid_in_world.y(), p.centroid_in_world.z()}},
                       {"area_m2", p.area_m2},

@@ -126,7 +126,8 @@ void SetHull(MapPlane& m, const std::vector<Eigen::Vector3d>& points) {
 // of its angle, distance and extent gap over their merge tolerances; nullopt when any is beyond
 // its tolerance. The distance is the larger of each plane's distance to the other's centroid.
 std::optional<double> MergeScore(const MapPlane& m, const Plane& w, const Eigen::Vector3d& centroid,
-                                 const std::vector<Eigen::Vector3d>& points, const MapOptions& o) {
+                                 const std::vector<Eigen::Vector3d>& points, const MapOptions& o,
+                                 bool both_ground) {
   const double angle = w.AngleToDeg(m.plane_in_world);
   const double doff = std::max(std::abs(m.plane_in_world.SignedDistance(centroid)),
                                std::abs(w.SignedDistance(m.centroid_in_world)));
@@ -135,7 +136,8 @@ std::optional<double> MergeScore(const MapPlane& m, const Plane& w, const Eigen:
   std::vector<Eigen::Vector2d> a, b;
   for (const auto& x : m.hull_in_world) a.push_back(basis.To(x));
   for (const auto& x : points) b.push_back(basis.To(x));
-  const double gap = Gap(Hull(a), Hull(b));
+  // The ground is one plane: its pieces merge however far apart.
+  const double gap = both_ground ? 0.0 : Gap(Hull(a), Hull(b));
   if (gap > o.merge_gap_m) return std::nullopt;
   return angle / o.merge_angle_deg + doff / o.merge_offset_m + gap / o.merge_gap_m;
 }
@@ -162,14 +164,15 @@ void Absorb(MapPlane& m, const Plane& w, const Eigen::Vector3d& centroid, double
 
 // Adds one observed plane to the map: merged with the best-fitting map plane, or new.
 void Add(std::vector<MapPlane>& map, const ScenePlane& sp, int frame, const Pose& world_from_cam,
-         const MapOptions& o) {
+         bool is_ground, const MapOptions& o) {
   const Plane w = sp.plane_in_cam.Transformed(world_from_cam);
   const Eigen::Vector3d centroid = world_from_cam * CentroidOnPlane(sp);
   const std::vector<Eigen::Vector3d> boundary = BoundaryInWorld(sp, world_from_cam);
   int best = -1;
   double best_score = std::numeric_limits<double>::infinity();
   for (std::size_t k = 0; k < map.size(); ++k) {
-    const std::optional<double> score = MergeScore(map[k], w, centroid, boundary, o);
+    const std::optional<double> score =
+        MergeScore(map[k], w, centroid, boundary, o, is_ground && map[k].ground);
     if (score && *score < best_score) {
       best_score = *score;
       best = static_cast<int>(k);
@@ -181,6 +184,7 @@ void Add(std::vector<MapPlane>& map, const ScenePlane& sp, int frame, const Pose
     m.id = static_cast<int>(map.size());
     m.plane_in_world = w;
     m.plane_class = sp.plane_class;
+    m.ground = is_ground;
     m.weight = weight;
     m.centroid_in_world = centroid;
     m.observations.push_back({frame, sp.id});
@@ -202,7 +206,10 @@ void MergeMapPlanes(std::vector<MapPlane>& map, const MapOptions& o) {
       for (std::size_t j = i + 1; j < map.size() && !merged; ++j) {
         MapPlane& a = map[i];
         const MapPlane& b = map[j];
-        if (!MergeScore(a, b.plane_in_world, b.centroid_in_world, b.hull_in_world, o)) continue;
+        if (!MergeScore(a, b.plane_in_world, b.centroid_in_world, b.hull_in_world, o,
+                        a.ground && b.ground)) {
+          continue;
+        }
         Absorb(a, b.plane_in_world, b.centroid_in_world, b.weight, b.hull_in_world);
         a.observations.insert(a.observations.end(), b.observations.begin(), b.observations.end());
         std::sort(a.observations.begin(), a.observations.end(),
@@ -234,6 +241,10 @@ void MapOptions::Check() const {
   CheckOption(merge_angle_deg > 0, "MapOptions.merge_angle_deg", merge_angle_deg, "must be > 0");
   CheckOption(merge_offset_m > 0, "MapOptions.merge_offset_m", merge_offset_m, "must be > 0");
   CheckOption(merge_gap_m >= 0, "MapOptions.merge_gap_m", merge_gap_m, "must be >= 0");
+  CheckOption(std::isfinite(ground_tolerance_deg) && ground_tolerance_deg > 0,
+              "MapOptions.ground_tolerance_deg", ground_tolerance_deg, "must be > 0");
+  CheckOption(std::isfinite(ground_tolerance_m) && ground_tolerance_m > 0,
+              "MapOptions.ground_tolerance_m", ground_tolerance_m, "must be > 0");
 }
 
 MapResult BuildMap(const std::vector<registration::View>& views, const MapOptions& o) {
@@ -296,9 +307,13 @@ MapResult BuildMap(const std::vector<registration::View>& views, const MapOption
       // assumed component.
       if (!res.registered.back() || res.from_velocity.back()) continue;
     }
+    const std::optional<Plane>& ground = views[k].ground_in_cam;
     for (const ScenePlane& sp : views[k].scene.planes) {
       if (sp.area_px < o.min_plane_px) continue;
-      Add(res.planes, sp, static_cast<int>(k), res.world_from_cam[k], o);
+      const bool is_ground =
+          ground && sp.plane_in_cam.AngleToDeg(*ground) <= o.ground_tolerance_deg &&
+          std::abs(sp.plane_in_cam.offset_m - ground->offset_m) <= o.ground_tolerance_m;
+      Add(res.planes, sp, static_cast<int>(k), res.world_from_cam[k], is_ground, o);
     }
     MergeMapPlanes(res.planes, o);
     clock.Lap("map");

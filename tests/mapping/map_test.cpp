@@ -8,6 +8,7 @@
 
 #include "registration/block_views.h"
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/core/scene_geometry.h"
 #include "stereoplanes/patches/patches.h"
 #include "stereoplanes/synth/synth.h"
 #include "test_util.h"
@@ -201,6 +202,41 @@ TEST(Map, AFrameThatDoesNotRegisterKeepsThePreviousPose) {
   MapOptions bad;
   bad.merge_angle_deg = 0;
   EXPECT_THROW(BuildMap({v}, bad), Error);
+}
+
+// The ground is one plane: a floor seen near and, beyond a box, far (6 m apart, far beyond
+// merge_gap_m) ends as one map plane when it is the view's ground, as two when no ground is known.
+TEST(Map, PiecesOfTheGroundAreOneMapPlane) {
+  cv::Mat1i labels(240, 320, -1);
+  labels(cv::Rect(0, 125, 320, 10)).setTo(0);  // far floor, 8-23 m
+  labels(cv::Rect(0, 135, 320, 65)).setTo(1);  // a box's front, 2.5 m
+  labels(cv::Rect(0, 200, 320, 40)).setTo(2);  // near floor, 1.0-1.6 m
+  const Plane floor{{0, -1, 0}, 0.5};
+  registration::View v =
+      stereoplanes::testing::BlockView(labels, {floor, Plane{{0, 0, -1}, 2.5}, floor});
+  DescribeScene(SceneGeometryOptions{}, v.scene);
+  ASSERT_EQ(v.scene.planes.size(), 3u);
+  auto floors = [](const MapResult& m) {
+    int n = 0;
+    for (const MapPlane& p : m.planes) n += p.plane_in_world.AngleToDeg(Plane{{0, -1, 0}, 0.5}) < 1;
+    return n;
+  };
+  const MapResult apart = BuildMap({v}, MapOptions{});
+  EXPECT_EQ(floors(apart), 2);
+  v.ground_in_cam = floor;
+  const MapResult one = BuildMap({v}, MapOptions{});
+  ASSERT_EQ(floors(one), 1);
+  for (const MapPlane& p : one.planes) {
+    if (p.plane_in_world.AngleToDeg(floor) < 1) {
+      EXPECT_TRUE(p.ground);
+      EXPECT_EQ(p.observations.size(), 2u);
+    } else {
+      EXPECT_FALSE(p.ground);
+    }
+  }
+  // A plane off the ground by more than the tolerance is not the ground.
+  v.ground_in_cam = Plane{{0, -1, 0}, 0.51};
+  EXPECT_EQ(floors(BuildMap({v}, MapOptions{})), 2);
 }
 
 }  // namespace

@@ -29,6 +29,13 @@ struct MapOptions {
   double merge_angle_deg = 3;
   double merge_offset_m = 0.04;
   double merge_gap_m = 0.3;
+  /// A frame's plane within ground_tolerance_deg (degrees, > 0) and ground_tolerance_m
+  /// (offsets, metres, > 0) of its view's ground (View::ground_in_cam, given or estimated) is
+  /// that frame's ground. The ground is one plane: its observations merge whatever the gap
+  /// between their extents (a corridor's floor seen near and, beyond a box, far is one floor),
+  /// under the angle and offset tolerances above.
+  double ground_tolerance_deg = 0.5;
+  double ground_tolerance_m = 0.005;
   /// A registration the planes leave free along one direction only (RegisterResult::
   /// unconstrained: a corridor of parallel walls and its floor) takes its motion along that
   /// direction from the camera's velocity over the last registered step (constant velocity; at
@@ -56,6 +63,7 @@ struct MapPlane {
   /// The observations' patch centroids, weighted by their pixels; the plane passes through it.
   Eigen::Vector3d centroid_in_world = Eigen::Vector3d::Zero();
   std::vector<Observation> observations;
+  bool ground = false;  ///< made of frames' grounds (MapOptions::ground_tolerance_deg)
 };
 
 struct MapResult {
