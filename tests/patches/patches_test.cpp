@@ -167,6 +167,10 @@ TEST(Patches, EstimatesTheGroundFromTheRange) {
   const Plane floor = *Gt(f, "floor");
   EXPECT_LT(r.ground_in_cam->AngleToDeg(floor), 1.0);
   EXPECT_NEAR(r.ground_in_cam->offset_m, floor.offset_m, 0.01);
+  // The scene carries it (planes.json's `ground`, source "estimated").
+  ASSERT_TRUE(r.scene.ground_in_cam);
+  EXPECT_TRUE(r.scene.ground_estimated);
+  EXPECT_EQ(r.scene.ground_in_cam->normal, r.ground_in_cam->normal);
 }
 
 TEST(Patches, PlanesAreNotExtrapolatedAlongGrazingRays) {
