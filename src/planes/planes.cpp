@@ -118,6 +118,18 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   std::vector<std::vector<fit::DisparityPoint>> contact(n);
   std::optional<Plane> ground_cam = in.ground_in_cam;
   std::optional<DisparityPlane> ground;
+  // Region r's reliable matches as fit points, weighted by their tickets.
+  auto reliable_points = [&](int r, const std::vector<match::PointMatch>& matches) {
+    std::vector<fit::DisparityPoint> pts;
+    for (int i = res.boundaries.first_point[r]; i < res.boundaries.first_point[r + 1]; ++i) {
+      const match::PointMatch& m = matches[i];
+      if (!m.reliable) continue;
+      const cv::Point p = res.boundaries.points[i].px;
+      pts.push_back({static_cast<double>(p.x), static_cast<double>(p.y), m.disparity_px,
+                     fit::Tickets(m.confidence, o.fit.max_tickets)});
+    }
+    return pts;
+  };
   auto with_contact = [&](int r, const std::vector<fit::DisparityPoint>& pts) {
     std::vector<fit::DisparityPoint> all = pts;
     all.insert(all.end(), contact[r].begin(), contact[r].end());
@@ -136,14 +148,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
           match::RematchAlongPlanes(left, right, seg, res.boundaries, own, o.match);
       for (int r = 0; r < n; ++r) {
         if (!own[r]) continue;
-        std::vector<fit::DisparityPoint> pts;
-        for (int i = res.boundaries.first_point[r]; i < res.boundaries.first_point[r + 1]; ++i) {
-          const match::PointMatch& m = again[i];
-          if (!m.reliable) continue;
-          const cv::Point p = res.boundaries.points[i].px;
-          pts.push_back({static_cast<double>(p.x), static_cast<double>(p.y), m.disparity_px,
-                         fit::Tickets(m.confidence, o.fit.max_tickets)});
-        }
+        std::vector<fit::DisparityPoint> pts = reliable_points(r, again);
         const fit::PlaneFit f =
             fit::FitDisparityPlane(with_contact(r, pts), fo, static_cast<std::uint64_t>(r));
         if (!f.success) continue;
@@ -189,13 +194,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
         first[r] = *ground;
         continue;
       }
-      for (int i = res.boundaries.first_point[r]; i < res.boundaries.first_point[r + 1]; ++i) {
-        const match::PointMatch& m = res.matches[i];
-        if (!m.reliable) continue;
-        const cv::Point p = res.boundaries.points[i].px;
-        points[r].push_back({static_cast<double>(p.x), static_cast<double>(p.y), m.disparity_px,
-                             fit::Tickets(m.confidence, o.fit.max_tickets)});
-      }
+      points[r] = reliable_points(r, res.matches);
       res.reliable_matches += static_cast<int>(points[r].size());
       // A region seen along one line of its own keeps to the line prior's orientations.
       if (fit::SpreadOf(points[r], {}, false).across_px < o.line_prior.max_spread_px) {
