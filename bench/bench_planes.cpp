@@ -1,8 +1,10 @@
 // Accuracy and speed of `stereoplanes planes` (issue 3's "must reach" figures).
 //   build/bench/bench_planes [--runs N] [--data ../shared/data] [--refine ITERATIONS] [--speed-only
 //   1] [--per-plane 1|2] [--seeds N] [--line-prior 0|1] [--ground 0|1] [--estimate-ground 0|1]
+//   [--segment-angle DEG] [--arm-table 0|1]
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
-//   --estimate-ground 0: nor is it estimated)
+//   --estimate-ground 0: nor is it estimated; --arm-table 1: the arm scene, which has no
+//   ground, is given its table top as one)
 // 1. Synthetic scenes (640x480, fx 500, 12 cm baseline): per scene the ground-truth planes larger
 //    than 1% of the image, how many were found (IoU >= 0.5), how many within 1 degree and 1% of
 //    their depth, the worst errors, and bad-1px (nonocc) of the dense disparity.
@@ -67,6 +69,15 @@ struct SceneCase {
 bool g_line_prior = true;       // --line-prior
 bool g_ground = true;           // --ground: give the ground to the scenes that have one
 bool g_estimate_ground = true;  // --estimate-ground
+double g_segment_angle = -1;    // --segment-angle (< 0: the default)
+bool g_arm_table = false;       // --arm-table: give the arm scene its table top as the ground
+
+// The options the flags change, on the synthetic scenes and the Middlebury pairs alike.
+void ApplyFlags(planes::PlanesOptions& o) {
+  o.line_prior.enabled = g_line_prior;
+  o.ground_estimate.enabled = g_estimate_ground;
+  if (g_segment_angle >= 0) o.boundary.min_segment_angle_deg = g_segment_angle;
+}
 
 struct Setup {
   planes::PlanesInput input;
@@ -78,13 +89,17 @@ struct Setup {
 Setup MakeSetup(const synth::RenderedFrame& f, const SceneCase& c, int refine) {
   Setup s{{f.left, f.right, f.scene.calibration, std::nullopt}, {}};
   s.options.refine.iterations = refine;
-  s.options.line_prior.enabled = g_line_prior;
-  s.options.ground_estimate.enabled = g_estimate_ground;
+  ApplyFlags(s.options);
   double max_d = 0;
   for (float d : f.disparity_left) {
     if (IsValidDisparity(d)) max_d = std::max(max_d, static_cast<double>(d));
   }
   s.options.match.max_disparity_px = std::min(255, static_cast<int>(max_d * 1.1) + 2);
+  if (c.family == synth::SceneFamily::kArm && g_arm_table) {
+    for (const auto& p : f.scene.planes) {
+      if (p.name == "table.top") s.input.ground_in_cam = p.plane_in_cam;
+    }
+  }
   if (c.ground && g_ground) {
     for (const auto& p : f.scene.planes) {
       if (p.name == "floor" || (c.family == synth::SceneFamily::kWall && p.name == "wall_west")) {
@@ -197,6 +212,7 @@ void Middlebury2014(const std::string& root) {
       }
       const int ndisp = calib.ndisp > 0 ? calib.ndisp : 256;
       planes::PlanesOptions po;
+      ApplyFlags(po);
       po.match.max_disparity_px = ndisp - 1;
       const planes::PlanesResult pr = planes::EstimatePlanes({l, r, calib, std::nullopt}, po);
       // Named reports: Find points into them.
@@ -236,6 +252,8 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--line-prior")) line_prior = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--ground")) g_ground = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--estimate-ground")) g_estimate_ground = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--segment-angle")) g_segment_angle = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--arm-table")) g_arm_table = std::atoi(argv[i + 1]) != 0;
   }
   bench::SetUpProcess();  // one thread, large buffers kept in the heap (as the CLI does)
   g_line_prior = line_prior;
@@ -370,6 +388,7 @@ int main(int argc, char** argv) {
     calib.cy = 0.5 * (l.rows - 1);
     calib.baseline_m = 0.1;
     planes::PlanesOptions po;
+    ApplyFlags(po);
     po.match.max_disparity_px = m.ndisp;
     const eval::DisparityEvalOptions eo;
     const auto masks = eval::DeriveDisparityMasks(gl, gr, eo);

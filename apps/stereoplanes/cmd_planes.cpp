@@ -105,6 +105,9 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--graph-k", o.segment.graph_k, "graph segmentation scale")->capture_default_str();
   c->add_option("--min-region", o.segment.min_region_px, "smallest region, px")
       ->capture_default_str();
+  c->add_option("--segment-angle", o.boundary.min_segment_angle_deg,
+                "boundary segments steeper than this get points along them, degrees")
+      ->capture_default_str();
   c->add_option("--max-confidence", o.match.max_confidence_ratio,
                 "largest SAD1/SAD2 of a reliable match")
       ->capture_default_str();

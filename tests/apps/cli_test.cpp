@@ -190,6 +190,12 @@ TEST(Cli, PlanesWritesItsOutputsAndRefusesAnAllBlackImage) {
   r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
                       "/calib.txt --ground-height -1 --out " + (dir / "q"));
   EXPECT_EQ(r.code, 2) << r.err;
+  // So is a segment angle out of range: the option's name and rule, no output folder.
+  r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
+                      "/calib.txt --segment-angle 95 --out " + (dir / "q"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("BoundaryOptions.min_segment_angle_deg = 95"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "q"));
 }
 
 // Each bad input: one line on stderr that names the input, the documented exit code, and no

@@ -190,6 +190,27 @@ TEST(Planes, ADoorSeenAlongOneEdgeTakesItsWallsOrientation) {
   EXPECT_GT(Find(e0, "door1")->normal_error_deg, 10.0) << "the test needs the prior";
 }
 
+// The textureless corridor, layout 5: the near door's only steep edge off the image border is
+// one vertical line, matched more than half a pixel off over its lower half, and the line prior
+// turned the door about it to a wrong reference's orientation, 31 degrees off. Its bottom edge
+// on the floor rises less than 20 degrees on the image (the default's limit for sampled points):
+// with the limit at 13 degrees (`--segment-angle 13`) the points sampled along it hold the door.
+TEST(Planes, PointsOnShallowEdgesHoldAPlane) {
+  synth::SynthOptions so;
+  so.family = synth::SceneFamily::kCorridor;
+  so.texture = synth::TextureMode::kNone;
+  so.seed = 5;
+  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  PlanesOptions o = RangeOf(f);
+  EXPECT_GT(FoundWithTheFloor(f, o, "door1").normal_error_deg, 10.0)
+      << "the test needs the shallow edge";
+  o.boundary.min_segment_angle_deg = 13;
+  const eval::PlaneMatch shallow = FoundWithTheFloor(f, o, "door1");
+  ASSERT_TRUE(shallow.found);
+  EXPECT_LT(shallow.normal_error_deg, 1.0);
+  EXPECT_LT(shallow.depth_error_relative, 0.01);
+}
+
 // The textureless corridor (layout 2): its east wall recedes along the whole view, matched only
 // along a few edges, and its fit was 5.9 degrees off. Its bottom edge on the floor, at the
 // floor's disparity, holds it (1.1 degrees).
