@@ -146,10 +146,18 @@ static PlanarScene SceneFromJsonUnchecked(const json& j, const std::string& sour
     const auto n =
         Vector<3>(Field(g, source, "ground.", "normal_in_cam"), source, "ground.normal_in_cam");
     scene.ground_in_cam = Plane::FromNormalOffset(n, Number(g, source, "ground.", "offset_m"));
-    if (!scene.ground_in_cam)
+    if (!scene.ground_in_cam) {
       ThrowBadInput(source + ": ground.normal_in_cam is zero or not finite");
-    scene.ground_estimated =
-        g.contains("source") && g["source"].is_string() && g["source"] == "estimated";
+    }
+    // Optional; when present, one of the two values the writer gives.
+    if (g.contains("source")) {
+      const json& from = g["source"];
+      if (!from.is_string() || (from != "given" && from != "estimated")) {
+        ThrowBadInput(source + ": ground.source must be \"given\" or \"estimated\", not " +
+                      from.dump());
+      }
+      scene.ground_estimated = from == "estimated";
+    }
   }
   const json& planes = Field(j, source, "", "planes");
   if (!planes.is_array()) ThrowBadInput(source + ": field 'planes' must be an array");

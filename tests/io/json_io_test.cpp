@@ -105,6 +105,15 @@ TEST(JsonIo, TheGroundAndWhereItCameFromRoundTrip) {
   back = SceneFromJson(SceneToJson(s), "planes.json");
   EXPECT_FALSE(back.ground_estimated);
   EXPECT_EQ(SceneToJson(s)["ground"]["source"], "given");
+  // A ground of unknown source is refused naming the field (not read as given).
+  j["ground"]["source"] = "guessed";
+  try {
+    SceneFromJson(j, "planes.json");
+    FAIL() << "a ground of unknown source was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("ground.source"), std::string::npos) << e.what();
+  }
+  j["ground"]["source"] = "estimated";
   // A ground without a normal is refused naming the field.
   j["ground"].erase("normal_in_cam");
   try {
