@@ -66,10 +66,11 @@ class DisjointSet {
 };
 
 // Per-thread scratch of the graph segmentation, kept between calls: the edge list and the
-// union-find arrays of a 640x480 image are ~9 MB, and fresh pages each call cost more than the
+// union-find arrays of a 640x480 image are ~11 MB, and fresh pages each call cost more than the
 // segmentation itself on a virtual machine (page faults).
 struct GraphScratch {
-  std::vector<std::uint32_t> edges;  // pixel index << 2 | direction, sorted by weight
+  std::vector<std::uint16_t> weights;  // per direction plane, per pixel
+  std::vector<std::uint32_t> edges;    // pixel index << 2 | direction, sorted by weight
   std::vector<int> count;
   std::vector<Node> node;
   std::vector<SetState> state;
@@ -86,31 +87,58 @@ cv::Mat1i GraphSegment(const cv::Mat3b& img, const SegmentOptions& o) {
   count.assign(kMaxWeight + 2, 0);
   // Neighbours right, down, down-right, up-right.
   const int dx[4] = {1, 0, 1, 1};
-  // Pixels in raster order, each pixel's edges in the order above (the order of equal weights
-  // decides the result).
-  auto for_each_edge = [&](auto&& f) {
-    for (int y = 0; y < h; ++y) {
-      const cv::Vec3b* rows[4] = {img[y], y + 1 < h ? img[y + 1] : nullptr,
-                                  y + 1 < h ? img[y + 1] : nullptr, y > 0 ? img[y - 1] : nullptr};
-      for (int x = 0; x < w; ++x) {
-        const cv::Vec3b& p = rows[0][x];
-        for (int k = 0; k < 4; ++k) {
-          const int nx = x + dx[k];
-          if (nx >= w || !rows[k]) continue;
-          const cv::Vec3b& q = rows[k][nx];
-          const int wt = std::abs(p[0] - q[0]) + std::abs(p[1] - q[1]) + std::abs(p[2] - q[2]);
-          f(static_cast<std::uint32_t>(y * w + x) << 2 | static_cast<std::uint32_t>(k), wt);
-        }
+  // Each edge's weight, computed once, in one plane per direction (kNoEdge where the neighbour
+  // is outside the image).
+  const std::size_t npx = static_cast<std::size_t>(w) * h;
+  std::vector<std::uint16_t>& wts = scratch.weights;
+  wts.resize(4 * npx);
+  constexpr std::uint16_t kNoEdge = 0xFFFF;
+  for (int y = 0; y < h; ++y) {
+    const uchar* p = img.ptr<uchar>(y);
+    const uchar* rows[4] = {p, y + 1 < h ? img.ptr<uchar>(y + 1) : nullptr,
+                            y + 1 < h ? img.ptr<uchar>(y + 1) : nullptr,
+                            y > 0 ? img.ptr<uchar>(y - 1) : nullptr};
+    for (int k = 0; k < 4; ++k) {
+      std::uint16_t* out = wts.data() + k * npx + static_cast<std::size_t>(y) * w;
+      const int n = rows[k] ? w - dx[k] : 0;
+      const uchar* q = rows[k] ? rows[k] + 3 * dx[k] : nullptr;
+      for (int x = 0; x < n; ++x) {
+        out[x] = static_cast<std::uint16_t>(std::abs(p[3 * x] - q[3 * x]) +
+                                            std::abs(p[3 * x + 1] - q[3 * x + 1]) +
+                                            std::abs(p[3 * x + 2] - q[3 * x + 2]));
+      }
+      std::fill(out + n, out + w, kNoEdge);
+    }
+  }
+  // The counting sort's buckets; four histograms, summed, so that runs of equal weights do not
+  // wait on one counter.
+  {
+    std::array<std::array<int, kMaxWeight + 2>, 4> hist{};
+    for (int k = 0; k < 4; ++k) {
+      const std::uint16_t* q = wts.data() + k * npx;
+      for (std::size_t i = 0; i < npx; ++i) {
+        if (q[i] != kNoEdge) ++hist[k][q[i] + 1];
       }
     }
-  };
-  for_each_edge([&](std::uint32_t, int wt) { ++count[wt + 1]; });
+    for (int i = 0; i <= kMaxWeight + 1; ++i) {
+      count[i] = hist[0][i] + hist[1][i] + hist[2][i] + hist[3][i];
+    }
+  }
   for (int i = 1; i < static_cast<int>(count.size()); ++i) count[i] += count[i - 1];
+  // Edges scattered into their buckets in raster order of their pixel, each pixel's in the
+  // order of its directions (the order of equal weights decides the result).
   std::vector<std::uint32_t>& edges = scratch.edges;
   edges.resize(static_cast<std::size_t>(count.back()));
   {
     std::vector<int> pos(count.begin(), count.end() - 1);
-    for_each_edge([&](std::uint32_t e, int wt) { edges[pos[wt]++] = e; });
+    const std::uint16_t* q[4] = {wts.data(), wts.data() + npx, wts.data() + 2 * npx,
+                                 wts.data() + 3 * npx};
+    for (std::size_t i = 0; i < npx; ++i) {
+      const std::uint32_t e = static_cast<std::uint32_t>(i) << 2;
+      for (std::uint32_t k = 0; k < 4; ++k) {
+        if (q[k][i] != kNoEdge) edges[pos[q[k][i]]++] = e | k;
+      }
+    }
   }
   // Edge endpoints: the pixel and its neighbour in the edge's direction.
   const int step[4] = {1, w, w + 1, 1 - w};
@@ -118,9 +146,10 @@ cv::Mat1i GraphSegment(const cv::Mat3b& img, const SegmentOptions& o) {
   for (int wt = 0; wt <= kMaxWeight; ++wt) {
     for (int i = count[wt]; i < count[wt + 1]; ++i) {
       const int pa = static_cast<int>(edges[i] >> 2);
-      int a = sets.Find(pa), b = sets.Find(pa + step[edges[i] & 3]);
-      if (a == b) continue;
-      if (wt <= sets.Limit(a) && wt <= sets.Limit(b)) sets.Join(a, b, wt);
+      const int a = sets.Find(pa);
+      if (wt > sets.Limit(a)) continue;  // joins nothing, whatever the other side's root
+      const int b = sets.Find(pa + step[edges[i] & 3]);
+      if (a != b && wt <= sets.Limit(b)) sets.Join(a, b, wt);
     }
   }
   // Small components join the neighbour across their weakest edge (edges in weight order). An
