@@ -172,6 +172,12 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
     }
     return true;
   };
+  // suffix[i]: the weight of points i.. — what a hypothesis can still gain from there on. A
+  // hypothesis that cannot pass the best even with all of it is dropped (checked every 16 points,
+  // with a margin above the sums' rounding: the same best plane as scoring every point).
+  std::vector<double> suffix(n + 1, 0.0);
+  for (int i = n - 1; i >= 0; --i) suffix[i] = suffix[i + 1] + std::max(0.0, pts[i].weight);
+  const double margin = 1e-9 * (total + 1);
   std::mt19937_64 rng(o.seed * 0x9E3779B97F4A7C15ull + salt);
   auto pick = [&]() { return static_cast<int>(rng() % static_cast<std::uint64_t>(n)); };
   double best_score = -1;
@@ -191,15 +197,21 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
     const DisparityPlane plane{s[0], s[1], s[2]};
     if (!InRange(plane)) continue;
     double score = 0;
-    for (const auto& t : pts) {
-      const double res = t.disparity_px - plane.At(t.x_px, t.y_px);
-      if (std::abs(res) <= o.inlier_threshold_px) {
-        score += t.weight;
-      } else if (res < -o.behind_margin_px) {
-        score -= o.behind_penalty * t.weight;
+    bool hopeless = false;
+    for (int i0 = 0; i0 < n && !hopeless; i0 += 16) {
+      const int i1 = std::min(n, i0 + 16);
+      for (int u = i0; u < i1; ++u) {
+        const auto& t = pts[u];
+        const double res = t.disparity_px - plane.At(t.x_px, t.y_px);
+        if (std::abs(res) <= o.inlier_threshold_px) {
+          score += t.weight;
+        } else if (res < -o.behind_margin_px) {
+          score -= o.behind_penalty * t.weight;
+        }
       }
+      hopeless = score + suffix[i1] < best_score - margin;
     }
-    if (score > best_score) {
+    if (!hopeless && score > best_score) {
       best_score = score;
       best_plane = plane;
     }
