@@ -1,7 +1,7 @@
 // Plane-based registration of consecutive views (issue 4 part 2; seed 001, section V).
 //   build/bench/bench_register [--frames N] [--runs N] [--point-refine ITERATIONS]
 //   [--stereo-only 1] [--velocity-prior 0] [--photometric ITERATIONS] [--per-pair 1]
-//   [--only "corridor/none sensor"] [--predict 0] [--photometric-affine 1]
+//   [--only "corridor/none sensor"] [--predict 0] [--photometric-affine 1] [--segment-angle DEG]
 // Synthetic sequences of `stereoplanes synth` (640x480, fx 500, robot-height camera, 5 cm
 // forward and 0.5 deg of yaw a frame): a textured room and a textureless corridor. Each frame's
 // planar patches come from `patches` on the frame's image and range — the exact rendered depth,
@@ -15,7 +15,10 @@
 // every frame pair's errors; --only runs the sequences whose "name range" (e.g. "room/mixed
 // exact", "... , range planes", " 6" for 6 DOF) contains the text; --predict 0 registers each
 // pair without the last pair's motion as the predicted one (the map always has it);
-// --photometric-affine 1 sets PhotometricOptions::affine_brightness.
+// --photometric-affine 1 sets PhotometricOptions::affine_brightness; --segment-angle sets the
+// stereo frames' BoundaryOptions::min_segment_angle_deg (`planes --segment-angle`). With
+// --per-pair 1 the map's steps are printed too: each frame's motion from the last in the map's
+// trajectory against the true one.
 // Per sequence: frame-to-frame registration (3 DOF with the ground the robot knows; 6 DOF
 // without), the paper's registration error, the rotation and translation error against the
 // true motion, the chained trajectory's final drift as a share of the path length, and the
@@ -73,6 +76,7 @@ int main(int argc, char** argv) {
   bool per_pair = false;             // one line per frame pair
   bool predict = true;               // the last motion as the photometric alignment's extra start
   std::string only;                  // run the sequences whose "name range" label contains this
+  double segment_angle = -1;         // the stereo frames' steep-segment limit; < 0: the default
   registration::RegisterOptions ro;  // the library's defaults unless --point-refine
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--frames")) frames = std::max(2, std::atoi(argv[i + 1]));
@@ -85,6 +89,7 @@ int main(int argc, char** argv) {
       ro.photometric.affine_brightness = std::atoi(argv[i + 1]) != 0;
     }
     if (!std::strcmp(argv[i], "--only")) only = argv[i + 1];
+    if (!std::strcmp(argv[i], "--segment-angle")) segment_angle = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--photometric")) {
       ro.photometric.iterations = std::max(0, std::atoi(argv[i + 1]));
     }
@@ -148,6 +153,7 @@ int main(int argc, char** argv) {
       if (c.range == Range::kStereo) {
         planes::PlanesInput in{f.left, f.right, f.scene.calibration, ground};
         planes::PlanesOptions po;
+        if (segment_angle >= 0) po.boundary.min_segment_angle_deg = segment_angle;
         double max_d = 0;
         for (const float d : f.disparity_left) {
           if (std::isfinite(d)) max_d = std::max(max_d, static_cast<double>(d));
@@ -294,6 +300,17 @@ int main(int argc, char** argv) {
       map_est.push_back(gt.front() * m.world_from_cam[k]);
       unregistered += !m.registered[k];
       by_velocity += m.from_velocity[k];
+    }
+    if (per_pair) {
+      for (int k = 0; k + 1 < frames; ++k) {
+        const Pose truth = gt[k + 1].Inverse() * gt[k];
+        const Pose step = map_est[k + 1].Inverse() * map_est[k];
+        const Pose delta = truth.Inverse() * step;
+        std::printf("    map step %2d-%-2d rot %.3f deg  trans %.2f mm%s%s\n", k, k + 1,
+                    delta.RotationAngleDeg(), 1000 * delta.translation.norm(),
+                    m.registered[k + 1] ? "" : "  (not registered)",
+                    m.from_velocity[k + 1] ? "  (free direction from the velocity)" : "");
+      }
     }
     const eval::TrajectoryReport mtr =
         eval::EvaluateTrajectory(times, gt, times, map_est, eval::TrajectoryEvalOptions{});

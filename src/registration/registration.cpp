@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <map>
 #include <numbers>
@@ -232,19 +233,36 @@ Eigen::VectorXd Residuals(const Context& c, const std::vector<PlanePair>& pairs,
   return r;
 }
 
+// A component of the translation held during a refinement: translation . direction_in_b
+// (unit) = value_m.
+struct Hold {
+  Eigen::Vector3d direction_in_b;
+  double value_m;
+};
+
 // Robust (Geman-McClure-weighted) Gauss-Newton with a numeric Jacobian over a motion: a
 // pair that passed the voting gate but agrees worse than the rest (a door 3 cm in front of its
 // wall) loses its weight instead of pulling the motion. Residual scale pair_refine_scale_m.
+// With `hold`, one more residual keeps that translation component at its value (a stiff
+// constraint: 1 mm off weighs as much as a pair 10 cm apart).
 template <typename MotionOf>
 Eigen::VectorXd Refine(const Context& c, const std::vector<PlanePair>& pairs, Eigen::VectorXd p,
-                       MotionOf motion) {
+                       MotionOf motion, const std::optional<Hold>& hold = std::nullopt) {
   const int n = static_cast<int>(p.size());
   // Planes fitted to range data (either view has it) or from stereo (neither has).
   const double scale = c.a.depth_m.empty() && c.b.depth_m.empty() ? c.o.pair_refine_scale_no_range_m
                                                                   : c.o.pair_refine_scale_m;
+  constexpr double kHoldWeight = 100.0;
+  auto residuals = [&](const Pose& m) {
+    const Eigen::VectorXd r = Residuals(c, pairs, m);
+    if (!hold) return r;
+    Eigen::VectorXd all(r.size() + 1);
+    all << r, kHoldWeight * (m.translation.dot(hold->direction_in_b) - hold->value_m);
+    return all;
+  };
   for (int it = 0; it < 15; ++it) {
-    Eigen::VectorXd r0 = Residuals(c, pairs, motion(p));
-    Eigen::VectorXd w(r0.size());
+    Eigen::VectorXd r0 = residuals(motion(p));
+    Eigen::VectorXd w = Eigen::VectorXd::Ones(r0.size());
     for (int k = 0; k < static_cast<int>(pairs.size()); ++k) {
       const double e2 = r0.segment<4>(4 * k).squaredNorm() / (scale * scale);
       w.segment<4>(4 * k).setConstant(1.0 / (1.0 + e2 / 9.0));
@@ -254,7 +272,7 @@ Eigen::VectorXd Refine(const Context& c, const std::vector<PlanePair>& pairs, Ei
     for (int k = 0; k < n; ++k) {
       Eigen::VectorXd q = p;
       q[k] += 1e-6;
-      j.col(k) = (Residuals(c, pairs, motion(q)).cwiseProduct(w) - r0) / 1e-6;
+      j.col(k) = (residuals(motion(q)).cwiseProduct(w) - r0) / 1e-6;
     }
     Eigen::MatrixXd h = j.transpose() * j;
     // Damping keeps a direction the pairs do not constrain where it is (it is reported).
@@ -635,6 +653,9 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
   };
   Pose cam_b_from_ground_b, ground_a_from_cam_a;
   std::vector<Plane> ga, gb;  // planes in the ground frames (3 DOF)
+  // The refined motion's parametrisation and parameters (empty when there was no refinement).
+  std::function<Pose(const Eigen::VectorXd&)> motion_of;
+  Eigen::VectorXd params;
   if (planar) {
     cam_b_from_ground_b = CamFromGround(*b.ground_in_cam);
     ground_a_from_cam_a = CamFromGround(*a.ground_in_cam).Inverse();
@@ -695,8 +716,9 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
       const double th0 = std::atan2(g.RotationMatrix()(1, 0), g.RotationMatrix()(0, 0));
       Eigen::VectorXd p0(3);
       p0 << th0, g.translation.x(), g.translation.y();
-      auto of = [&](const Eigen::VectorXd& v) { return motion(v[0], v[1], v[2]); };
-      best = of(RefineAgreeing(c, best_pairs, p0, of));
+      motion_of = [motion](const Eigen::VectorXd& v) { return motion(v[0], v[1], v[2]); };
+      params = RefineAgreeing(c, best_pairs, p0, motion_of);
+      best = motion_of(params);
     }
   } else {
     for (std::size_t p = 0; p < cand.size(); ++p) {
@@ -746,17 +768,18 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
       }
     }
     if (static_cast<int>(best_pairs.size()) >= o.min_agreeing) {
-      const Pose start = best;
-      auto of = [&](const Eigen::VectorXd& v) {
+      const Eigen::Matrix3d start = best.RotationMatrix();
+      motion_of = [start](const Eigen::VectorXd& v) {
         const Eigen::Vector3d w = v.head<3>();
         const Eigen::Matrix3d dr =
             w.norm() > 0 ? Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix()
                          : Eigen::Matrix3d::Identity();
-        return Pose::FromRotationTranslation(dr * start.RotationMatrix(), v.tail<3>());
+        return Pose::FromRotationTranslation(dr * start, v.tail<3>());
       };
       Eigen::VectorXd p0(6);
-      p0 << 0, 0, 0, start.translation;
-      best = of(RefineAgreeing(c, best_pairs, p0, of));
+      p0 << 0, 0, 0, best.translation;
+      params = RefineAgreeing(c, best_pairs, p0, motion_of);
+      best = motion_of(params);
     }
   }
   res.votes = static_cast<int>(best_pairs.size());
@@ -790,6 +813,17 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
   if (res.weakest_share < o.min_constraint) {
     const Eigen::Vector3d& d = res.weakest_direction;
     const Eigen::Vector3d free_in_b = (best.RotationMatrix() * d).normalized();
+    if (motion_of) {
+      // The refinement left the free component where the winning hypothesis put it (metres off
+      // when two nearly parallel walls made it), and planes not quite parallel to the direction
+      // carried that error into the others. Solved again with it held at the predicted motion's
+      // (none: no motion along it), the motion is right in every other direction.
+      const double held = predicted ? predicted->translation.dot(free_in_b) : 0.0;
+      params = Refine(c, best_pairs, params, motion_of, Hold{free_in_b, held});
+      best = motion_of(params);
+      res.b_from_a = best;
+      for (PlanePair& p : res.pairs) Agrees(FindA(c, p.a), c.pb[c.b_index.at(p.b)], best, o, &p);
+    }
     if (const auto aligned = AlignByImage(a, b, o, best, free_in_b, predicted, &res)) {
       // The image determines what the planes left free.
       best = *aligned;

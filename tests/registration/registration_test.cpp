@@ -382,6 +382,62 @@ TEST(Register, APredictedMotionRegistersACorridorPairWhosePlanesPairWrongly) {
   ExpectNear(rt.b_from_a, truth, 0.005, 0.05);
 }
 
+// Frames 17 and 18 of the textureless corridor seen in stereo, with the shallow boundary
+// segments sampled (`planes --segment-angle 13`): the winning hypothesis put the motion 2.9 m
+// along the corridor, and the two walls, 1 degree from parallel as fitted, carried that into
+// the other directions: 39 mm across the corridor (found when the map took the free component
+// from its velocity). An unconstrained motion is now solved again with its free component held
+// at the predicted motion's (none: at no motion), and is right across the free direction.
+TEST(Register, AnUnconstrainedMotionIsRightAcrossItsFreeDirection) {
+  synth::SynthOptions so;
+  so.family = synth::SceneFamily::kCorridor;
+  so.texture = synth::TextureMode::kNone;
+  so.frames = 30;  // the bench's sequence (its layout depends on the length)
+  const synth::SynthScene scene = synth::MakeScene(so);
+  View v[2];
+  std::vector<Pose> world_from_cam;
+  for (int k = 16; k <= 18; ++k) {
+    const synth::RenderedFrame f = synth::RenderFrame(scene, k);
+    world_from_cam.push_back(f.world_from_cam);
+    if (k == 16) continue;
+    std::optional<Plane> ground;
+    for (const auto& p : f.scene.planes) {
+      if (p.name == "floor") ground = p.plane_in_cam;
+    }
+    double max_d = 0;
+    for (const float d : f.disparity_left) {
+      if (std::isfinite(d)) max_d = std::max(max_d, static_cast<double>(d));
+    }
+    planes::PlanesOptions po;
+    po.match.max_disparity_px = std::min(255, static_cast<int>(1.1 * max_d) + 2);
+    po.boundary.min_segment_angle_deg = 13;
+    View& view = v[k - 17];
+    view.scene = planes::EstimatePlanes({f.left, f.right, f.scene.calibration, ground}, po).scene;
+    view.image = f.left;  // the candidate pairs' colours
+    view.ground_in_cam = ground;
+  }
+  RegisterOptions ro;
+  ro.photometric.iterations = 0;  // the planes alone
+  const Pose truth = world_from_cam[2].Inverse() * world_from_cam[1];
+  const Pose previous = world_from_cam[1].Inverse() * world_from_cam[0];
+  auto centre = [](const Pose& p) -> Eigen::Vector3d {
+    return -(p.RotationMatrix().transpose() * p.translation);  // b's position in a
+  };
+  for (const bool predict : {false, true}) {
+    SCOPED_TRACE(predict ? "with the last step as the prediction" : "without a prediction");
+    const RegisterResult r =
+        RegisterViews(v[0], v[1], ro, predict ? std::optional<Pose>(previous) : std::nullopt);
+    ASSERT_FALSE(r.success);
+    ASSERT_TRUE(r.unconstrained) << r.failure;
+    const Eigen::Vector3d u = r.weakest_direction.normalized();
+    EXPECT_GT(std::abs(u.z()), 0.98) << "free along the corridor";
+    const Eigen::Vector3d e = centre(r.b_from_a) - centre(truth);
+    EXPECT_LT((e - e.dot(u) * u).norm(), 0.003) << "across the free direction";
+    // Along it: the prediction's component, or none.
+    EXPECT_NEAR(centre(r.b_from_a).dot(u), predict ? centre(previous).dot(u) : 0.0, 0.002);
+  }
+}
+
 TEST(Register, RefusesViewsWithoutLabelsAndBadOptions) {
   View a, b;
   EXPECT_THROW(RegisterViews(a, b, RegisterOptions{}), Error);

@@ -145,9 +145,10 @@ struct RegisterResult {
   Eigen::Vector3d weakest_direction = Eigen::Vector3d::Zero();
   double weakest_share = 0;
   /// The failure is that direction alone: a motion was agreed by `votes` pairs and `b_from_a`
-  /// holds it, right in every other direction and arbitrary along weakest_direction (e.g. a
-  /// corridor's walls and floor fix all but the motion along it). mapping::BuildMap can take
-  /// that component from the trajectory's velocity.
+  /// holds it (e.g. a corridor's walls and floor fix all but the motion along it): its
+  /// translation along the direction is the predicted motion's (0 without one), and the rest of
+  /// the motion is solved with that component held, so it is right in every other direction.
+  /// mapping::BuildMap takes that component from the trajectory's velocity.
   bool unconstrained = false;
   /// Mean distance between the transformed patches of a and b's measured points inside their
   /// counterparts, metres (NaN without b's depth); over `error_points` points.
