@@ -157,7 +157,10 @@ TEST(Planes, NoPixelTakesADepthFarBeyondItsPlanesPoints) {
 
 // The textureless corridor's near door: its only edge off the image border is one vertical
 // line, so its points leave it free to turn about that line (42 degrees off without the line
-// prior); the prior gives it the walls' orientation, and says so.
+// prior); the prior gives it the walls' orientation, and says so. (With points sampled on
+// segments down to 20 degrees. At the default 13 its bottom edge, shallower than 20 degrees on
+// the image, has points too: the door is no longer seen along one line, and its own fit is 1.5
+// degrees off.)
 TEST(Planes, ADoorSeenAlongOneEdgeTakesItsWallsOrientation) {
   synth::SynthOptions so;
   so.family = synth::SceneFamily::kCorridor;
@@ -165,6 +168,7 @@ TEST(Planes, ADoorSeenAlongOneEdgeTakesItsWallsOrientation) {
   const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
   const PlanesInput in = WithTheFloor(f);
   PlanesOptions o = RangeOf(f);
+  o.boundary.min_segment_angle_deg = 20;
   const PlanesResult r = EstimatePlanes(in, o);
   const eval::PlaneEvalReport e = eval::EvaluatePlanes(f.scene, r.scene, eval::PlaneEvalOptions{});
   const eval::PlaneMatch* door = Find(e, "door1");
@@ -193,8 +197,9 @@ TEST(Planes, ADoorSeenAlongOneEdgeTakesItsWallsOrientation) {
 // The textureless corridor, layout 5: the near door's only steep edge off the image border is
 // one vertical line, matched more than half a pixel off over its lower half, and the line prior
 // turned the door about it to a wrong reference's orientation, 31 degrees off. Its bottom edge
-// on the floor rises less than 20 degrees on the image (the default's limit for sampled points):
-// with the limit at 13 degrees (`--segment-angle 13`) the points sampled along it hold the door.
+// on the floor rises less than 20 degrees on the image (the limit for sampled points before
+// session 17): with the limit at 13 degrees (the default) the points sampled along it hold the
+// door.
 TEST(Planes, PointsOnShallowEdgesHoldAPlane) {
   synth::SynthOptions so;
   so.family = synth::SceneFamily::kCorridor;
@@ -202,6 +207,7 @@ TEST(Planes, PointsOnShallowEdgesHoldAPlane) {
   so.seed = 5;
   const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
   PlanesOptions o = RangeOf(f);
+  o.boundary.min_segment_angle_deg = 20;
   EXPECT_GT(FoundWithTheFloor(f, o, "door1").normal_error_deg, 10.0)
       << "the test needs the shallow edge";
   o.boundary.min_segment_angle_deg = 13;

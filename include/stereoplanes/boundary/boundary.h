@@ -18,7 +18,7 @@ struct BoundaryOptions {
   /// Spacing of the extra points along non-horizontal segments, pixels, >= 1.
   int sample_step_px = 3;
   /// A segment is non-horizontal when it rises more than this angle, degrees, in [0, 90).
-  double min_segment_angle_deg = 20.0;
+  double min_segment_angle_deg = 13.0;
   /// Points closer than this to the image border are flagged on_border, pixels, >= 0.
   int border_margin_px = 3;
   /// Regions smaller than this get no interest points, pixels, >= 1.
