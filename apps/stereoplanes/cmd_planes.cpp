@@ -46,10 +46,14 @@ int Run(PlanesFlags& f) {
   try {
     r = planes::EstimatePlanes(in, f.options);
   } catch (const Error& e) {
-    // Name the file behind a problem with the left image.
+    // Name the file behind a problem with the left image, or both.
     if (e.kind() == ErrorKind::kBadInput &&
         std::string(e.what()).find("left image") != std::string::npos) {
       ThrowBadInput(f.left + ": " + e.what());
+    }
+    if (e.kind() == ErrorKind::kBadInput &&
+        std::string(e.what()).find("images are identical") != std::string::npos) {
+      ThrowBadInput(f.left + " and " + f.right + ": " + e.what());
     }
     throw;
   }
@@ -223,6 +227,9 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "photometric plane refinement steps (0 = off)")
       ->capture_default_str();
   c->add_option("--min-plane", o.min_plane_px, "smallest plane kept, px")->capture_default_str();
+  c->add_option("--min-plane-disparity", o.min_plane_disparity_px,
+                "smallest disparity from infinity of a plane kept (at its pixels' centroid), px")
+      ->capture_default_str();
   c->callback([f, run] { *run = [f] { return RunGuarded("planes", [&] { Run(*f); }); }; });
 }
 

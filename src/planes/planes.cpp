@@ -36,6 +36,8 @@ void PlanesOptions::Check() const {
   scene.Check();
   ground_estimate.Check();
   CheckOption(min_plane_px >= 1, "PlanesOptions.min_plane_px", min_plane_px, "must be >= 1");
+  CheckOption(std::isfinite(min_plane_disparity_px) && min_plane_disparity_px >= 0,
+              "PlanesOptions.min_plane_disparity_px", min_plane_disparity_px, "must be >= 0");
   ownership.Check();
   CheckOption(std::isfinite(right_view_tolerance_px) && right_view_tolerance_px >= 0,
               "PlanesOptions.right_view_tolerance_px", right_view_tolerance_px, "must be >= 0");
@@ -92,6 +94,11 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   cv::meanStdDev(in.left, mean, stddev);
   if (stddev[0] + stddev[1] + stddev[2] < o.min_image_stddev) {
     ThrowBadInput("planes: the left image is uniform (no structure to match)");
+  }
+  if (cv::norm(in.left, in.right, cv::NORM_INF) == 0) {
+    ThrowBadInput(
+        "planes: the left and right images are identical (no disparity to measure: the same "
+        "image given twice?)");
   }
   PlanesResult res;
   Stopwatch clock(res.timings);
@@ -347,6 +354,13 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     for (int r : merged.group_regions[g]) px += seg.regions[r].area_px;
     const auto plane = PlaneFromDisparityPlane(group_plane[g], calib);
     if (px < o.min_plane_px || !plane) continue;
+    // Its disparity at the centroid of its pixels (the mean over them: d is affine).
+    double sum_d = 0;
+    for (int r : merged.group_regions[g]) {
+      const Eigen::Vector2d& c = seg.regions[r].centroid_px;
+      sum_d += seg.regions[r].area_px * group_plane[g].At(c.x(), c.y());
+    }
+    if (sum_d / static_cast<double>(px) + calib.doffs_px < o.min_plane_disparity_px) continue;
     ScenePlane sp;
     sp.id = static_cast<int>(scene.planes.size());
     sp.plane_in_cam = *plane;

@@ -186,6 +186,16 @@ TEST(Cli, PlanesWritesItsOutputsAndRefusesAnAllBlackImage) {
   EXPECT_EQ(r.code, 3) << r.err;
   EXPECT_NE(r.err.find("black.png: planes: the left image is uniform"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir / "q"));
+  // The same image twice: exit 3 naming both, no output folder.
+  r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/left.png --calib " + s +
+                      "/calib.txt --out " + (dir / "q"));
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("left.png and " + s +
+                       "/left.png: planes: the left and right images are "
+                       "identical"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "q"));
   // A bad ground height is a usage error.
   r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
                       "/calib.txt --ground-height -1 --out " + (dir / "q"));

@@ -268,6 +268,9 @@ TEST(Planes, OptionsAreChecked) {
   o = {};
   o.ground_estimate.max_tilt_deg = 0;
   EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.min_plane_disparity_px = -1;
+  EXPECT_THROW(o.Check(), Error);
 }
 
 TEST(Planes, SameInputSameOutput) {
@@ -311,6 +314,42 @@ TEST(Planes, BadInputIsRefused) {
     EXPECT_LT(e.found, e.summarised);
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("no plane found"), std::string::npos);
+  }
+}
+
+// A pair with no disparity: the same image twice is bad input; the image against itself with
+// fresh noise (a scene at infinity, or a camera whose other half saw the same view) gives no
+// planes and a clear error. (Planes 16 km away with areas of 10^11 m^2 had been reported.)
+TEST(Planes, APairWithoutDisparityGivesNoPlanes) {
+  const auto f = Room();
+  PlanesInput in{f.left, f.left.clone(), f.scene.calibration, std::nullopt};
+  try {
+    EstimatePlanes(in, Options());
+    FAIL() << "the same image twice was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
+    EXPECT_NE(std::string(e.what()).find("identical"), std::string::npos) << e.what();
+  }
+  cv::Mat noise(f.left.size(), CV_16SC3);
+  cv::setRNGSeed(7);
+  cv::randn(noise, 0, 1.0);
+  cv::Mat right;
+  cv::add(f.left, noise, right, cv::noArray(), CV_8UC3);
+  in.right = right;
+  PlanesOptions o = Options();
+  try {
+    const PlanesResult r = EstimatePlanes(in, o);
+    FAIL() << r.scene.planes.size() << " planes from a pair at infinity";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no plane found"), std::string::npos) << e.what();
+  }
+  // Without the floor on the planes' disparity they come back, beyond any range the pair
+  // resolves.
+  o.min_plane_disparity_px = 0;
+  const PlanesResult all = EstimatePlanes(in, o);
+  ASSERT_FALSE(all.scene.planes.empty());
+  for (const ScenePlane& p : all.scene.planes) {
+    EXPECT_GT(p.distance_m, f.scene.calibration.fx * f.scene.calibration.baseline_m) << p.id;
   }
 }
 

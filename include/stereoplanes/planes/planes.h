@@ -36,6 +36,13 @@ struct PlanesOptions {
   /// Planes smaller than this many pixels are dropped from the scene (their pixels stay
   /// without depth), >= 1.
   int min_plane_px = 150;
+  /// Planes whose disparity from infinity (d + doffs) at the centroid of their pixels is below
+  /// this, pixels, are beyond the depth the pair resolves and are dropped from the scene too (their
+  /// pixels stay without depth), >= 0; 0 = keep every plane in front of the camera. At 1 px the
+  /// depth is fx times the baseline (60 m for a 12 cm baseline at fx 500), and a matching error
+  /// of 0.1 px is 10 % of it; nearer 0 a plane's depth, extent and area are noise (a pair of one
+  /// image twice had given planes 16 km away with areas of 10^11 m^2 and confidence 1).
+  double min_plane_disparity_px = 1.0;
   /// Before the regions' second fit, their boundary points whose edge belongs to an occluding
   /// neighbour are left out (fit::KeepPointsNotOwnedByOccluders; radius_px 0 = off). Over eight
   /// layouts of the bench scenes with right_view_tolerance_px: within 124 -> 125 of 235, box
