@@ -67,6 +67,19 @@ int Run(PatchesFlags& f) {
                   std::to_string(in.depth_m.rows) + " differs from the image " + f.image + " (" +
                   std::to_string(in.image.cols) + "x" + std::to_string(in.image.rows) + ")");
   }
+  // A range map without one valid pixel is bad input here (the library gives no planes for
+  // it, which `map` needs for a blank frame of a sequence).
+  bool any_valid = false;
+  for (const float z : in.depth_m) {
+    if (z > 0 && std::isfinite(z)) {
+      any_valid = true;
+      break;
+    }
+  }
+  if (!any_valid) {
+    ThrowBadInput(f.range + ": no valid range pixel (every value is zero, negative or not finite" +
+                  std::string(f.scale != 1 ? " after --range-scale)" : ")"));
+  }
   in.ground_in_cam = f.ground.Get();
   f.options.Check();
   const patches::PatchesResult r = patches::EstimatePatches(in, f.options);

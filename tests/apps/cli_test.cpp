@@ -386,9 +386,15 @@ TEST(Cli, PatchesFromImageAndDepth) {
 
   const std::string json = dir / "none.json";
   ASSERT_EQ(RunCli(dir, "synth --out " + (dir / "big") + " --supersample 1").code, 0);
+  const cv::Size size = cv::imread(s + "/left.png").size();
+  cv::imwrite(dir / "zero.png", cv::Mat1w(size, std::uint16_t{0}));
   ExpectCleanFailures(
       dir,
-      {{"range of another size",
+      {{"no valid range pixel",
+        "patches --image " + s + "/left.png --range " + (dir / "zero.png") + " --calib " + s +
+            "/calib.txt --out " + (dir / "x"),
+        "zero.png: no valid range pixel", 3},
+       {"range of another size",
         "patches --image " + s + "/left.png --range " + (dir / "big") + "/depth.png --calib " + s +
             "/calib.txt --out " + (dir / "x"),
         "differs from the image", 3},
