@@ -1,7 +1,7 @@
 // Accuracy and speed of `stereoplanes planes` (issue 3's "must reach" figures).
 //   build/bench/bench_planes [--runs N] [--data ../shared/data] [--refine ITERATIONS] [--speed-only
 //   1] [--per-plane 1|2] [--seeds N] [--line-prior 0|1] [--ground 0|1] [--estimate-ground 0|1]
-//   [--segment-angle DEG] [--arm-table 0|1]
+//   [--segment-angle DEG] [--arm-table 0|1] [--merge-disparity PX]
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
 //   --estimate-ground 0: nor is it estimated; --arm-table 1: the arm scene, which has no
 //   ground, is given its table top as one)
@@ -70,6 +70,7 @@ bool g_line_prior = true;       // --line-prior
 bool g_ground = true;           // --ground: give the ground to the scenes that have one
 bool g_estimate_ground = true;  // --estimate-ground
 double g_segment_angle = -1;    // --segment-angle (< 0: the default)
+double g_merge_disparity = -1;  // --merge-disparity: MergeOptions::max_disparity_difference_px
 bool g_arm_table = false;       // --arm-table: give the arm scene its table top as the ground
 
 // The options the flags change, on the synthetic scenes and the Middlebury pairs alike.
@@ -77,6 +78,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   o.line_prior.enabled = g_line_prior;
   o.ground_estimate.enabled = g_estimate_ground;
   if (g_segment_angle >= 0) o.boundary.min_segment_angle_deg = g_segment_angle;
+  if (g_merge_disparity > 0) o.merge.max_disparity_difference_px = g_merge_disparity;
 }
 
 struct Setup {
@@ -253,6 +255,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--ground")) g_ground = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--estimate-ground")) g_estimate_ground = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--segment-angle")) g_segment_angle = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--merge-disparity")) g_merge_disparity = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--arm-table")) g_arm_table = std::atoi(argv[i + 1]) != 0;
   }
   bench::SetUpProcess();  // one thread, large buffers kept in the heap (as the CLI does)
