@@ -1,4 +1,5 @@
 // stereoplanes patches: planar patches from an image and a sparse range map (seed 001).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -69,14 +70,7 @@ int Run(PatchesFlags& f) {
   }
   // A range map without one valid pixel is bad input here (the library gives no planes for
   // it, which `map` needs for a blank frame of a sequence).
-  bool any_valid = false;
-  for (const float z : in.depth_m) {
-    if (z > 0 && std::isfinite(z)) {
-      any_valid = true;
-      break;
-    }
-  }
-  if (!any_valid) {
+  if (std::none_of(in.depth_m.begin(), in.depth_m.end(), IsValidDepth)) {
     ThrowBadInput(f.range + ": no valid range pixel (every value is zero, negative or not finite" +
                   std::string(f.scale != 1 ? " after --range-scale)" : ")"));
   }

@@ -1,6 +1,7 @@
 #include "stereoplanes/planes/planes.h"
 
 #include <algorithm>
+#include <cstdint>
 
 #include <gtest/gtest.h>
 
@@ -16,6 +17,15 @@ namespace {
 synth::RenderedFrame Room() {
   synth::SynthOptions o;
   o.supersample = 2;
+  return synth::RenderFrame(synth::MakeScene(o), 0);
+}
+
+// Frame 0 of the textureless corridor, layout `seed`.
+synth::RenderedFrame Corridor(std::uint64_t seed = 1) {
+  synth::SynthOptions o;
+  o.family = synth::SceneFamily::kCorridor;
+  o.texture = synth::TextureMode::kNone;
+  o.seed = seed;
   return synth::RenderFrame(synth::MakeScene(o), 0);
 }
 
@@ -162,10 +172,7 @@ TEST(Planes, NoPixelTakesADepthFarBeyondItsPlanesPoints) {
 // the image, has points too: the door is no longer seen along one line, and its own fit is 1.5
 // degrees off.)
 TEST(Planes, ADoorSeenAlongOneEdgeTakesItsWallsOrientation) {
-  synth::SynthOptions so;
-  so.family = synth::SceneFamily::kCorridor;
-  so.texture = synth::TextureMode::kNone;
-  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  const auto f = Corridor();
   const PlanesInput in = WithTheFloor(f);
   PlanesOptions o = RangeOf(f);
   o.boundary.min_segment_angle_deg = 20;
@@ -201,11 +208,7 @@ TEST(Planes, ADoorSeenAlongOneEdgeTakesItsWallsOrientation) {
 // session 17): with the limit at 13 degrees (the default) the points sampled along it hold the
 // door.
 TEST(Planes, PointsOnShallowEdgesHoldAPlane) {
-  synth::SynthOptions so;
-  so.family = synth::SceneFamily::kCorridor;
-  so.texture = synth::TextureMode::kNone;
-  so.seed = 5;
-  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  const auto f = Corridor(5);
   PlanesOptions o = RangeOf(f);
   o.boundary.min_segment_angle_deg = 20;
   EXPECT_GT(FoundWithTheFloor(f, o, "door1").normal_error_deg, 10.0)
@@ -221,11 +224,7 @@ TEST(Planes, PointsOnShallowEdgesHoldAPlane) {
 // along a few edges, and its fit was 5.9 degrees off. Its bottom edge on the floor, at the
 // floor's disparity, holds it (1.1 degrees).
 TEST(Planes, AWallStandingOnTheFloorIsHeldByItsContactLine) {
-  synth::SynthOptions so;
-  so.family = synth::SceneFamily::kCorridor;
-  so.texture = synth::TextureMode::kNone;
-  so.seed = 2;
-  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  const auto f = Corridor(2);
   PlanesOptions o = RangeOf(f);
   const eval::PlaneMatch with = FoundWithTheFloor(f, o, "wall_east");
   ASSERT_TRUE(with.found);

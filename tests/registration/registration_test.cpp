@@ -66,6 +66,34 @@ Pose TruthBFromA(const Sequence& s, int a, int b) {
   return s.world_from_cam[b].Inverse() * s.world_from_cam[a];
 }
 
+// The bench's textureless corridor sequence (30 frames: its layout depends on the length).
+synth::SynthScene StereoCorridor() {
+  synth::SynthOptions so;
+  so.family = synth::SceneFamily::kCorridor;
+  so.texture = synth::TextureMode::kNone;
+  so.frames = 30;
+  return synth::MakeScene(so);
+}
+
+// A rendered frame as the stereo pipeline sees it: `planes` on its pair (searched up to its
+// largest true disparity + 10 %, as the bench does), its image, its floor as the ground.
+View StereoView(const synth::RenderedFrame& f, planes::PlanesOptions po = {}) {
+  std::optional<Plane> ground;
+  for (const auto& p : f.scene.planes) {
+    if (p.name == "floor") ground = p.plane_in_cam;
+  }
+  double max_d = 0;
+  for (const float d : f.disparity_left) {
+    if (std::isfinite(d)) max_d = std::max(max_d, static_cast<double>(d));
+  }
+  po.match.max_disparity_px = std::min(255, static_cast<int>(1.1 * max_d) + 2);
+  View v;
+  v.scene = planes::EstimatePlanes({f.left, f.right, f.scene.calibration, ground}, po).scene;
+  v.image = f.left;
+  v.ground_in_cam = ground;
+  return v;
+}
+
 void ExpectNear(const Pose& est, const Pose& truth, double tol_m, double tol_deg) {
   const Pose delta = truth.Inverse() * est;
   EXPECT_LT(delta.translation.norm(), tol_m);
@@ -333,30 +361,13 @@ TEST(Register, TheImagesDetermineWhatTheCorridorsPlanesLeaveFree) {
 // predicts) the pair registers to the true motion. (Before the coarse levels were checked
 // against the finer ones, the run from that prediction walked off on the blurred third level.)
 TEST(Register, APredictedMotionRegistersACorridorPairWhosePlanesPairWrongly) {
-  synth::SynthOptions so;
-  so.family = synth::SceneFamily::kCorridor;
-  so.texture = synth::TextureMode::kNone;
-  so.frames = 30;  // the bench's sequence (its layout depends on the length)
-  const synth::SynthScene scene = synth::MakeScene(so);
+  const synth::SynthScene scene = StereoCorridor();
   View v[3];
   std::vector<Pose> world_from_cam;
   for (int k = 9; k <= 11; ++k) {
     const synth::RenderedFrame f = synth::RenderFrame(scene, k);
     world_from_cam.push_back(f.world_from_cam);
-    std::optional<Plane> ground;
-    for (const auto& p : f.scene.planes) {
-      if (p.name == "floor") ground = p.plane_in_cam;
-    }
-    double max_d = 0;
-    for (const float d : f.disparity_left) {
-      if (std::isfinite(d)) max_d = std::max(max_d, static_cast<double>(d));
-    }
-    planes::PlanesOptions po;
-    po.match.max_disparity_px = std::min(255, static_cast<int>(1.1 * max_d) + 2);
-    View& view = v[k - 9];
-    view.scene = planes::EstimatePlanes({f.left, f.right, f.scene.calibration, ground}, po).scene;
-    view.image = f.left;
-    view.ground_in_cam = ground;
+    v[k - 9] = StereoView(f);
   }
   const RegisterResult previous = RegisterViews(v[0], v[1], RegisterOptions{});
   ASSERT_TRUE(previous.success) << previous.failure;
@@ -389,32 +400,15 @@ TEST(Register, APredictedMotionRegistersACorridorPairWhosePlanesPairWrongly) {
 // from its velocity). An unconstrained motion is now solved again with its free component held
 // at the predicted motion's (none: at no motion), and is right across the free direction.
 TEST(Register, AnUnconstrainedMotionIsRightAcrossItsFreeDirection) {
-  synth::SynthOptions so;
-  so.family = synth::SceneFamily::kCorridor;
-  so.texture = synth::TextureMode::kNone;
-  so.frames = 30;  // the bench's sequence (its layout depends on the length)
-  const synth::SynthScene scene = synth::MakeScene(so);
-  View v[2];
+  const synth::SynthScene scene = StereoCorridor();
+  planes::PlanesOptions po;
+  po.boundary.min_segment_angle_deg = 13;  // as found (the default since)
+  View v[2];                               // with their images: the candidate pairs' colours
   std::vector<Pose> world_from_cam;
   for (int k = 16; k <= 18; ++k) {
     const synth::RenderedFrame f = synth::RenderFrame(scene, k);
     world_from_cam.push_back(f.world_from_cam);
-    if (k == 16) continue;
-    std::optional<Plane> ground;
-    for (const auto& p : f.scene.planes) {
-      if (p.name == "floor") ground = p.plane_in_cam;
-    }
-    double max_d = 0;
-    for (const float d : f.disparity_left) {
-      if (std::isfinite(d)) max_d = std::max(max_d, static_cast<double>(d));
-    }
-    planes::PlanesOptions po;
-    po.match.max_disparity_px = std::min(255, static_cast<int>(1.1 * max_d) + 2);
-    po.boundary.min_segment_angle_deg = 13;
-    View& view = v[k - 17];
-    view.scene = planes::EstimatePlanes({f.left, f.right, f.scene.calibration, ground}, po).scene;
-    view.image = f.left;  // the candidate pairs' colours
-    view.ground_in_cam = ground;
+    if (k > 16) v[k - 17] = StereoView(f, po);
   }
   RegisterOptions ro;
   ro.photometric.iterations = 0;  // the planes alone
