@@ -1,7 +1,8 @@
 // Accuracy and speed of `stereoplanes planes` (issue 3's "must reach" figures).
 //   build/bench/bench_planes [--runs N] [--data ../shared/data] [--refine ITERATIONS] [--speed-only
 //   1] [--per-plane 1|2] [--seeds N] [--line-prior 0|1] [--ground 0|1] [--estimate-ground 0|1]
-//   [--segment-angle DEG] [--arm-table 0|1] [--merge-disparity PX]
+//   [--segment-angle DEG] [--arm-table 0|1] [--merge-disparity PX] [--split 0|1]
+//   [--split-decided-share S] [--split-rest-to-second 0|1]
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
 //   --estimate-ground 0: nor is it estimated; --arm-table 1: the arm scene, which has no
 //   ground, is given its table top as one)
@@ -72,6 +73,9 @@ bool g_estimate_ground = true;  // --estimate-ground
 double g_segment_angle = -1;    // --segment-angle (< 0: the default)
 double g_merge_disparity = -1;  // --merge-disparity: MergeOptions::max_disparity_difference_px
 bool g_arm_table = false;       // --arm-table: give the arm scene its table top as the ground
+int g_split = -1;               // --split: PlanesOptions::split.enabled (< 0: the default)
+double g_split_share = -1;      // --split-decided-share: split.min_decided_share
+int g_split_rest = -1;          // --split-rest-to-second: split.rest_to_second
 
 // The options the flags change, on the synthetic scenes and the Middlebury pairs alike.
 void ApplyFlags(planes::PlanesOptions& o) {
@@ -79,6 +83,9 @@ void ApplyFlags(planes::PlanesOptions& o) {
   o.ground_estimate.enabled = g_estimate_ground;
   if (g_segment_angle >= 0) o.boundary.min_segment_angle_deg = g_segment_angle;
   if (g_merge_disparity > 0) o.merge.max_disparity_difference_px = g_merge_disparity;
+  if (g_split >= 0) o.split.enabled = g_split != 0;
+  if (g_split_share >= 0) o.split.min_decided_share = g_split_share;
+  if (g_split_rest >= 0) o.split.rest_to_second = g_split_rest != 0;
 }
 
 struct Setup {
@@ -256,6 +263,9 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--estimate-ground")) g_estimate_ground = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--segment-angle")) g_segment_angle = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--merge-disparity")) g_merge_disparity = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--split")) g_split = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--split-decided-share")) g_split_share = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--split-rest-to-second")) g_split_rest = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--arm-table")) g_arm_table = std::atoi(argv[i + 1]) != 0;
   }
   bench::SetUpProcess();  // one thread, large buffers kept in the heap (as the CLI does)
@@ -348,8 +358,8 @@ int main(int argc, char** argv) {
   std::printf("  planes %.1f ms, StereoSGBM %.1f ms, ratio planes/SGBM = %.2f\n", Median(ours_ms),
               Median(sgbm_ms), Median(ours_ms) / Median(sgbm_ms));
   std::printf("  stages:");
-  for (const char* s : {"segment", "boundary", "ground", "match", "fit", "rematch", "estimate",
-                        "refit", "merge", "prior", "refine", "scene"}) {
+  for (const char* s : {"segment", "boundary", "ground", "match", "fit", "split", "rematch",
+                        "estimate", "refit", "merge", "prior", "refine", "scene"}) {
     std::printf(" %s %.1f", s, Median(stage_ms[s]));
   }
   std::printf(" (ms)\n");

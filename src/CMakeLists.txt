@@ -54,8 +54,9 @@ sp_add_stage(match
   PRIVATE_DEPS opencv_imgproc)
 
 sp_add_stage(fit
-  SOURCES fit/fit.cpp fit/ground.cpp fit/refine.cpp
-  PUBLIC_DEPS stereoplanes_core)
+  SOURCES fit/fit.cpp fit/ground.cpp fit/refine.cpp fit/split.cpp
+  PUBLIC_DEPS stereoplanes_core
+  PRIVATE_DEPS opencv_imgproc)
 
 # Scores against ground truth; after fit, whose robust plane fit judges the truth's own points.
 sp_add_stage(eval

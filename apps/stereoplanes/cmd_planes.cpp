@@ -159,6 +159,14 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
       ->capture_default_str();
   c->add_option("--merge-angle", o.merge.max_angle_deg, "largest normal angle of merged planes")
       ->capture_default_str();
+  c->add_option("--split", o.split.enabled,
+                "a region holding a second surface (its points off the region's plane agree on "
+                "another, backed by its pixels) is split in two and both parts fitted again")
+      ->capture_default_str();
+  c->add_option("--split-decided-share", o.split.min_decided_share,
+                "... when at least this share of the second part's pixels is decided by their "
+                "matching costs (0-1)")
+      ->capture_default_str();
   c->add_option("--line-prior", o.line_prior.enabled,
                 "planes seen along one image line only take the orientation of a parallel (or "
                 "perpendicular) well-constrained plane, or of gravity, that contains the line")

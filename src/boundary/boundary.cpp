@@ -22,7 +22,8 @@ void BoundaryOptions::Check() const {
   CheckOption(min_region_px >= 1, "BoundaryOptions.min_region_px", min_region_px, "must be >= 1");
 }
 
-Boundaries ExtractBoundaries(const Segmentation& seg, const BoundaryOptions& o) {
+Boundaries ExtractBoundaries(const Segmentation& seg, const BoundaryOptions& o,
+                             const std::vector<bool>* select) {
   o.Check();
   const cv::Mat1i& labels = seg.labels;
   const int n = static_cast<int>(seg.regions.size());
@@ -38,7 +39,7 @@ Boundaries ExtractBoundaries(const Segmentation& seg, const BoundaryOptions& o) 
     out.first_point[r] = static_cast<int>(out.points.size());
     const RegionStats& st = seg.regions[r];
     out.regions[r].region = r;
-    if (st.area_px < o.min_region_px) continue;
+    if (st.area_px < o.min_region_px || (select && !(*select)[r])) continue;
     // A one-pixel frame keeps contours of regions touching the bbox edge closed.
     const cv::Rect box = st.bbox;
     cv::Mat1b mask(box.height + 2, box.width + 2, uchar{0});

@@ -109,4 +109,43 @@ Segmentation BuildSegmentation(const cv::Mat1i& labels, const cv::Mat& image) {
   return seg;
 }
 
+void UpdateSegmentation(Segmentation& seg, const cv::Mat1i& labels, const std::vector<int>& changed,
+                        const cv::Rect& area, const cv::Mat& image) {
+  const cv::Rect all(0, 0, labels.cols, labels.rows);
+  // One pixel more on every side: the changed regions' 4-neighbours are inside the crop.
+  const cv::Rect crop = (area + cv::Size(2, 2) - cv::Point(1, 1)) & all;
+  const Segmentation part =
+      BuildSegmentation(labels(crop), image.empty() ? cv::Mat() : image(crop));
+  std::vector<char> is_changed(std::max(seg.regions.size(), part.regions.size()), 0);
+  for (int l : changed) {
+    if (l >= 0 && l < static_cast<int>(is_changed.size())) is_changed[l] = 1;
+  }
+  if (part.regions.size() > seg.regions.size()) seg.regions.resize(part.regions.size());
+  for (int l : changed) {
+    if (l < 0 || l >= static_cast<int>(part.regions.size())) continue;
+    RegionStats r = part.regions[l];
+    r.label = l;
+    if (r.area_px > 0) {
+      r.bbox += crop.tl();
+      r.centroid_px += Eigen::Vector2d(crop.x, crop.y);
+      r.touches_border = r.bbox.x == 0 || r.bbox.y == 0 || r.bbox.br().x == labels.cols ||
+                         r.bbox.br().y == labels.rows;
+    }
+    seg.regions[l] = r;
+  }
+  for (int l = 0; l < static_cast<int>(seg.regions.size()); ++l) seg.regions[l].label = l;
+  std::vector<RegionAdjacency> adjacency;
+  for (const RegionAdjacency& e : seg.adjacency) {
+    if (!is_changed[e.a] && !is_changed[e.b]) adjacency.push_back(e);
+  }
+  for (const RegionAdjacency& e : part.adjacency) {
+    if (is_changed[e.a] || is_changed[e.b]) adjacency.push_back(e);
+  }
+  std::sort(adjacency.begin(), adjacency.end(), [](const auto& x, const auto& y) {
+    return std::make_pair(x.a, x.b) < std::make_pair(y.a, y.b);
+  });
+  seg.adjacency = std::move(adjacency);
+  labels.copyTo(seg.labels);
+}
+
 }  // namespace stereoplanes

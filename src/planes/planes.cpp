@@ -30,6 +30,7 @@ void PlanesOptions::Check() const {
   boundary.Check();
   match.Check();
   fit.Check();
+  split.Check();
   merge.Check();
   refine.Check();
   line_prior.Check();
@@ -108,8 +109,8 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
 
   res.segmentation = segment::SegmentImage(left, o.segment);
   clock.Lap("segment");
-  const Segmentation& seg = res.segmentation;
-  const int n = static_cast<int>(seg.regions.size());
+  const Segmentation& seg = res.segmentation;  // splits replace it (stage 5b)
+  int n = static_cast<int>(seg.regions.size());
   res.boundaries = boundary::ExtractBoundaries(seg, o.boundary);
   clock.Lap("boundary");
 
@@ -164,6 +165,126 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       }
     }
   };
+  // Region r's first plane from its matches (and ground contacts).
+  auto fit_region = [&](int r) {
+    points[r].clear();
+    first[r].reset();
+    if (res.ground_regions[r]) {
+      first[r] = *ground;
+      return;
+    }
+    points[r] = reliable_points(r, res.matches);
+    // A region seen along one line of its own keeps to the line prior's orientations.
+    if (fit::SpreadOf(points[r], {}, false).across_px < o.line_prior.max_spread_px) {
+      contact[r].clear();
+    }
+    const fit::PlaneFit f =
+        fit::FitDisparityPlane(with_contact(r, points[r]), fo, static_cast<std::uint64_t>(r));
+    if (f.success) first[r] = f.plane;
+  };
+  // Ground contacts of every region under the ground known so far.
+  auto find_contacts = [&]() {
+    contact.assign(n, {});
+    if (!ground || !(o.ground_contact_weight > 0)) return;
+    std::vector<cv::Rect> boxes(n);
+    for (int r = 0; r < n; ++r) boxes[r] = seg.regions[r].bbox;
+    contact = fit::GroundContactPoints(
+        seg.labels, boxes, res.ground_regions, *ground, o.ground_contact_weight,
+        o.ground_contact_step_px, o.ground_contact_edge_contrast > 0 ? cv::Mat(left) : cv::Mat(),
+        o.ground_contact_edge_contrast, o.ground_contact_max_edge_shift_px);
+  };
+  // Stage 5b: regions with a second surface beside their first plane are split; the parts'
+  // boundaries are extracted and their points matched and fitted again (the other regions'
+  // boundaries, matches and planes depend on their own pixels only and stay). Returns whether
+  // any region was split.
+  auto split_regions = [&]() {
+    cv::Mat1i labels = seg.labels.clone();
+    std::vector<int> changed;
+    const int n_before = n;
+    for (int r = 0; r < n_before; ++r) {
+      if (res.ground_regions[r] || !first[r]) continue;
+      const auto second =
+          fit::FindSecondSurface(points[r], *first[r], fo, o.split, static_cast<std::uint64_t>(r));
+      if (!second) continue;
+      std::vector<cv::Point> seeds[2];
+      for (std::size_t k = 0; k < points[r].size(); ++k) {
+        const cv::Point p(static_cast<int>(points[r][k].x_px), static_cast<int>(points[r][k].y_px));
+        if (second->first_inlier[k]) seeds[0].push_back(p);
+        if (second->second_inlier[k]) seeds[1].push_back(p);
+      }
+      const int new_label = n_before + static_cast<int>(changed.size()) / 2;
+      // A second surface seen along one line may also be level or upright through it.
+      std::vector<DisparityPlane> candidates{second->plane};
+      if (ground_cam) {
+        std::vector<fit::DisparityPoint> inliers;
+        for (std::size_t k = 0; k < points[r].size(); ++k) {
+          if (second->second_inlier[k]) inliers.push_back(points[r][k]);
+        }
+        for (const DisparityPlane& p : fit::GravityPlanesThroughLine(
+                 inliers, second->plane, calib, ground_cam->normal, o.line_prior.max_spread_px)) {
+          candidates.push_back(p);
+        }
+      }
+      if (fit::SplitRegion(labels, seg.regions[r].bbox, r, new_label, left, right, *first[r],
+                           candidates, seeds[0], seeds[1], o.split) > 0) {
+        changed.push_back(r);
+        changed.push_back(new_label);
+      }
+    }
+    if (changed.empty()) return false;
+    cv::Rect area = seg.regions[changed[0]].bbox;  // the split regions' pixels are inside
+    for (std::size_t k = 0; k < changed.size(); k += 2) area |= seg.regions[changed[k]].bbox;
+    UpdateSegmentation(res.segmentation, labels, changed, area, left);
+    n = static_cast<int>(seg.regions.size());
+    std::vector<bool> split(n, false);
+    for (int r : changed) split[r] = true;
+    const boundary::Boundaries parts = boundary::ExtractBoundaries(seg, o.boundary, &split);
+    // The boundaries: the split regions' from `parts`, the others' as they were. Matches: a
+    // part's point where the region had a point at the same pixel keeps that point's match (its
+    // window then held both surfaces; the re-match along the parts' planes that follows
+    // replaces it), its new points along the cut wait unmatched for that re-match.
+    boundary::Boundaries bnd;
+    bnd.regions.resize(n);
+    bnd.first_point.assign(n + 1, 0);
+    std::vector<match::PointMatch> matches;
+    std::vector<int> old_of;  // per split part: the region it came from
+    old_of.assign(n, -1);
+    for (std::size_t k = 0; k < changed.size(); k += 2) {
+      old_of[changed[k]] = changed[k];
+      old_of[changed[k + 1]] = changed[k];
+    }
+    for (int r = 0; r < n; ++r) {
+      bnd.first_point[r] = static_cast<int>(bnd.points.size());
+      const boundary::Boundaries& from = split[r] ? parts : res.boundaries;
+      bnd.regions[r] = from.regions[r];
+      for (int i = from.first_point[r]; i < from.first_point[r + 1]; ++i) {
+        bnd.points.push_back(from.points[i]);
+        match::PointMatch m;
+        if (!split[r]) {
+          m = res.matches[i];
+        } else {
+          const int q = old_of[r];
+          for (int j = res.boundaries.first_point[q]; j < res.boundaries.first_point[q + 1]; ++j) {
+            if (res.boundaries.points[j].px == from.points[i].px) {
+              m = res.matches[j];
+              break;
+            }
+          }
+        }
+        m.point = static_cast<int>(matches.size());
+        matches.push_back(m);
+      }
+    }
+    bnd.first_point[n] = static_cast<int>(bnd.points.size());
+    res.boundaries = std::move(bnd);
+    res.matches = std::move(matches);
+    res.ground_regions.resize(n, false);
+    points.resize(n);
+    first.resize(n);
+    find_contacts();
+    for (int r : changed) fit_region(r);
+    return true;
+  };
   // Stages 3-5 under the ground known so far: the global match, the right camera's response,
   // the local match and the regions' first planes, re-matched along them.
   auto match_and_fit = [&](bool estimating) {
@@ -184,34 +305,12 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     clock.Lap("ground");
     res.matches = match::MatchPoints(left, right, seg, res.boundaries, res.ground_regions, o.match);
     clock.Lap("match");
-    for (auto& c : contact) c.clear();
-    if (ground && o.ground_contact_weight > 0) {
-      std::vector<cv::Rect> boxes(n);
-      for (int r = 0; r < n; ++r) boxes[r] = seg.regions[r].bbox;
-      contact = fit::GroundContactPoints(
-          seg.labels, boxes, res.ground_regions, *ground, o.ground_contact_weight,
-          o.ground_contact_step_px, o.ground_contact_edge_contrast > 0 ? cv::Mat(left) : cv::Mat(),
-          o.ground_contact_edge_contrast, o.ground_contact_max_edge_shift_px);
-    }
-    res.reliable_matches = 0;
-    for (int r = 0; r < n; ++r) {
-      points[r].clear();
-      first[r].reset();
-      if (res.ground_regions[r]) {
-        first[r] = *ground;
-        continue;
-      }
-      points[r] = reliable_points(r, res.matches);
-      res.reliable_matches += static_cast<int>(points[r].size());
-      // A region seen along one line of its own keeps to the line prior's orientations.
-      if (fit::SpreadOf(points[r], {}, false).across_px < o.line_prior.max_spread_px) {
-        contact[r].clear();
-      }
-      const fit::PlaneFit f =
-          fit::FitDisparityPlane(with_contact(r, points[r]), fo, static_cast<std::uint64_t>(r));
-      if (f.success) first[r] = f.plane;
-    }
+    find_contacts();
+    for (int r = 0; r < n; ++r) fit_region(r);
     clock.Lap("fit");
+    if (o.split.enabled && split_regions()) clock.Lap("split");
+    res.reliable_matches = 0;
+    for (int r = 0; r < n; ++r) res.reliable_matches += static_cast<int>(points[r].size());
     std::vector<bool> select(n);
     for (int r = 0; r < n; ++r) {
       // Before a ground estimate only its candidates need the re-match's precision.
@@ -246,6 +345,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     }
   }
   res.ground_in_cam = ground_cam;
+  hyp.resize(n);
   for (int r = 0; r < n; ++r) {
     if (res.ground_regions[r]) {
       hyp[r].plane = *ground;

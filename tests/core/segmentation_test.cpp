@@ -41,6 +41,45 @@ TEST(Segmentation, StatsAndAdjacencyMatchAHandCount) {
   EXPECT_EQ(seg.Neighbours(1), (std::vector<int>{0, 2}));
 }
 
+// A region split in two (its right half relabelled 4, a new label) updated in place equals the
+// segmentation built afresh: statistics, border flags and adjacency.
+TEST(Segmentation, AnUpdateAfterASplitEqualsARebuild) {
+  cv::Mat1i labels(40, 60, 0);
+  labels(cv::Rect(20, 0, 40, 25)) = 1;
+  labels(cv::Rect(0, 25, 60, 15)) = 2;
+  labels(cv::Rect(25, 5, 20, 15)) = 3;  // inside region 1
+  cv::Mat3b image(40, 60);
+  for (int y = 0; y < 40; ++y) {
+    for (int x = 0; x < 60; ++x) image(y, x) = cv::Vec3b(x * 4, y * 6, (x * y) % 256);
+  }
+  Segmentation seg = BuildSegmentation(labels, image);
+  cv::Mat1i split = labels.clone();
+  for (int y = 0; y < 40; ++y) {
+    for (int x = 40; x < 60; ++x) {
+      if (split(y, x) == 1) split(y, x) = 4;
+    }
+  }
+  UpdateSegmentation(seg, split, {1, 4}, cv::Rect(20, 0, 40, 25), image);
+  const Segmentation fresh = BuildSegmentation(split, image);
+  ASSERT_EQ(seg.regions.size(), fresh.regions.size());
+  for (std::size_t l = 0; l < fresh.regions.size(); ++l) {
+    const RegionStats &a = seg.regions[l], &b = fresh.regions[l];
+    EXPECT_EQ(a.label, b.label);
+    EXPECT_EQ(a.area_px, b.area_px) << l;
+    EXPECT_EQ(a.bbox, b.bbox) << l;
+    EXPECT_NEAR((a.centroid_px - b.centroid_px).norm(), 0, 1e-9) << l;
+    EXPECT_NEAR((a.mean_color - b.mean_color).norm(), 0, 1e-9) << l;
+    EXPECT_EQ(a.touches_border, b.touches_border) << l;
+  }
+  ASSERT_EQ(seg.adjacency.size(), fresh.adjacency.size());
+  for (std::size_t k = 0; k < fresh.adjacency.size(); ++k) {
+    EXPECT_EQ(seg.adjacency[k].a, fresh.adjacency[k].a);
+    EXPECT_EQ(seg.adjacency[k].b, fresh.adjacency[k].b);
+    EXPECT_EQ(seg.adjacency[k].shared_boundary_px, fresh.adjacency[k].shared_boundary_px) << k;
+  }
+  EXPECT_EQ(cv::countNonZero(seg.labels != fresh.labels), 0);
+}
+
 TEST(Segmentation, RejectsBadLabelsAndSizes) {
   cv::Mat1i labels(3, 3, -2);
   EXPECT_THROW(BuildSegmentation(labels, cv::Mat()), Error);

@@ -253,6 +253,33 @@ TEST(Planes, ABoxBehindATableLegTakesThePlaneAlongItsOwnEdge) {
       << "the test needs the T-junction";
 }
 
+// The room (layout 1, mixed textures): the table's underside and the front of a leg below it
+// have one colour and are one region, whose plane is the leg's (its two vertical edges hold
+// most of the points); the underside, seen along one receding edge, took it, 88 degrees off.
+// Split (stage 5b, here without the pixels' backing: the underside is nearly textureless in the
+// table's shadow), the leg's points' hull is the leg, the rest the underside, and it comes out
+// level. (Its depth stays some 3 % off: its edge is matched half a pixel short.)
+TEST(Planes, ATableLegAndTheUndersideOfItsColourAreSplit) {
+  synth::SynthOptions so;
+  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  PlanesOptions o = RangeOf(f);
+  EXPECT_GT(FoundWithTheFloor(f, o, "table.bottom").normal_error_deg, 45.0)
+      << "the test needs the joined region";
+  o.split.enabled = true;
+  o.split.min_decided_share = 0;
+  const eval::PlaneMatch split = FoundWithTheFloor(f, o, "table.bottom");
+  ASSERT_TRUE(split.found);
+  EXPECT_LT(split.normal_error_deg, 1.0);
+  EXPECT_LT(split.depth_error_relative, 0.05);
+  // Deterministic as the rest: the same input, the same regions and depth.
+  const PlanesResult a = EstimatePlanes(WithTheFloor(f), o), b = EstimatePlanes(WithTheFloor(f), o);
+  EXPECT_GT(
+      a.segmentation.regions.size(),
+      EstimatePlanes(WithTheFloor(f), RangeOf(f)).segmentation.regions.size());  // it did split
+  EXPECT_EQ(cv::countNonZero(a.segmentation.labels != b.segmentation.labels), 0);
+  EXPECT_EQ(cv::countNonZero(a.disparity_px != b.disparity_px), 0);
+}
+
 TEST(Planes, OptionsAreChecked) {
   PlanesOptions o;
   EXPECT_NO_THROW(o.Check());
@@ -277,7 +304,7 @@ TEST(Planes, SameInputSameOutput) {
   PlanesInput in{f.left, f.right, f.scene.calibration, std::nullopt};
   const PlanesResult a = EstimatePlanes(in, Options()), b = EstimatePlanes(in, Options());
   ASSERT_EQ(a.scene.planes.size(), b.scene.planes.size());
-  EXPECT_EQ(cv::norm(a.disparity_px, b.disparity_px, cv::NORM_INF), 0);
+  EXPECT_EQ(cv::countNonZero(a.disparity_px != b.disparity_px), 0);
   for (std::size_t i = 0; i < a.scene.planes.size(); ++i) {
     EXPECT_EQ(a.scene.planes[i].plane_in_cam.normal, b.scene.planes[i].plane_in_cam.normal);
   }

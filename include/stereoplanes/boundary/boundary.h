@@ -45,6 +45,9 @@ struct Boundaries {
   std::vector<int> first_point;         ///< per region, index of its first point (size n+1)
 };
 
-Boundaries ExtractBoundaries(const Segmentation& seg, const BoundaryOptions& options);
+/// With `select` (per region), only the selected regions get their boundary and points (a
+/// region's depend on its own pixels only).
+Boundaries ExtractBoundaries(const Segmentation& seg, const BoundaryOptions& options,
+                             const std::vector<bool>* select = nullptr);
 
 }  // namespace stereoplanes::boundary

@@ -39,4 +39,11 @@ struct Segmentation {
 /// Labels that do not occur get area 0. Throws Error(kBadInput) on a size mismatch.
 Segmentation BuildSegmentation(const cv::Mat1i& labels, const cv::Mat& image);
 
+/// Updates `seg` to `labels` after the pixels of the regions `changed` (labels of seg, or new
+/// ones after them) were relabelled among themselves, all inside `area`: their statistics and
+/// adjacency are recomputed from that area, the other regions keep theirs. Equal to
+/// BuildSegmentation(labels, image) when the precondition holds.
+void UpdateSegmentation(Segmentation& seg, const cv::Mat1i& labels, const std::vector<int>& changed,
+                        const cv::Rect& area, const cv::Mat& image);
+
 }  // namespace stereoplanes

@@ -14,6 +14,7 @@
 #include "stereoplanes/fit/fit.h"
 #include "stereoplanes/fit/ground.h"
 #include "stereoplanes/fit/refine.h"
+#include "stereoplanes/fit/split.h"
 #include "stereoplanes/match/match.h"
 #include "stereoplanes/merge/merge.h"
 #include "stereoplanes/segment/segment.h"
@@ -25,6 +26,13 @@ struct PlanesOptions {
   boundary::BoundaryOptions boundary;
   match::MatchOptions match;
   fit::FitOptions fit;
+  /// After the regions' first planes (when enabled; off by default): a region with a second
+  /// surface beside its plane (a table leg and the underside above it, one colour) is split in
+  /// two (fit::FindSecondSurface, fit::SplitRegion), and both parts fitted again on their points
+  /// (those at the pixels of the region's points keep their matches; the new ones along the cut
+  /// are matched by the re-match along the parts' planes). The second parts take new labels after
+  /// the segmenter's.
+  fit::SplitOptions split;
   merge::MergeOptions merge;
   merge::LinePriorOptions line_prior;
   fit::RefineOptions refine;

@@ -1,0 +1,119 @@
+// Beyond seed 000: a region that holds two surfaces. Colour segmentation joins surfaces of one
+// colour that meet in the image: a table leg and the underside it holds up, two faces of one box.
+// The region's plane is then the better supported surface's (or a compromise between the two),
+// and the other surface is painted with it. The points the region's plane leaves out are tried
+// for a plane of their own; when enough agree on one, and they are not an occluder's edge (whose
+// points all lie in front of the region's plane: an occluder's edge moves with the occluder), the
+// region is split between the two surfaces: each pixel goes to the plane that explains its
+// neighbourhood better in the right image, and where neither does (no texture), to the part of
+// its nearest decided pixel or point.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "stereoplanes/core/calibration.h"
+#include "stereoplanes/fit/fit.h"
+
+namespace stereoplanes::fit {
+
+struct SplitOptions {
+  /// Off by default: over eight layouts of the bench scenes it gains 2-4 planes within (a table
+  /// underside joined to a leg of its colour comes out level) but splits single textureless
+  /// walls whose points carry a bias, which then end 15-19 degrees off (docs/BENCHMARKS.md).
+  bool enabled = false;
+  /// The points at least this far from the region's plane, pixels, > 0, are tried for a plane
+  /// of their own (the default, FitOptions::inlier_threshold_px's, takes every point the plane
+  /// leaves out; 1.0, which leaves out a band matched 0.8 px off the plane along an edge, was
+  /// as good over eight layouts of the bench scenes: 137 against 138 within).
+  double min_gap_px = 0.6;
+  /// Fewest of them that must be inliers of that plane, >= 3,
+  int min_points = 10;
+  /// and at least this share of the region's matched points, in [0, 1] (a count, not tickets:
+  /// the surface in front often has the sharper edges and so far more tickets per point).
+  double min_point_share = 0.05;
+  /// Those inliers are an occluder's edge, not a second surface, when more than this share of
+  /// them lie in front of the region's plane by more than front_gap_px, in [0, 1].
+  double max_front_share = 0.5;
+  double front_gap_px = 1.5;  ///< pixels, > 0
+  /// The median distance of those inliers from the region's plane must be at least this,
+  /// pixels, > 0: two planes closer than that over the points are one surface matched with a
+  /// bias along some of its edges (a table leg's edge 0.8 px off its plane; the textureless
+  /// corridor's east wall was split in two at 0.75). Such a plane is set aside with its inliers
+  /// and the rest tried again, up to max_attempts planes in all (>= 1).
+  double min_separation_px = 1.0;
+  int max_attempts = 3;
+  /// Smallest part, pixels, >= 1: a split leaving a smaller part is not made.
+  int min_part_px = 600;
+  /// A pixel is decided by the colour SAD under the two planes over the region's pixels of the
+  /// (2 radius + 1)^2 window around it, radius >= 1, when their means differ by at least
+  /// min_cost_difference (grey levels summed over the channels, > 0).
+  int window_radius_px = 4;
+  double min_cost_difference = 3.0;
+  /// Where the pixels do not decide (no texture): the first surface, the better supported one,
+  /// covers the convex hull of its points (a planar patch's boundary points surround it), and
+  /// with rest_to_second the remaining pixels are the second surface's; without it they go to
+  /// the part of the nearest decided pixel or point. A textureless table leg of the underside's
+  /// colour: the hull is the leg, and the underside is what remains (by nearest pixel, 4900 of
+  /// its 7000 pixels had stayed with the leg).
+  bool first_hull = true;
+  bool rest_to_second = true;
+  /// The pixels must back the split: at least this share of the second part's pixels decided by
+  /// their costs, in [0, 1]. Without texture, the points alone mislead: a wall matched with a bias
+  /// along some of its edges looks like two surfaces (two textureless walls split so were 15 and
+  /// 19 degrees off after it, against 5 and 1.6).
+  double min_decided_share = 0.2;
+
+  void Check() const;
+};
+
+/// The second surface of a region: its plane, and which of the region's points seed each part.
+struct SecondSurface {
+  DisparityPlane plane;
+  std::vector<bool> first_inlier;   ///< per point: an inlier of the region's plane, not of `plane`
+  std::vector<bool> second_inlier;  ///< per point: an inlier of `plane`
+};
+
+/// Looks for a second surface among a region's matched `points` beside its `plane`: the points
+/// min_gap_px or more from `plane` fitted with `fit` (seeded by `seed_salt`), when at least
+/// min_points of them, and min_point_share of all the points, are inliers of their plane, no more
+/// than max_front_share of those lie in front of `plane`, their median distance from it is at
+/// least min_separation_px (else the next plane of the rest is tried), and `plane` keeps at least
+/// fit.min_inliers. nullopt otherwise.
+std::optional<SecondSurface> FindSecondSurface(const std::vector<DisparityPoint>& points,
+                                               const DisparityPlane& plane, const FitOptions& fit,
+                                               const SplitOptions& options,
+                                               std::uint64_t seed_salt = 0);
+
+/// A second surface seen along one line (its inliers spread less than `max_spread_px` across
+/// their main image direction) is free to turn about that line, and its fit's tilt is noise: the
+/// planes through the 3D line of `points` (at their disparities under `plane`) that are level
+/// (normal `up`) or upright (containing `up`), where the line allows them (within 10 degrees of
+/// level for the first). Empty when the points spread in two directions or fix no line.
+std::vector<DisparityPlane> GravityPlanesThroughLine(const std::vector<DisparityPoint>& points,
+                                                     const DisparityPlane& plane,
+                                                     const StereoCalibration& calib,
+                                                     const Eigen::Vector3d& up,
+                                                     double max_spread_px);
+
+/// Splits the pixels of region `label` (inside `box`) of the rectified pair's `left` image
+/// between `first_plane` and one of `second_planes` (candidates for the second surface): a pixel
+/// goes to the second when the colour SAD over the region's pixels of its window is lower under
+/// it by min_cost_difference on average, to the first when the reverse holds; the candidate that
+/// lowers the cost most over the pixels it takes is used. Undecided pixels inside the convex
+/// hull of the `first` seeds (first_hull) go to the first; the rest to the second
+/// (rest_to_second), or along paths inside the region (8-connected steps) to the part of the
+/// nearest decided pixel or seed pixel (`first` and `second`: pixels of the region, such as the
+/// points each plane explains; ties to the first). The second part is relabelled `new_label`.
+/// Returns its pixel count; when either part would be smaller than min_part_px, nothing is
+/// relabelled and 0 is returned.
+int SplitRegion(cv::Mat1i& labels, const cv::Rect& box, int label, int new_label,
+                const cv::Mat3b& left, const cv::Mat3b& right, const DisparityPlane& first_plane,
+                const std::vector<DisparityPlane>& second_planes,
+                const std::vector<cv::Point>& first, const std::vector<cv::Point>& second,
+                const SplitOptions& options);
+
+}  // namespace stereoplanes::fit

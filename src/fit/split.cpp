@@ -1,0 +1,303 @@
+#include "stereoplanes/fit/split.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <Eigen/Eigenvalues>
+#include <opencv2/imgproc.hpp>
+
+#include "stereoplanes/core/error.h"
+
+namespace stereoplanes::fit {
+
+void SplitOptions::Check() const {
+  CheckOption(std::isfinite(min_gap_px) && min_gap_px > 0, "SplitOptions.min_gap_px", min_gap_px,
+              "must be > 0");
+  CheckOption(min_points >= 3, "SplitOptions.min_points", min_points, "must be >= 3");
+  CheckOption(min_point_share >= 0 && min_point_share <= 1, "SplitOptions.min_point_share",
+              min_point_share, "must be in [0, 1]");
+  CheckOption(max_front_share >= 0 && max_front_share <= 1, "SplitOptions.max_front_share",
+              max_front_share, "must be in [0, 1]");
+  CheckOption(std::isfinite(front_gap_px) && front_gap_px > 0, "SplitOptions.front_gap_px",
+              front_gap_px, "must be > 0");
+  CheckOption(std::isfinite(min_separation_px) && min_separation_px > 0,
+              "SplitOptions.min_separation_px", min_separation_px, "must be > 0");
+  CheckOption(max_attempts >= 1, "SplitOptions.max_attempts", max_attempts, "must be >= 1");
+  CheckOption(min_decided_share >= 0 && min_decided_share <= 1, "SplitOptions.min_decided_share",
+              min_decided_share, "must be in [0, 1]");
+  CheckOption(min_part_px >= 1, "SplitOptions.min_part_px", min_part_px, "must be >= 1");
+  CheckOption(window_radius_px >= 1, "SplitOptions.window_radius_px", window_radius_px,
+              "must be >= 1");
+  CheckOption(std::isfinite(min_cost_difference) && min_cost_difference > 0,
+              "SplitOptions.min_cost_difference", min_cost_difference, "must be > 0");
+}
+
+std::optional<SecondSurface> FindSecondSurface(const std::vector<DisparityPoint>& points,
+                                               const DisparityPlane& plane, const FitOptions& fit,
+                                               const SplitOptions& o, std::uint64_t seed_salt) {
+  o.Check();
+  fit.Check();
+  const std::size_t n = points.size();
+  std::vector<DisparityPoint> rest;
+  std::vector<std::size_t> index;
+  SecondSurface s;
+  s.first_inlier.assign(n, false);
+  s.second_inlier.assign(n, false);
+  int first = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const DisparityPoint& p = points[i];
+    const double r = std::abs(p.disparity_px - plane.At(p.x_px, p.y_px));
+    if (r <= fit.inlier_threshold_px) {
+      s.first_inlier[i] = true;
+      ++first;
+    } else if (r >= o.min_gap_px) {
+      rest.push_back(p);
+      index.push_back(i);
+    }
+  }
+  const double need = std::max<double>(o.min_points, o.min_point_share * static_cast<double>(n));
+  if (first < fit.min_inliers) return std::nullopt;
+  // Planes of the rest in turn: one too close to the region's plane (a band of its own points
+  // matched with a bias) is set aside with its inliers, and the next one tried.
+  for (int attempt = 0; attempt < o.max_attempts; ++attempt) {
+    if (static_cast<double>(rest.size()) < need) return std::nullopt;
+    const PlaneFit f =
+        FitDisparityPlane(rest, fit, seed_salt + static_cast<std::uint64_t>(attempt));
+    if (!f.success || f.inliers < need) return std::nullopt;
+    int in_front = 0;
+    std::vector<double> separation;
+    for (std::size_t k = 0; k < rest.size(); ++k) {
+      if (!f.is_inlier[k]) continue;
+      const double r = rest[k].disparity_px - plane.At(rest[k].x_px, rest[k].y_px);
+      in_front += r > o.front_gap_px;
+      separation.push_back(std::abs(r));
+    }
+    if (in_front > o.max_front_share * f.inliers) return std::nullopt;  // an occluder's edge
+    std::nth_element(separation.begin(), separation.begin() + separation.size() / 2,
+                     separation.end());
+    if (separation[separation.size() / 2] >= o.min_separation_px) {
+      for (std::size_t k = 0; k < rest.size(); ++k) s.second_inlier[index[k]] = f.is_inlier[k];
+      s.plane = f.plane;
+      // Points on both planes (where they cross) tell neither part.
+      for (std::size_t i = 0; i < n; ++i) {
+        const DisparityPoint& p = points[i];
+        if (std::abs(p.disparity_px - f.plane.At(p.x_px, p.y_px)) <= fit.inlier_threshold_px) {
+          s.first_inlier[i] = false;
+        }
+      }
+      return s;
+    }
+    std::vector<DisparityPoint> left_over;
+    std::vector<std::size_t> left_index;
+    for (std::size_t k = 0; k < rest.size(); ++k) {
+      if (f.is_inlier[k]) continue;
+      left_over.push_back(rest[k]);
+      left_index.push_back(index[k]);
+    }
+    rest = std::move(left_over);
+    index = std::move(left_index);
+  }
+  return std::nullopt;
+}
+
+namespace {
+
+// Colour SAD of left pixel (x, y) against the right image at disparity d (linear in x); false
+// when x - d leaves the image.
+bool PixelCost(const cv::Mat3b& left, const cv::Mat3b& right, int x, int y, double d,
+               double& cost) {
+  const double xr = x - d;
+  if (!(xr >= 0) || xr > right.cols - 1) return false;
+  const int x0 = std::min(static_cast<int>(xr), right.cols - 2);
+  const double t = xr - x0;
+  const cv::Vec3b& a = right(y, x0);
+  const cv::Vec3b& b = right(y, x0 + 1);
+  const cv::Vec3b& l = left(y, x);
+  cost = 0;
+  for (int c = 0; c < 3; ++c) cost += std::abs(l[c] - ((1 - t) * a[c] + t * b[c]));
+  return true;
+}
+
+}  // namespace
+
+std::vector<DisparityPlane> GravityPlanesThroughLine(const std::vector<DisparityPoint>& points,
+                                                     const DisparityPlane& plane,
+                                                     const StereoCalibration& calib,
+                                                     const Eigen::Vector3d& up_in,
+                                                     double max_spread_px) {
+  std::vector<DisparityPlane> out;
+  if (points.size() < 3 || SpreadOf(points, {}, false).across_px >= max_spread_px) return out;
+  std::vector<Eigen::Vector3d> xyz;
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const DisparityPoint& p : points) {
+    const double z = calib.DepthFromDisparity(plane.At(p.x_px, p.y_px));
+    if (!std::isfinite(z) || z <= 0) continue;
+    xyz.push_back(calib.BackProject(p.x_px, p.y_px, z));
+    c += xyz.back();
+  }
+  if (xyz.size() < 3) return out;
+  c /= static_cast<double>(xyz.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3d& q : xyz) scatter += (q - c) * (q - c).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(scatter);
+  const Eigen::Vector3d line = es.eigenvectors().col(2);
+  const Eigen::Vector3d up = up_in.normalized();
+  auto add = [&](const Eigen::Vector3d& normal) {
+    Plane p;
+    p.normal = normal.normalized();
+    p.offset_m = -p.normal.dot(c);
+    if (p.offset_m < 0) {
+      p.normal = -p.normal;
+      p.offset_m = -p.offset_m;
+    }
+    if (const auto dp = ToDisparityPlane(p, calib)) out.push_back(*dp);
+  };
+  if (std::abs(line.dot(up)) < std::sin(10.0 * std::numbers::pi / 180.0)) add(up);
+  const Eigen::Vector3d upright = line.cross(up);
+  if (upright.norm() > 0.1) add(upright);
+  return out;
+}
+
+int SplitRegion(cv::Mat1i& labels, const cv::Rect& box_in, int label, int new_label,
+                const cv::Mat3b& left, const cv::Mat3b& right, const DisparityPlane& first_plane,
+                const std::vector<DisparityPlane>& second_planes,
+                const std::vector<cv::Point>& first, const std::vector<cv::Point>& second,
+                const SplitOptions& o) {
+  o.Check();
+  const cv::Rect box = box_in & cv::Rect(0, 0, labels.cols, labels.rows);
+  if (box.empty() || left.size() != labels.size() || right.size() != labels.size()) return 0;
+  const int w = box.width, h = box.height;
+  const int rad = o.window_radius_px;
+  auto at = [&](int x, int y) { return static_cast<std::size_t>(y) * (w + 1) + x; };
+  std::vector<double> sum_diff(static_cast<std::size_t>(w + 1) * (h + 1));
+  std::vector<int> sum_count(sum_diff.size());
+  // Per candidate: the pixels each plane explains better (window means), and the cost the
+  // candidate saves over those it takes.
+  std::vector<int> decided[2];
+  double best_gain = -1;
+  for (const DisparityPlane& second_plane : second_planes) {
+    // Per pixel of the region: the cost difference (first - second) and 1, where both planes
+    // land inside the right image; summed over windows by integral images.
+    std::fill(sum_diff.begin(), sum_diff.end(), 0.0);
+    std::fill(sum_count.begin(), sum_count.end(), 0);
+    for (int y = 0; y < h; ++y) {
+      double row_diff = 0;
+      int row_count = 0;
+      for (int x = 0; x < w; ++x) {
+        const int px = box.x + x, py = box.y + y;
+        double c1 = 0, c2 = 0;
+        if (labels(py, px) == label && PixelCost(left, right, px, py, first_plane.At(px, py), c1) &&
+            PixelCost(left, right, px, py, second_plane.At(px, py), c2)) {
+          row_diff += c1 - c2;
+          ++row_count;
+        }
+        sum_diff[at(x + 1, y + 1)] = sum_diff[at(x + 1, y)] + row_diff;
+        sum_count[at(x + 1, y + 1)] = sum_count[at(x + 1, y)] + row_count;
+      }
+    }
+    std::vector<int> mine[2];
+    double gain = 0;
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        if (labels(box.y + y, box.x + x) != label) continue;
+        const int x0 = std::max(x - rad, 0), x1 = std::min(x + rad + 1, w);
+        const int y0 = std::max(y - rad, 0), y1 = std::min(y + rad + 1, h);
+        const int count = sum_count[at(x1, y1)] - sum_count[at(x0, y1)] - sum_count[at(x1, y0)] +
+                          sum_count[at(x0, y0)];
+        if (count == 0) continue;
+        const double diff = (sum_diff[at(x1, y1)] - sum_diff[at(x0, y1)] - sum_diff[at(x1, y0)] +
+                             sum_diff[at(x0, y0)]) /
+                            count;
+        if (std::abs(diff) < o.min_cost_difference) continue;
+        mine[diff > 0 ? 1 : 0].push_back(y * w + x);  // first costs more: the second's
+        if (diff > 0) gain += diff;
+      }
+    }
+    if (gain > best_gain) {
+      best_gain = gain;
+      decided[0] = std::move(mine[0]);
+      decided[1] = std::move(mine[1]);
+    }
+  }
+  // Owner per pixel of the box: -1 undecided, 0 first, 1 second. Decided pixels and seeds then
+  // grow breadth first into the undecided ones, the first part's queued first.
+  std::vector<signed char> owner(static_cast<std::size_t>(w) * h, -1);
+  std::vector<int> queue;
+  queue.reserve(owner.size());
+  for (int who = 0; who < 2; ++who) {
+    for (int i : decided[who]) owner[i] = static_cast<signed char>(who);
+  }
+  // The first surface's extent: the convex hull of its seeds (a planar patch's boundary points
+  // surround it), where the pixels have not decided otherwise.
+  std::vector<int> hull_pixels;
+  if (o.first_hull && first.size() >= 3) {
+    std::vector<cv::Point> in_box;
+    for (const cv::Point& p : first) in_box.push_back(p - box.tl());
+    std::vector<cv::Point> hull;
+    cv::convexHull(in_box, hull);
+    cv::Mat1b inside(h, w, uchar{0});
+    cv::fillConvexPoly(inside, hull, cv::Scalar(255));
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const int i = y * w + x;
+        if (inside(y, x) && owner[i] < 0 && labels(box.y + y, box.x + x) == label) {
+          owner[i] = 0;
+          hull_pixels.push_back(i);
+        }
+      }
+    }
+  }
+  if (o.rest_to_second) {
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        if (owner[y * w + x] < 0 && labels(box.y + y, box.x + x) == label) owner[y * w + x] = 1;
+      }
+    }
+  }
+  for (int who = 0; who < 2; ++who) {
+    for (int i : decided[who]) queue.push_back(i);
+    if (who == 0) queue.insert(queue.end(), hull_pixels.begin(), hull_pixels.end());
+    for (const cv::Point& p : who == 0 ? first : second) {
+      if (!box.contains(p) || labels(p.y, p.x) != label) continue;
+      const int i = (p.y - box.y) * w + (p.x - box.x);
+      if (owner[i] >= 0) continue;
+      owner[i] = static_cast<signed char>(who);
+      queue.push_back(i);
+    }
+  }
+  for (std::size_t head = 0; head < queue.size(); ++head) {
+    const int i = queue[head];
+    const int x = i % w, y = i / w;
+    for (int dy = -1; dy <= 1; ++dy) {
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int nx = x + dx, ny = y + dy;
+        if ((dx == 0 && dy == 0) || nx < 0 || ny < 0 || nx >= w || ny >= h) continue;
+        const int j = ny * w + nx;
+        if (owner[j] >= 0 || labels(box.y + ny, box.x + nx) != label) continue;
+        owner[j] = owner[i];
+        queue.push_back(j);
+      }
+    }
+  }
+  int total = 0, moved = 0;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      if (labels(box.y + y, box.x + x) != label) continue;
+      ++total;
+      moved += owner[y * w + x] == 1;
+    }
+  }
+  if (moved < o.min_part_px || total - moved < o.min_part_px) return 0;
+  // Points alone are not enough: without texture to tell, a surface matched with a bias along
+  // some of its edges looks like two.
+  if (static_cast<double>(decided[1].size()) < o.min_decided_share * moved) return 0;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      if (owner[y * w + x] == 1) labels(box.y + y, box.x + x) = new_label;
+    }
+  }
+  return moved;
+}
+
+}  // namespace stereoplanes::fit

@@ -1,0 +1,240 @@
+#include "stereoplanes/fit/split.h"
+
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "stereoplanes/core/error.h"
+
+namespace stereoplanes::fit {
+namespace {
+
+// A table leg in front (disparity 30, a vertical strip of points) and the underside behind it
+// (a horizontal band whose disparity grows downwards), as one region's points.
+std::vector<DisparityPoint> LegAndUnderside(int underside_points, double underside_offset_px) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> noise(-0.15, 0.15), ux(420, 620), uy(140, 160);
+  std::vector<DisparityPoint> pts;
+  for (int y = 130; y < 300; y += 3) {
+    pts.push_back({400, static_cast<double>(y), 30 + noise(rng), 50});
+    pts.push_back({410, static_cast<double>(y), 30 + noise(rng), 50});
+  }
+  for (int i = 0; i < underside_points; ++i) {
+    const double x = ux(rng), y = uy(rng);
+    pts.push_back({x, y, 0.26 * (239.5 - y) + underside_offset_px + noise(rng), 5});
+  }
+  return pts;
+}
+
+TEST(Split, FindsTheSurfaceBehindARegionsPlane) {
+  const auto pts = LegAndUnderside(30, 0);
+  const DisparityPlane leg{0, 0, 30};
+  const auto s = FindSecondSurface(pts, leg, FitOptions{}, SplitOptions{}, 1);
+  ASSERT_TRUE(s.has_value());
+  EXPECT_NEAR(s->plane.a, 0, 0.01);
+  EXPECT_NEAR(s->plane.b, -0.26, 0.02);
+  EXPECT_NEAR(s->plane.At(500, 150), 0.26 * 89.5, 0.3);
+  const std::size_t legs = pts.size() - 30;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    EXPECT_EQ(s->first_inlier[i], i < legs) << i;
+    EXPECT_EQ(s->second_inlier[i], i >= legs) << i;
+  }
+}
+
+TEST(Split, AnOccludersEdgeIsNoSecondSurface) {
+  // The same band of points, all well in front of the region's plane: the edge of a surface in
+  // front, whose points move with it.
+  const auto pts = LegAndUnderside(30, 0);
+  const DisparityPlane far_wall{0, 0, 12};
+  std::vector<DisparityPoint> region;
+  for (const auto& p : pts) {
+    if (p.disparity_px < 29) region.push_back(p);  // the band, d 22-30
+  }
+  for (int x = 300; x < 600; x += 5) region.push_back({static_cast<double>(x), 400, 12, 20});
+  for (int y = 200; y < 460; y += 5) region.push_back({300, static_cast<double>(y), 12, 20});
+  EXPECT_FALSE(FindSecondSurface(region, far_wall, FitOptions{}, SplitOptions{}, 1).has_value());
+  // It is the depth order that refuses it: the band does fit a plane of its own.
+  SplitOptions any_side;
+  any_side.max_front_share = 1;
+  EXPECT_TRUE(FindSecondSurface(region, far_wall, FitOptions{}, any_side, 1).has_value());
+}
+
+TEST(Split, APlaneCloseToTheRegionsIsNoSecondSurface) {
+  // The band 0.8 px behind the leg's plane at every point: a bias, not another surface.
+  std::vector<DisparityPoint> pts = LegAndUnderside(0, 0);
+  for (int x = 420; x < 620; x += 5) {
+    pts.push_back({static_cast<double>(x), 140.0 + 5 * ((x / 5) % 4), 29.2, 5});
+  }
+  const DisparityPlane leg{0, 0, 30};
+  EXPECT_FALSE(FindSecondSurface(pts, leg, FitOptions{}, SplitOptions{}, 1).has_value());
+  SplitOptions o;
+  o.min_separation_px = 0.5;
+  EXPECT_TRUE(FindSecondSurface(pts, leg, FitOptions{}, o, 1).has_value());
+}
+
+TEST(Split, TooFewPointsAreNoSecondSurface) {
+  const DisparityPlane leg{0, 0, 30};
+  EXPECT_FALSE(
+      FindSecondSurface(LegAndUnderside(8, 0), leg, FitOptions{}, SplitOptions{}, 1).has_value());
+  // 20 of 134 points is below a 20 % share.
+  SplitOptions o;
+  o.min_point_share = 0.2;
+  EXPECT_FALSE(FindSecondSurface(LegAndUnderside(20, 0), leg, FitOptions{}, o, 1).has_value());
+  o.min_point_share = 0.1;
+  EXPECT_TRUE(FindSecondSurface(LegAndUnderside(20, 0), leg, FitOptions{}, o, 1).has_value());
+}
+
+// A rectified pair of one region: columns < split_x at disparity d_left, the rest at d_right,
+// textured with random grey levels (or uniform).
+struct TwoSurfacePair {
+  cv::Mat3b left, right;
+  cv::Mat1i labels;
+};
+TwoSurfacePair MakePair(int split_x, double d_left, double d_right, bool textured) {
+  const int w = 200, h = 80;
+  std::mt19937 rng(9);
+  std::uniform_int_distribution<int> grey(40, 220);
+  // A texture in scene coordinates per surface, sampled at x - d in the right view.
+  cv::Mat1b tex_a(h, w + 64), tex_b(h, w + 64);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w + 64; ++x) {
+      tex_a(y, x) = static_cast<uchar>(textured ? grey(rng) : 120);
+      tex_b(y, x) = static_cast<uchar>(textured ? grey(rng) : 120);
+    }
+  }
+  // Without texture the occluded strips are of the same grey too: nothing to tell.
+  const uchar background = textured ? 0 : 120;
+  TwoSurfacePair p{cv::Mat3b(h, w), cv::Mat3b(h, w, cv::Vec3b(background, background, background)),
+                   cv::Mat1i(h, w, 0)};
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const uchar g = x < split_x ? tex_a(y, x + 32) : tex_b(y, x + 32);
+      p.left(y, x) = cv::Vec3b(g, g, g);
+    }
+  }
+  // Right view: each left pixel lands at x - d; the nearer surface (larger d) wins.
+  cv::Mat1f depth(h, w, -1.f);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const double d = x < split_x ? d_left : d_right;
+      const int xr = x - static_cast<int>(d);
+      if (xr < 0 || static_cast<double>(depth(y, xr)) > d) continue;
+      depth(y, xr) = static_cast<float>(d);
+      p.right(y, xr) = p.left(y, x);
+    }
+  }
+  return p;
+}
+
+TEST(Split, PixelsGoToThePlaneThatExplainsThem) {
+  TwoSurfacePair p = MakePair(120, 12, 4, true);
+  const std::vector<cv::Point> first{{30, 10}, {30, 70}}, second{{190, 40}};
+  const int moved = SplitRegion(p.labels, cv::Rect(0, 0, 200, 80), 0, 7, p.left, p.right,
+                                DisparityPlane{0, 0, 12}, {DisparityPlane{0, 0, 4}}, first, second,
+                                SplitOptions{});
+  EXPECT_GT(moved, 0);
+  // Columns well inside each surface (and visible in the right view) are on the right side.
+  int wrong = 0, checked = 0;
+  for (int y = 0; y < 80; ++y) {
+    for (int x = 20; x < 200; ++x) {
+      if (std::abs(x - 120) < 6) continue;
+      ++checked;
+      wrong += (p.labels(y, x) == 7) != (x >= 120);
+    }
+  }
+  EXPECT_LT(wrong, checked / 50) << wrong << " of " << checked;
+}
+
+// (With rest_to_second off, and min_decided_share 0.)
+TEST(Split, WithoutTexturePixelsGoToTheNearestPoints) {
+  TwoSurfacePair p = MakePair(100, 12, 4, false);
+  const std::vector<cv::Point> first{{10, 40}}, second{{189, 40}};
+  // By default such a split is refused: nothing in the pixels backs it.
+  EXPECT_EQ(SplitRegion(p.labels, cv::Rect(0, 0, 200, 80), 0, 1, p.left, p.right,
+                        DisparityPlane{0, 0, 12}, {DisparityPlane{0, 0, 4}}, first, second,
+                        SplitOptions{}),
+            0);
+  SplitOptions o;
+  o.rest_to_second = false;
+  o.min_decided_share = 0;
+  const int moved =
+      SplitRegion(p.labels, cv::Rect(0, 0, 200, 80), 0, 1, p.left, p.right,
+                  DisparityPlane{0, 0, 12}, {DisparityPlane{0, 0, 4}}, first, second, o);
+  // Geodesic (8-connected) distance: the chessboard distance, so the split column is 99/100.
+  EXPECT_NEAR(moved, 100 * 80, 2 * 80);
+  EXPECT_EQ(p.labels(40, 5), 0);
+  EXPECT_EQ(p.labels(40, 195), 1);
+}
+
+// A textureless leg (columns 90-99, all rows) holding up a textureless underside (rows 0-19),
+// one colour: the pixels cannot tell them apart. The leg's points, along its two edges, surround
+// the leg; what they leave is the underside's.
+TEST(Split, WithoutTextureTheFirstSurfaceIsTheHullOfItsPoints) {
+  TwoSurfacePair p = MakePair(100, 12, 4, false);
+  p.labels.setTo(-1);
+  p.labels(cv::Rect(90, 0, 10, 80)) = 0;   // the leg
+  p.labels(cv::Rect(90, 0, 110, 20)) = 0;  // the underside, right of the leg
+  std::vector<cv::Point> leg, underside;
+  for (int y = 0; y < 80; y += 3) {
+    leg.push_back({90, y});
+    leg.push_back({99, y});
+  }
+  leg.push_back({90, 79});  // its bottom corners
+  leg.push_back({99, 79});
+  for (int x = 150; x < 200; x += 5) underside.push_back({x, 19});
+  const cv::Mat1i before = p.labels.clone();
+  SplitOptions o;
+  o.min_decided_share = 0;  // (no texture to back it)
+  const int moved =
+      SplitRegion(p.labels, cv::Rect(90, 0, 110, 80), 0, 1, p.left, p.right,
+                  DisparityPlane{0, 0, 12}, {DisparityPlane{0, 0, 4}}, leg, underside, o);
+  EXPECT_EQ(moved, 100 * 20);
+  EXPECT_EQ(cv::countNonZero(p.labels(cv::Rect(90, 0, 10, 80)) != 0), 0);
+  EXPECT_EQ(cv::countNonZero(p.labels(cv::Rect(100, 0, 100, 20)) != 1), 0);
+  // By nearest pixel instead, the underside next to the leg stays with it (a quarter of it here).
+  cv::Mat1i nearest = before.clone();
+  o.rest_to_second = false;
+  EXPECT_LT(SplitRegion(nearest, cv::Rect(90, 0, 110, 80), 0, 1, p.left, p.right,
+                        DisparityPlane{0, 0, 12}, {DisparityPlane{0, 0, 4}}, leg, underside, o),
+            100 * 20 * 4 / 5);
+}
+
+TEST(Split, ASplitLeavingASmallPartIsNotMade) {
+  // The second surface: the last 10 columns (with the undecided pixels, about 1450).
+  TwoSurfacePair p = MakePair(190, 12, 4, true);
+  SplitOptions o;
+  o.min_part_px = 1500;
+  const cv::Mat1i before = p.labels.clone();
+  auto split = [&](cv::Mat1i& labels) {
+    return SplitRegion(labels, cv::Rect(0, 0, 200, 80), 0, 1, p.left, p.right,
+                       DisparityPlane{0, 0, 12}, {DisparityPlane{0, 0, 4}}, {{10, 40}}, {{199, 40}},
+                       o);
+  };
+  EXPECT_EQ(split(p.labels), 0);
+  EXPECT_EQ(cv::countNonZero(p.labels != before), 0);
+  o.min_part_px = 500;
+  EXPECT_GT(split(p.labels), 500);
+}
+
+TEST(Split, OptionsAreChecked) {
+  auto bad = [](auto change) {
+    SplitOptions o;
+    change(o);
+    EXPECT_THROW(o.Check(), Error);
+  };
+  bad([](SplitOptions& o) { o.min_gap_px = 0; });
+  bad([](SplitOptions& o) { o.min_points = 2; });
+  bad([](SplitOptions& o) { o.min_point_share = 1.5; });
+  bad([](SplitOptions& o) { o.max_front_share = -0.1; });
+  bad([](SplitOptions& o) { o.front_gap_px = 0; });
+  bad([](SplitOptions& o) { o.min_separation_px = 0; });
+  bad([](SplitOptions& o) { o.max_attempts = 0; });
+  bad([](SplitOptions& o) { o.min_decided_share = 2; });
+  bad([](SplitOptions& o) { o.min_part_px = 0; });
+  bad([](SplitOptions& o) { o.window_radius_px = 0; });
+  bad([](SplitOptions& o) { o.min_cost_difference = 0; });
+  EXPECT_NO_THROW(SplitOptions{}.Check());
+}
+
+}  // namespace
+}  // namespace stereoplanes::fit
