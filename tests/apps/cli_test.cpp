@@ -206,6 +206,16 @@ TEST(Cli, PlanesWritesItsOutputsAndRefusesAnAllBlackImage) {
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("BoundaryOptions.min_segment_angle_deg = 95"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir / "q"));
+  // The region split (off by default) runs from the command line, and checks its option.
+  r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
+                      "/calib.txt --ground-height 0.25 --split 1 --out " + (dir / "sp"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("floor"), std::string::npos) << r.out;
+  r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
+                      "/calib.txt --split 1 --split-decided-share 2 --out " + (dir / "q"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("SplitOptions.min_decided_share = 2"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "q"));
 }
 
 // Each bad input: one line on stderr that names the input, the documented exit code, and no
