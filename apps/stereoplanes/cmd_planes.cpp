@@ -167,6 +167,12 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "... when at least this share of the second part's pixels is decided by their "
                 "matching costs (0-1)")
       ->capture_default_str();
+  c->add_option("--split-cut-step", o.split.min_cut_step_px,
+                "... and, where the parts meet, their planes differ by this (an occlusion step, "
+                "px) or meet at an angle (a crease)")
+      ->capture_default_str();
+  c->add_option("--split-crease", o.split.min_crease_deg, "... of at least this, degrees")
+      ->capture_default_str();
   c->add_option("--line-prior", o.line_prior.enabled,
                 "planes seen along one image line only take the orientation of a parallel (or "
                 "perpendicular) well-constrained plane, or of gravity, that contains the line")

@@ -26,6 +26,12 @@ void SplitOptions::Check() const {
   CheckOption(max_attempts >= 1, "SplitOptions.max_attempts", max_attempts, "must be >= 1");
   CheckOption(min_decided_share >= 0 && min_decided_share <= 1, "SplitOptions.min_decided_share",
               min_decided_share, "must be in [0, 1]");
+  CheckOption(std::isfinite(min_cut_step_px) && min_cut_step_px >= 0,
+              "SplitOptions.min_cut_step_px", min_cut_step_px, "must be >= 0");
+  CheckOption(std::isfinite(max_crease_step_px) && max_crease_step_px >= 0,
+              "SplitOptions.max_crease_step_px", max_crease_step_px, "must be >= 0");
+  CheckOption(min_crease_deg >= 0 && min_crease_deg <= 90, "SplitOptions.min_crease_deg",
+              min_crease_deg, "must be in [0, 90]");
   CheckOption(min_part_px >= 1, "SplitOptions.min_part_px", min_part_px, "must be >= 1");
   CheckOption(window_radius_px >= 1, "SplitOptions.window_radius_px", window_radius_px,
               "must be >= 1");
@@ -163,8 +169,9 @@ int SplitRegion(cv::Mat1i& labels, const cv::Rect& box_in, int label, int new_la
                 const cv::Mat3b& left, const cv::Mat3b& right, const DisparityPlane& first_plane,
                 const std::vector<DisparityPlane>& second_planes,
                 const std::vector<cv::Point>& first, const std::vector<cv::Point>& second,
-                const SplitOptions& o) {
+                const SplitOptions& o, int* chosen) {
   o.Check();
+  if (chosen) *chosen = -1;
   const cv::Rect box = box_in & cv::Rect(0, 0, labels.cols, labels.rows);
   if (box.empty() || left.size() != labels.size() || right.size() != labels.size()) return 0;
   const int w = box.width, h = box.height;
@@ -176,7 +183,9 @@ int SplitRegion(cv::Mat1i& labels, const cv::Rect& box_in, int label, int new_la
   // candidate saves over those it takes.
   std::vector<int> decided[2];
   double best_gain = -1;
-  for (const DisparityPlane& second_plane : second_planes) {
+  int best = -1;
+  for (std::size_t candidate = 0; candidate < second_planes.size(); ++candidate) {
+    const DisparityPlane& second_plane = second_planes[candidate];
     // Per pixel of the region: the cost difference (first - second) and 1, where both planes
     // land inside the right image; summed over windows by integral images.
     std::fill(sum_diff.begin(), sum_diff.end(), 0.0);
@@ -216,6 +225,7 @@ int SplitRegion(cv::Mat1i& labels, const cv::Rect& box_in, int label, int new_la
     }
     if (gain > best_gain) {
       best_gain = gain;
+      best = static_cast<int>(candidate);
       decided[0] = std::move(mine[0]);
       decided[1] = std::move(mine[1]);
     }
@@ -297,7 +307,27 @@ int SplitRegion(cv::Mat1i& labels, const cv::Rect& box_in, int label, int new_la
       if (owner[y * w + x] == 1) labels(box.y + y, box.x + x) = new_label;
     }
   }
+  if (chosen) *chosen = best;
   return moved;
+}
+
+double StepAlongCut(const cv::Mat1i& labels, const cv::Rect& box_in, int label_a, int label_b,
+                    const DisparityPlane& plane_a, const DisparityPlane& plane_b) {
+  const cv::Rect box = box_in & cv::Rect(0, 0, labels.cols, labels.rows);
+  std::vector<double> step;
+  for (int y = box.y; y < box.br().y; ++y) {
+    for (int x = box.x; x < box.br().x; ++x) {
+      if (labels(y, x) != label_b) continue;
+      const bool cut = (x > 0 && labels(y, x - 1) == label_a) ||
+                       (x + 1 < labels.cols && labels(y, x + 1) == label_a) ||
+                       (y > 0 && labels(y - 1, x) == label_a) ||
+                       (y + 1 < labels.rows && labels(y + 1, x) == label_a);
+      if (cut) step.push_back(std::abs(plane_a.At(x, y) - plane_b.At(x, y)));
+    }
+  }
+  if (step.empty()) return 0;
+  std::nth_element(step.begin(), step.begin() + step.size() / 2, step.end());
+  return step[step.size() / 2];
 }
 
 }  // namespace stereoplanes::fit

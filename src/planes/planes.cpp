@@ -225,11 +225,35 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
           candidates.push_back(p);
         }
       }
+      int chosen = -1;
       if (fit::SplitRegion(labels, seg.regions[r].bbox, r, new_label, left, right, *first[r],
-                           candidates, seeds[0], seeds[1], o.split) > 0) {
-        changed.push_back(r);
-        changed.push_back(new_label);
+                           candidates, seeds[0], seeds[1], o.split, &chosen) == 0) {
+        continue;
       }
+      // Two surfaces meet at an angle (along the cut) or one occludes the other; else the split
+      // is undone.
+      const DisparityPlane& second_plane = candidates[chosen];
+      const auto p1 = PlaneFromDisparityPlane(*first[r], calib);
+      const auto p2 = PlaneFromDisparityPlane(second_plane, calib);
+      const double crease_deg =
+          p1 && p2 ? std::acos(std::min(1.0, std::abs(p1->normal.dot(p2->normal)))) * 180 /
+                         std::numbers::pi
+                   : 0;
+      const double step =
+          fit::StepAlongCut(labels, seg.regions[r].bbox, r, new_label, *first[r], second_plane);
+      const bool crease =
+          crease_deg >= o.split.min_crease_deg && step <= o.split.max_crease_step_px;
+      if (!crease && step < o.split.min_cut_step_px) {
+        const cv::Rect b = seg.regions[r].bbox;
+        for (int y = b.y; y < b.br().y; ++y) {
+          for (int x = b.x; x < b.br().x; ++x) {
+            if (labels(y, x) == new_label) labels(y, x) = r;
+          }
+        }
+        continue;
+      }
+      changed.push_back(r);
+      changed.push_back(new_label);
     }
     if (changed.empty()) return false;
     cv::Rect area = seg.regions[changed[0]].bbox;  // the split regions' pixels are inside

@@ -216,6 +216,24 @@ TEST(Split, ASplitLeavingASmallPartIsNotMade) {
   EXPECT_GT(split(p.labels), 500);
 }
 
+TEST(Split, TheStepAlongTheCutIsWhereThePartsMeet) {
+  cv::Mat1i labels(40, 60, 0);
+  labels(cv::Rect(30, 0, 30, 40)) = 1;  // the parts meet between columns 29 and 30
+  // Planes 2 px apart at the cut (d = 10 + 0.1 x against 15): 15 - (10 + 3.0) = 2.
+  EXPECT_NEAR(StepAlongCut(labels, cv::Rect(0, 0, 60, 40), 0, 1, DisparityPlane{0.1, 0, 10},
+                           DisparityPlane{0, 0, 15}),
+              2.0, 1e-9);
+  // Planes that cross at the cut: no step.
+  EXPECT_NEAR(StepAlongCut(labels, cv::Rect(0, 0, 60, 40), 0, 1, DisparityPlane{0.1, 0, 10},
+                           DisparityPlane{-0.1, 0, 16}),
+              0.0, 1e-9);
+  // Parts that do not meet.
+  labels(cv::Rect(30, 0, 30, 40)) = 2;
+  EXPECT_EQ(StepAlongCut(labels, cv::Rect(0, 0, 60, 40), 0, 1, DisparityPlane{0, 0, 10},
+                         DisparityPlane{0, 0, 15}),
+            0.0);
+}
+
 TEST(Split, OptionsAreChecked) {
   auto bad = [](auto change) {
     SplitOptions o;
@@ -230,6 +248,9 @@ TEST(Split, OptionsAreChecked) {
   bad([](SplitOptions& o) { o.min_separation_px = 0; });
   bad([](SplitOptions& o) { o.max_attempts = 0; });
   bad([](SplitOptions& o) { o.min_decided_share = 2; });
+  bad([](SplitOptions& o) { o.min_cut_step_px = -1; });
+  bad([](SplitOptions& o) { o.max_crease_step_px = -1; });
+  bad([](SplitOptions& o) { o.min_crease_deg = 91; });
   bad([](SplitOptions& o) { o.min_part_px = 0; });
   bad([](SplitOptions& o) { o.window_radius_px = 0; });
   bad([](SplitOptions& o) { o.min_cost_difference = 0; });

@@ -257,12 +257,14 @@ TEST(Planes, ABoxBehindATableLegTakesThePlaneAlongItsOwnEdge) {
 // have one colour and are one region, whose plane is the leg's (its two vertical edges hold
 // most of the points); the underside, seen along one receding edge, took it, 88 degrees off.
 // Split (stage 5b, here without the pixels' backing: the underside is nearly textureless in the
-// table's shadow), the leg's points' hull is the leg, the rest the underside, and it comes out
-// level. (Its depth stays some 3 % off: its edge is matched half a pixel short.)
+// table's shadow, and by default the split is not made), the leg's points' hull is the leg, the
+// rest the underside, and it comes out level. (Its depth stays some 3 % off: its edge is matched
+// half a pixel short.)
 TEST(Planes, ATableLegAndTheUndersideOfItsColourAreSplit) {
   synth::SynthOptions so;
   const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
   PlanesOptions o = RangeOf(f);
+  o.split.enabled = false;
   EXPECT_GT(FoundWithTheFloor(f, o, "table.bottom").normal_error_deg, 45.0)
       << "the test needs the joined region";
   o.split.enabled = true;
@@ -278,6 +280,24 @@ TEST(Planes, ATableLegAndTheUndersideOfItsColourAreSplit) {
       EstimatePlanes(WithTheFloor(f), RangeOf(f)).segmentation.regions.size());  // it did split
   EXPECT_EQ(cv::countNonZero(a.segmentation.labels != b.segmentation.labels), 0);
   EXPECT_EQ(cv::countNonZero(a.disparity_px != b.disparity_px), 0);
+}
+
+// The textureless room, layout 5: the east wall is one region whose points off its plane (a
+// band matched with a bias) agree on another plane, 24 degrees from the first but only 1.1 px
+// from it where the two parts would meet: neither a crease nor an occlusion step. The split is
+// not made; made, the wall's larger part kept 21 points and a plane 19 degrees off.
+TEST(Planes, ASurfaceMatchedWithABiasIsNotSplit) {
+  synth::SynthOptions so;
+  so.texture = synth::TextureMode::kNone;
+  so.seed = 5;
+  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  PlanesOptions o = RangeOf(f);
+  const eval::PlaneMatch kept = FoundWithTheFloor(f, o, "wall_east");
+  ASSERT_TRUE(kept.found);
+  EXPECT_LT(kept.normal_error_deg, 2.0);
+  o.split.min_cut_step_px = 0;  // every split stands
+  EXPECT_GT(FoundWithTheFloor(f, o, "wall_east").normal_error_deg, 10.0)
+      << "the test needs the false split";
 }
 
 TEST(Planes, OptionsAreChecked) {

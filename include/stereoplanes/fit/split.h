@@ -21,10 +21,9 @@
 namespace stereoplanes::fit {
 
 struct SplitOptions {
-  /// Off by default: over eight layouts of the bench scenes it gains 2-4 planes within (a table
-  /// underside joined to a leg of its colour comes out level) but splits single textureless
-  /// walls whose points carry a bias, which then end 15-19 degrees off (docs/BENCHMARKS.md).
-  bool enabled = false;
+  /// Over eight layouts of the bench scenes: 136 -> 137 planes within, no layout's bad1 worse,
+  /// room/strong's mean 8.48 -> 7.92 % (docs/BENCHMARKS.md, session 18).
+  bool enabled = true;
   /// The points at least this far from the region's plane, pixels, > 0, are tried for a plane
   /// of their own (the default, FitOptions::inlier_threshold_px's, takes every point the plane
   /// leaves out; 1.0, which leaves out a band matched 0.8 px off the plane along an edge, was
@@ -66,6 +65,12 @@ struct SplitOptions {
   /// along some of its edges looks like two surfaces (two textureless walls split so were 15 and
   /// 19 degrees off after it, against 5 and 1.6).
   double min_decided_share = 0.2;
+  /// Two surfaces, not one seen with a bias: where the parts meet, their planes differ by at
+  /// least min_cut_step_px (pixels, >= 0; one occludes the other), or they meet there (within
+  /// max_crease_step_px, >= 0) at min_crease_deg or more (degrees, in [0, 90]; a crease).
+  double min_cut_step_px = 2.0;
+  double max_crease_step_px = 0.5;
+  double min_crease_deg = 20.0;
 
   void Check() const;
 };
@@ -114,6 +119,13 @@ int SplitRegion(cv::Mat1i& labels, const cv::Rect& box, int label, int new_label
                 const cv::Mat3b& left, const cv::Mat3b& right, const DisparityPlane& first_plane,
                 const std::vector<DisparityPlane>& second_planes,
                 const std::vector<cv::Point>& first, const std::vector<cv::Point>& second,
-                const SplitOptions& options);
+                const SplitOptions& options, int* chosen = nullptr);
+
+/// Where the pixels of `label_b` (inside `box`) meet those of `label_a` (4-neighbours): the
+/// median disparity step between their planes there, pixels (0 when they do not meet). Two
+/// surfaces of one region either meet at an angle (a crease) or one occludes the other (a step);
+/// two planes of one surface matched with a bias do neither.
+double StepAlongCut(const cv::Mat1i& labels, const cv::Rect& box, int label_a, int label_b,
+                    const DisparityPlane& plane_a, const DisparityPlane& plane_b);
 
 }  // namespace stereoplanes::fit

@@ -26,7 +26,7 @@ struct PlanesOptions {
   boundary::BoundaryOptions boundary;
   match::MatchOptions match;
   fit::FitOptions fit;
-  /// After the regions' first planes (when enabled; off by default): a region with a second
+  /// After the regions' first planes (split.enabled): a region with a second
   /// surface beside its plane (a table leg and the underside above it, one colour) is split in
   /// two (fit::FindSecondSurface, fit::SplitRegion), and both parts fitted again on their points
   /// (those at the pixels of the region's points keep their matches; the new ones along the cut
