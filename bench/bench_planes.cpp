@@ -2,7 +2,7 @@
 //   build/bench/bench_planes [--runs N] [--data ../shared/data] [--refine ITERATIONS] [--speed-only
 //   1] [--per-plane 1|2] [--seeds N] [--line-prior 0|1] [--ground 0|1] [--estimate-ground 0|1]
 //   [--segment-angle DEG] [--arm-table 0|1] [--merge-disparity PX] [--split 0|1]
-//   [--split-decided-share S] [--split-rest-to-second 0|1]
+//   [--split-decided-share S] [--split-rest-to-second 0|1] [--mask-dilation PX]
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
 //   --estimate-ground 0: nor is it estimated; --arm-table 1: the arm scene, which has no
 //   ground, is given its table top as one)
@@ -76,6 +76,7 @@ bool g_arm_table = false;       // --arm-table: give the arm scene its table top
 int g_split = -1;               // --split: PlanesOptions::split.enabled (< 0: the default)
 double g_split_share = -1;      // --split-decided-share: split.min_decided_share
 int g_split_rest = -1;          // --split-rest-to-second: split.rest_to_second
+int g_mask_dilation = -1;       // --mask-dilation: MatchOptions::mask_dilation_px
 
 // The options the flags change, on the synthetic scenes and the Middlebury pairs alike.
 void ApplyFlags(planes::PlanesOptions& o) {
@@ -86,6 +87,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_split >= 0) o.split.enabled = g_split != 0;
   if (g_split_share >= 0) o.split.min_decided_share = g_split_share;
   if (g_split_rest >= 0) o.split.rest_to_second = g_split_rest != 0;
+  if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
 }
 
 struct Setup {
@@ -266,6 +268,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--split")) g_split = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-decided-share")) g_split_share = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-rest-to-second")) g_split_rest = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--mask-dilation")) g_mask_dilation = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--arm-table")) g_arm_table = std::atoi(argv[i + 1]) != 0;
   }
   bench::SetUpProcess();  // one thread, large buffers kept in the heap (as the CLI does)
