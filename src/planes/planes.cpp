@@ -184,19 +184,18 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   };
   // Ground contacts of every region under the ground known so far.
   auto find_contacts = [&]() {
-    contact.assign(n, {});
-    if (!ground || !(o.ground_contact_weight > 0)) return;
+    std::vector<std::vector<fit::DisparityPoint>> out(n);
+    if (!ground || !(o.ground_contact_weight > 0)) return out;
     std::vector<cv::Rect> boxes(n);
     for (int r = 0; r < n; ++r) boxes[r] = seg.regions[r].bbox;
-    contact = fit::GroundContactPoints(
+    return fit::GroundContactPoints(
         seg.labels, boxes, res.ground_regions, *ground, o.ground_contact_weight,
         o.ground_contact_step_px, o.ground_contact_edge_contrast > 0 ? cv::Mat(left) : cv::Mat(),
         o.ground_contact_edge_contrast, o.ground_contact_max_edge_shift_px);
   };
-  // Stage 5b: regions with a second surface beside their first plane are split; the parts'
-  // boundaries are extracted and their points matched and fitted again (the other regions'
-  // boundaries, matches and planes depend on their own pixels only and stay). Returns whether
-  // any region was split.
+  // Stage 5b: regions with a second surface beside their first plane are split; the parts get
+  // their boundaries, ground contacts and planes anew (the other regions' depend on their own
+  // pixels only and stay). Returns whether any region was split.
   auto split_regions = [&]() {
     cv::Mat1i labels = seg.labels.clone();
     std::vector<int> changed;
@@ -305,7 +304,11 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     res.ground_regions.resize(n, false);
     points.resize(n);
     first.resize(n);
-    find_contacts();
+    // (A region's contacts depend on its pixels and on which pixels are ground; no split region
+    // is ground.)
+    const std::vector<std::vector<fit::DisparityPoint>> fresh = find_contacts();
+    contact.resize(n);
+    for (int r : changed) contact[r] = fresh[r];
     for (int r : changed) fit_region(r);
     return true;
   };
@@ -329,7 +332,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     clock.Lap("ground");
     res.matches = match::MatchPoints(left, right, seg, res.boundaries, res.ground_regions, o.match);
     clock.Lap("match");
-    find_contacts();
+    contact = find_contacts();
     for (int r = 0; r < n; ++r) fit_region(r);
     clock.Lap("fit");
     if (o.split.enabled && split_regions()) clock.Lap("split");
