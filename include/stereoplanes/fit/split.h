@@ -5,8 +5,9 @@
 // for a plane of their own; when enough agree on one, and they are not an occluder's edge (whose
 // points all lie in front of the region's plane: an occluder's edge moves with the occluder), the
 // region is split between the two surfaces: each pixel goes to the plane that explains its
-// neighbourhood better in the right image, and where neither does (no texture), to the part of
-// its nearest decided pixel or point.
+// neighbourhood better in the right image; where neither does (no texture), the first surface
+// keeps the hull of its points and the second takes the rest. The split stands when the pixels
+// back it and the two planes meet at a crease or an occlusion step where the parts meet.
 #pragma once
 
 #include <cstdint>
@@ -26,8 +27,7 @@ struct SplitOptions {
   bool enabled = true;
   /// The points at least this far from the region's plane, pixels, > 0, are tried for a plane
   /// of their own (the default, FitOptions::inlier_threshold_px's, takes every point the plane
-  /// leaves out; 1.0, which leaves out a band matched 0.8 px off the plane along an edge, was
-  /// as good over eight layouts of the bench scenes: 137 against 138 within).
+  /// leaves out; bands matched with a bias are set aside by min_separation_px below).
   double min_gap_px = 0.6;
   /// Fewest of them that must be inliers of that plane, >= 3,
   int min_points = 10;
@@ -45,7 +45,8 @@ struct SplitOptions {
   /// and the rest tried again, up to max_attempts planes in all (>= 1).
   double min_separation_px = 1.0;
   int max_attempts = 3;
-  /// Smallest part, pixels, >= 1: a split leaving a smaller part is not made.
+  /// Smallest part, pixels, >= 1: a split leaving a smaller part is not made (at 100 a 514 px
+  /// strip of a textureless wall was split off and joined the wrong wall, 9.9 m deep).
   int min_part_px = 600;
   /// A pixel is decided by the colour SAD under the two planes over the region's pixels of the
   /// (2 radius + 1)^2 window around it, radius >= 1, when their means differ by at least
