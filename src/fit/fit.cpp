@@ -65,6 +65,25 @@ std::optional<DisparityPlane> LeastSquaresPlane(const std::vector<DisparityPoint
   return DisparityPlane{s[0], s[1], s[2] - s[0] * mx - s[1] * my};
 }
 
+std::optional<Line3d> LineThroughPoints(const std::vector<DisparityPoint>& points,
+                                        const DisparityPlane& plane,
+                                        const StereoCalibration& calib) {
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3d> xyz;
+  for (const DisparityPoint& p : points) {
+    const double z = calib.DepthFromDisparity(plane.At(p.x_px, p.y_px));
+    if (!std::isfinite(z) || z <= 0) continue;
+    xyz.push_back(calib.BackProject(p.x_px, p.y_px, z));
+    c += xyz.back();
+  }
+  if (xyz.size() < 3) return std::nullopt;
+  c /= static_cast<double>(xyz.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3d& q : xyz) scatter += (q - c) * (q - c).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(scatter);
+  return Line3d{c, es.eigenvectors().col(2)};
+}
+
 ImageSpread SpreadOf(const std::vector<DisparityPoint>& pts, const std::vector<bool>& select,
                      bool weighted) {
   const int n = static_cast<int>(pts.size());

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <numbers>
 
-#include <Eigen/Eigenvalues>
 #include <opencv2/imgproc.hpp>
 
 #include "stereoplanes/core/error.h"
@@ -134,30 +133,15 @@ std::vector<DisparityPlane> GravityPlanesThroughLine(const std::vector<Disparity
                                                      double max_spread_px) {
   std::vector<DisparityPlane> out;
   if (points.size() < 3 || SpreadOf(points, {}, false).across_px >= max_spread_px) return out;
-  std::vector<Eigen::Vector3d> xyz;
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  for (const DisparityPoint& p : points) {
-    const double z = calib.DepthFromDisparity(plane.At(p.x_px, p.y_px));
-    if (!std::isfinite(z) || z <= 0) continue;
-    xyz.push_back(calib.BackProject(p.x_px, p.y_px, z));
-    c += xyz.back();
-  }
-  if (xyz.size() < 3) return out;
-  c /= static_cast<double>(xyz.size());
-  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-  for (const Eigen::Vector3d& q : xyz) scatter += (q - c) * (q - c).transpose();
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(scatter);
-  const Eigen::Vector3d line = es.eigenvectors().col(2);
+  const std::optional<Line3d> l = LineThroughPoints(points, plane, calib);
+  if (!l) return out;
+  const Eigen::Vector3d& line = l->direction;
   const Eigen::Vector3d up = up_in.normalized();
   auto add = [&](const Eigen::Vector3d& normal) {
-    Plane p;
-    p.normal = normal.normalized();
-    p.offset_m = -p.normal.dot(c);
-    if (p.offset_m < 0) {
-      p.normal = -p.normal;
-      p.offset_m = -p.offset_m;
+    const Eigen::Vector3d n = normal.normalized();
+    if (const auto p = Plane::FromNormalOffset(n, -n.dot(l->point))) {
+      if (const auto dp = ToDisparityPlane(*p, calib)) out.push_back(*dp);
     }
-    if (const auto dp = ToDisparityPlane(p, calib)) out.push_back(*dp);
   };
   if (std::abs(line.dot(up)) < std::sin(10.0 * std::numbers::pi / 180.0)) add(up);
   const Eigen::Vector3d upright = line.cross(up);
@@ -328,6 +312,20 @@ double StepAlongCut(const cv::Mat1i& labels, const cv::Rect& box_in, int label_a
   if (step.empty()) return 0;
   std::nth_element(step.begin(), step.begin() + step.size() / 2, step.end());
   return step[step.size() / 2];
+}
+
+bool AreTwoSurfaces(const cv::Mat1i& labels, const cv::Rect& box, int label_a, int label_b,
+                    const DisparityPlane& plane_a, const DisparityPlane& plane_b,
+                    const StereoCalibration& calib, const SplitOptions& o) {
+  const auto p1 = PlaneFromDisparityPlane(plane_a, calib);
+  const auto p2 = PlaneFromDisparityPlane(plane_b, calib);
+  const double crease_deg =
+      p1 && p2
+          ? std::acos(std::min(1.0, std::abs(p1->normal.dot(p2->normal)))) * 180 / std::numbers::pi
+          : 0;
+  const double step = StepAlongCut(labels, box, label_a, label_b, plane_a, plane_b);
+  const bool crease = crease_deg >= o.min_crease_deg && step <= o.max_crease_step_px;
+  return crease || step >= o.min_cut_step_px;
 }
 
 }  // namespace stereoplanes::fit

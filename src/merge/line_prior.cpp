@@ -3,8 +3,6 @@
 #include <limits>
 #include <numbers>
 
-#include <Eigen/Eigenvalues>
-
 #include "stereoplanes/core/error.h"
 #include "stereoplanes/match/match.h"
 #include "stereoplanes/merge/merge.h"
@@ -257,17 +255,10 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
                     const std::vector<fit::DisparityPoint>& edge) -> std::vector<Choice> {
     const DisparityPlane& fitted = merged.group_plane[g];
     // The 3D line: the points on the group's plane, their centroid and main direction.
-    Eigen::Vector3d c = Eigen::Vector3d::Zero();
-    std::vector<Eigen::Vector3d> xyz;
-    for (const auto& p : line_pts) {
-      const double d = fitted.At(p.x_px, p.y_px);
-      const double z = calib.DepthFromDisparity(d);
-      if (!std::isfinite(z) || z <= 0) continue;
-      xyz.push_back(calib.BackProject(p.x_px, p.y_px, z));
-      c += xyz.back();
-    }
-    if (xyz.size() < 3 || line_pts.size() < 4) return {};
-    c /= static_cast<double>(xyz.size());
+    if (line_pts.size() < 4) return {};
+    const std::optional<fit::Line3d> line3d = fit::LineThroughPoints(line_pts, fitted, calib);
+    if (!line3d) return {};
+    const Eigen::Vector3d& c = line3d->point;
     // Occlusion ordering: the region's matched points lie on its plane or in front of it (an
     // occluder's edge), never behind it.
     // (A neighbour's edge seen past the group's own is not counted: those of its points that
@@ -295,10 +286,7 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       return count;
     };
     const int behind_fit = behind(fitted);
-    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-    for (const auto& q : xyz) scatter += (q - c) * (q - c).transpose();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(scatter);
-    const Eigen::Vector3d line = es.eigenvectors().col(2);
+    const Eigen::Vector3d& line = line3d->direction;
     // The points' disparity noise, for the consistency test of each candidate.
     const double sigma2 = NoiseVariance(line_pts, fitted, o.min_sigma_px);
     auto chi2 = [&](const DisparityPlane& dp) {

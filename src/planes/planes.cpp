@@ -231,18 +231,8 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       }
       // Two surfaces meet at an angle (along the cut) or one occludes the other; else the split
       // is undone.
-      const DisparityPlane& second_plane = candidates[chosen];
-      const auto p1 = PlaneFromDisparityPlane(*first[r], calib);
-      const auto p2 = PlaneFromDisparityPlane(second_plane, calib);
-      const double crease_deg =
-          p1 && p2 ? std::acos(std::min(1.0, std::abs(p1->normal.dot(p2->normal)))) * 180 /
-                         std::numbers::pi
-                   : 0;
-      const double step =
-          fit::StepAlongCut(labels, seg.regions[r].bbox, r, new_label, *first[r], second_plane);
-      const bool crease =
-          crease_deg >= o.split.min_crease_deg && step <= o.split.max_crease_step_px;
-      if (!crease && step < o.split.min_cut_step_px) {
+      if (!fit::AreTwoSurfaces(labels, seg.regions[r].bbox, r, new_label, *first[r],
+                               candidates[chosen], calib, o.split)) {
         const cv::Rect b = seg.regions[r].bbox;
         for (int y = b.y; y < b.br().y; ++y) {
           for (int x = b.x; x < b.br().x; ++x) {

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "stereoplanes/core/error.h"
+#include "test_util.h"
 
 namespace stereoplanes::fit {
 namespace {
@@ -232,6 +233,22 @@ TEST(Split, TheStepAlongTheCutIsWhereThePartsMeet) {
   EXPECT_EQ(StepAlongCut(labels, cv::Rect(0, 0, 60, 40), 0, 1, DisparityPlane{0, 0, 10},
                          DisparityPlane{0, 0, 15}),
             0.0);
+}
+
+// The cut test: a crease (the planes meet where the parts do, at an angle), an occlusion step,
+// and one surface seen with a bias (parallel planes 1 px apart: neither).
+TEST(Split, TwoSurfacesMeetAtACreaseOrAStep) {
+  cv::Mat1i labels(40, 60, 0);
+  labels(cv::Rect(30, 0, 30, 40)) = 1;
+  const StereoCalibration calib = testing::SmallCalibration();
+  const cv::Rect box(0, 0, 60, 40);
+  const DisparityPlane front{0, 0, 10};
+  const SplitOptions o;
+  EXPECT_TRUE(AreTwoSurfaces(labels, box, 0, 1, front, DisparityPlane{0.2, 0, 4}, calib, o));
+  EXPECT_TRUE(AreTwoSurfaces(labels, box, 0, 1, front, DisparityPlane{0, 0, 7}, calib, o));
+  EXPECT_FALSE(AreTwoSurfaces(labels, box, 0, 1, front, DisparityPlane{0, 0, 9}, calib, o));
+  // A slight tilt that meets the first plane at the cut is no crease either.
+  EXPECT_FALSE(AreTwoSurfaces(labels, box, 0, 1, front, DisparityPlane{0.001, 0, 9.97}, calib, o));
 }
 
 TEST(Split, OptionsAreChecked) {

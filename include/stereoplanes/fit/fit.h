@@ -64,6 +64,17 @@ struct ImageSpread {
 ImageSpread SpreadOf(const std::vector<DisparityPoint>& points, const std::vector<bool>& select,
                      bool weighted);
 
+/// The 3D line of image points at their disparities under `plane` (not their own): the
+/// centroid and main direction (unit) of their back-projections, camera frame, metres; points at
+/// or beyond infinity are left out. nullopt when fewer than 3 remain.
+struct Line3d {
+  Eigen::Vector3d point;
+  Eigen::Vector3d direction;
+};
+std::optional<Line3d> LineThroughPoints(const std::vector<DisparityPoint>& points,
+                                        const DisparityPlane& plane,
+                                        const StereoCalibration& calib);
+
 struct PlaneFit {
   bool success = false;
   DisparityPlane plane;

@@ -129,4 +129,11 @@ int SplitRegion(cv::Mat1i& labels, const cv::Rect& box, int label, int new_label
 double StepAlongCut(const cv::Mat1i& labels, const cv::Rect& box, int label_a, int label_b,
                     const DisparityPlane& plane_a, const DisparityPlane& plane_b);
 
+/// The cut test of a split (`label_a`'s part with `plane_a`, `label_b`'s with `plane_b`, inside
+/// `box`): a crease, the planes at least min_crease_deg apart and within max_crease_step_px of
+/// each other where the parts meet, or an occlusion step of at least min_cut_step_px there.
+bool AreTwoSurfaces(const cv::Mat1i& labels, const cv::Rect& box, int label_a, int label_b,
+                    const DisparityPlane& plane_a, const DisparityPlane& plane_b,
+                    const StereoCalibration& calib, const SplitOptions& options);
+
 }  // namespace stereoplanes::fit
