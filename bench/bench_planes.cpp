@@ -3,9 +3,11 @@
 //   1] [--per-plane 1|2] [--seeds N] [--line-prior 0|1] [--ground 0|1] [--estimate-ground 0|1]
 //   [--segment-angle DEG] [--arm-table 0|1] [--merge-disparity PX] [--split 0|1]
 //   [--split-decided-share S] [--split-rest-to-second 0|1] [--mask-dilation PX]
+//   [--ground-tilt DEG] [--ground-check 0|1] [--only SCENE]
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
 //   --estimate-ground 0: nor is it estimated; --arm-table 1: the arm scene, which has no
-//   ground, is given its table top as one)
+//   ground, is given its table top as one; --only arm/mixed: the multi-layout summary of that
+//   scene case alone, without the single-layout table and the speed runs)
 // 1. Synthetic scenes (640x480, fx 500, 12 cm baseline): per scene the ground-truth planes larger
 //    than 1% of the image, how many were found (IoU >= 0.5), how many within 1 degree and 1% of
 //    their depth, the worst errors, and bad-1px (nonocc) of the dense disparity.
@@ -64,7 +66,7 @@ struct SceneCase {
   const char* name;
   synth::SceneFamily family;
   synth::TextureMode texture;
-  bool ground;  // give the ground plane (robot-height cameras on the floor)
+  bool ground;  // give the ground plane (robot-height cameras on the floor; the arm: its table)
 };
 
 bool g_line_prior = true;       // --line-prior
@@ -77,6 +79,9 @@ int g_split = -1;               // --split: PlanesOptions::split.enabled (< 0: t
 double g_split_share = -1;      // --split-decided-share: split.min_decided_share
 int g_split_rest = -1;          // --split-rest-to-second: split.rest_to_second
 int g_mask_dilation = -1;       // --mask-dilation: MatchOptions::mask_dilation_px
+int g_ground_check = -1;        // --ground-check: ground_check.enabled (< 0: the default)
+double g_ground_tilt = -1;      // --ground-tilt: ground_estimate.max_tilt_deg (< 0: the default)
+std::string g_only;             // --only NAME: the multi-layout summary of that scene case only
 
 // The options the flags change, on the synthetic scenes and the Middlebury pairs alike.
 void ApplyFlags(planes::PlanesOptions& o) {
@@ -88,6 +93,8 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_split_share >= 0) o.split.min_decided_share = g_split_share;
   if (g_split_rest >= 0) o.split.rest_to_second = g_split_rest != 0;
   if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
+  if (g_ground_check >= 0) o.ground_check.enabled = g_ground_check != 0;
+  if (g_ground_tilt > 0) o.ground_estimate.max_tilt_deg = g_ground_tilt;
 }
 
 struct Setup {
@@ -106,7 +113,7 @@ Setup MakeSetup(const synth::RenderedFrame& f, const SceneCase& c, int refine) {
     if (IsValidDisparity(d)) max_d = std::max(max_d, static_cast<double>(d));
   }
   s.options.match.max_disparity_px = std::min(255, static_cast<int>(max_d * 1.1) + 2);
-  if (c.family == synth::SceneFamily::kArm && g_arm_table) {
+  if (c.family == synth::SceneFamily::kArm && (g_arm_table || (c.ground && g_ground))) {
     for (const auto& p : f.scene.planes) {
       if (p.name == "table.top") s.input.ground_in_cam = p.plane_in_cam;
     }
@@ -244,6 +251,30 @@ void Middlebury2014(const std::string& root) {
   }
 }
 
+// The layouts seeds 1..`seeds` of a scene case: ground-truth planes, those within, mean bad1.
+struct Summary {
+  int gt = 0, within = 0;
+  double mean_bad1 = 0;
+};
+Summary Summarise(const SceneCase& c, int seeds, int refine, int per_plane) {
+  Summary m;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    synth::SynthOptions so;
+    so.family = c.family;
+    so.texture = c.texture;
+    so.seed = static_cast<std::uint64_t>(seed);
+    const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);
+    if (per_plane >= 2) std::printf("  %s seed %d\n", c.name, seed);
+    const SceneScore sc = ScoreScene(f, c, refine, per_plane >= 2);
+    if (per_plane >= 2) std::printf("    bad1 %.2f %%\n", sc.bad1);
+    m.gt += sc.gt;
+    m.within += sc.within;
+    m.mean_bad1 += sc.bad1;
+  }
+  m.mean_bad1 /= seeds;
+  return m;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -270,6 +301,9 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--split-rest-to-second")) g_split_rest = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--mask-dilation")) g_mask_dilation = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--arm-table")) g_arm_table = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--ground-tilt")) g_ground_tilt = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--ground-check")) g_ground_check = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--only")) g_only = argv[i + 1];
   }
   bench::SetUpProcess();  // one thread, large buffers kept in the heap (as the CLI does)
   g_line_prior = line_prior;
@@ -287,6 +321,7 @@ int main(int argc, char** argv) {
   std::map<std::string, std::vector<double>> stage_ms;
   std::vector<double> ours_ms, sgbm_ms;
   for (const SceneCase& c : cases) {
+    if (!g_only.empty()) break;  // the summary of one scene case only
     if (speed_only &&
         (c.family != synth::SceneFamily::kRoom || c.texture != synth::TextureMode::kMixed)) {
       continue;
@@ -336,33 +371,30 @@ int main(int argc, char** argv) {
         seeds, seeds);
     int all_gt = 0, all_within = 0;
     for (const SceneCase& c : cases) {
-      int gt = 0, within = 0;
-      double bad = 0;
-      for (int seed = 1; seed <= seeds; ++seed) {
-        synth::SynthOptions so;
-        so.family = c.family;
-        so.texture = c.texture;
-        so.seed = static_cast<std::uint64_t>(seed);
-        const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);
-        if (per_plane >= 2) std::printf("  %s seed %d\n", c.name, seed);
-        const SceneScore sc = ScoreScene(f, c, refine, per_plane >= 2);
-        if (per_plane >= 2) std::printf("    bad1 %.2f %%\n", sc.bad1);
-        gt += sc.gt;
-        within += sc.within;
-        bad += sc.bad1;
-      }
-      all_gt += gt;
-      all_within += within;
-      std::printf("%-14s %5d %6d %8.2f\n", c.name, gt, within, bad / seeds);
+      if (!g_only.empty() && g_only != c.name) continue;
+      const Summary m = Summarise(c, seeds, refine, per_plane);
+      all_gt += m.gt;
+      all_within += m.within;
+      std::printf("%-14s %5d %6d %8.2f\n", c.name, m.gt, m.within, m.mean_bad1);
     }
     std::printf("%-14s %5d %6d\n", "all", all_gt, all_within);
+    // An arm camera on a calibrated mount knows its table: the arm scene given its table top as
+    // the ground (not in the totals above, which give the arm no ground).
+    const SceneCase arm_table{"arm/table", synth::SceneFamily::kArm, synth::TextureMode::kMixed,
+                              true};
+    if (g_only.empty() || g_only == arm_table.name) {
+      const Summary m = Summarise(arm_table, seeds, refine, per_plane);
+      std::printf("%-14s %5d %6d %8.2f  (its table given as the ground; not in \"all\")\n",
+                  arm_table.name, m.gt, m.within, m.mean_bad1);
+    }
   }
+  if (!g_only.empty()) return 0;
   std::printf("\nSpeed on room/mixed 640x480, single thread, median of %d runs:\n", runs);
   std::printf("  planes %.1f ms, StereoSGBM %.1f ms, ratio planes/SGBM = %.2f\n", Median(ours_ms),
               Median(sgbm_ms), Median(ours_ms) / Median(sgbm_ms));
   std::printf("  stages:");
-  for (const char* s : {"segment", "boundary", "ground", "match", "fit", "split", "rematch",
-                        "estimate", "refit", "merge", "prior", "refine", "scene"}) {
+  for (const char* s : {"segment", "boundary", "ground", "match", "ground check", "fit", "split",
+                        "rematch", "estimate", "refit", "merge", "prior", "refine", "scene"}) {
     std::printf(" %s %.1f", s, Median(stage_ms[s]));
   }
   std::printf(" (ms)\n");

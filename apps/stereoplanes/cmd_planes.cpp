@@ -125,6 +125,14 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--ground-sad", o.match.ground_max_mean_sad,
                 "largest mean SAD of a ground region, grey levels")
       ->capture_default_str();
+  c->add_option("--ground-check", o.ground_check.enabled,
+                "with a ground plane, a ground region whose own edges stand in front of it is not "
+                "ground (a uniform face passes --ground-sad under any plane)")
+      ->capture_default_str();
+  c->add_option("--ground-check-texture", o.ground_check.max_texture,
+                "only ground regions with at most this horizontal texture are checked, grey "
+                "levels summed over channels")
+      ->capture_default_str();
   c->add_option("--inlier-px", o.fit.inlier_threshold_px, "RANSAC inlier threshold, px")
       ->capture_default_str();
   c->add_option("--ransac-iterations", o.fit.iterations, "RANSAC samples per region")

@@ -1,9 +1,11 @@
 #include "stereoplanes/fit/ground.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/fit/fit.h"
 
 namespace stereoplanes::fit {
 
@@ -94,6 +96,140 @@ std::optional<GroundEstimate> EstimateGround(
   g.plane_in_cam = *plane;
   g.points = f.inliers;
   return g;
+}
+
+void GroundCheckOptions::Check() const {
+  CheckOption(std::isfinite(max_texture) && max_texture >= 0, "GroundCheckOptions.max_texture",
+              max_texture, "must be >= 0");
+  CheckOption(std::isfinite(agree_px) && agree_px > 0, "GroundCheckOptions.agree_px", agree_px,
+              "must be > 0");
+  CheckOption(std::isfinite(front_px) && front_px >= agree_px, "GroundCheckOptions.front_px",
+              front_px, "must be >= agree_px");
+  CheckOption(radius_px >= 1, "GroundCheckOptions.radius_px", radius_px, "must be >= 1");
+  CheckOption(std::isfinite(explain_px) && explain_px > 0, "GroundCheckOptions.explain_px",
+              explain_px, "must be > 0");
+  CheckOption(min_points >= 3, "GroundCheckOptions.min_points", min_points, "must be >= 3");
+  CheckOption(min_share > 0 && min_share <= 1, "GroundCheckOptions.min_share", min_share,
+              "must be in (0, 1]");
+  CheckOption(std::isfinite(min_coverage) && min_coverage >= 0, "GroundCheckOptions.min_coverage",
+              min_coverage, "must be >= 0");
+}
+
+namespace {
+
+// The standard deviations of a region's pixels along and across their main direction.
+ImageSpread PixelSpread(const Segmentation& seg, int region) {
+  const cv::Rect b = seg.regions[region].bbox;
+  double n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+  for (int y = b.y; y < b.br().y; ++y) {
+    const int* row = seg.labels[y];
+    for (int x = b.x; x < b.br().x; ++x) {
+      if (row[x] != region) continue;
+      n += 1;
+      sx += x;
+      sy += y;
+      sxx += static_cast<double>(x) * x;
+      syy += static_cast<double>(y) * y;
+      sxy += static_cast<double>(x) * y;
+    }
+  }
+  ImageSpread out;
+  if (n == 0) return out;
+  const double mx = sx / n, my = sy / n;
+  const double cxx = sxx / n - mx * mx, cyy = syy / n - my * my, cxy = sxy / n - mx * my;
+  const double half_trace = 0.5 * (cxx + cyy);
+  const double disc = std::sqrt(std::max(0.0, 0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy));
+  out.along_px = std::sqrt(std::max(0.0, half_trace + disc));
+  out.across_px = std::sqrt(std::max(0.0, half_trace - disc));
+  return out;
+}
+
+}  // namespace
+
+std::vector<bool> GroundRegionsInDoubt(const std::vector<std::vector<DisparityPoint>>& points,
+                                       const std::vector<bool>& ground_regions,
+                                       const DisparityPlane& ground, const GroundCheckOptions& o) {
+  o.Check();
+  SP_CHECK(points.size() == ground_regions.size());
+  std::vector<bool> doubt(points.size(), false);
+  for (std::size_t r = 0; r < points.size(); ++r) {
+    if (!ground_regions[r]) continue;
+    int front = 0;
+    for (const DisparityPoint& p : points[r]) {
+      front += p.disparity_px - ground.At(p.x_px, p.y_px) >= o.front_px;
+    }
+    doubt[r] = front >= o.min_points;
+  }
+  return doubt;
+}
+
+GroundCheck CheckGroundRegions(const std::vector<std::vector<DisparityPoint>>& points,
+                               const Segmentation& seg, const std::vector<bool>& ground_regions,
+                               const DisparityPlane& ground,
+                               const std::vector<std::optional<DisparityPlane>>& plane_of_region,
+                               const FitOptions& fit, const GroundCheckOptions& o) {
+  o.Check();
+  const std::size_t n = points.size();
+  SP_CHECK(ground_regions.size() == n && plane_of_region.size() == n);
+  const cv::Mat1i& labels = seg.labels;
+  SP_CHECK(seg.regions.size() == n);
+  GroundCheck out;
+  out.contradicted.assign(n, false);
+  out.agreeing.assign(n, 0);
+  out.contradicting.assign(n, 0);
+  // Whether a region not labelled ground with a pixel near p has a plane through p's disparity
+  // there, in front of the ground: the occluder that owns p's edge.
+  auto explained = [&](int region, const DisparityPoint& p) {
+    const int px = static_cast<int>(std::lround(p.x_px)),
+              py = static_cast<int>(std::lround(p.y_px));
+    const double g = ground.At(p.x_px, p.y_px);
+    for (int y = std::max(py - o.radius_px, 0); y <= std::min(py + o.radius_px, labels.rows - 1);
+         ++y) {
+      for (int x = std::max(px - o.radius_px, 0); x <= std::min(px + o.radius_px, labels.cols - 1);
+           ++x) {
+        const int l = labels(y, x);
+        if (l == region || l < 0 || static_cast<std::size_t>(l) >= n || ground_regions[l] ||
+            !plane_of_region[l]) {
+          continue;
+        }
+        const double other = plane_of_region[l]->At(p.x_px, p.y_px);
+        if (other > g && std::abs(other - p.disparity_px) <= o.explain_px) return true;
+      }
+    }
+    return false;
+  };
+  for (std::size_t r = 0; r < n; ++r) {
+    if (!ground_regions[r]) continue;
+    std::vector<DisparityPoint> against, along;
+    for (const DisparityPoint& p : points[r]) {
+      const double off = p.disparity_px - ground.At(p.x_px, p.y_px);
+      if (std::abs(off) <= o.agree_px) {
+        along.push_back(p);
+      } else if (off >= o.front_px && !explained(static_cast<int>(r), p)) {
+        against.push_back(p);
+      }
+    }
+    out.agreeing[r] = static_cast<int>(along.size());
+    out.contradicting[r] = static_cast<int>(against.size());
+    const double all = static_cast<double>(against.size()) + out.agreeing[r];
+    if (static_cast<int>(against.size()) < o.min_points) continue;
+    const PlaneFit f = FitDisparityPlane(against, fit, static_cast<std::uint64_t>(r));
+    if (!f.success || f.inliers < o.min_points) continue;
+    const ImageSpread of_inliers = SpreadOf(against, f.is_inlier, false);
+    const ImageSpread of_region = PixelSpread(seg, static_cast<int>(r));
+    if (!along.empty() && (of_inliers.along_px < o.min_coverage * of_region.along_px ||
+                           of_inliers.across_px < o.min_coverage * of_region.across_px)) {
+      continue;
+    }
+    // The agreeing points the region's own plane holds too (its contact line with the ground
+    // lies on both) count for it.
+    int held = f.inliers;
+    for (const DisparityPoint& p : along) {
+      held += std::abs(p.disparity_px - f.plane.At(p.x_px, p.y_px)) <= fit.inlier_threshold_px;
+    }
+    out.contradicted[r] = held >= o.min_share * all;
+  }
+  return out;
 }
 
 }  // namespace stereoplanes::fit

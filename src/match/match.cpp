@@ -491,6 +491,28 @@ double PlaneCostWithout(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
 
 }  // namespace
 
+std::vector<double> HorizontalTexture(const cv::Mat3b& left, const Segmentation& seg) {
+  SP_CHECK(left.size() == seg.labels.size());
+  const std::size_t n = seg.regions.size();
+  std::vector<long> sum(n, 0), count(n, 0);
+  for (int y = 0; y < left.rows; ++y) {
+    const int* lab = seg.labels[y];
+    const cv::Vec3b* row = left[y];
+    for (int x = 1; x + 1 < left.cols; ++x) {
+      const int l = lab[x];
+      if (l < 0 || lab[x - 1] != l || lab[x + 1] != l) continue;
+      const cv::Vec3b &a = row[x - 1], &b = row[x + 1];
+      sum[l] += std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2]);
+      ++count[l];
+    }
+  }
+  std::vector<double> out(n, 0);
+  for (std::size_t r = 0; r < n; ++r) {
+    if (count[r] > 0) out[r] = 0.5 * static_cast<double>(sum[r]) / static_cast<double>(count[r]);
+  }
+  return out;
+}
+
 double RegionPlaneCost(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
                        int region, const DisparityPlane& plane, int step) {
   return PlaneCostWithout(left, right, seg, region, plane, step,

@@ -1,5 +1,6 @@
 #include "stereoplanes/planes/planes.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -36,6 +37,7 @@ void PlanesOptions::Check() const {
   line_prior.Check();
   scene.Check();
   ground_estimate.Check();
+  ground_check.Check();
   CheckOption(min_plane_px >= 1, "PlanesOptions.min_plane_px", min_plane_px, "must be >= 1");
   CheckOption(std::isfinite(min_plane_disparity_px) && min_plane_disparity_px >= 0,
               "PlanesOptions.min_plane_disparity_px", min_plane_disparity_px, "must be >= 0");
@@ -302,6 +304,58 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     for (int r : changed) fit_region(r);
     return true;
   };
+  // A ground region whose own edges stand in front of the ground, unexplained by the planes
+  // around it, is not ground (fit::CheckGroundRegions); the planes around it are first fits of
+  // their matches alone, before the ground contacts that depend on which regions are ground.
+  // The regions that stay ground keep no matches: their plane is the ground's.
+  auto check_ground = [&](const std::vector<bool>& unmatched) {
+    std::vector<std::vector<fit::DisparityPoint>> own(n);
+    std::vector<bool> tested(n, false);  // ground regions with matches
+    for (int r = 0; r < n; ++r) {
+      if (unmatched[r]) continue;
+      own[r] = reliable_points(r, res.matches);
+      tested[r] = res.ground_regions[r];
+    }
+    const std::vector<bool> doubt = fit::GroundRegionsInDoubt(own, tested, *ground, o.ground_check);
+    if (std::find(doubt.begin(), doubt.end(), true) != doubt.end()) {
+      // The planes of the regions beside the doubted ones.
+      std::vector<bool> near(n, false);
+      for (const RegionAdjacency& a : seg.adjacency) {
+        if (doubt[a.a]) near[a.b] = true;
+        if (doubt[a.b]) near[a.a] = true;
+      }
+      std::vector<std::optional<DisparityPlane>> planes(n);
+      for (int r = 0; r < n; ++r) {
+        if (!near[r] || res.ground_regions[r]) continue;
+        const fit::PlaneFit f = fit::FitDisparityPlane(own[r], fo, static_cast<std::uint64_t>(r));
+        if (f.success) planes[r] = f.plane;
+      }
+      // One region at a time, the smallest first: once it has its plane, it may explain the
+      // edges of the ground beside it (a table whose boxes' faces were labelled ground too).
+      for (;;) {
+        const fit::GroundCheck gc = fit::CheckGroundRegions(own, seg, res.ground_regions, *ground,
+                                                            planes, fo, o.ground_check);
+        int pick = -1;
+        for (int r = 0; r < n; ++r) {
+          if (gc.contradicted[r] &&
+              (pick < 0 || seg.regions[r].area_px < seg.regions[pick].area_px)) {
+            pick = r;
+          }
+        }
+        if (pick < 0) break;
+        res.ground_regions[pick] = false;
+        const fit::PlaneFit f =
+            fit::FitDisparityPlane(own[pick], fo, static_cast<std::uint64_t>(pick));
+        if (f.success) planes[pick] = f.plane;
+      }
+    }
+    for (int r = 0; r < n; ++r) {
+      if (!res.ground_regions[r]) continue;
+      for (int i = res.boundaries.first_point[r]; i < res.boundaries.first_point[r + 1]; ++i) {
+        res.matches[i] = match::PointMatch{};
+      }
+    }
+  };
   // Stages 3-5 under the ground known so far: the global match, the right camera's response,
   // the local match and the regions' first planes, re-matched along them.
   auto match_and_fit = [&](bool estimating) {
@@ -320,8 +374,21 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       if (res.gain_bias.pixels > 0) right = match::CompensateGainBias(right, res.gain_bias);
     }
     clock.Lap("ground");
-    res.matches = match::MatchPoints(left, right, seg, res.boundaries, res.ground_regions, o.match);
+    // The points of the ground regions the check below reads are matched too: those without
+    // the texture that makes the global match's test hold for the ground alone.
+    std::vector<bool> skip = res.ground_regions;
+    if (ground && o.ground_check.enabled) {
+      const std::vector<double> texture = match::HorizontalTexture(left, seg);
+      for (int r = 0; r < n; ++r) {
+        if (skip[r] && texture[r] <= o.ground_check.max_texture) skip[r] = false;
+      }
+    }
+    res.matches = match::MatchPoints(left, right, seg, res.boundaries, skip, o.match);
     clock.Lap("match");
+    if (ground && o.ground_check.enabled) {
+      check_ground(skip);
+      clock.Lap("ground check");
+    }
     contact = find_contacts();
     for (int r = 0; r < n; ++r) fit_region(r);
     clock.Lap("fit");

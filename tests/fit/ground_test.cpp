@@ -150,5 +150,123 @@ TEST(Ground, OptionsAreChecked) {
                Error);
 }
 
+// The ground check (CheckGroundRegions) on a 200 x 120 label image: the ground g(x, y) = 0.1 y
+// everywhere but the regions drawn on it; a box face in front of it at 30 px.
+struct CheckScene {
+  Segmentation seg;
+  DisparityPlane ground{0, 0.1, 0};
+  DisparityPlane face{0, 0, 30};
+  std::vector<bool> is_ground;
+  std::vector<std::optional<DisparityPlane>> plane;
+  std::vector<std::vector<DisparityPoint>> points;
+  explicit CheckScene(const std::vector<cv::Rect>& boxes) {
+    cv::Mat1i labels(120, 200, 0);
+    for (std::size_t k = 0; k < boxes.size(); ++k) labels(boxes[k]).setTo(static_cast<int>(k + 1));
+    seg = BuildSegmentation(labels, cv::Mat());
+    const std::size_t n = seg.regions.size();
+    is_ground.assign(n, true);
+    plane.assign(n, std::nullopt);
+    points.assign(n, {});
+  }
+  // Points every 3 px along the segment (x0, y0) - (x1, y1) of region r at `d`'s disparity.
+  void Edge(int r, double x0, double y0, double x1, double y1, const DisparityPlane& d) {
+    const int steps = static_cast<int>(std::hypot(x1 - x0, y1 - y0) / 3);
+    for (int i = 0; i <= steps; ++i) {
+      const double t = static_cast<double>(i) / std::max(steps, 1);
+      const double x = x0 + t * (x1 - x0), y = y0 + t * (y1 - y0);
+      points[r].push_back({x, y, d.At(x, y), 5.0});
+    }
+  }
+  GroundCheck Run(const GroundCheckOptions& o = {}) const {
+    return CheckGroundRegions(points, seg, is_ground, ground, plane, FitOptions{}, o);
+  }
+};
+
+TEST(GroundCheck, AFaceSeenAllRoundInFrontOfTheGroundIsNotGround) {
+  CheckScene s({cv::Rect(40, 40, 40, 30)});
+  // Its four edges at the face's disparity; its bottom edge, a contact, on the ground too.
+  s.Edge(1, 40, 40, 40, 69, s.face);
+  s.Edge(1, 79, 40, 79, 69, s.face);
+  s.Edge(1, 40, 40, 79, 40, s.face);
+  // The table's own points (its other edges) agree with it.
+  s.Edge(0, 5, 100, 195, 110, s.ground);
+  ASSERT_TRUE(GroundRegionsInDoubt(s.points, s.is_ground, s.ground, {})[1]);
+  const GroundCheck c = s.Run();
+  EXPECT_TRUE(c.contradicted[1]);
+  EXPECT_EQ(c.agreeing[1], 0);
+  EXPECT_GE(c.contradicting[1], 30);
+  EXPECT_FALSE(c.contradicted[0]);
+  EXPECT_GT(c.agreeing[0], 30);
+  // Nothing in front of the ground: no doubt, no check.
+  CheckScene flat({cv::Rect(40, 40, 40, 30)});
+  flat.Edge(1, 40, 40, 40, 69, flat.ground);
+  flat.Edge(1, 79, 40, 79, 69, flat.ground);
+  EXPECT_FALSE(GroundRegionsInDoubt(flat.points, flat.is_ground, flat.ground, {})[1]);
+  EXPECT_FALSE(flat.Run().contradicted[1]);
+}
+
+TEST(GroundCheck, AnOccludersEdgeExplainedByItsPlaneLeavesTheFloorGround) {
+  // Region 1 a floor strip beside region 2, a table leg in front of it, not ground: the strip's
+  // points along the leg carry the leg's disparity.
+  CheckScene s({cv::Rect(20, 20, 60, 80), cv::Rect(80, 20, 10, 80)});
+  s.is_ground[2] = false;
+  s.Edge(1, 79, 20, 79, 99, s.face);
+  s.Edge(1, 77, 21, 77, 98, s.face);  // two columns: a plane, not just a line, holds them
+  s.Edge(2, 80, 20, 80, 99, s.face);
+  s.Edge(2, 89, 20, 89, 99, s.face);
+  s.plane[2] = s.face;
+  EXPECT_FALSE(s.Run().contradicted[1]);
+  // Without the leg's plane nothing explains them, and the strip, with no point on the ground,
+  // is not ground.
+  s.plane[2].reset();
+  EXPECT_TRUE(s.Run().contradicted[1]);
+  // Labelled ground, the leg explains nothing either.
+  s.plane[2] = s.face;
+  s.is_ground[2] = true;
+  EXPECT_TRUE(s.Run().contradicted[1]);
+}
+
+TEST(GroundCheck, EdgesInACornerOfAFloorSeenOnItsOwnEdgesLeaveItGround) {
+  // A textureless floor: 6 points of its own on the ground (its crease with a wall), and 14
+  // along one edge of an object whose plane is off, which nothing explains. The contradicting
+  // points lie along a line in a corner of the region: it stays ground.
+  CheckScene s({cv::Rect(0, 40, 200, 80)});
+  s.Edge(1, 100, 41, 115, 41, s.ground);
+  s.Edge(1, 10, 60, 10, 78, s.face);
+  s.Edge(1, 12, 61, 12, 79, s.face);
+  ASSERT_EQ(s.points[1].size(), 6u + 14u);
+  const GroundCheck c = s.Run();
+  EXPECT_EQ(c.agreeing[1], 6);
+  EXPECT_EQ(c.contradicting[1], 14);
+  EXPECT_FALSE(c.contradicted[1]);
+  GroundCheckOptions anywhere;  // without the coverage rule they would decide
+  anywhere.min_coverage = 0;
+  EXPECT_TRUE(s.Run(anywhere).contradicted[1]);
+  // The same points round the whole region: it is a surface in front of the ground.
+  CheckScene all({cv::Rect(0, 40, 200, 80)});
+  all.Edge(1, 100, 41, 115, 41, all.ground);
+  all.Edge(1, 0, 40, 0, 119, all.face);
+  all.Edge(1, 199, 40, 199, 119, all.face);
+  all.Edge(1, 0, 40, 199, 40, all.face);
+  all.Edge(1, 0, 119, 199, 119, all.face);
+  EXPECT_TRUE(all.Run().contradicted[1]);
+}
+
+TEST(GroundCheck, OptionsAreChecked) {
+  GroundCheckOptions o;
+  o.Check();
+  o.front_px = 0.5;  // below agree_px
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.min_points = 2;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.min_share = 0;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.max_texture = -1;
+  EXPECT_THROW(o.Check(), Error);
+}
+
 }  // namespace
 }  // namespace stereoplanes::fit

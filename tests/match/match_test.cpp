@@ -389,6 +389,39 @@ TEST(Match, RegionCostLeavesOutWhatAnOccluderHidesInTheRightImage) {
             all);
 }
 
+TEST(Match, HorizontalTextureIsTheRegionsMeanDifferenceAcrossEachPixel) {
+  // Region 0: uniform (0 however bright); region 1: a ramp of 2 grey levels a column in each
+  // channel (|I(x+1) - I(x-1)| / 2 = 2 per channel, 6 summed); region 2: one column wide, no
+  // pixel with both neighbours inside (0). The step between regions counts for neither.
+  cv::Mat3b img(20, 61, cv::Vec3b(200, 10, 90));
+  cv::Mat1i labels(img.size(), 0);
+  for (int y = 0; y < img.rows; ++y) {
+    for (int x = 30; x < 60; ++x) {
+      labels(y, x) = 1;
+      const auto v = static_cast<unsigned char>(2 * (x - 30));
+      img(y, x) = cv::Vec3b(v, v, v);
+    }
+    labels(y, 60) = 2;
+  }
+  const Segmentation seg = BuildSegmentation(labels, img);
+  const std::vector<double> t = HorizontalTexture(img, seg);
+  ASSERT_EQ(t.size(), 3u);
+  EXPECT_DOUBLE_EQ(t[0], 0.0);
+  EXPECT_DOUBLE_EQ(t[1], 6.0);
+  EXPECT_DOUBLE_EQ(t[2], 0.0);
+  // Noise of 1 grey level on a uniform region: near the noise level, far below a texture.
+  cv::Mat3b noisy = img.clone();
+  cv::Mat noise(img.size(), CV_16SC3);
+  cv::RNG rng(3);
+  rng.fill(noise, cv::RNG::NORMAL, 0, 1);
+  cv::Mat3s wide;
+  img.convertTo(wide, CV_16SC3);
+  cv::Mat(wide + noise).convertTo(noisy, CV_8UC3);
+  const double n = HorizontalTexture(noisy, seg)[0];
+  EXPECT_GT(n, 1.0);
+  EXPECT_LT(n, 3.0);
+}
+
 TEST(Match, LocalMatchEqualsThePixelByPixelReference) {
   cv::RNG rng(7);
   cv::Mat3b l(70, 120), r(70, 120);

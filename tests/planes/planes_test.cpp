@@ -300,6 +300,37 @@ TEST(Planes, ASurfaceMatchedWithABiasIsNotSplit) {
       << "the test needs the false split";
 }
 
+// The arm scene, layout 1, given its table top as the ground: a box's top, uniform, passes the
+// global match's SAD test under the table's plane and was labelled table. Its own edges stand
+// in front of the table, where no plane beside them explains them, and the check gives it back
+// its plane.
+TEST(Planes, AUniformBoxTopIsNotTakenForTheTableUnderIt) {
+  synth::SynthOptions so;
+  so.family = synth::SceneFamily::kArm;
+  so.seed = 1;
+  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  PlanesInput in{f.left, f.right, f.scene.calibration, std::nullopt};
+  for (const auto& p : f.scene.planes) {
+    if (p.name == "table.top") in.ground_in_cam = p.plane_in_cam;
+  }
+  ASSERT_TRUE(in.ground_in_cam);
+  auto found = [&](const PlanesOptions& o) {
+    const PlanesResult r = EstimatePlanes(in, o);
+    const eval::PlaneEvalReport e =
+        eval::EvaluatePlanes(f.scene, r.scene, eval::PlaneEvalOptions{});
+    const eval::PlaneMatch* m = Find(e, "object4.top");
+    return m && m->found ? *m : eval::PlaneMatch{};
+  };
+  PlanesOptions o = RangeOf(f);
+  o.ground_check.enabled = false;
+  EXPECT_FALSE(found(o).found) << "the test needs the box top labelled table";
+  o.ground_check.enabled = true;
+  const eval::PlaneMatch top = found(o);
+  ASSERT_TRUE(top.found);
+  EXPECT_LT(top.normal_error_deg, 1.0);
+  EXPECT_LT(top.depth_error_relative, 0.01);
+}
+
 TEST(Planes, OptionsAreChecked) {
   PlanesOptions o;
   EXPECT_NO_THROW(o.Check());

@@ -9,8 +9,11 @@
 #include <optional>
 #include <vector>
 
+#include <opencv2/core.hpp>
+
 #include "stereoplanes/core/calibration.h"
 #include "stereoplanes/core/plane.h"
+#include "stereoplanes/core/segmentation.h"
 #include "stereoplanes/fit/fit.h"
 
 namespace stereoplanes::fit {
@@ -61,5 +64,66 @@ std::optional<GroundEstimate> EstimateGround(
     const std::vector<std::vector<DisparityPoint>>& points, const std::vector<int>& area_px,
     long image_px, const StereoCalibration& calib, const FitOptions& fit,
     const GroundEstimateOptions& options);
+
+/// Beyond seed 000: the global match's test (a region's mean SAD under the ground, stage 3) passes
+/// for a uniform region under any plane, so a box's uniform face seen from above is labelled
+/// table. Its own edges tell it apart: they lie in front of the ground, where nothing beside them
+/// explains them, while the ground's edges lie on it (creases with the walls, contacts of what
+/// stands on it) or carry the disparity of an occluder in front of it, which the occluder's own
+/// plane explains (a table leg before the floor).
+struct GroundCheckOptions {
+  bool enabled = true;
+  /// Only the ground regions with at most this horizontal texture (match::HorizontalTexture,
+  /// grey levels summed over channels, >= 0) are checked, their points matched for it: on a
+  /// textured region the SAD test under the ground holds for the ground alone. Uniform faces
+  /// under an image noise of 1 grey level measure 1.4-2.6, the textured floors 2-11 (mostly
+  /// above 3).
+  double max_texture = 3.0;
+  /// A point of a ground region within this of the ground agrees with it, pixels, > 0.
+  double agree_px = 1.0;
+  /// A point at least this far in front of the ground (a larger disparity), pixels, >= agree_px,
+  /// contradicts it unless a neighbouring region's plane explains it: ...
+  double front_px = 1.5;
+  /// ... a region not labelled ground, with a pixel within radius_px of the point, whose plane
+  /// passes within explain_px of its disparity there, in front of the ground: the occluder owns
+  /// that edge.
+  int radius_px = 3;        ///< pixels, >= 1
+  double explain_px = 1.0;  ///< pixels, > 0
+  /// A region stops being ground when a plane fitted on its contradicting points (RANSAC, the
+  /// fit's options) stands on at least min_points of them, holds at least min_share of its
+  /// points that agree or contradict, (0, 1] (an agreeing point it holds counts: a face's contact
+  /// line with the ground lies on both), and its inliers spread over the region: their image
+  /// spread (standard deviations along and across their main direction) at least min_coverage
+  /// of the region's pixels' own, >= 0. That is the surface the region is, seen along its
+  /// edges all round; the edges of occluders that one plane of the region's points happens to
+  /// hold lie in a corner of a floor.
+  int min_points = 8;  ///< >= 3
+  double min_share = 0.67;
+  double min_coverage = 0.5;
+  void Check() const;
+};
+
+/// The ground regions' points in front of the ground by front_px (reliable matches, `points` per
+/// region): at least min_points of them in a region is needed before CheckGroundRegions can
+/// contradict it, which then needs the planes of the regions around it. Per region.
+std::vector<bool> GroundRegionsInDoubt(const std::vector<std::vector<DisparityPoint>>& points,
+                                       const std::vector<bool>& ground_regions,
+                                       const DisparityPlane& ground,
+                                       const GroundCheckOptions& options);
+
+struct GroundCheck {
+  std::vector<bool> contradicted;  ///< per region: labelled ground, and its edges say otherwise
+  std::vector<int> agreeing, contradicting;  ///< per region, its points' counts
+};
+
+/// The rule above on every region of `ground_regions`, with `points` their reliable matches
+/// (per region; a ground region without points is not contradicted), `seg` the segmentation and
+/// `plane_of_region` the other regions' planes (those of ground regions are not read); `fit`
+/// fits the contradicting points (seeded per region). Deterministic.
+GroundCheck CheckGroundRegions(const std::vector<std::vector<DisparityPoint>>& points,
+                               const Segmentation& seg, const std::vector<bool>& ground_regions,
+                               const DisparityPlane& ground,
+                               const std::vector<std::optional<DisparityPlane>>& plane_of_region,
+                               const FitOptions& fit, const GroundCheckOptions& options);
 
 }  // namespace stereoplanes::fit

@@ -115,6 +115,13 @@ double RegionPlaneCostNotOccluded(const cv::Mat3b& left, const cv::Mat3b& right,
                                   const Segmentation& seg, int region, const DisparityPlane& plane,
                                   const RightSpan& occluder, int step);
 
+/// Per region, the mean absolute horizontal colour difference between the left and right
+/// neighbours of its pixels, halved (grey levels per channel, summed over channels), over the
+/// pixels whose two neighbours are in the region too; 0 for regions without such pixels. How
+/// much a shift along the epipolar line changes the region: near the noise level on a uniform
+/// face, where the global match's SAD test holds under any plane.
+std::vector<double> HorizontalTexture(const cv::Mat3b& left, const Segmentation& seg);
+
 GroundMatch MatchGround(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
                         const boundary::Boundaries& boundaries, const DisparityPlane& ground,
                         const MatchOptions& options);

@@ -41,6 +41,11 @@ struct PlanesOptions {
   /// then the global match, the right camera's response, the local match and the first fits
   /// again under it, as with a given one.
   fit::GroundEstimateOptions ground_estimate;
+  /// With a ground (given or estimated), the regions the global match labels ground are matched
+  /// like the others too, and a region whose own edges stand in front of the ground is not
+  /// ground (fit::CheckGroundRegions): a uniform box face seen from above passes the global
+  /// match's SAD test under any plane.
+  fit::GroundCheckOptions ground_check;
   /// Planes smaller than this many pixels are dropped from the scene (their pixels stay
   /// without depth), >= 1.
   int min_plane_px = 150;
