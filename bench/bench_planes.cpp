@@ -3,7 +3,7 @@
 //   1] [--per-plane 1|2] [--seeds N] [--line-prior 0|1] [--ground 0|1] [--estimate-ground 0|1]
 //   [--segment-angle DEG] [--arm-table 0|1] [--merge-disparity PX] [--split 0|1]
 //   [--split-decided-share S] [--split-rest-to-second 0|1] [--mask-dilation PX]
-//   [--ground-tilt DEG] [--ground-check 0|1] [--only SCENE]
+//   [--ground-tilt DEG] [--ground-check 0|1] [--contact-front PX] [--only SCENE]
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
 //   --estimate-ground 0: nor is it estimated; --arm-table 1: the arm scene, which has no
 //   ground, is given its table top as one; --only arm/mixed: the multi-layout summary of that
@@ -79,6 +79,7 @@ int g_split = -1;               // --split: PlanesOptions::split.enabled (< 0: t
 double g_split_share = -1;      // --split-decided-share: split.min_decided_share
 int g_split_rest = -1;          // --split-rest-to-second: split.rest_to_second
 int g_mask_dilation = -1;       // --mask-dilation: MatchOptions::mask_dilation_px
+double g_contact_front = -1;    // --contact-front: ground_contact_max_front_px (< 0: default)
 int g_ground_check = -1;        // --ground-check: ground_check.enabled (< 0: the default)
 double g_ground_tilt = -1;      // --ground-tilt: ground_estimate.max_tilt_deg (< 0: the default)
 std::string g_only;             // --only NAME: the multi-layout summary of that scene case only
@@ -93,6 +94,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_split_share >= 0) o.split.min_decided_share = g_split_share;
   if (g_split_rest >= 0) o.split.rest_to_second = g_split_rest != 0;
   if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
+  if (g_contact_front >= 0) o.ground_contact_max_front_px = g_contact_front;
   if (g_ground_check >= 0) o.ground_check.enabled = g_ground_check != 0;
   if (g_ground_tilt > 0) o.ground_estimate.max_tilt_deg = g_ground_tilt;
 }
@@ -302,6 +304,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--mask-dilation")) g_mask_dilation = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--arm-table")) g_arm_table = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--ground-tilt")) g_ground_tilt = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--contact-front")) g_contact_front = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--ground-check")) g_ground_check = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--only")) g_only = argv[i + 1];
   }
@@ -382,7 +385,7 @@ int main(int argc, char** argv) {
     // the ground (not in the totals above, which give the arm no ground).
     const SceneCase arm_table{"arm/table", synth::SceneFamily::kArm, synth::TextureMode::kMixed,
                               true};
-    if (g_only.empty() || g_only == arm_table.name) {
+    if (g_ground && (g_only.empty() || g_only == arm_table.name)) {
       const Summary m = Summarise(arm_table, seeds, refine, per_plane);
       std::printf("%-14s %5d %6d %8.2f  (its table given as the ground; not in \"all\")\n",
                   arm_table.name, m.gt, m.within, m.mean_bad1);

@@ -198,6 +198,11 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
       ->capture_default_str();
   c->add_option("--contact-step", o.ground_contact_step_px, "... a point every this many columns")
       ->capture_default_str();
+  c->add_option("--contact-front", o.ground_contact_max_front_px,
+                "... except where one of the region's own matches within --contact-radius lies "
+                "this far in front of the ground, px (0 = keep every contact)")
+      ->capture_default_str();
+  c->add_option("--contact-radius", o.ground_contact_radius_px, "... px")->capture_default_str();
   c->add_option("--contact-edge-contrast", o.ground_contact_edge_contrast,
                 "... placed at the sub-pixel colour edge where both sides are uniform and differ "
                 "by this (grey levels; 0 = at the pixel edge)")

@@ -276,6 +276,44 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
   return best;
 }
 
+std::vector<DisparityPoint> ContactsNotContradicted(const std::vector<DisparityPoint>& contacts,
+                                                    const std::vector<DisparityPoint>& matches,
+                                                    int region, const cv::Mat1i& labels,
+                                                    const std::vector<bool>& is_ground,
+                                                    double radius_px, double front_px) {
+  SP_CHECK(front_px > 0 && radius_px >= 0);
+  const int rad = static_cast<int>(std::ceil(radius_px));
+  // Whether a third region has a pixel near the match.
+  auto beside_another = [&](const DisparityPoint& m) {
+    const int px = static_cast<int>(std::lround(m.x_px)),
+              py = static_cast<int>(std::lround(m.y_px));
+    for (int y = std::max(py - rad, 0); y <= std::min(py + rad, labels.rows - 1); ++y) {
+      for (int x = std::max(px - rad, 0); x <= std::min(px + rad, labels.cols - 1); ++x) {
+        const int l = labels(y, x);
+        if (l != region && l >= 0 &&
+            (static_cast<std::size_t>(l) >= is_ground.size() || !is_ground[l])) {
+          return true;
+        }
+      }
+    }
+    return false;
+  };
+  std::vector<bool> trusted(matches.size());
+  for (std::size_t i = 0; i < matches.size(); ++i) trusted[i] = !beside_another(matches[i]);
+  std::vector<DisparityPoint> kept;
+  for (const DisparityPoint& c : contacts) {
+    bool contradicted = false;
+    for (std::size_t i = 0; i < matches.size() && !contradicted; ++i) {
+      const DisparityPoint& m = matches[i];
+      const double dx = m.x_px - c.x_px, dy = m.y_px - c.y_px;
+      contradicted = trusted[i] && dx * dx + dy * dy <= radius_px * radius_px &&
+                     m.disparity_px >= c.disparity_px + front_px;
+    }
+    if (!contradicted) kept.push_back(c);
+  }
+  return kept;
+}
+
 std::vector<std::vector<DisparityPoint>> GroundContactPoints(
     const cv::Mat1i& labels, const std::vector<cv::Rect>& boxes, const std::vector<bool>& is_ground,
     const DisparityPlane& ground, double weight, int step_px, const cv::Mat& image,

@@ -38,6 +38,11 @@ void PlanesOptions::Check() const {
   scene.Check();
   ground_estimate.Check();
   ground_check.Check();
+  CheckOption(std::isfinite(ground_contact_max_front_px) && ground_contact_max_front_px >= 0,
+              "PlanesOptions.ground_contact_max_front_px", ground_contact_max_front_px,
+              "must be >= 0");
+  CheckOption(std::isfinite(ground_contact_radius_px) && ground_contact_radius_px >= 0,
+              "PlanesOptions.ground_contact_radius_px", ground_contact_radius_px, "must be >= 0");
   CheckOption(min_plane_px >= 1, "PlanesOptions.min_plane_px", min_plane_px, "must be >= 1");
   CheckOption(std::isfinite(min_plane_disparity_px) && min_plane_disparity_px >= 0,
               "PlanesOptions.min_plane_disparity_px", min_plane_disparity_px, "must be >= 0");
@@ -190,10 +195,19 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     if (!ground || !(o.ground_contact_weight > 0)) return out;
     std::vector<cv::Rect> boxes(n);
     for (int r = 0; r < n; ++r) boxes[r] = seg.regions[r].bbox;
-    return fit::GroundContactPoints(
+    out = fit::GroundContactPoints(
         seg.labels, boxes, res.ground_regions, *ground, o.ground_contact_weight,
         o.ground_contact_step_px, o.ground_contact_edge_contrast > 0 ? cv::Mat(left) : cv::Mat(),
         o.ground_contact_edge_contrast, o.ground_contact_max_edge_shift_px);
+    if (o.ground_contact_max_front_px > 0) {
+      for (int r = 0; r < n; ++r) {
+        if (out[r].empty()) continue;
+        out[r] = fit::ContactsNotContradicted(
+            out[r], reliable_points(r, res.matches), r, seg.labels, res.ground_regions,
+            o.ground_contact_radius_px, o.ground_contact_max_front_px);
+      }
+    }
+    return out;
   };
   // Stage 5b: regions with a second surface beside their first plane are split; the parts get
   // their boundaries, ground contacts and planes anew (the other regions' depend on their own

@@ -296,6 +296,36 @@ std::vector<cv::Rect> GroundTruthRegionBoxes(const synth::RenderedFrame& f) {
 // floor get contact points along their bottom edges that lie on their own planes (within the
 // half pixel of the edge's placement); a region that does not reach the floor in the image (the
 // ceiling) and the floor itself get none.
+TEST(Fit, ContactsGoWhereTheRegionsOwnMatchesStandInFrontOfTheGround) {
+  // Region 1 (a box face seen from above) over the ground (region 0); region 2 a table leg in
+  // front of the face's lower right corner. The ground's disparity is 0.1 y.
+  cv::Mat1i labels(100, 100, 0);
+  labels(cv::Rect(20, 20, 40, 40)).setTo(1);
+  labels(cv::Rect(60, 50, 6, 50)).setTo(2);
+  const std::vector<bool> is_ground{true, false, false};
+  const DisparityPlane ground{0, 0.1, 0};
+  // Contacts along the face's lower edge (row 59.5) and along its left edge (column 19.5 is not
+  // a lower edge; these stand for a slanted side edge's lowest pixels).
+  std::vector<DisparityPoint> contacts;
+  for (int x = 21; x < 60; x += 3) contacts.push_back({double(x), 59.5, ground.At(x, 59.5), 4});
+  for (int y = 22; y < 58; y += 3) contacts.push_back({19.5, double(y), ground.At(19.5, y), 4});
+  // Its matches: on the ground along the lower edge (a real contact), 8 px in front of it along
+  // the left edge (the face's own side edge), and 5 px in front beside the leg (the leg's edge).
+  std::vector<DisparityPoint> matches;
+  for (int x = 21; x < 55; x += 3) matches.push_back({double(x), 59, ground.At(x, 59) + 0.2, 5});
+  for (int y = 22; y < 58; y += 3) matches.push_back({20, double(y), ground.At(20, y) + 8, 5});
+  matches.push_back({58, 59, ground.At(58, 59) + 5, 5});
+  const auto kept = ContactsNotContradicted(contacts, matches, 1, labels, is_ground, 3, 1.5);
+  // The lower edge's 13 contacts stay (the one beside the leg too: its match may be the leg's);
+  // the left edge's 12 go.
+  EXPECT_EQ(kept.size(), 13u);
+  for (const DisparityPoint& c : kept) EXPECT_EQ(c.y_px, 59.5);
+  // The leg labelled ground: nothing excuses the corner's match, and its contacts go too.
+  const auto no_leg =
+      ContactsNotContradicted(contacts, matches, 1, labels, {true, false, true}, 3, 1.5);
+  EXPECT_LT(no_leg.size(), kept.size());
+}
+
 TEST(Fit, GroundContactPointsLieOnTheSurfacesStandingOnTheGround) {
   synth::SynthOptions so;
   so.supersample = 2;

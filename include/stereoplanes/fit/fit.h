@@ -167,4 +167,18 @@ std::vector<std::vector<DisparityPoint>> GroundContactPoints(
     const DisparityPlane& ground, double weight, int step_px, const cv::Mat& image = cv::Mat(),
     double min_edge_contrast = 12, double max_edge_shift_px = 1.5);
 
+/// The contacts of `region` (GroundContactPoints) that its own matches (`matches`) do not
+/// contradict: a contact goes when a match within `radius_px` of it lies at least `front_px` in
+/// front of it (a larger disparity) and has no pixel of a third region (neither `region` nor
+/// ground, `is_ground` per label of `labels`) within `radius_px`, whose edge its window may have
+/// matched instead (a table leg before a box). There the region's lower edge is not on the
+/// ground but in front of it: the side edge of a box seen from above, the ground visible below
+/// it; a box's bottom edge seen from a robot's height has its matches on the ground.
+/// `front_px` > 0, `radius_px` >= 0.
+std::vector<DisparityPoint> ContactsNotContradicted(const std::vector<DisparityPoint>& contacts,
+                                                    const std::vector<DisparityPoint>& matches,
+                                                    int region, const cv::Mat1i& labels,
+                                                    const std::vector<bool>& is_ground,
+                                                    double radius_px, double front_px);
+
 }  // namespace stereoplanes::fit

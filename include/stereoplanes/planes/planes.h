@@ -73,6 +73,15 @@ struct PlanesOptions {
   /// (merge::ApplyLinePrior).
   double ground_contact_weight = 4.0;
   int ground_contact_step_px = 3;  ///< columns between those points, >= 1
+  /// A contact goes when one of the region's own matches within ground_contact_radius_px of it
+  /// lies at least this far in front of it (fit::ContactsNotContradicted), pixels, >= 0; 0 = keep
+  /// every contact. Seen from above (an arm over a table), the ground shows below a box's side
+  /// edges too, and contacts there, 8-13 px behind the box's plane, turned its fit to the
+  /// table's. At 1.5 or 3 px the arm gains as much, but the stereo corridor sequence loses
+  /// contacts at its far end to matches 2-5 px off (map drift 0.13 -> 0.24 and 0.20 %; 0.17 %
+  /// at 5 px).
+  double ground_contact_max_front_px = 5;
+  double ground_contact_radius_px = 3;  ///< pixels, >= 0
   /// Where each contact sits on its column: at the sub-pixel row of the colour edge when both
   /// sides are uniform and differ by at least this (grey levels, Euclidean), else half a pixel
   /// below the region's lowest pixel; >= 0, 0 = always the pixel edge. On the ground a row is
