@@ -177,9 +177,10 @@ GroundCheck CheckGroundRegions(const std::vector<std::vector<DisparityPoint>>& p
   out.contradicted.assign(n, false);
   out.agreeing.assign(n, 0);
   out.contradicting.assign(n, 0);
-  // Whether a region not labelled ground with a pixel near p has a plane through p's disparity
-  // there, in front of the ground: the occluder that owns p's edge.
-  auto explained = [&](int region, const DisparityPoint& p) {
+  // The region not labelled ground, with a pixel near p, whose plane passes through p's
+  // disparity there in front of the ground (the occluder that owns p's edge, or another part of
+  // p's surface); -1 when there is none.
+  auto explainer = [&](int region, const DisparityPoint& p) {
     const int px = static_cast<int>(std::lround(p.x_px)),
               py = static_cast<int>(std::lround(p.y_px));
     const double g = ground.At(p.x_px, p.y_px);
@@ -193,41 +194,70 @@ GroundCheck CheckGroundRegions(const std::vector<std::vector<DisparityPoint>>& p
           continue;
         }
         const double other = plane_of_region[l]->At(p.x_px, p.y_px);
-        if (other > g && std::abs(other - p.disparity_px) <= o.explain_px) return true;
+        if (other > g && std::abs(other - p.disparity_px) <= o.explain_px) return l;
       }
     }
-    return false;
+    return -1;
   };
   for (std::size_t r = 0; r < n; ++r) {
     if (!ground_regions[r]) continue;
-    std::vector<DisparityPoint> against, along;
+    std::vector<DisparityPoint> against, along, excused;
+    std::vector<int> by;  // the regions that explain the excused points
     for (const DisparityPoint& p : points[r]) {
       const double off = p.disparity_px - ground.At(p.x_px, p.y_px);
       if (std::abs(off) <= o.agree_px) {
         along.push_back(p);
-      } else if (off >= o.front_px && !explained(static_cast<int>(r), p)) {
-        against.push_back(p);
+      } else if (off >= o.front_px) {
+        const int l = explainer(static_cast<int>(r), p);
+        if (l < 0) {
+          against.push_back(p);
+        } else {
+          excused.push_back(p);
+          if (std::find(by.begin(), by.end(), l) == by.end()) by.push_back(l);
+        }
       }
     }
     out.agreeing[r] = static_cast<int>(along.size());
     out.contradicting[r] = static_cast<int>(against.size());
-    const double all = static_cast<double>(against.size()) + out.agreeing[r];
-    if (static_cast<int>(against.size()) < o.min_points) continue;
-    const PlaneFit f = FitDisparityPlane(against, fit, static_cast<std::uint64_t>(r));
-    if (!f.success || f.inliers < o.min_points) continue;
-    const ImageSpread of_inliers = SpreadOf(against, f.is_inlier, false);
     const ImageSpread of_region = PixelSpread(seg, static_cast<int>(r));
-    if (!along.empty() && (of_inliers.along_px < o.min_coverage * of_region.along_px ||
-                           of_inliers.across_px < o.min_coverage * of_region.across_px)) {
-      continue;
+    // Whether `plane` is the region's surface: it holds at least min_points of the points in
+    // front (`front`) and, with the agreeing points it holds too (the region's contact line
+    // with the ground lies on both), at least min_share of `all` of them, spread over the region
+    // when some points agree with the ground or `cover`.
+    auto stands = [&](const DisparityPlane& plane, const std::vector<DisparityPoint>& front,
+                      std::size_t all, bool cover) {
+      std::vector<DisparityPoint> held;
+      for (const DisparityPoint& p : front) {
+        if (std::abs(p.disparity_px - plane.At(p.x_px, p.y_px)) <= fit.inlier_threshold_px) {
+          held.push_back(p);
+        }
+      }
+      if (static_cast<int>(held.size()) < o.min_points) return false;
+      for (const DisparityPoint& p : along) {
+        if (std::abs(p.disparity_px - plane.At(p.x_px, p.y_px)) <= fit.inlier_threshold_px) {
+          held.push_back(p);
+        }
+      }
+      if (static_cast<double>(held.size()) < o.min_share * static_cast<double>(all)) return false;
+      if (along.empty() && !cover) return true;
+      const ImageSpread s = SpreadOf(held, {}, false);
+      return s.along_px >= o.min_coverage * of_region.along_px &&
+             s.across_px >= o.min_coverage * of_region.across_px;
+    };
+    // The plane of the points nothing explains, ...
+    if (static_cast<int>(against.size()) >= o.min_points) {
+      const PlaneFit f = FitDisparityPlane(against, fit, static_cast<std::uint64_t>(r));
+      out.contradicted[r] =
+          f.success && stands(f.plane, against, against.size() + along.size(), false);
     }
-    // The agreeing points the region's own plane holds too (its contact line with the ground
-    // lies on both) count for it.
-    int held = f.inliers;
-    for (const DisparityPoint& p : along) {
-      held += std::abs(p.disparity_px - f.plane.At(p.x_px, p.y_px)) <= fit.inlier_threshold_px;
+    // ... or a neighbour's plane through the points it explains, over the whole region: a part
+    // of the same surface (bands of one face), not an occluder along one of its edges.
+    std::vector<DisparityPoint> front = against;
+    front.insert(front.end(), excused.begin(), excused.end());
+    for (std::size_t k = 0; k < by.size() && !out.contradicted[r]; ++k) {
+      out.contradicted[r] =
+          stands(*plane_of_region[by[k]], front, front.size() + along.size(), true);
     }
-    out.contradicted[r] = held >= o.min_share * all;
   }
   return out;
 }

@@ -226,6 +226,24 @@ TEST(GroundCheck, AnOccludersEdgeExplainedByItsPlaneLeavesTheFloorGround) {
   EXPECT_TRUE(s.Run().contradicted[1]);
 }
 
+TEST(GroundCheck, ABandOfAFaceWhosePlaneExplainsItAllRoundIsNotGround) {
+  // Shading splits a uniform box face into bands: region 1, not ground, with the face's plane,
+  // round region 2, a band labelled ground. Every point of the band in front of the ground lies
+  // on the face's plane beside region 1: none contradicts the ground on its own, but region 1's
+  // plane holds them all round the band.
+  CheckScene s({cv::Rect(30, 30, 60, 40), cv::Rect(40, 45, 40, 6)});
+  ASSERT_EQ(s.seg.labels(47, 60), 2);
+  s.is_ground[1] = false;
+  s.plane[1] = s.face;
+  s.Edge(2, 40, 45, 79, 45, s.face);
+  s.Edge(2, 40, 50, 79, 50, s.face);
+  s.Edge(2, 40, 46, 40, 49, s.face);
+  s.Edge(2, 79, 46, 79, 49, s.face);
+  const GroundCheck c = s.Run();
+  EXPECT_EQ(c.contradicting[2], 0);  // all explained by the face's other band
+  EXPECT_TRUE(c.contradicted[2]);
+}
+
 TEST(GroundCheck, EdgesInACornerOfAFloorSeenOnItsOwnEdgesLeaveItGround) {
   // A textureless floor: 6 points of its own on the ground (its crease with a wall), and 14
   // along one edge of an object whose plane is off, which nothing explains. The contradicting

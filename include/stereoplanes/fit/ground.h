@@ -92,11 +92,14 @@ struct GroundCheckOptions {
   /// A region stops being ground when a plane fitted on its contradicting points (RANSAC, the
   /// fit's options) stands on at least min_points of them, holds at least min_share of its
   /// points that agree or contradict, (0, 1] (an agreeing point it holds counts: a face's contact
-  /// line with the ground lies on both), and its inliers spread over the region: their image
-  /// spread (standard deviations along and across their main direction) at least min_coverage
-  /// of the region's pixels' own, >= 0. That is the surface the region is, seen along its
-  /// edges all round; the edges of occluders that one plane of the region's points happens to
-  /// hold lie in a corner of a floor.
+  /// line with the ground lies on both), and, when some points agree, its inliers spread over
+  /// the region: their image spread (standard deviations along and across their main
+  /// direction) at least min_coverage of the region's pixels' own, >= 0. That is the surface the
+  /// region is, seen along its edges all round; the edges of occluders that one plane of the
+  /// region's points happens to hold lie in a corner of a floor. Or when the plane of a
+  /// neighbour that explains some of its points does the same with the explained points counted
+  /// in front, spread over the region always: a band of a face that shading split, beside
+  /// another band of it, not an occluder along one edge.
   int min_points = 8;  ///< >= 3
   double min_share = 0.67;
   double min_coverage = 0.5;
