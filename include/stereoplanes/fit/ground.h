@@ -76,8 +76,8 @@ struct GroundCheckOptions {
   /// Only the ground regions with at most this horizontal texture (match::HorizontalTexture,
   /// grey levels summed over channels, >= 0) are checked, their points matched for it: on a
   /// textured region the SAD test under the ground holds for the ground alone. Uniform faces
-  /// under an image noise of 1 grey level measure 1.4-2.6, the textured floors 2-11 (mostly
-  /// above 3).
+  /// under an image noise of 1 grey level measure mostly 1.4-2.6 (a shading band of one 3.6),
+  /// the fragments of a textured floor 2-11 (6 of 129 below 3).
   double max_texture = 3.0;
   /// A point of a ground region within this of the ground agrees with it, pixels, > 0.
   double agree_px = 1.0;

@@ -41,10 +41,10 @@ struct PlanesOptions {
   /// then the global match, the right camera's response, the local match and the first fits
   /// again under it, as with a given one.
   fit::GroundEstimateOptions ground_estimate;
-  /// With a ground (given or estimated), the regions the global match labels ground are matched
-  /// like the others too, and a region whose own edges stand in front of the ground is not
-  /// ground (fit::CheckGroundRegions): a uniform box face seen from above passes the global
-  /// match's SAD test under any plane.
+  /// With a ground (given or estimated), the regions the global match labels ground that have
+  /// little horizontal texture (ground_check.max_texture) are matched like the others too, and
+  /// one whose own edges stand in front of the ground is not ground (fit::CheckGroundRegions):
+  /// a uniform box face seen from above passes the global match's SAD test under any plane.
   fit::GroundCheckOptions ground_check;
   /// Planes smaller than this many pixels are dropped from the scene (their pixels stay
   /// without depth), >= 1.
@@ -76,10 +76,9 @@ struct PlanesOptions {
   /// A contact goes when one of the region's own matches within ground_contact_radius_px of it
   /// lies at least this far in front of it (fit::ContactsNotContradicted), pixels, >= 0; 0 = keep
   /// every contact. Seen from above (an arm over a table), the ground shows below a box's side
-  /// edges too, and contacts there, 8-13 px behind the box's plane, turned its fit to the
-  /// table's. At 1.5 or 3 px the arm gains as much, but the stereo corridor sequence loses
-  /// contacts at its far end to matches 2-5 px off (map drift 0.13 -> 0.24 and 0.20 %; 0.17 %
-  /// at 5 px).
+  /// edges too, and contacts there, up to 13 px behind the box's plane, turned its fit to the
+  /// table's. At 1.5 or 3 px the arm gains as much, but the stereo corridor sequence loses more
+  /// contacts at its far end (map drift 0.13 -> 0.24 and 0.20 %; 0.17 % at 5 px).
   double ground_contact_max_front_px = 5;
   double ground_contact_radius_px = 3;  ///< pixels, >= 0
   /// Where each contact sits on its column: at the sub-pixel row of the colour edge when both
