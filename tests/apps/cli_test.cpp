@@ -206,7 +206,7 @@ TEST(Cli, PlanesWritesItsOutputsAndRefusesAnAllBlackImage) {
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("BoundaryOptions.min_segment_angle_deg = 95"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir / "q"));
-  // The region split (off by default) runs from the command line, and checks its option.
+  // The region split (on by default) runs from the command line, and checks its option.
   r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
                       "/calib.txt --ground-height 0.25 --split 1 --out " + (dir / "sp"));
   ASSERT_EQ(r.code, 0) << r.err;
@@ -215,6 +215,18 @@ TEST(Cli, PlanesWritesItsOutputsAndRefusesAnAllBlackImage) {
                       "/calib.txt --split 1 --split-decided-share 2 --out " + (dir / "q"));
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("SplitOptions.min_decided_share = 2"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "q"));
+  // So do the ground check and the contacts check.
+  r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
+                      "/calib.txt --ground-height 0.25 --ground-check-texture -1 --out " +
+                      (dir / "q"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("GroundCheckOptions.max_texture = -1"), std::string::npos) << r.err;
+  r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
+                      "/calib.txt --ground-height 0.25 --contact-front -1 --out " + (dir / "q"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("PlanesOptions.ground_contact_max_front_px = -1"), std::string::npos)
+      << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir / "q"));
 }
 
