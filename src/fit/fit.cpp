@@ -111,9 +111,14 @@ ImageSpread SpreadOf(const std::vector<DisparityPoint>& pts, const std::vector<b
   sxx /= sw;
   syy /= sw;
   sxy /= sw;
-  const double half_trace = 0.5 * (sxx + syy);
-  const double disc = std::sqrt(std::max(0.0, 0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy));
-  out.along_px = std::sqrt(half_trace + disc);
+  return SpreadOfCovariance(sxx, syy, sxy);
+}
+
+ImageSpread SpreadOfCovariance(double cxx, double cyy, double cxy) {
+  const double half_trace = 0.5 * (cxx + cyy);
+  const double disc = std::sqrt(std::max(0.0, 0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy));
+  ImageSpread out;
+  out.along_px = std::sqrt(std::max(0.0, half_trace + disc));
   out.across_px = std::sqrt(std::max(0.0, half_trace - disc));
   return out;
 }

@@ -133,15 +133,9 @@ ImageSpread PixelSpread(const Segmentation& seg, int region) {
       sxy += static_cast<double>(x) * y;
     }
   }
-  ImageSpread out;
-  if (n == 0) return out;
+  if (n == 0) return {};
   const double mx = sx / n, my = sy / n;
-  const double cxx = sxx / n - mx * mx, cyy = syy / n - my * my, cxy = sxy / n - mx * my;
-  const double half_trace = 0.5 * (cxx + cyy);
-  const double disc = std::sqrt(std::max(0.0, 0.25 * (cxx - cyy) * (cxx - cyy) + cxy * cxy));
-  out.along_px = std::sqrt(std::max(0.0, half_trace + disc));
-  out.across_px = std::sqrt(std::max(0.0, half_trace - disc));
-  return out;
+  return SpreadOfCovariance(sxx / n - mx * mx, syy / n - my * my, sxy / n - mx * my);
 }
 
 }  // namespace
@@ -219,7 +213,7 @@ GroundCheck CheckGroundRegions(const std::vector<std::vector<DisparityPoint>>& p
     }
     out.agreeing[r] = static_cast<int>(along.size());
     out.contradicting[r] = static_cast<int>(against.size());
-    const ImageSpread of_region = PixelSpread(seg, static_cast<int>(r));
+    std::optional<ImageSpread> of_region;  // computed when a plane comes to the coverage test
     // Whether `plane` is the region's surface: it holds at least min_points of the points in
     // front (`front`) and, with the agreeing points it holds too (the region's contact line
     // with the ground lies on both), at least min_share of `all` of them, spread over the region
@@ -240,9 +234,10 @@ GroundCheck CheckGroundRegions(const std::vector<std::vector<DisparityPoint>>& p
       }
       if (static_cast<double>(held.size()) < o.min_share * static_cast<double>(all)) return false;
       if (along.empty() && !cover) return true;
+      if (!of_region) of_region = PixelSpread(seg, static_cast<int>(r));
       const ImageSpread s = SpreadOf(held, {}, false);
-      return s.along_px >= o.min_coverage * of_region.along_px &&
-             s.across_px >= o.min_coverage * of_region.across_px;
+      return s.along_px >= o.min_coverage * of_region->along_px &&
+             s.across_px >= o.min_coverage * of_region->across_px;
     };
     // The plane of the points nothing explains, ...
     if (static_cast<int>(against.size()) >= o.min_points) {

@@ -323,14 +323,12 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   // their matches alone, before the ground contacts that depend on which regions are ground.
   // The regions that stay ground keep no matches: their plane is the ground's.
   auto check_ground = [&](const std::vector<bool>& unmatched) {
-    std::vector<std::vector<fit::DisparityPoint>> own(n);
-    std::vector<bool> tested(n, false);  // ground regions with matches
+    std::vector<std::vector<fit::DisparityPoint>> own(n);  // none for the unmatched regions
     for (int r = 0; r < n; ++r) {
-      if (unmatched[r]) continue;
-      own[r] = reliable_points(r, res.matches);
-      tested[r] = res.ground_regions[r];
+      if (!unmatched[r]) own[r] = reliable_points(r, res.matches);
     }
-    const std::vector<bool> doubt = fit::GroundRegionsInDoubt(own, tested, *ground, o.ground_check);
+    const std::vector<bool> doubt =
+        fit::GroundRegionsInDoubt(own, res.ground_regions, *ground, o.ground_check);
     if (std::find(doubt.begin(), doubt.end(), true) != doubt.end()) {
       // The planes of the regions beside the doubted ones.
       std::vector<bool> near(n, false);

@@ -63,6 +63,8 @@ struct ImageSpread {
 /// `weighted`, else by 1.
 ImageSpread SpreadOf(const std::vector<DisparityPoint>& points, const std::vector<bool>& select,
                      bool weighted);
+/// The same from image positions' covariance (xx, yy, xy), pixels squared.
+ImageSpread SpreadOfCovariance(double cxx, double cyy, double cxy);
 
 /// The 3D line of image points at their disparities under `plane` (not their own): the
 /// centroid and main direction (unit) of their back-projections, camera frame, metres; points at
