@@ -330,18 +330,18 @@ std::vector<std::vector<DisparityPoint>> GroundContactPoints(
   std::vector<std::vector<DisparityPoint>> out(n);
   // The edge's row below pixel (x, y) of the region: from the anti-aliasing of the column when
   // both sides are uniform there, else half a pixel below the pixel's centre.
-  cv::Mat column(1, 11, image.empty() ? CV_8UC1 : image.type());
+  cv::Mat column(1, 15, image.empty() ? CV_8UC1 : image.type());
   auto edge_row = [&](int x, int y) {
     const double pixel_edge = y + 0.5;
-    if (image.empty() || y - 5 < 0 || y + 5 >= image.rows) return pixel_edge;
+    if (image.empty() || y - 7 < 0 || y + 7 >= image.rows) return pixel_edge;
     const std::size_t bytes = image.elemSize();
-    for (int k = 0; k < 11; ++k) {
-      std::memcpy(column.ptr(0) + k * bytes, image.ptr(y - 5 + k) + x * bytes, bytes);
+    for (int k = 0; k < 15; ++k) {
+      std::memcpy(column.ptr(0) + k * bytes, image.ptr(y - 7 + k) + x * bytes, bytes);
     }
-    // Index 5 is the region's pixel, the inside runs upwards (towards lower indices).
-    const double e = SubPixelStep(column, 0, 5, -1, min_edge_contrast);
+    // Index 7 is the region's pixel, the inside runs upwards (towards lower indices).
+    const double e = SubPixelStep(column, 0, 7, -1, min_edge_contrast, StepSides::kShaded);
     if (!std::isfinite(e)) return pixel_edge;
-    const double ye = y - 5 + e;
+    const double ye = y - 7 + e;
     return std::abs(ye - pixel_edge) <= max_edge_shift_px ? ye : pixel_edge;
   };
   for (int r = 0; r < n; ++r) {
