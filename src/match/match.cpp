@@ -711,16 +711,29 @@ namespace stereoplanes::match {
 GainBias EstimateGainBias(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
                           const std::vector<bool>& is_ground, const DisparityPlane& ground,
                           const MatchOptions& mo) {
+  SP_CHECK(is_ground.size() <= seg.regions.size());
+  std::vector<std::optional<DisparityPlane>> plane(seg.regions.size());
+  for (std::size_t r = 0; r < is_ground.size(); ++r) {
+    if (is_ground[r]) plane[r] = ground;
+  }
+  return EstimateGainBiasUnderPlanes(left, right, seg, plane, mo.ground_sample_step_px, mo);
+}
+
+GainBias EstimateGainBiasUnderPlanes(const cv::Mat3b& left, const cv::Mat3b& right,
+                                     const Segmentation& seg,
+                                     const std::vector<std::optional<DisparityPlane>>& plane,
+                                     int step, const MatchOptions& mo) {
   mo.Check();
   SP_CHECK(left.size() == right.size());
-  const int step = mo.ground_sample_step_px;
+  SP_CHECK(plane.size() == seg.regions.size());
+  SP_CHECK(step >= 1);
   std::vector<std::array<double, 6>> pairs;  // left B G R, right B G R
   double noise_share = 0;                    // of the right samples' noise: (1 - t)^2 + t^2
   const int w = left.cols, h = left.rows;
   for (int y = 1; y + 1 < h; y += step) {
     for (int x = 1; x + 1 < w; x += step) {
       const int l = seg.labels(y, x);
-      if (l < 0 || l >= static_cast<int>(is_ground.size()) || !is_ground[l]) continue;
+      if (l < 0 || l >= static_cast<int>(plane.size()) || !plane[l]) continue;
       // Away from colour edges: the 4 neighbours within gain_max_edge_contrast.
       const cv::Vec3b& c = left(y, x);
       bool flat = true;
@@ -731,7 +744,7 @@ GainBias EstimateGainBias(const cv::Mat3b& left, const cv::Mat3b& right, const S
                 mo.gain_max_edge_contrast;
       }
       if (!flat) continue;
-      const double xr = x - ground.At(x, y);
+      const double xr = x - plane[l]->At(x, y);
       const int x0 = static_cast<int>(std::floor(xr));
       if (x0 < 0 || x0 + 1 >= w) continue;
       const double t = xr - x0;

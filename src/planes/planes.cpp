@@ -403,6 +403,17 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     }
     contact = find_contacts();
     for (int r = 0; r < n; ++r) fit_region(r);
+    // Without the ground's estimate of the right camera's response (no ground yet, or too few
+    // of its pixels), the response from the regions' first planes: the re-match and every later
+    // stage compare the compensated images. Uncompensated, a 3 % gain difference is 4 grey
+    // levels on a bright wall, and its high-contrast edges are matched 0.05-0.1 px off.
+    if (o.match.compensate_gain && res.gain_bias.pixels == 0) {
+      const cv::Mat3b raw = AsBgr(in.right);
+      // Every region's pixels, not the ground's alone: a sparser sampling holds as many pairs.
+      res.gain_bias = match::EstimateGainBiasUnderPlanes(
+          left, raw, seg, first, 2 * o.match.ground_sample_step_px, o.match);
+      if (res.gain_bias.pixels > 0) right = match::CompensateGainBias(raw, res.gain_bias);
+    }
     clock.Lap("fit");
     if (o.split.enabled && split_regions()) clock.Lap("split");
     res.reliable_matches = 0;

@@ -608,5 +608,50 @@ TEST(Match, RematchEqualsThePixelByPixelReference) {
   EXPECT_LT(equiangular, 0.8 * parabola);
 }
 
+// Without a ground plane the response comes from every region with a plane, each under its own
+// (here the truth), over the grey levels of the whole scene; planes 3 px off on a third of the
+// regions (wrong first fits) pair textured pixels at random, and the Huber weights discount them.
+TEST(Match, GainAndBiasOfTheRightCameraAreEstimatedUnderTheRegionsPlanes) {
+  const Fixture s = Make(synth::TextureMode::kMixed);
+  const synth::RenderedFrame& f = s.frame;
+  const Segmentation& seg = s.seg;
+  const synth::SynthOptions o;  // the rig's response: right_gain, right_bias
+  const int n = static_cast<int>(seg.regions.size());
+  // Each region's plane: that of the ground-truth surface under 99 % of its pixels.
+  std::vector<std::map<int, int>> count(n);
+  for (int i = 0; i < static_cast<int>(seg.labels.total()); ++i) {
+    ++count[seg.labels(i)][f.scene.plane_labels(i)];
+  }
+  std::vector<std::optional<DisparityPlane>> plane(n);
+  for (int r = 0; r < n; ++r) {
+    for (const auto& [id, c] : count[r]) {
+      const ScenePlane* p = f.scene.FindPlane(id);
+      if (p && c > 0.99 * seg.regions[r].area_px) plane[r] = p->disparity;
+    }
+  }
+  for (const bool some_wrong : {false, true}) {
+    std::vector<std::optional<DisparityPlane>> used = plane;
+    if (some_wrong) {
+      for (int r = 0; r < n; r += 3) {
+        if (used[r]) used[r]->c += 3.0;
+      }
+    }
+    const GainBias gb = EstimateGainBiasUnderPlanes(f.left, f.right, seg, used, 2, MatchOptions{});
+    ASSERT_GT(gb.pixels, 5000) << some_wrong;
+    for (int c = 0; c < 3; ++c) {
+      // Over grey levels 50-200 the estimated response is the rig's to within half a level
+      // (a level with the wrong planes: 0.7 measured at 200, against 4 uncompensated).
+      for (const double x : {50.0, 120.0, 200.0}) {
+        EXPECT_NEAR(gb.gain[c] * x + gb.bias[c], o.right_gain * x + o.right_bias,
+                    some_wrong ? 1.0 : 0.5)
+            << c << " " << x << " " << some_wrong;
+      }
+    }
+  }
+  // No region with a plane: the identity.
+  const std::vector<std::optional<DisparityPlane>> none(n);
+  EXPECT_EQ(EstimateGainBiasUnderPlanes(f.left, f.right, seg, none, 2, MatchOptions{}).pixels, 0);
+}
+
 }  // namespace
 }  // namespace stereoplanes::match

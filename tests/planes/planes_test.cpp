@@ -470,11 +470,50 @@ TEST(Planes, EstimatesTheGroundWhenNoneIsGiven) {
   EXPECT_FALSE(n.ground_in_cam);
   EXPECT_FALSE(n.scene.ground_in_cam);
   EXPECT_EQ(std::count(n.ground_regions.begin(), n.ground_regions.end(), true), 0);
+  // The right camera's response then comes from the regions' first planes.
+  EXPECT_NEAR(n.gain_bias.gain[1], 1.03, 0.01);
   // A given ground is used as given.
   const PlanesResult g = EstimatePlanes(WithTheFloor(f), Options());
   EXPECT_FALSE(g.ground_estimated);
   ASSERT_TRUE(g.ground_in_cam);
   EXPECT_EQ(g.ground_in_cam->normal, truth.normal);
+}
+
+// Without a ground plane (none given, and the textureless floor gives none to estimate) the right
+// camera's response comes from the regions' first planes. The renderer's 1.03 x - 2 left
+// uncompensated is 4 grey levels on the room's bright cabinet, whose edges are then matched
+// 0.05-0.1 px off: layout 3's cabinet side 1.8 degrees off without the estimate, within 0.5 with
+// it.
+TEST(Planes, WithoutAGroundTheRightCamerasResponseComesFromThePlanes) {
+  synth::SynthOptions so;
+  so.texture = synth::TextureMode::kNone;
+  so.seed = 3;
+  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  const PlanesInput in{f.left, f.right, f.scene.calibration, std::nullopt};
+  PlanesOptions o = RangeOf(f);
+  const PlanesResult r = EstimatePlanes(in, o);
+  ASSERT_FALSE(r.ground_in_cam);
+  ASSERT_GT(r.gain_bias.pixels, 10000);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_NEAR(r.gain_bias.gain[c], so.right_gain, 0.005) << c;
+    EXPECT_NEAR(r.gain_bias.bias[c], so.right_bias, 0.6) << c;
+  }
+  auto cabinet = [&](const PlanesResult& res) {
+    const eval::PlaneEvalReport e =
+        eval::EvaluatePlanes(f.scene, res.scene, eval::PlaneEvalOptions{});
+    const eval::PlaneMatch* m = Find(e, "cabinet.right");
+    return m && m->found ? *m : eval::PlaneMatch{};
+  };
+  const eval::PlaneMatch with = cabinet(r);
+  ASSERT_TRUE(with.found);
+  EXPECT_LT(with.normal_error_deg, 0.5);
+  EXPECT_LT(with.depth_error_relative, 0.005);
+  o.match.compensate_gain = false;
+  const PlanesResult n = EstimatePlanes(in, o);
+  EXPECT_EQ(n.gain_bias.pixels, 0);
+  const eval::PlaneMatch without = cabinet(n);
+  ASSERT_TRUE(without.found);
+  EXPECT_GT(without.normal_error_deg, 1.0);
 }
 
 TEST(Planes, GroundFromAttitude) {

@@ -35,7 +35,9 @@ struct MatchOptions {
   double min_ground_fraction = 0.9;
   int ground_sample_step_px = 2;  ///< pixel stride of the region sampling, >= 1
   /// With a ground plane, the pipeline maps the right image into the left camera's response
-  /// (EstimateGainBias on the ground regions, CompensateGainBias) before the local matching.
+  /// (EstimateGainBias on the ground regions, CompensateGainBias) before the local matching;
+  /// without one (or with too few ground pixels), from the regions' first planes
+  /// (EstimateGainBiasUnderPlanes) before the re-match.
   bool compensate_gain = true;
   /// Ground pixels used for the gain: those whose 4 neighbours differ from them by at most this
   /// (sum over channels, grey levels, >= 0), at least gain_min_pixels of them (>= 10), with a
@@ -83,6 +85,15 @@ struct GainBias {
 GainBias EstimateGainBias(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
                           const std::vector<bool>& is_ground, const DisparityPlane& ground,
                           const MatchOptions& options);
+/// The same from every region with a plane (`plane`, per label; regions without one are not
+/// sampled), each region's pixels paired under its own plane, every `sample_step_px` pixels
+/// (>= 1): without a ground plane, the regions' first planes. A wrong plane on a uniform region
+/// still pairs its colour with itself; on a textured one it gives scattered pairs, which the
+/// Huber weights discount.
+GainBias EstimateGainBiasUnderPlanes(const cv::Mat3b& left, const cv::Mat3b& right,
+                                     const Segmentation& seg,
+                                     const std::vector<std::optional<DisparityPlane>>& plane,
+                                     int sample_step_px, const MatchOptions& options);
 
 /// The right image mapped into the left camera's response: (right - bias) / gain, rounded.
 cv::Mat3b CompensateGainBias(const cv::Mat3b& right, const GainBias& gb);
