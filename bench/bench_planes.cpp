@@ -3,6 +3,7 @@
 //   1] [--per-plane 1|2] [--seeds N] [--line-prior 0|1] [--ground 0|1] [--estimate-ground 0|1]
 //   [--segment-angle DEG] [--arm-table 0|1] [--merge-disparity PX] [--split 0|1]
 //   [--split-decided-share S] [--split-rest-to-second 0|1] [--mask-dilation PX]
+//   [--supersample N] [--ransac-seed N]
 //   [--ground-tilt DEG] [--ground-check 0|1] [--contact-front PX] [--only SCENE]
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
 //   --estimate-ground 0: nor is it estimated; --arm-table 1: the arm scene, which has no
@@ -79,6 +80,8 @@ int g_split = -1;               // --split: PlanesOptions::split.enabled (< 0: t
 double g_split_share = -1;      // --split-decided-share: split.min_decided_share
 int g_split_rest = -1;          // --split-rest-to-second: split.rest_to_second
 int g_mask_dilation = -1;       // --mask-dilation: MatchOptions::mask_dilation_px
+int g_supersample = -1;         // --supersample: SynthOptions::supersample
+long g_ransac_seed = -1;        // --ransac-seed: FitOptions::seed
 double g_contact_front = -1;    // --contact-front: ground_contact_max_front_px (< 0: default)
 int g_ground_check = -1;        // --ground-check: ground_check.enabled (< 0: the default)
 double g_ground_tilt = -1;      // --ground-tilt: ground_estimate.max_tilt_deg (< 0: the default)
@@ -91,6 +94,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_segment_angle >= 0) o.boundary.min_segment_angle_deg = g_segment_angle;
   if (g_merge_disparity > 0) o.merge.max_disparity_difference_px = g_merge_disparity;
   if (g_split >= 0) o.split.enabled = g_split != 0;
+  if (g_ransac_seed >= 0) o.fit.seed = static_cast<std::uint64_t>(g_ransac_seed);
   if (g_split_share >= 0) o.split.min_decided_share = g_split_share;
   if (g_split_rest >= 0) o.split.rest_to_second = g_split_rest != 0;
   if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
@@ -265,6 +269,7 @@ Summary Summarise(const SceneCase& c, int seeds, int refine, int per_plane) {
     so.family = c.family;
     so.texture = c.texture;
     so.seed = static_cast<std::uint64_t>(seed);
+    if (g_supersample > 0) so.supersample = g_supersample;
     const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);
     if (per_plane >= 2) std::printf("  %s seed %d\n", c.name, seed);
     const SceneScore sc = ScoreScene(f, c, refine, per_plane >= 2);
@@ -299,6 +304,8 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--segment-angle")) g_segment_angle = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--merge-disparity")) g_merge_disparity = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split")) g_split = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--supersample")) g_supersample = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--ransac-seed")) g_ransac_seed = std::atol(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-decided-share")) g_split_share = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-rest-to-second")) g_split_rest = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--mask-dilation")) g_mask_dilation = std::atoi(argv[i + 1]);
@@ -331,6 +338,7 @@ int main(int argc, char** argv) {
     }
     synth::SynthOptions so;
     so.family = c.family;
+    if (g_supersample > 0) so.supersample = g_supersample;
     so.texture = c.texture;
     const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);
     const Setup su = MakeSetup(f, c, refine);
