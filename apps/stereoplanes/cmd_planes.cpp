@@ -222,6 +222,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "a boundary point that a nearer neighbour hides from the right camera by this "
                 "many px is left out of its region's second fit (0 = off)")
       ->capture_default_str();
+  c->add_option("--boundary-refine", o.segment.boundary_refine_passes,
+                "passes giving a region's boundary pixel to the neighbour whose pixels around it "
+                "it resembles (0 = off; 1 helps an arm over a table, docs/BENCHMARKS.md)")
+      ->capture_default_str();
   c->add_option("--rematch-equiangular", o.match.rematch_equiangular,
                 "the re-match's sub-pixel offset from the equiangular line (else the parabola)")
       ->capture_default_str();

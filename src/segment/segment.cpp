@@ -315,6 +315,78 @@ void AbsorbEdgeStrips(cv::Mat1i& labels, int n, const cv::Mat3b& img, double max
   }
 }
 
+// Boundary pixels given to the neighbouring region they resemble: a pixel next to another
+// region moves to it when its colour is nearer, by at least `min_difference` (sum over channels)
+// and by half, to the mean of that region's pixels around it (5 x 5) than to its own region's
+// there. The graph segmentation can join a surface's outermost column to the region across a
+// blurred edge (a box's two leftmost columns in the floor's region, through the mixed pixels of
+// its bottom-left corner), which puts the box's boundary two pixels inside its edge, out of reach
+// of its matching window. Local means, not region means: a shaded wall is 150 grey levels at
+// the top and 66 beside the floor. Each pass reads the previous pass's labels (order-free).
+// Returns whether any pixel moved.
+bool RefineBoundaryPixels(cv::Mat1i& labels, const cv::Mat3b& img, double min_difference) {
+  const int w = labels.cols, h = labels.rows;
+  std::vector<std::pair<int, int>> moves;  // pixel index, new label
+  for (int y = 0; y < h; ++y) {
+    const int* row = labels[y];
+    for (int x = 0; x < w; ++x) {
+      const int own = row[x];
+      const bool boundary = (x > 0 && row[x - 1] != own) || (x + 1 < w && row[x + 1] != own) ||
+                            (y > 0 && labels(y - 1, x) != own) ||
+                            (y + 1 < h && labels(y + 1, x) != own);
+      if (!boundary) continue;
+      // Colour sums of the labels around (at most a few), the pixel itself left out.
+      std::array<int, 8> lab{};
+      std::array<std::array<int, 4>, 8> sum{};  // B, G, R, count
+      int nl = 0;
+      for (int dy = -2; dy <= 2; ++dy) {
+        const int yy = y + dy;
+        if (yy < 0 || yy >= h) continue;
+        for (int dx = -2; dx <= 2; ++dx) {
+          const int xx = x + dx;
+          if (xx < 0 || xx >= w || (dx == 0 && dy == 0)) continue;
+          const int l = labels(yy, xx);
+          int k = 0;
+          while (k < nl && lab[k] != l) ++k;
+          if (k == nl) {
+            if (nl == static_cast<int>(lab.size())) continue;
+            lab[nl++] = l;
+          }
+          const cv::Vec3b& c = img(yy, xx);
+          sum[k][0] += c[0];
+          sum[k][1] += c[1];
+          sum[k][2] += c[2];
+          ++sum[k][3];
+        }
+      }
+      const cv::Vec3b& p = img(y, x);
+      auto distance = [&](int k) {
+        const double n = sum[k][3];
+        return std::abs(p[0] - sum[k][0] / n) + std::abs(p[1] - sum[k][1] / n) +
+               std::abs(p[2] - sum[k][2] / n);
+      };
+      double d_own = -1, d_best = 1e300;
+      int best = -1;
+      for (int k = 0; k < nl; ++k) {
+        if (lab[k] == own) {
+          d_own = distance(k);
+        } else if (sum[k][3] >= 3) {
+          const double d = distance(k);
+          if (d < d_best) {
+            d_best = d;
+            best = lab[k];
+          }
+        }
+      }
+      // A pixel alone of its region in the window has no local colour to judge by: it stays.
+      if (d_own < 0 || best < 0) continue;
+      if (d_own >= min_difference && 2 * d_best < d_own) moves.push_back({y * w + x, best});
+    }
+  }
+  for (const auto& [i, l] : moves) labels(i / w, i % w) = l;
+  return !moves.empty();
+}
+
 // Renumbers non-negative ids below `bound` (default: the pixel count, which bounds the pixel
 // indices the segmenters use as ids) to 0..n-1 in raster order of first appearance, in place.
 // Runs of one id along a row look the map up once.
@@ -353,6 +425,11 @@ void SegmentOptions::Check() const {
               "SegmentOptions.max_strip_thickness_px", max_strip_thickness_px,
               "must be in [0, 10]");
   CheckOption(min_region_px >= 1, "SegmentOptions.min_region_px", min_region_px, "must be >= 1");
+  CheckOption(boundary_refine_passes >= 0 && boundary_refine_passes <= 5,
+              "SegmentOptions.boundary_refine_passes", boundary_refine_passes, "must be in [0, 5]");
+  CheckOption(std::isfinite(boundary_refine_min_difference) && boundary_refine_min_difference >= 0,
+              "SegmentOptions.boundary_refine_min_difference", boundary_refine_min_difference,
+              "must be finite and >= 0");
 }
 
 Segmentation SegmentImage(const cv::Mat& image, const SegmentOptions& o) {
@@ -382,6 +459,17 @@ Segmentation SegmentImage(const cv::Mat& image, const SegmentOptions& o) {
     const int n = static_cast<int>(max_label) + 1;
     AbsorbEdgeStrips(labels, n, bgr, o.max_strip_thickness_px);
     Relabel(labels, n);
+  }
+  if (o.boundary_refine_passes > 0) {
+    double max_label = 0;
+    cv::minMaxLoc(labels, nullptr, &max_label);
+    const int n = static_cast<int>(max_label) + 1;
+    bool moved = false;
+    for (int pass = 0; pass < o.boundary_refine_passes; ++pass) {
+      if (!RefineBoundaryPixels(labels, bgr, o.boundary_refine_min_difference)) break;
+      moved = true;
+    }
+    if (moved) Relabel(labels, n);
   }
   return BuildSegmentation(labels, bgr);
 }

@@ -97,6 +97,28 @@ TEST(Segment, AScaleBeyondAnyWeightMakesOneRegion) {
   EXPECT_EQ(SegmentImage(f.left, o).regions.size(), 1u);
 }
 
+// The default room without texture, layout 1, at full size: the graph segmentation joins the
+// near box's outermost column (x = 301, row 230) to the floor's region, through the mixed pixels
+// of its bottom-left corner. A boundary refinement pass gives it back to the box (and leaves the
+// mixed column x = 300 where it was). Over the whole image it leaves fewer pixels on a surface
+// other than their region's.
+TEST(Segment, ABoundaryColumnJoinedAcrossAnEdgeGoesBackToItsSurface) {
+  synth::SynthOptions so;
+  so.texture = synth::TextureMode::kNone;
+  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  SegmentOptions o;
+  const Segmentation before = SegmentImage(f.left, o);
+  o.boundary_refine_passes = 1;
+  const Segmentation after = SegmentImage(f.left, o);
+  EXPECT_NE(before.labels(230, 301), before.labels(230, 305));
+  EXPECT_EQ(after.labels(230, 301), after.labels(230, 305));
+  EXPECT_NE(after.labels(230, 300), after.labels(230, 305));
+  const cv::Mat1i& gt = f.scene.plane_labels;
+  EXPECT_GT(Purity(after, gt, 1), Purity(before, gt, 1));
+  // Deterministic.
+  EXPECT_EQ(cv::countNonZero(SegmentImage(f.left, o).labels != after.labels), 0);
+}
+
 TEST(Segment, RefusesBadImagesAndOptions) {
   EXPECT_THROW(SegmentImage(cv::Mat(), SegmentOptions{}), Error);
   EXPECT_THROW(SegmentImage(cv::Mat1f(10, 10), SegmentOptions{}), Error);
@@ -105,6 +127,12 @@ TEST(Segment, RefusesBadImagesAndOptions) {
   EXPECT_THROW(o.Check(), Error);
   o = SegmentOptions{};
   o.max_strip_thickness_px = -1;
+  EXPECT_THROW(o.Check(), Error);
+  o = SegmentOptions{};
+  o.boundary_refine_passes = 6;
+  EXPECT_THROW(o.Check(), Error);
+  o = SegmentOptions{};
+  o.boundary_refine_min_difference = -1;
   EXPECT_THROW(o.Check(), Error);
 }
 

@@ -32,6 +32,14 @@ struct SegmentOptions {
   /// — the blurred band between two colours — and are dissolved into the adjacent regions of
   /// nearest colour, pixel by pixel, so that surfaces meet at their edge, [0, 10]; 0 = off.
   double max_strip_thickness_px = 3.0;
+  /// Passes that give a boundary pixel to the neighbouring region whose pixels around it (5 x 5)
+  /// it resembles — nearer to their mean colour by half and by at least
+  /// boundary_refine_min_difference (sum over channels) than to its own region's there, [0, 5];
+  /// 0 = off (the default). One pass leaves a fifth fewer pixels on the wrong surface over the
+  /// bench scenes, and the arm scene gains 8-11 planes within (bad1 29-39 -> 22-24 %), but the
+  /// rooms lose 8 (docs/BENCHMARKS.md, session 20): `planes --boundary-refine 1` for an arm.
+  int boundary_refine_passes = 0;
+  double boundary_refine_min_difference = 6;
 
   void Check() const;
 };
