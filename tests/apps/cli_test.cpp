@@ -228,6 +228,12 @@ TEST(Cli, PlanesWritesItsOutputsAndRefusesAnAllBlackImage) {
   EXPECT_NE(r.err.find("PlanesOptions.ground_contact_max_front_px = -1"), std::string::npos)
       << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir / "q"));
+  // And the segmentation's boundary refinement (off by default).
+  r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
+                      "/calib.txt --boundary-refine 6 --out " + (dir / "q"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("SegmentOptions.boundary_refine_passes = 6"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "q"));
 }
 
 // Each bad input: one line on stderr that names the input, the documented exit code, and no
