@@ -78,8 +78,9 @@ int Run(PlanesFlags& f) {
     const match::GainBias& g = r.gain_bias;
     std::printf(
         "right camera response (B G R) = gain x + bias: gain %.3f %.3f %.3f, bias %.1f "
-        "%.1f %.1f (from %ld ground pixels)\n",
-        g.gain[0], g.gain[1], g.gain[2], g.bias[0], g.bias[1], g.bias[2], g.pixels);
+        "%.1f %.1f (from %ld %s)\n",
+        g.gain[0], g.gain[1], g.gain[2], g.bias[0], g.bias[1], g.bias[2], g.pixels,
+        r.gain_bias_from_planes ? "pixels under the regions' first planes" : "ground pixels");
   }
   PrintPlaneTable(r.scene, static_cast<long>(in.left.total()));
   PrintTimings(r.timings, f.out);
@@ -139,8 +140,9 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
       ->capture_default_str();
   c->add_option("--seed", o.fit.seed, "RANSAC seed")->capture_default_str();
   c->add_option("--compensate-gain", o.match.compensate_gain,
-                "with a ground plane, map the right image into the left camera's response "
-                "(estimated on the ground) before matching")
+                "map the right image into the left camera's response (estimated on the "
+                "ground before matching, or without one under the regions' first planes before "
+                "the re-match)")
       ->capture_default_str();
   c->add_option("--cost-cache-mib", o.match.cost_cache_mib,
                 "memory per thread for the local match's SAD cost rows, MiB (less = slower, "

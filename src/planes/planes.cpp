@@ -376,6 +376,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     right = AsBgr(in.right);
     res.ground_regions.assign(n, false);
     res.gain_bias = {};
+    res.gain_bias_from_planes = false;
     if (ground) {
       res.ground_regions =
           match::MatchGround(left, right, seg, res.boundaries, *ground, o.match).is_ground;
@@ -412,6 +413,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       // Every region's pixels, not the ground's alone: a sparser sampling holds as many pairs.
       res.gain_bias = match::EstimateGainBiasUnderPlanes(
           left, raw, seg, first, 2 * o.match.ground_sample_step_px, o.match);
+      res.gain_bias_from_planes = res.gain_bias.pixels > 0;
       if (res.gain_bias.pixels > 0) right = match::CompensateGainBias(raw, res.gain_bias);
     }
     clock.Lap("fit");

@@ -316,14 +316,14 @@ void AbsorbEdgeStrips(cv::Mat1i& labels, int n, const cv::Mat3b& img, double max
 }
 
 // Boundary pixels given to the neighbouring region they resemble: a pixel next to another
-// region moves to it when its colour is nearer, by at least `min_difference` (sum over channels)
-// and by half, to the mean of that region's pixels around it (5 x 5) than to its own region's
-// there. The graph segmentation can join a surface's outermost column to the region across a
-// blurred edge (a box's two leftmost columns in the floor's region, through the mixed pixels of
-// its bottom-left corner), which puts the box's boundary two pixels inside its edge, out of reach
-// of its matching window. Local means, not region means: a shaded wall is 150 grey levels at
-// the top and 66 beside the floor. Each pass reads the previous pass's labels (order-free).
-// Returns whether any pixel moved.
+// region moves to it when its colour is at least `min_difference` (sum over channels) from the
+// mean of its own region's pixels around it (5 x 5) and under half as far from that region's. The
+// graph segmentation can join a surface's outermost column to the region across a blurred edge (a
+// box's two leftmost columns in the floor's region, through the mixed pixels of its bottom-left
+// corner), which puts the box's boundary two pixels inside its edge, out of reach of its matching
+// window. Local means, not region means: a shaded wall is 150 grey levels at the top and 66 beside
+// the floor. Each pass reads the previous pass's labels (order-free). Returns whether any pixel
+// moved.
 bool RefineBoundaryPixels(cv::Mat1i& labels, const cv::Mat3b& img, double min_difference) {
   const int w = labels.cols, h = labels.rows;
   std::vector<std::pair<int, int>> moves;  // pixel index, new label

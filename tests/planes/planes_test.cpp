@@ -472,9 +472,10 @@ TEST(Planes, EstimatesTheGroundWhenNoneIsGiven) {
   EXPECT_EQ(std::count(n.ground_regions.begin(), n.ground_regions.end(), true), 0);
   // The right camera's response then comes from the regions' first planes.
   EXPECT_NEAR(n.gain_bias.gain[1], 1.03, 0.01);
-  // A given ground is used as given.
+  // A given ground is used as given, and gives the response.
   const PlanesResult g = EstimatePlanes(WithTheFloor(f), Options());
   EXPECT_FALSE(g.ground_estimated);
+  EXPECT_FALSE(g.gain_bias_from_planes);
   ASSERT_TRUE(g.ground_in_cam);
   EXPECT_EQ(g.ground_in_cam->normal, truth.normal);
 }
@@ -494,6 +495,7 @@ TEST(Planes, WithoutAGroundTheRightCamerasResponseComesFromThePlanes) {
   const PlanesResult r = EstimatePlanes(in, o);
   ASSERT_FALSE(r.ground_in_cam);
   ASSERT_GT(r.gain_bias.pixels, 10000);
+  EXPECT_TRUE(r.gain_bias_from_planes);
   for (int c = 0; c < 3; ++c) {
     EXPECT_NEAR(r.gain_bias.gain[c], so.right_gain, 0.005) << c;
     EXPECT_NEAR(r.gain_bias.bias[c], so.right_bias, 0.6) << c;

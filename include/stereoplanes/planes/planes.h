@@ -137,6 +137,8 @@ struct PlanesResult {
   /// The right camera's response estimated on the ground and compensated before the local match
   /// (identity without a ground plane).
   match::GainBias gain_bias;
+  /// ... estimated under the regions' first planes (no ground gave it) rather than on the ground.
+  bool gain_bias_from_planes = false;
   cv::Mat1f disparity_px;  ///< from the planes; +inf where no plane
   cv::Mat1f depth_m;       ///< from the planes; +inf where no plane
   std::vector<StageTime> timings;

@@ -33,8 +33,8 @@ struct SegmentOptions {
   /// nearest colour, pixel by pixel, so that surfaces meet at their edge, [0, 10]; 0 = off.
   double max_strip_thickness_px = 3.0;
   /// Passes that give a boundary pixel to the neighbouring region whose pixels around it (5 x 5)
-  /// it resembles — nearer to their mean colour by half and by at least
-  /// boundary_refine_min_difference (sum over channels) than to its own region's there, [0, 5];
+  /// it resembles — its colour at least boundary_refine_min_difference (sum over channels) from
+  /// the mean of its own region's pixels there and under half as far from that region's, [0, 5];
   /// 0 = off (the default). One pass leaves a fifth fewer pixels on the wrong surface over the
   /// bench scenes, and the arm scene gains 8-11 planes within (bad1 29-39 -> 22-24 %), but the
   /// rooms lose 8 (docs/BENCHMARKS.md, session 20): `planes --boundary-refine 1` for an arm.
