@@ -457,6 +457,8 @@ void MatchOptions::Check() const {
   CheckOption(cost_cache_mib >= 0, "MatchOptions.cost_cache_mib", cost_cache_mib, "must be >= 0");
   CheckOption(ground_sample_step_px >= 1, "MatchOptions.ground_sample_step_px",
               ground_sample_step_px, "must be >= 1");
+  CheckOption(gain_planes_sample_step_px >= 1, "MatchOptions.gain_planes_sample_step_px",
+              gain_planes_sample_step_px, "must be >= 1");
 }
 
 namespace {

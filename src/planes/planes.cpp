@@ -408,13 +408,12 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     // of its pixels), the response from the regions' first planes: the re-match and every later
     // stage compare the compensated images. Uncompensated, a 3 % gain difference is 4 grey
     // levels on a bright wall, and its high-contrast edges are matched 0.05-0.1 px off.
+    // (`right` is still the raw right image here: nothing compensated it.)
     if (o.match.compensate_gain && res.gain_bias.pixels == 0) {
-      const cv::Mat3b raw = AsBgr(in.right);
-      // Every region's pixels, not the ground's alone: a sparser sampling holds as many pairs.
       res.gain_bias = match::EstimateGainBiasUnderPlanes(
-          left, raw, seg, first, 2 * o.match.ground_sample_step_px, o.match);
+          left, right, seg, first, o.match.gain_planes_sample_step_px, o.match);
       res.gain_bias_from_planes = res.gain_bias.pixels > 0;
-      if (res.gain_bias.pixels > 0) right = match::CompensateGainBias(raw, res.gain_bias);
+      if (res.gain_bias.pixels > 0) right = match::CompensateGainBias(right, res.gain_bias);
     }
     clock.Lap("fit");
     if (o.split.enabled && split_regions()) clock.Lap("split");

@@ -34,6 +34,10 @@ struct MatchOptions {
   double ground_max_mean_sad = 9.0;
   double min_ground_fraction = 0.9;
   int ground_sample_step_px = 2;  ///< pixel stride of the region sampling, >= 1
+  /// Pixel stride when the right camera's response is estimated under every region's plane
+  /// (EstimateGainBiasUnderPlanes in the pipeline), >= 1: sparser than on the ground alone, as
+  /// many pairs (every 2nd pixel cost 5 ms there, every 4th 1.5 ms).
+  int gain_planes_sample_step_px = 4;
   /// With a ground plane, the pipeline maps the right image into the left camera's response
   /// (EstimateGainBias on the ground regions, CompensateGainBias) before the local matching;
   /// without one (or with too few ground pixels), from the regions' first planes

@@ -134,10 +134,11 @@ struct PlanesResult {
   /// The estimated ground's regions and the standard uncertainty of its normal, degrees.
   std::vector<int> ground_estimate_regions;
   double ground_normal_sigma_deg = 0;
-  /// The right camera's response estimated on the ground and compensated before the local match
-  /// (identity without a ground plane).
+  /// The right camera's response, compensated: estimated on the ground before the local match,
+  /// or, when no ground gave it, under the regions' first planes before the re-match (identity
+  /// when neither could: compensate_gain off, too few pixels).
   match::GainBias gain_bias;
-  /// ... estimated under the regions' first planes (no ground gave it) rather than on the ground.
+  /// gain_bias came from the regions' first planes, not from the ground.
   bool gain_bias_from_planes = false;
   cv::Mat1f disparity_px;  ///< from the planes; +inf where no plane
   cv::Mat1f depth_m;       ///< from the planes; +inf where no plane
