@@ -204,6 +204,30 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
   const double margin = 1e-9 * (total + 1);
   std::mt19937_64 rng(o.seed * 0x9E3779B97F4A7C15ull + salt);
   auto pick = [&]() { return static_cast<int>(rng() % static_cast<std::uint64_t>(n)); };
+  // Points on one image line (a region seen along one straight edge only) give no plane by three
+  // points; they give the planes through their 3D line, and of those the fit takes the one with
+  // no disparity gradient across the line (its image direction `along`, through `centre`): its
+  // tilt about the line is not measured (spread_px is 0), and the line prior chooses it.
+  const ImageSpread spread = SpreadOf(pts, {}, false);
+  const bool on_a_line = spread.across_px < 1e-6 && spread.along_px > 0;
+  Eigen::Vector2d centre(0, 0), along(1, 0);
+  if (on_a_line) {
+    Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+    for (const auto& p : pts) centre += Eigen::Vector2d(p.x_px, p.y_px);
+    centre /= n;
+    for (const auto& p : pts) {
+      const Eigen::Vector2d v = Eigen::Vector2d(p.x_px, p.y_px) - centre;
+      cov += v * v.transpose();
+    }
+    along = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov).eigenvectors().col(1);
+  }
+  auto position = [&](const DisparityPoint& p) {
+    return along.dot(Eigen::Vector2d(p.x_px, p.y_px) - centre);
+  };
+  // The plane d = slope t + d0 along the line (t = position), flat across it.
+  auto along_line = [&](double slope, double d0) {
+    return DisparityPlane{slope * along.x(), slope * along.y(), d0 - slope * along.dot(centre)};
+  };
   double best_score = -1;
   DisparityPlane best_plane;
   for (int it = 0; it < o.iterations; ++it) {
@@ -212,13 +236,21 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
     const auto& p = pts[i];
     const auto& q = pts[j];
     const auto& r = pts[k];
-    Eigen::Matrix3d m;
-    m << p.x_px, p.y_px, 1, q.x_px, q.y_px, 1, r.x_px, r.y_px, 1;
-    const double det = m.determinant();
-    if (std::abs(det) < 1e-6) continue;  // collinear in the image
-    const Eigen::Vector3d s =
-        m.inverse() * Eigen::Vector3d(p.disparity_px, q.disparity_px, r.disparity_px);
-    const DisparityPlane plane{s[0], s[1], s[2]};
+    DisparityPlane plane;
+    if (on_a_line) {
+      const double tp = position(p), tq = position(q);
+      if (std::abs(tq - tp) < 1e-6) continue;
+      const double slope = (q.disparity_px - p.disparity_px) / (tq - tp);
+      plane = along_line(slope, p.disparity_px - slope * tp);
+    } else {
+      Eigen::Matrix3d m;
+      m << p.x_px, p.y_px, 1, q.x_px, q.y_px, 1, r.x_px, r.y_px, 1;
+      const double det = m.determinant();
+      if (std::abs(det) < 1e-6) continue;  // collinear in the image
+      const Eigen::Vector3d s =
+          m.inverse() * Eigen::Vector3d(p.disparity_px, q.disparity_px, r.disparity_px);
+      plane = DisparityPlane{s[0], s[1], s[2]};
+    }
     if (!InRange(plane)) continue;
     double score = 0;
     bool hopeless = false;
@@ -249,7 +281,27 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
       inl[i] = std::abs(pts[i].disparity_px - plane.At(pts[i].x_px, pts[i].y_px)) <=
                o.inlier_threshold_px;
     }
-    const auto ls = LeastSquaresPlane(pts, &inl);
+    std::optional<DisparityPlane> ls;
+    if (on_a_line) {
+      // Weighted least squares of d on t.
+      double sw = 0, st = 0, sd = 0, stt = 0, std_ = 0;
+      for (int i = 0; i < n; ++i) {
+        if (!inl[i]) continue;
+        const double w = pts[i].weight, t = position(pts[i]);
+        sw += w;
+        st += w * t;
+        sd += w * pts[i].disparity_px;
+        stt += w * t * t;
+        std_ += w * t * pts[i].disparity_px;
+      }
+      const double den = sw * stt - st * st;
+      if (sw > 0 && den > 1e-12 * sw * sw) {
+        const double slope = (sw * std_ - st * sd) / den;
+        ls = along_line(slope, (sd - slope * st) / sw);
+      }
+    } else {
+      ls = LeastSquaresPlane(pts, &inl);
+    }
     if (!ls) break;
     plane = *ls;
   }
@@ -434,8 +486,11 @@ namespace stereoplanes::fit {
 std::vector<bool> KeepPointsVisibleInRightView(
     const std::vector<DisparityPoint>& points, std::size_t n_matches, int region,
     const cv::Mat1i& labels, const std::vector<std::optional<DisparityPlane>>& plane_of_region,
-    double max_disparity_px, double tolerance_px) {
+    double max_disparity_px, double tolerance_px,
+    const std::vector<double>& max_disparity_of_region) {
   SP_CHECK(n_matches <= points.size() && std::isfinite(max_disparity_px) && tolerance_px > 0);
+  SP_CHECK(max_disparity_of_region.empty() ||
+           max_disparity_of_region.size() == plane_of_region.size());
   std::vector<bool> keep(points.size(), true);
   for (std::size_t i = 0; i < n_matches; ++i) {
     const DisparityPoint& p = points[i];
@@ -458,7 +513,8 @@ std::vector<bool> KeepPointsVisibleInRightView(
       if (l == prev) continue;
       prev = l;
       if (l == region || l < 0 || !plane_of_region[l]) continue;
-      const double d = plane_of_region[l]->At(x, py);
+      double d = plane_of_region[l]->At(x, py);
+      if (!max_disparity_of_region.empty()) d = std::min(d, max_disparity_of_region[l]);
       if (d - (x - p.x_px) >= p.disparity_px + tolerance_px) {
         keep[i] = false;
         break;

@@ -453,6 +453,19 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     }
   }
   res.ground_in_cam = ground_cam;
+  // The nearest each region's first plane is supported: the largest disparity of the points it
+  // explains (matches and ground contacts), which bounds the plane over the region's pixels.
+  std::vector<double> max_supported(n, kInf);
+  for (int r = 0; r < n; ++r) {
+    if (res.ground_regions[r] || !first[r]) continue;
+    double dmax = -kInf;
+    for (const fit::DisparityPoint& q : with_contact(r, points[r])) {
+      if (std::abs(q.disparity_px - first[r]->At(q.x_px, q.y_px)) <= fo.inlier_threshold_px) {
+        dmax = std::max(dmax, q.disparity_px);
+      }
+    }
+    if (std::isfinite(dmax)) max_supported[r] = dmax + fo.inlier_threshold_px;
+  }
   hyp.resize(n);
   for (int r = 0; r < n; ++r) {
     if (res.ground_regions[r]) {
@@ -480,7 +493,8 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
                                             static_cast<std::uint64_t>(r), o.ownership));
     if (o.right_view_tolerance_px > 0) {
       drop(fit::KeepPointsVisibleInRightView(pts, n_matches, r, seg.labels, first,
-                                             o.match.max_disparity_px, o.right_view_tolerance_px));
+                                             o.match.max_disparity_px, o.right_view_tolerance_px,
+                                             max_supported));
     }
     const fit::PlaneFit f = fit::FitDisparityPlane(pts, fo, static_cast<std::uint64_t>(r));
     if (!f.success) continue;

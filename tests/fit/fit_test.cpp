@@ -196,6 +196,49 @@ TEST(Fit, PointsHiddenFromTheRightCameraByANearerNeighbourAreDropped) {
   EXPECT_EQ(keep, (std::vector<bool>{false, false, true, true, true}));
 }
 
+// Region 1's plane rises steeply to its left (a sliver's ill-conditioned fit) and would hide the
+// point of region 0; its matched points never went above disparity 12, and read no nearer than
+// that it hides nothing. A neighbour truly in front still hides.
+TEST(Fit, ANeighboursPlaneIsReadNoNearerThanItsPointsInTheRightView) {
+  const std::vector<std::optional<DisparityPlane>> steep = {DisparityPlane{0, 0, 10},
+                                                            DisparityPlane{-2, 0, 100}};
+  const std::vector<DisparityPoint> pts = {{35, 5, 10.0, 1}};
+  EXPECT_EQ(KeepPointsVisibleInRightView(pts, 1, 0, TwoRegions(), steep, 64, 1.0),
+            std::vector<bool>{false});  // unbounded: 100 - 2 * 40 = 20 at its first pixel
+  EXPECT_EQ(KeepPointsVisibleInRightView(pts, 1, 0, TwoRegions(), steep, 64, 1.0, {11, 12}),
+            std::vector<bool>{true});
+  const std::vector<std::optional<DisparityPlane>> front = {DisparityPlane{0, 0, 10},
+                                                            DisparityPlane{0, 0, 20}};
+  EXPECT_EQ(KeepPointsVisibleInRightView(pts, 1, 0, TwoRegions(), front, 64, 1.0, {11, 20.6}),
+            std::vector<bool>{false});
+}
+
+// Points on one image column (a face seen along one straight edge, its boundary exactly
+// vertical) give no plane by three points; the fit takes the plane through their line with no
+// gradient across it, its spread 0, and refuses it when a spread is required.
+TEST(Fit, PointsOnOneImageLineGiveThePlaneAlongTheLine) {
+  std::vector<DisparityPoint> pts;
+  for (int y = 0; y < 280; y += 3) pts.push_back({36, double(y), 19.2 + 0.01 * y, 1});
+  pts.push_back({36, 140, 40.0, 1});  // an outlier
+  const PlaneFit f = FitDisparityPlane(pts, FitOptions{});
+  ASSERT_TRUE(f.success);
+  EXPECT_NEAR(f.plane.a, 0, 1e-9);
+  EXPECT_NEAR(f.plane.b, 0.01, 1e-9);
+  EXPECT_NEAR(f.plane.At(36, 100), 20.2, 1e-9);
+  EXPECT_FALSE(f.is_inlier.back());
+  EXPECT_NEAR(f.spread_px, 0, 1e-9);
+  // Along a diagonal too.
+  std::vector<DisparityPoint> diag;
+  for (int t = 0; t < 50; ++t) diag.push_back({10.0 + t, 20.0 + t, 30 - 0.1 * t, 1});
+  const PlaneFit g = FitDisparityPlane(diag, FitOptions{});
+  ASSERT_TRUE(g.success);
+  EXPECT_NEAR(g.plane.a, g.plane.b, 1e-9);  // flat across the line x - y = const
+  EXPECT_NEAR(g.plane.At(30, 40), 28, 1e-9);
+  FitOptions spread;
+  spread.min_spread_px = 1;
+  EXPECT_FALSE(FitDisparityPlane(pts, spread).success);
+}
+
 }  // namespace
 }  // namespace stereoplanes::fit
 

@@ -144,11 +144,17 @@ std::vector<bool> KeepPointsNotOwnedByOccluders(
 /// surface just left of a nearer one is hidden from the right camera, and the region-shaped
 /// windows there mix the two surfaces into a disparity between them. Columns up to
 /// `max_disparity_px` - d_p to the right are searched. Only the first `n_matches` points are
-/// tested (the rest, ground contacts, are not matches). Returns, per point, whether it is kept.
+/// tested (the rest, ground contacts, are not matches). Given `max_disparity_of_region` (per
+/// label; empty: none), a region's plane is read no nearer than that: an affine disparity takes
+/// its largest value over a region on the region's boundary, where its points were matched, so a
+/// plane that rises far above every one of them there is extrapolating an ill-conditioned fit (a
+/// sliver one pixel wide along an edge, its points on a line), not showing a nearer surface.
+/// Returns, per point, whether it is kept.
 std::vector<bool> KeepPointsVisibleInRightView(
     const std::vector<DisparityPoint>& points, std::size_t n_matches, int region,
     const cv::Mat1i& labels, const std::vector<std::optional<DisparityPlane>>& plane_of_region,
-    double max_disparity_px, double tolerance_px);
+    double max_disparity_px, double tolerance_px,
+    const std::vector<double>& max_disparity_of_region = {});
 
 /// Beyond seed 000: a surface standing on the ground meets it along its bottom edge, whose
 /// disparity the ground plane gives even where the edge is horizontal and so unmatched. Per
