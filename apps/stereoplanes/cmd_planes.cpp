@@ -194,6 +194,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "... and a point adds at most this to the chi-square of an orientation's fit to "
                 "the line's points (outliers)")
       ->capture_default_str();
+  c->add_option("--line-contact-rms", o.line_prior.max_contact_rms_px,
+                "... and its ground contacts (left out of its fit) rule out the orientations "
+                "that leave them off by more than this RMS disparity, px, or twice the best's")
+      ->capture_default_str();
   c->add_option("--contact-weight", o.ground_contact_weight,
                 "with a ground plane, a region's bottom edge above the ground joins its fit at "
                 "the ground's disparity with these tickets a point (0 = off)")

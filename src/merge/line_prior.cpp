@@ -157,6 +157,8 @@ void LinePriorOptions::Check() const {
               "LinePriorOptions.max_line_tilt_deg", max_line_tilt_deg, "must be in (0, 45]");
   CheckOption(max_rotation_deg > 0 && max_rotation_deg <= 90, "LinePriorOptions.max_rotation_deg",
               max_rotation_deg, "must be in (0, 90]");
+  CheckOption(max_contact_rms_px > 0, "LinePriorOptions.max_contact_rms_px", max_contact_rms_px,
+              "must be > 0");
   CheckOption(max_cost_factor >= 1, "LinePriorOptions.max_cost_factor", max_cost_factor,
               "must be >= 1");
   CheckOption(cost_slack >= 0, "LinePriorOptions.cost_slack", cost_slack, "must be >= 0");
@@ -211,15 +213,22 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
   out.source.assign(ng, OrientationSource::kMeasured);
   out.reference_group.assign(ng, -1);
   if (!o.enabled) return out;
-  // Each group's points and how they spread.
-  std::vector<std::vector<fit::DisparityPoint>> pts(ng);
+  // Each group's points and how they spread, and the ground contacts left out of its fit.
+  std::vector<std::vector<fit::DisparityPoint>> pts(ng), contacts(ng);
   std::vector<fit::ImageSpread> spread(ng);
   for (int g = 0; g < ng; ++g) {
     for (int r : merged.group_regions[g]) {
       pts[g].insert(pts[g].end(), hyp[r].inliers.begin(), hyp[r].inliers.end());
+      contacts[g].insert(contacts[g].end(), hyp[r].line_contacts.begin(),
+                         hyp[r].line_contacts.end());
     }
     spread[g] = fit::SpreadOf(pts[g], {}, false);
   }
+  auto contact_rms = [&](int g, const DisparityPlane& dp) {
+    double sq = 0;
+    for (const auto& q : contacts[g]) sq += std::pow(q.disparity_px - dp.At(q.x_px, q.y_px), 2);
+    return std::sqrt(sq / static_cast<double>(contacts[g].size()));
+  };
   // References: fixed (given ground) groups and groups whose points spread in two directions,
   // weighted by their area.
   struct Reference {
@@ -418,7 +427,14 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
     if (!current) continue;
     long px = 0;
     if (seen_along_line(spread[g])) {
-      const std::vector<Choice> choices = choose(g, pts[g], *current, {});
+      std::vector<Choice> choices = choose(g, pts[g], *current, {});
+      if (!contacts[g].empty() && !choices.empty()) {
+        double best_rms = std::numeric_limits<double>::infinity();
+        for (const Choice& c : choices) best_rms = std::min(best_rms, contact_rms(g, c.plane));
+        const double limit = std::max(o.max_contact_rms_px, 2 * best_rms);
+        std::erase_if(choices,
+                      [&](const Choice& c) { return !(contact_rms(g, c.plane) <= limit); });
+      }
       if (choices.empty()) continue;
       const Choice* choice = &choices.front();
       const double before = group_cost(g, merged.group_plane[g], &px);

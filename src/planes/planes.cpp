@@ -131,6 +131,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   std::vector<std::optional<DisparityPlane>> first(n);
   // Ground contacts: points of the fits (with the matches), not matches.
   std::vector<std::vector<fit::DisparityPoint>> contact(n);
+  std::vector<std::vector<fit::DisparityPoint>> line_contact(n);  // moved out of contact
   std::optional<Plane> ground_cam = in.ground_in_cam;
   std::optional<DisparityPlane> ground;
   // Region r's reliable matches as fit points, weighted by their tickets.
@@ -181,9 +182,11 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       return;
     }
     points[r] = reliable_points(r, res.matches);
-    // A region seen along one line of its own keeps to the line prior's orientations.
+    // A region seen along one line of its own keeps to the line prior's orientations; its ground
+    // contacts only rule some out.
+    line_contact[r].clear();
     if (fit::SpreadOf(points[r], {}, false).across_px < o.line_prior.max_spread_px) {
-      contact[r].clear();
+      line_contact[r].swap(contact[r]);
     }
     const fit::PlaneFit f =
         fit::FitDisparityPlane(with_contact(r, points[r]), fo, static_cast<std::uint64_t>(r));
@@ -314,6 +317,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     // is ground.)
     const std::vector<std::vector<fit::DisparityPoint>> fresh = find_contacts();
     contact.resize(n);
+    line_contact.resize(n);
     for (int r : changed) contact[r] = fresh[r];
     for (int r : changed) fit_region(r);
     return true;
@@ -502,6 +506,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     for (std::size_t k = 0; k < pts.size(); ++k) {
       if (f.is_inlier[k]) hyp[r].inliers.push_back(pts[k]);
     }
+    hyp[r].line_contacts = line_contact[r];
   }
   clock.Lap("refit");
   const merge::MergeResult merged = merge::MergePlanes(left, right, seg, hyp, calib, o.merge, fo);

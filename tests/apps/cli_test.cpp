@@ -234,6 +234,12 @@ TEST(Cli, PlanesWritesItsOutputsAndRefusesAnAllBlackImage) {
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("SegmentOptions.boundary_refine_passes = 6"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir / "q"));
+  // And the line prior's test of ground contacts.
+  r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
+                      "/calib.txt --line-contact-rms 0 --out " + (dir / "q"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("LinePriorOptions.max_contact_rms_px = 0"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "q"));
 }
 
 // Each bad input: one line on stderr that names the input, the documented exit code, and no

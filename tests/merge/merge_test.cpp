@@ -257,6 +257,47 @@ TEST(LinePrior, APlaneSeenAlongOneLineTakesTheParallelWallsOrientation) {
   EXPECT_EQ(r0.source[g], OrientationSource::kMeasured);
 }
 
+// The same door, and ground contacts along its bottom edge on the plane through its line that is
+// perpendicular to the walls (a door swung open 90 degrees would put them there): its matches
+// alone cannot tell, the contacts rule out the walls' orientation and it takes the end wall's
+// (perpendicular to the walls). Contacts that the walls' orientation explains change nothing.
+TEST(LinePrior, GroundContactsLeftOutOfTheFitRuleOutOrientationsThatLiftTheEdge) {
+  LineCase c = MakeLineCase("door1", 0.0, 0.08, 1);
+  ASSERT_GE(c.target, 0);
+  const auto& calib = c.frame.scene.calibration;
+  const int g = c.merged.group_of_region[c.target];
+  const cv::Rect box = c.seg.regions[c.target].bbox;
+  const int x0 = box.x + 3;
+  // The door's 3D line and the plane through it perpendicular to the walls (the truth's normal).
+  const Plane truth = *PlaneFromDisparityPlane(c.truth, calib);
+  const Eigen::Vector3d top = calib.BackProject(
+                            x0, box.y + 2, calib.DepthFromDisparity(c.truth.At(x0, box.y + 2))),
+                        bottom = calib.BackProject(
+                            x0, box.y + box.height - 3,
+                            calib.DepthFromDisparity(c.truth.At(x0, box.y + box.height - 3)));
+  const Eigen::Vector3d normal = (top - bottom).cross(truth.normal).normalized();
+  const DisparityPlane open =
+      *ToDisparityPlane(*Plane::FromNormalOffset(normal, -normal.dot(top)), calib);
+  ASSERT_GT(AngleDeg(open, c.truth, calib), 80.0);
+  auto contacts_on = [&](const DisparityPlane& p) {
+    std::vector<fit::DisparityPoint> pts;
+    const double y = box.y + box.height - 0.5;
+    for (int x = x0; x < box.x + box.width - 3; x += 3)
+      pts.push_back({double(x), y, p.At(x, y), 4});
+    return pts;
+  };
+  c.hyp[c.target].line_contacts = contacts_on(open);
+  const LinePriorResult r = ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points,
+                                           c.merged, calib, std::nullopt, LinePriorOptions{}, 2);
+  EXPECT_NE(r.source[g], OrientationSource::kMeasured);
+  EXPECT_LT(AngleDeg(r.group_plane[g], open, calib), 0.5);
+  c.hyp[c.target].line_contacts = contacts_on(c.truth);
+  const LinePriorResult rt = ApplyLinePrior(c.frame.left, c.frame.right, c.seg, c.hyp, c.points,
+                                            c.merged, calib, std::nullopt, LinePriorOptions{}, 2);
+  EXPECT_EQ(rt.source[g], OrientationSource::kParallel);
+  EXPECT_LT(AngleDeg(rt.group_plane[g], c.truth, calib), 0.3);
+}
+
 // Two outliers 15 px off the door's line that its tilted fit explains (as matches whose window
 // straddles three surfaces at a corner can be): each 0.6 px off the walls' orientation, three
 // noise floors. Their chi-square is capped per point (max_point_chi2), so they cannot refuse the

@@ -206,18 +206,23 @@ TEST(Planes, ADoorSeenAlongOneEdgeTakesItsWallsOrientation) {
 // turned the door about it to a wrong reference's orientation, 31 degrees off. Its bottom edge
 // on the floor rises less than 20 degrees on the image (the limit for sampled points before
 // session 17): with the limit at 13 degrees (the default) the points sampled along it hold the
-// door.
+// door. Without them, its ground contacts (left out of its fit, a region seen along one line)
+// rule out the wrong orientation in the line prior (session 21): either holds it.
 TEST(Planes, PointsOnShallowEdgesHoldAPlane) {
   const auto f = Corridor(5);
   PlanesOptions o = RangeOf(f);
   o.boundary.min_segment_angle_deg = 20;
+  o.line_prior.max_contact_rms_px = 1e9;  // contacts rule nothing out
   EXPECT_GT(FoundWithTheFloor(f, o, "door1").normal_error_deg, 10.0)
       << "the test needs the shallow edge";
-  o.boundary.min_segment_angle_deg = 13;
-  const eval::PlaneMatch shallow = FoundWithTheFloor(f, o, "door1");
-  ASSERT_TRUE(shallow.found);
-  EXPECT_LT(shallow.normal_error_deg, 1.0);
-  EXPECT_LT(shallow.depth_error_relative, 0.01);
+  for (const auto& [angle, contact_rms] : {std::pair{13.0, 1e9}, std::pair{20.0, 0.5}}) {
+    o.boundary.min_segment_angle_deg = angle;
+    o.line_prior.max_contact_rms_px = contact_rms;
+    const eval::PlaneMatch held = FoundWithTheFloor(f, o, "door1");
+    ASSERT_TRUE(held.found) << angle;
+    EXPECT_LT(held.normal_error_deg, 1.0) << angle;
+    EXPECT_LT(held.depth_error_relative, 0.01) << angle;
+  }
 }
 
 // The textureless corridor (layout 2): its east wall recedes along the whole view, matched only

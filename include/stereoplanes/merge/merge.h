@@ -35,7 +35,10 @@ struct MergeOptions {
 struct RegionHypothesis {
   std::optional<DisparityPlane> plane;       ///< its own fit, if any
   std::vector<fit::DisparityPoint> inliers;  ///< the points that support it
-  bool fixed = false;                        ///< the plane is given (ground): never refitted
+  /// Ground contacts (where its bottom edge meets the given ground) left out of its fit: those of
+  /// a region seen along one line, whose orientation the line prior chooses.
+  std::vector<fit::DisparityPoint> line_contacts;
+  bool fixed = false;  ///< the plane is given (ground): never refitted
 };
 
 struct MergeResult {
@@ -78,6 +81,14 @@ struct LinePriorOptions {
   double max_line_tilt_deg = 10.0;
   /// ... and the group turns by at most this about the line to take it, degrees, in (0, 90] ...
   double max_rotation_deg = 60.0;
+  /// ... and, when its regions meet the ground (RegionHypothesis::line_contacts: a box face seen
+  /// along its one free vertical edge, standing on the floor), keeps those contacts within this
+  /// RMS disparity (pixels, > 0) or twice the RMS of the candidate that explains them best,
+  /// whichever is larger. The contacts stay out of its fit (placed where the region's lowest
+  /// pixels end, they are off by a row or two when a sliver of the floor's colour separates the
+  /// region from the floor: a door 0.2 -> 3.2 degrees), but they rule out the orientations that
+  /// would lift its bottom edge far off the floor (a box face turned 28 degrees about its edge).
+  double max_contact_rms_px = 0.5;
   /// ... and its points stay consistent with it: the rise of their squared disparity residuals
   /// is at most this many times their noise variance (chi-square, 1 degree of freedom), > 0.
   double max_chi2 = 9.0;
