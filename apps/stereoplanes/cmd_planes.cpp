@@ -198,6 +198,17 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "... and its ground contacts (left out of its fit) rule out the orientations "
                 "that leave them off by more than this RMS disparity, px, or twice the best's")
       ->capture_default_str();
+  c->add_option("--line-contact-fit-points", o.line_prior.contact_fit_min_points,
+                "... and at least this many of them turn it about its line themselves (the "
+                "`contact` orientation) ...")
+      ->capture_default_str();
+  c->add_option("--line-contact-fit-rms", o.line_prior.contact_fit_min_rms_px,
+                "... when the chosen orientation leaves them more than this RMS off, px ...")
+      ->capture_default_str();
+  c->add_option("--line-contact-fit-factor", o.line_prior.contact_fit_factor,
+                "... and more than this many times the RMS of the plane through the line that "
+                "fits them")
+      ->capture_default_str();
   c->add_option("--contact-weight", o.ground_contact_weight,
                 "with a ground plane, a region's bottom edge above the ground joins its fit at "
                 "the ground's disparity with these tickets a point (0 = off)")

@@ -34,6 +34,8 @@ const char* ToString(OrientationSource s) {
       return "perpendicular";
     case OrientationSource::kGravity:
       return "gravity";
+    case OrientationSource::kContact:
+      return "contact";
     case OrientationSource::kMeasured:
       break;
   }
@@ -79,11 +81,12 @@ const ScenePlane* PlanarScene::FindPlane(int id) const {
 
 OrientationSource OrientationSourceFromString(const std::string& s) {
   for (OrientationSource o : {OrientationSource::kMeasured, OrientationSource::kParallel,
-                              OrientationSource::kPerpendicular, OrientationSource::kGravity}) {
+                              OrientationSource::kPerpendicular, OrientationSource::kGravity,
+                              OrientationSource::kContact}) {
     if (s == ToString(o)) return o;
   }
   ThrowBadInput("plane orientation '" + s +
-                "' is not one of measured, parallel, perpendicular, gravity");
+                "' is not one of measured, parallel, perpendicular, gravity, contact");
 }
 
 }  // namespace stereoplanes

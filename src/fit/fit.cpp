@@ -374,17 +374,20 @@ std::vector<DisparityPoint> ContactsNotContradicted(const std::vector<DisparityP
 std::vector<std::vector<DisparityPoint>> GroundContactPoints(
     const cv::Mat1i& labels, const std::vector<cv::Rect>& boxes, const std::vector<bool>& is_ground,
     const DisparityPlane& ground, double weight, int step_px, const cv::Mat& image,
-    double min_edge_contrast, double max_edge_shift_px) {
+    double min_edge_contrast, double max_edge_shift_px, std::vector<std::vector<bool>>* located) {
   SP_CHECK(boxes.size() == is_ground.size() && step_px >= 1 && max_edge_shift_px >= 0);
   SP_CHECK(image.empty() || (image.size() == labels.size() && image.depth() == CV_8U &&
                              (image.channels() == 1 || image.channels() == 3)));
   const int n = static_cast<int>(boxes.size());
   std::vector<std::vector<DisparityPoint>> out(n);
+  if (located) located->assign(n, {});
   // The edge's row below pixel (x, y) of the region: from the anti-aliasing of the column when
-  // both sides are uniform there, else half a pixel below the pixel's centre.
+  // both sides are uniform there, else half a pixel below the pixel's centre (and `found` false).
   cv::Mat column(1, 15, image.empty() ? CV_8UC1 : image.type());
+  bool found = false;
   auto edge_row = [&](int x, int y) {
     const double pixel_edge = y + 0.5;
+    found = false;
     if (image.empty() || y - 7 < 0 || y + 7 >= image.rows) return pixel_edge;
     const std::size_t bytes = image.elemSize();
     for (int k = 0; k < 15; ++k) {
@@ -394,7 +397,8 @@ std::vector<std::vector<DisparityPoint>> GroundContactPoints(
     const double e = SubPixelStep(column, 0, 7, -1, min_edge_contrast, StepSides::kShaded);
     if (!std::isfinite(e)) return pixel_edge;
     const double ye = y - 7 + e;
-    return std::abs(ye - pixel_edge) <= max_edge_shift_px ? ye : pixel_edge;
+    found = std::abs(ye - pixel_edge) <= max_edge_shift_px;
+    return found ? ye : pixel_edge;
   };
   for (int r = 0; r < n; ++r) {
     if (is_ground[r]) continue;
@@ -407,12 +411,16 @@ std::vector<std::vector<DisparityPoint>> GroundContactPoints(
           if (l >= 0 && l < n && is_ground[l]) {
             const double ye = edge_row(x, y);
             out[r].push_back({static_cast<double>(x), ye, ground.At(x, ye), weight});
+            if (located) (*located)[r].push_back(found);
           }
         }
         break;  // the column's lowest pixel of the region
       }
     }
-    if (out[r].size() < 3) out[r].clear();
+    if (out[r].size() < 3) {
+      out[r].clear();
+      if (located) (*located)[r].clear();
+    }
   }
   return out;
 }

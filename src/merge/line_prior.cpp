@@ -10,6 +10,7 @@
 namespace stereoplanes::merge {
 namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // The points' disparity noise variance about `plane` (n - 3 degrees of freedom, n >= 4), floored
 // at min_sigma_px squared.
@@ -159,6 +160,12 @@ void LinePriorOptions::Check() const {
               max_rotation_deg, "must be in (0, 90]");
   CheckOption(max_contact_rms_px > 0, "LinePriorOptions.max_contact_rms_px", max_contact_rms_px,
               "must be > 0");
+  CheckOption(contact_fit_min_points >= 3, "LinePriorOptions.contact_fit_min_points",
+              contact_fit_min_points, "must be >= 3");
+  CheckOption(contact_fit_min_rms_px >= 0, "LinePriorOptions.contact_fit_min_rms_px",
+              contact_fit_min_rms_px, "must be >= 0");
+  CheckOption(contact_fit_factor >= 1, "LinePriorOptions.contact_fit_factor", contact_fit_factor,
+              "must be >= 1");
   CheckOption(max_cost_factor >= 1, "LinePriorOptions.max_cost_factor", max_cost_factor,
               "must be >= 1");
   CheckOption(cost_slack >= 0, "LinePriorOptions.cost_slack", cost_slack, "must be >= 0");
@@ -228,6 +235,43 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
     double sq = 0;
     for (const auto& q : contacts[g]) sq += std::pow(q.disparity_px - dp.At(q.x_px, q.y_px), 2);
     return std::sqrt(sq / static_cast<double>(contacts[g].size()));
+  };
+  // Of the planes through group g's 3D line (its points on its fitted plane), the one whose
+  // disparities best fit its contacts: the turn about the line on a half-degree grid, then
+  // refined by ternary search over the grid step either side (the RMS is smooth in the turn).
+  auto PlaneThroughLineFittingContacts = [&](int g) -> std::optional<DisparityPlane> {
+    const std::optional<fit::Line3d> line3d =
+        fit::LineThroughPoints(pts[g], merged.group_plane[g], calib);
+    if (!line3d) return std::nullopt;
+    const Eigen::Vector3d u = line3d->direction.normalized();
+    const Eigen::Vector3d e1 = u.unitOrthogonal(), e2 = u.cross(e1);
+    auto plane_at = [&](double turn_deg) -> std::optional<DisparityPlane> {
+      const Eigen::Vector3d n = std::cos(turn_deg * kDeg) * e1 + std::sin(turn_deg * kDeg) * e2;
+      const auto p = Plane::FromNormalOffset(n, -n.dot(line3d->point));
+      return p ? ToDisparityPlane(*p, calib) : std::nullopt;
+    };
+    auto rms_at = [&](double turn_deg) {
+      const auto dp = plane_at(turn_deg);
+      return dp ? contact_rms(g, *dp) : kInf;
+    };
+    constexpr double kStep = 0.5;
+    double best = kInf, best_turn = 0;
+    for (double t = 0; t < 180; t += kStep) {
+      const double r = rms_at(t);
+      if (r < best) best = r, best_turn = t;
+    }
+    if (!std::isfinite(best)) return std::nullopt;
+    double lo = best_turn - kStep, hi = best_turn + kStep;
+    for (int it = 0; it < 40; ++it) {
+      const double m1 = lo + (hi - lo) / 3, m2 = hi - (hi - lo) / 3;
+      if (rms_at(m1) < rms_at(m2)) {
+        hi = m2;
+      } else {
+        lo = m1;
+      }
+    }
+    const double turn = 0.5 * (lo + hi);
+    return rms_at(turn) <= best ? plane_at(turn) : plane_at(best_turn);
   };
   // References: fixed (given ground) groups and groups whose points spread in two directions,
   // weighted by their area.
@@ -434,6 +478,19 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
         const double limit = std::max(o.max_contact_rms_px, 2 * best_rms);
         std::erase_if(choices,
                       [&](const Choice& c) { return !(contact_rms(g, c.plane) <= limit); });
+      }
+      // Enough contacts measure the turn about the line themselves: the plane through the line
+      // that fits them best replaces a choice that leaves them clearly off (and no choice).
+      if (static_cast<int>(contacts[g].size()) >= o.contact_fit_min_points) {
+        if (const auto through = PlaneThroughLineFittingContacts(g)) {
+          const double rms = contact_rms(g, *through);
+          const double choice_rms = choices.empty() ? kInf : contact_rms(g, choices.front().plane);
+          if (rms <= o.max_contact_rms_px && choice_rms > o.contact_fit_min_rms_px &&
+              choice_rms > o.contact_fit_factor * rms) {
+            choices.insert(choices.begin(),
+                           Choice{*through, OrientationSource::kContact, -1, 0, false});
+          }
+        }
       }
       if (choices.empty()) continue;
       const Choice* choice = &choices.front();

@@ -131,7 +131,10 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   std::vector<std::optional<DisparityPlane>> first(n);
   // Ground contacts: points of the fits (with the matches), not matches.
   std::vector<std::vector<fit::DisparityPoint>> contact(n);
-  std::vector<std::vector<fit::DisparityPoint>> line_contact(n);  // moved out of contact
+  // Per contact of the last find_contacts: whether its edge was found in the image.
+  std::vector<std::vector<bool>> contact_found(n);
+  // The contacts of a region seen along one line, out of its fits: those with a found edge.
+  std::vector<std::vector<fit::DisparityPoint>> line_contact(n);
   std::optional<Plane> ground_cam = in.ground_in_cam;
   std::optional<DisparityPlane> ground;
   // Region r's reliable matches as fit points, weighted by their tickets.
@@ -182,11 +185,14 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       return;
     }
     points[r] = reliable_points(r, res.matches);
-    // A region seen along one line of its own keeps to the line prior's orientations; its ground
-    // contacts only rule some out.
+    // A region seen along one line of its own keeps to the line prior's orientations; those of
+    // its ground contacts whose edge was found in the image only rule some out.
     line_contact[r].clear();
     if (fit::SpreadOf(points[r], {}, false).across_px < o.line_prior.max_spread_px) {
-      line_contact[r].swap(contact[r]);
+      for (std::size_t k = 0; k < contact[r].size(); ++k) {
+        if (contact_found[r][k]) line_contact[r].push_back(contact[r][k]);
+      }
+      contact[r].clear();
     }
     const fit::PlaneFit f =
         fit::FitDisparityPlane(with_contact(r, points[r]), fo, static_cast<std::uint64_t>(r));
@@ -195,21 +201,33 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   // Ground contacts of every region under the ground known so far.
   auto find_contacts = [&]() {
     std::vector<std::vector<fit::DisparityPoint>> out(n);
+    contact_found.assign(n, {});
     if (!ground || !(o.ground_contact_weight > 0)) return out;
     std::vector<cv::Rect> boxes(n);
     for (int r = 0; r < n; ++r) boxes[r] = seg.regions[r].bbox;
+    std::vector<std::vector<bool>> found;
     out = fit::GroundContactPoints(
         seg.labels, boxes, res.ground_regions, *ground, o.ground_contact_weight,
         o.ground_contact_step_px, o.ground_contact_edge_contrast > 0 ? cv::Mat(left) : cv::Mat(),
-        o.ground_contact_edge_contrast, o.ground_contact_max_edge_shift_px);
+        o.ground_contact_edge_contrast, o.ground_contact_max_edge_shift_px, &found);
     if (o.ground_contact_max_front_px > 0) {
       for (int r = 0; r < n; ++r) {
         if (out[r].empty()) continue;
-        out[r] = fit::ContactsNotContradicted(
+        std::vector<fit::DisparityPoint> kept = fit::ContactsNotContradicted(
             out[r], reliable_points(r, res.matches), r, seg.labels, res.ground_regions,
             o.ground_contact_radius_px, o.ground_contact_max_front_px);
+        // (A subset, in order.)
+        std::vector<bool> kept_found;
+        for (std::size_t k = 0, j = 0; k < out[r].size() && j < kept.size(); ++k) {
+          if (out[r][k].x_px != kept[j].x_px || out[r][k].y_px != kept[j].y_px) continue;
+          kept_found.push_back(found[r][k]);
+          ++j;
+        }
+        out[r] = std::move(kept);
+        found[r] = std::move(kept_found);
       }
     }
+    contact_found = std::move(found);
     return out;
   };
   // Stage 5b: regions with a second surface beside their first plane are split; the parts get

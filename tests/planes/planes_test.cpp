@@ -225,6 +225,26 @@ TEST(Planes, PointsOnShallowEdgesHoldAPlane) {
   }
 }
 
+// The textureless room, layout 1: box1's front is seen along its one free vertical edge (the
+// image border cuts its other one) and is turned relative to every other plane of the room. The
+// line prior gave it the nearest of their orientations, 2 degrees off; the edges its contacts
+// found on the floor (0.02 px RMS about the plane through its line that fits them, 0.19 px about
+// that orientation) turn it (session 21).
+TEST(Planes, ABoxFaceSeenAlongOneEdgeIsTurnedByItsEdgeOnTheFloor) {
+  synth::SynthOptions so;
+  so.texture = synth::TextureMode::kNone;
+  so.seed = 1;
+  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  PlanesOptions o = RangeOf(f);
+  const eval::PlaneMatch held = FoundWithTheFloor(f, o, "box1.front");
+  ASSERT_TRUE(held.found);
+  EXPECT_LT(held.normal_error_deg, 1.0);
+  EXPECT_LT(held.depth_error_relative, 0.01);
+  o.line_prior.contact_fit_min_points = 1 << 20;
+  EXPECT_GT(FoundWithTheFloor(f, o, "box1.front").normal_error_deg, 1.5)
+      << "the test needs the contacts' fit";
+}
+
 // The textureless corridor (layout 2): its east wall recedes along the whole view, matched only
 // along a few edges, and its fit was 5.9 degrees off. Its bottom edge on the floor, at the
 // floor's disparity, holds it (1.1 degrees).

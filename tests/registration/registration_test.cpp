@@ -398,7 +398,9 @@ TEST(Register, APredictedMotionRegistersACorridorPairWhosePlanesPairWrongly) {
 // along the corridor, and the two walls, 1 degree from parallel as fitted, carried that into
 // the other directions: 39 mm across the corridor (found when the map took the free component
 // from its velocity). An unconstrained motion is now solved again with its free component held
-// at the predicted motion's (none: at no motion), and is right across the free direction.
+// at the predicted motion's (none: at no motion), and is right across the free direction: 2-3
+// mm, and 5-6 mm since frame 18's east wall is turned by its edge on the floor (session 21: 2.4
+// -> 0.5 degrees off, frame 17's is 0.8), the error of the two frames' planes.
 TEST(Register, AnUnconstrainedMotionIsRightAcrossItsFreeDirection) {
   const synth::SynthScene scene = StereoCorridor();
   planes::PlanesOptions po;
@@ -426,7 +428,7 @@ TEST(Register, AnUnconstrainedMotionIsRightAcrossItsFreeDirection) {
     const Eigen::Vector3d u = r.weakest_direction.normalized();
     EXPECT_GT(std::abs(u.z()), 0.98) << "free along the corridor";
     const Eigen::Vector3d e = centre(r.b_from_a) - centre(truth);
-    EXPECT_LT((e - e.dot(u) * u).norm(), 0.003) << "across the free direction";
+    EXPECT_LT((e - e.dot(u) * u).norm(), 0.008) << "across the free direction";
     // Along it: the prediction's component, or none.
     EXPECT_NEAR(centre(r.b_from_a).dot(u), predict ? centre(previous).dot(u) : 0.0, 0.002);
   }

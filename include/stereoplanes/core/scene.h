@@ -25,6 +25,7 @@ enum class OrientationSource {
   kParallel,       ///< parallel to another plane (ScenePlane::orientation_reference)
   kPerpendicular,  ///< perpendicular to another plane (ScenePlane::orientation_reference)
   kGravity,        ///< horizontal, or vertical, with respect to up_in_cam
+  kContact,        ///< through its matched line and its edge on the ground (ground contacts)
 };
 
 const char* ToString(PlaneClass c);

@@ -169,11 +169,13 @@ std::vector<bool> KeepPointsVisibleInRightView(
 /// a row is about half a pixel of disparity. A region with fewer than 3
 /// such points gets none. The points are a cue, not a measurement: an object in front of the
 /// ground but not on it (a shelf, a box against a step) has such an edge too, and the fit's
-/// RANSAC must weigh them against the matches.
+/// RANSAC must weigh them against the matches. Given `located`, it receives per point whether
+/// its edge was found in the image (else it sits at the pixel edge).
 std::vector<std::vector<DisparityPoint>> GroundContactPoints(
     const cv::Mat1i& labels, const std::vector<cv::Rect>& boxes, const std::vector<bool>& is_ground,
     const DisparityPlane& ground, double weight, int step_px, const cv::Mat& image = cv::Mat(),
-    double min_edge_contrast = 12, double max_edge_shift_px = 1.5);
+    double min_edge_contrast = 12, double max_edge_shift_px = 1.5,
+    std::vector<std::vector<bool>>* located = nullptr);
 
 /// The contacts of `region` (GroundContactPoints) that its own matches (`matches`) do not
 /// contradict: a contact goes when a match within `radius_px` of it lies at least `front_px` in

@@ -89,6 +89,16 @@ struct LinePriorOptions {
   /// region from the floor: a door 0.2 -> 3.2 degrees), but they rule out the orientations that
   /// would lift its bottom edge far off the floor (a box face turned 28 degrees about its edge).
   double max_contact_rms_px = 0.5;
+  /// At least contact_fit_min_points (>= 3) such contacts measure the turn about the line: the
+  /// plane through the line that fits them best (`contact` orientation) replaces the choice (or
+  /// its absence) when the choice leaves them over contact_fit_min_rms_px (pixels, >= 0) and over
+  /// contact_fit_factor (>= 1) times that plane's RMS, and that plane's RMS is within
+  /// max_contact_rms_px. A box face turned about its edge, parallel to nothing in the scene, is
+  /// fitted 0.02-0.05 px RMS by its contacts; the orientations of the other planes leave them
+  /// 0.15-0.85 px off.
+  int contact_fit_min_points = 5;
+  double contact_fit_min_rms_px = 0.12;
+  double contact_fit_factor = 3.0;
   /// ... and its points stay consistent with it: the rise of their squared disparity residuals
   /// is at most this many times their noise variance (chi-square, 1 degree of freedom), > 0.
   double max_chi2 = 9.0;
