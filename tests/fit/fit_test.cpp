@@ -426,16 +426,24 @@ TEST(Fit, GroundContactsFindTheEdgeAcrossAStripOfMixedPixels) {
   const std::vector<cv::Rect> boxes = {cv::Rect(10, 0, 20, 20), cv::Rect(0, 20, 40, 20)};
   const std::vector<bool> is_ground = {false, true};
   const DisparityPlane ground{0, 0.5, -5};
-  const auto at_edge = GroundContactPoints(labels, boxes, is_ground, ground, 4.0, 3, image, 12.0);
-  const auto limited =
-      GroundContactPoints(labels, boxes, is_ground, ground, 4.0, 3, image, 12.0, 1.0);
+  std::vector<std::vector<bool>> found_at_edge, found_limited;
+  const auto at_edge = GroundContactPoints(labels, boxes, is_ground, ground, 4.0, 3, image, 12.0,
+                                           1.5, &found_at_edge);
+  const auto limited = GroundContactPoints(labels, boxes, is_ground, ground, 4.0, 3, image, 12.0,
+                                           1.0, &found_limited);
   ASSERT_GE(at_edge[0].size(), 5u);
   ASSERT_EQ(limited[0].size(), at_edge[0].size());
+  ASSERT_EQ(found_at_edge[0].size(), at_edge[0].size());
+  ASSERT_EQ(found_limited[0].size(), at_edge[0].size());
   for (std::size_t i = 0; i < at_edge[0].size(); ++i) {
     EXPECT_NEAR(at_edge[0][i].y_px, 20.9, 0.05);
     EXPECT_DOUBLE_EQ(at_edge[0][i].disparity_px, ground.At(at_edge[0][i].x_px, at_edge[0][i].y_px));
     EXPECT_DOUBLE_EQ(limited[0][i].y_px, 19.5);
+    // Which of them were found in the image.
+    EXPECT_TRUE(found_at_edge[0][i]);
+    EXPECT_FALSE(found_limited[0][i]);
   }
+  EXPECT_TRUE(found_at_edge[1].empty());  // the ground has none
 }
 
 TEST(Fit, GroundContactPointsAtTheSubPixelEdgeLieCloserToTheirPlanes) {
