@@ -329,37 +329,44 @@ bool RefineBoundaryPixels(cv::Mat1i& labels, const cv::Mat3b& img, double min_di
   std::vector<std::pair<int, int>> moves;  // pixel index, new label
   for (int y = 0; y < h; ++y) {
     const int* row = labels[y];
+    const int* up = y > 0 ? labels[y - 1] : nullptr;
+    const int* down = y + 1 < h ? labels[y + 1] : nullptr;
+    // The window's rows (clamped to the image), their labels and colours.
+    const int y0 = std::max(y - 2, 0), y1 = std::min(y + 2, h - 1);
     for (int x = 0; x < w; ++x) {
       const int own = row[x];
       const bool boundary = (x > 0 && row[x - 1] != own) || (x + 1 < w && row[x + 1] != own) ||
-                            (y > 0 && labels(y - 1, x) != own) ||
-                            (y + 1 < h && labels(y + 1, x) != own);
+                            (up && up[x] != own) || (down && down[x] != own);
       if (!boundary) continue;
       // Colour sums of the labels around (at most a few), the pixel itself left out.
-      std::array<int, 8> lab{};
-      std::array<std::array<int, 4>, 8> sum{};  // B, G, R, count
+      std::array<int, 8> lab;
+      std::array<std::array<int, 4>, 8> sum;  // B, G, R, count; the first nl set
       int nl = 0;
-      for (int dy = -2; dy <= 2; ++dy) {
-        const int yy = y + dy;
-        if (yy < 0 || yy >= h) continue;
-        for (int dx = -2; dx <= 2; ++dx) {
-          const int xx = x + dx;
-          if (xx < 0 || xx >= w || (dx == 0 && dy == 0)) continue;
-          const int l = labels(yy, xx);
-          int k = 0;
-          while (k < nl && lab[k] != l) ++k;
-          if (k == nl) {
-            if (nl == static_cast<int>(lab.size())) continue;
-            lab[nl++] = l;
+      const int x0 = std::max(x - 2, 0), x1 = std::min(x + 2, w - 1);
+      for (int yy = y0; yy <= y1; ++yy) {
+        const int* lr = labels[yy];
+        const uchar* cr = img.ptr<uchar>(yy);
+        int k = 0;  // the label of the previous pixel: runs share it
+        for (int xx = x0; xx <= x1; ++xx) {
+          if (xx == x && yy == y) continue;
+          const int l = lr[xx];
+          if (k >= nl || lab[k] != l) {
+            k = 0;
+            while (k < nl && lab[k] != l) ++k;
+            if (k == nl) {
+              if (nl == static_cast<int>(lab.size())) continue;
+              lab[nl] = l;
+              sum[nl++] = {0, 0, 0, 0};
+            }
           }
-          const cv::Vec3b& c = img(yy, xx);
+          const uchar* c = cr + 3 * xx;
           sum[k][0] += c[0];
           sum[k][1] += c[1];
           sum[k][2] += c[2];
           ++sum[k][3];
         }
       }
-      const cv::Vec3b& p = img(y, x);
+      const uchar* p = img.ptr<uchar>(y) + 3 * x;
       auto distance = [&](int k) {
         const double n = sum[k][3];
         return std::abs(p[0] - sum[k][0] / n) + std::abs(p[1] - sum[k][1] / n) +
