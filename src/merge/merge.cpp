@@ -130,7 +130,12 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
       support[g] = static_cast<int>(pts.size());
       if (is_fixed || !merged) continue;
       const fit::PlaneFit refit = fit::FitDisparityPlane(pts, fo, static_cast<std::uint64_t>(g));
-      if (refit.success) gplane[g] = refit.plane;
+      // The refit stays the plane its regions agreed on: their union can hold a plane they do not
+      // (a box's front and a sliver of its side: their ground contacts, an L on the floor, are all
+      // on the floor's plane, and outweigh the face's matches).
+      if (refit.success && NormalAngleDeg(refit.plane, gplane[g], calib) <= o.max_angle_deg) {
+        gplane[g] = refit.plane;
+      }
     }
     if (!merged) break;
   }

@@ -220,6 +220,60 @@ double AngleDeg(const DisparityPlane& p, const DisparityPlane& q, const StereoCa
   return PlaneFromDisparityPlane(p, calib)->AngleToDeg(*PlaneFromDisparityPlane(q, calib));
 }
 
+// A box's front cut in two regions, both with its plane: the left part's inliers are matches
+// along its edge and ground contacts along its bottom, the right part's (a sliver of the box's
+// side, as a segmentation leaves one) contacts receding on the floor beside it. They merge, and
+// their union holds a plane neither has: the floor's, through every contact, outweighs the face's
+// matches. The refit is refused and the group keeps the face.
+TEST(Merge, TheRefitOfAMergedGroupStaysThePlaneItsRegionsAgreedOn) {
+  const auto f = SmallRoom();
+  const ScenePlane* face = nullptr;
+  const ScenePlane* floor = nullptr;
+  for (const auto& p : f.scene.planes) {
+    if (p.name == "box1.front") face = &p;
+    if (p.name == "floor") floor = &p;
+  }
+  ASSERT_TRUE(face && floor);
+  cv::Mat1i labels(f.left.size(), 2);
+  int bottom = 0;
+  for (int y = 0; y < labels.rows; ++y) {
+    for (int x = 0; x < labels.cols; ++x) {
+      if (f.scene.plane_labels(y, x) != face->id) continue;
+      labels(y, x) = x < 40 ? 0 : 1;
+      bottom = std::max(bottom, y);
+    }
+  }
+  const Segmentation seg = BuildSegmentation(labels, f.left);
+  const DisparityPlane gt = face->disparity, ground = floor->disparity;
+  const double edge = bottom + 0.5;
+  std::vector<RegionHypothesis> hyp(3);
+  hyp[0].plane = hyp[1].plane = gt;
+  for (int y = 66; y < bottom; y += 3) hyp[0].inliers.push_back({8, double(y), gt.At(8, y), 1});
+  for (int x = 8; x < 40; x += 3)
+    hyp[0].inliers.push_back({double(x), edge, ground.At(x, edge), 4});
+  for (int k = 0; k < 15; ++k) {
+    const double x = 40 + k, y = edge - 0.6 * k;
+    hyp[1].inliers.push_back({x, y, ground.At(x, y), 4});
+  }
+  const auto& calib = f.scene.calibration;
+  ASSERT_GT(AngleDeg(fit::FitDisparityPlane(
+                         [&] {
+                           auto all = hyp[0].inliers;
+                           all.insert(all.end(), hyp[1].inliers.begin(), hyp[1].inliers.end());
+                           return all;
+                         }(),
+                         fit::FitOptions{})
+                         .plane,
+                     gt, calib),
+            30.0)
+      << "the test needs the union's plane to be another";
+  const MergeResult r =
+      MergePlanes(f.left, f.right, seg, hyp, calib, MergeOptions{}, fit::FitOptions{});
+  ASSERT_GE(r.group_of_region[0], 0);
+  ASSERT_EQ(r.group_of_region[0], r.group_of_region[1]);
+  EXPECT_LT(AngleDeg(r.group_plane[r.group_of_region[0]], gt, calib), 0.5);
+}
+
 // A door seen along its one free vertical edge, its fit turned 30-odd degrees about the edge:
 // it takes the orientation of the walls (parallel to them) and so its true plane; the other
 // planes stay as they were.
