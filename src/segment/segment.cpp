@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <numeric>
+#include <span>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -322,9 +323,11 @@ void AbsorbEdgeStrips(cv::Mat1i& labels, int n, const cv::Mat3b& img, double max
 // box's two leftmost columns in the floor's region, through the mixed pixels of its bottom-left
 // corner), which puts the box's boundary two pixels inside its edge, out of reach of its matching
 // window. Local means, not region means: a shaded wall is 150 grey levels at the top and 66 beside
-// the floor. Each pass reads the previous pass's labels (order-free). Returns whether any pixel
-// moved.
-bool RefineBoundaryPixels(cv::Mat1i& labels, const cv::Mat3b& img, double min_difference) {
+// the floor. Each pass reads the previous pass's labels (order-free); its moves are then applied
+// in raster order, but none that would leave a region smaller than `min_region_px` (`area`: the
+// regions' sizes, by label, kept up to date). Returns whether any pixel moved.
+bool RefineBoundaryPixels(cv::Mat1i& labels, const cv::Mat3b& img, double min_difference,
+                          std::vector<int>& area, int min_region_px) {
   const int w = labels.cols, h = labels.rows;
   std::vector<std::pair<int, int>> moves;  // pixel index, new label
   for (int y = 0; y < h; ++y) {
@@ -390,8 +393,16 @@ bool RefineBoundaryPixels(cv::Mat1i& labels, const cv::Mat3b& img, double min_di
       if (d_own >= min_difference && 2 * d_best < d_own) moves.push_back({y * w + x, best});
     }
   }
-  for (const auto& [i, l] : moves) labels(i / w, i % w) = l;
-  return !moves.empty();
+  bool moved = false;
+  for (const auto& [i, l] : moves) {
+    int& from = labels(i / w, i % w);
+    if (area[from] <= min_region_px) continue;
+    --area[from];
+    ++area[l];
+    from = l;
+    moved = true;
+  }
+  return moved;
 }
 
 // Renumbers non-negative ids below `bound` (default: the pixel count, which bounds the pixel
@@ -471,9 +482,16 @@ Segmentation SegmentImage(const cv::Mat& image, const SegmentOptions& o) {
     double max_label = 0;
     cv::minMaxLoc(labels, nullptr, &max_label);
     const int n = static_cast<int>(max_label) + 1;
+    std::vector<int> area(n, 0);
+    for (int y = 0; y < labels.rows; ++y) {
+      for (const int l : std::span<const int>(labels[y], labels.cols)) ++area[l];
+    }
     bool moved = false;
     for (int pass = 0; pass < o.boundary_refine_passes; ++pass) {
-      if (!RefineBoundaryPixels(labels, bgr, o.boundary_refine_min_difference)) break;
+      if (!RefineBoundaryPixels(labels, bgr, o.boundary_refine_min_difference, area,
+                                o.min_region_px)) {
+        break;
+      }
       moved = true;
     }
     if (moved) Relabel(labels, n);

@@ -46,6 +46,13 @@ TEST(Segment, GraphRegionsDoNotStraddleTexturelessPlanes) {
   const Segmentation again = SegmentImage(f.left, SegmentOptions{});
   EXPECT_EQ(cv::countNonZero(seg.labels != again.labels), 0);
   for (const auto& r : seg.regions) EXPECT_GE(r.area_px, SegmentOptions{}.min_region_px);
+  // The boundary refinement leaves no region below that size either (without its limit: one of
+  // 41 pixels here).
+  SegmentOptions refine;
+  refine.boundary_refine_passes = 1;
+  for (const auto& r : SegmentImage(f.left, refine).regions) {
+    EXPECT_GE(r.area_px, refine.min_region_px);
+  }
 }
 
 TEST(Segment, MeanShiftRegionsDoNotStraddleTexturelessPlanes) {
