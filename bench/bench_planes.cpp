@@ -4,7 +4,7 @@
 //   [--segment-angle DEG] [--arm-table 0|1] [--merge-disparity PX] [--split 0|1]
 //   [--split-decided-share S] [--split-rest-to-second 0|1] [--mask-dilation PX]
 //   [--supersample N] [--ransac-seed N] [--boundary-refine PASSES]
-//   [--boundary-refine-difference GREY]
+//   [--boundary-refine-difference GREY] [--gravity-snap DEG]
 //   [--ground-tilt DEG] [--ground-check 0|1] [--contact-front PX] [--only SCENE]
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
 //   --estimate-ground 0: nor is it estimated; --arm-table 1: the arm scene, which has no
@@ -84,6 +84,7 @@ int g_mask_dilation = -1;       // --mask-dilation: MatchOptions::mask_dilation_
 int g_supersample = -1;         // --supersample: SynthOptions::supersample
 long g_ransac_seed = -1;        // --ransac-seed: FitOptions::seed
 int g_refine_passes = -1;       // --boundary-refine: SegmentOptions::boundary_refine_passes
+double g_gravity_snap = -1;     // --gravity-snap: LinePriorOptions::gravity_snap_deg
 double g_refine_diff = -1;      // --boundary-refine-difference: ...boundary_refine_min_difference
 double g_contact_front = -1;    // --contact-front: ground_contact_max_front_px (< 0: default)
 int g_ground_check = -1;        // --ground-check: ground_check.enabled (< 0: the default)
@@ -102,6 +103,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_split_rest >= 0) o.split.rest_to_second = g_split_rest != 0;
   if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
   if (g_refine_passes >= 0) o.segment.boundary_refine_passes = g_refine_passes;
+  if (g_gravity_snap >= 0) o.line_prior.gravity_snap_deg = g_gravity_snap;
   if (g_refine_diff >= 0) o.segment.boundary_refine_min_difference = g_refine_diff;
   if (g_contact_front >= 0) o.ground_contact_max_front_px = g_contact_front;
   if (g_ground_check >= 0) o.ground_check.enabled = g_ground_check != 0;
@@ -312,6 +314,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--supersample")) g_supersample = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--ransac-seed")) g_ransac_seed = std::atol(argv[i + 1]);
     if (!std::strcmp(argv[i], "--boundary-refine")) g_refine_passes = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--gravity-snap")) g_gravity_snap = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--boundary-refine-difference"))
       g_refine_diff = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-decided-share")) g_split_share = std::atof(argv[i + 1]);
