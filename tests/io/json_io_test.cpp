@@ -124,6 +124,19 @@ TEST(JsonIo, TheGroundAndWhereItCameFromRoundTrip) {
   }
 }
 
+// Every orientation source, `contact` (session 21) included, is written and read back.
+TEST(JsonIo, EveryOrientationSourceRoundTrips) {
+  for (const OrientationSource o : {OrientationSource::kMeasured, OrientationSource::kParallel,
+                                    OrientationSource::kPerpendicular, OrientationSource::kGravity,
+                                    OrientationSource::kContact}) {
+    PlanarScene scene = Example();
+    scene.planes[1].orientation = o;
+    const PlanarScene back = SceneFromJson(SceneToJson(scene), "x.json");
+    EXPECT_EQ(back.planes[1].orientation, o) << ToString(o);
+  }
+  EXPECT_STREQ(ToString(OrientationSource::kContact), "contact");
+}
+
 TEST(JsonIo, RefusesOtherSchemasVersionsAndMissingFields) {
   nlohmann::json j = SceneToJson(Example());
   j["schema"] = "something.else";
