@@ -239,7 +239,7 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
   // Of the planes through group g's 3D line (its points on its fitted plane), the one whose
   // disparities best fit its contacts: the turn about the line on a half-degree grid, then
   // refined by ternary search over the grid step either side (the RMS is smooth in the turn).
-  auto PlaneThroughLineFittingContacts = [&](int g) -> std::optional<DisparityPlane> {
+  auto plane_through_line_fitting_contacts = [&](int g) -> std::optional<DisparityPlane> {
     const std::optional<fit::Line3d> line3d =
         fit::LineThroughPoints(pts[g], merged.group_plane[g], calib);
     if (!line3d) return std::nullopt;
@@ -482,7 +482,7 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       // Enough contacts measure the turn about the line themselves: the plane through the line
       // that fits them best replaces a choice that leaves them clearly off (and no choice).
       if (static_cast<int>(contacts[g].size()) >= o.contact_fit_min_points) {
-        if (const auto through = PlaneThroughLineFittingContacts(g)) {
+        if (const auto through = plane_through_line_fitting_contacts(g)) {
           const double rms = contact_rms(g, *through);
           const double choice_rms = choices.empty() ? kInf : contact_rms(g, choices.front().plane);
           if (rms <= o.max_contact_rms_px && choice_rms > o.contact_fit_min_rms_px &&

@@ -190,7 +190,9 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     line_contact[r].clear();
     if (fit::SpreadOf(points[r], {}, false).across_px < o.line_prior.max_spread_px) {
       for (std::size_t k = 0; k < contact[r].size(); ++k) {
-        if (contact_found[r][k]) line_contact[r].push_back(contact[r][k]);
+        if (k < contact_found[r].size() && contact_found[r][k]) {
+          line_contact[r].push_back(contact[r][k]);
+        }
       }
       contact[r].clear();
     }
