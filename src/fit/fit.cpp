@@ -337,7 +337,8 @@ std::vector<DisparityPoint> ContactsNotContradicted(const std::vector<DisparityP
                                                     const std::vector<DisparityPoint>& matches,
                                                     int region, const cv::Mat1i& labels,
                                                     const std::vector<bool>& is_ground,
-                                                    double radius_px, double front_px) {
+                                                    double radius_px, double front_px,
+                                                    std::vector<bool>* kept_mask) {
   SP_CHECK(front_px > 0 && radius_px >= 0);
   const int rad = static_cast<int>(std::ceil(radius_px));
   // Whether a third region has a pixel near the match.
@@ -358,7 +359,9 @@ std::vector<DisparityPoint> ContactsNotContradicted(const std::vector<DisparityP
   std::vector<bool> trusted(matches.size());
   for (std::size_t i = 0; i < matches.size(); ++i) trusted[i] = !beside_another(matches[i]);
   std::vector<DisparityPoint> kept;
-  for (const DisparityPoint& c : contacts) {
+  if (kept_mask) kept_mask->assign(contacts.size(), false);
+  for (std::size_t k = 0; k < contacts.size(); ++k) {
+    const DisparityPoint& c = contacts[k];
     bool contradicted = false;
     for (std::size_t i = 0; i < matches.size() && !contradicted; ++i) {
       const DisparityPoint& m = matches[i];
@@ -366,7 +369,9 @@ std::vector<DisparityPoint> ContactsNotContradicted(const std::vector<DisparityP
       contradicted = trusted[i] && dx * dx + dy * dy <= radius_px * radius_px &&
                      m.disparity_px >= c.disparity_px + front_px;
     }
-    if (!contradicted) kept.push_back(c);
+    if (contradicted) continue;
+    kept.push_back(c);
+    if (kept_mask) (*kept_mask)[k] = true;
   }
   return kept;
 }

@@ -189,10 +189,9 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     // its ground contacts whose edge was found in the image only rule some out.
     line_contact[r].clear();
     if (fit::SpreadOf(points[r], {}, false).across_px < o.line_prior.max_spread_px) {
+      SP_CHECK(contact_found[r].size() == contact[r].size());
       for (std::size_t k = 0; k < contact[r].size(); ++k) {
-        if (k < contact_found[r].size() && contact_found[r][k]) {
-          line_contact[r].push_back(contact[r][k]);
-        }
+        if (contact_found[r][k]) line_contact[r].push_back(contact[r][k]);
       }
       contact[r].clear();
     }
@@ -215,17 +214,14 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     if (o.ground_contact_max_front_px > 0) {
       for (int r = 0; r < n; ++r) {
         if (out[r].empty()) continue;
-        std::vector<fit::DisparityPoint> kept = fit::ContactsNotContradicted(
+        std::vector<bool> kept;
+        out[r] = fit::ContactsNotContradicted(
             out[r], reliable_points(r, res.matches), r, seg.labels, res.ground_regions,
-            o.ground_contact_radius_px, o.ground_contact_max_front_px);
-        // (A subset, in order.)
+            o.ground_contact_radius_px, o.ground_contact_max_front_px, &kept);
         std::vector<bool> kept_found;
-        for (std::size_t k = 0, j = 0; k < out[r].size() && j < kept.size(); ++k) {
-          if (out[r][k].x_px != kept[j].x_px || out[r][k].y_px != kept[j].y_px) continue;
-          kept_found.push_back(found[r][k]);
-          ++j;
+        for (std::size_t k = 0; k < kept.size(); ++k) {
+          if (kept[k]) kept_found.push_back(found[r][k]);
         }
-        out[r] = std::move(kept);
         found[r] = std::move(kept_found);
       }
     }

@@ -334,7 +334,7 @@ bool RefineBoundaryPixels(cv::Mat1i& labels, const cv::Mat3b& img, double min_di
     const int* row = labels[y];
     const int* up = y > 0 ? labels[y - 1] : nullptr;
     const int* down = y + 1 < h ? labels[y + 1] : nullptr;
-    // The window's rows (clamped to the image), their labels and colours.
+    // The 5 x 5 window's rows, clamped to the image.
     const int y0 = std::max(y - 2, 0), y1 = std::min(y + 2, h - 1);
     for (int x = 0; x < w; ++x) {
       const int own = row[x];

@@ -363,6 +363,12 @@ TEST(Fit, ContactsGoWhereTheRegionsOwnMatchesStandInFrontOfTheGround) {
   // the left edge's 12 go.
   EXPECT_EQ(kept.size(), 13u);
   for (const DisparityPoint& c : kept) EXPECT_EQ(c.y_px, 59.5);
+  // The same as a mask over the contacts.
+  std::vector<bool> mask;
+  EXPECT_EQ(ContactsNotContradicted(contacts, matches, 1, labels, is_ground, 3, 1.5, &mask).size(),
+            13u);
+  ASSERT_EQ(mask.size(), contacts.size());
+  for (std::size_t k = 0; k < contacts.size(); ++k) EXPECT_EQ(mask[k], contacts[k].y_px == 59.5);
   // The leg labelled ground: nothing excuses the corner's match, and its contacts go too.
   const auto no_leg =
       ContactsNotContradicted(contacts, matches, 1, labels, {true, false, true}, 3, 1.5);

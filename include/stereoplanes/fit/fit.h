@@ -184,11 +184,12 @@ std::vector<std::vector<DisparityPoint>> GroundContactPoints(
 /// matched instead (a table leg before a box). There the region's lower edge is not on the
 /// ground but in front of it: the side edge of a box seen from above, the ground visible below
 /// it; a box's bottom edge seen from a robot's height has its matches on the ground.
-/// `front_px` > 0, `radius_px` >= 0.
+/// `front_px` > 0, `radius_px` >= 0. Given `kept`, it receives per contact whether it stays.
 std::vector<DisparityPoint> ContactsNotContradicted(const std::vector<DisparityPoint>& contacts,
                                                     const std::vector<DisparityPoint>& matches,
                                                     int region, const cv::Mat1i& labels,
                                                     const std::vector<bool>& is_ground,
-                                                    double radius_px, double front_px);
+                                                    double radius_px, double front_px,
+                                                    std::vector<bool>* kept = nullptr);
 
 }  // namespace stereoplanes::fit

@@ -36,8 +36,10 @@ struct SegmentOptions {
   /// it resembles — its colour at least boundary_refine_min_difference (sum over channels) from
   /// the mean of its own region's pixels there and under half as far from that region's, [0, 5];
   /// 0 = off (the default). One pass leaves a fifth fewer pixels on the wrong surface over the
-  /// bench scenes, and the arm scene gains 8-11 planes within (bad1 29-39 -> 22-24 %), but the
-  /// rooms lose 8 (docs/BENCHMARKS.md, session 20): `planes --boundary-refine 1` for an arm.
+  /// bench scenes: 138 -> 145-147 of 235 planes within over three RANSAC seeds, the arm scene
+  /// 22-24 -> 34-35 (bad1 28-38 -> 22-24 %), but the rooms lose 1-3 planes each and five
+  /// targeted pipeline tests break with it (docs/BENCHMARKS.md, sessions 20 and 21):
+  /// `planes --boundary-refine 1` for an arm. No move leaves a region under min_region_px.
   int boundary_refine_passes = 0;
   double boundary_refine_min_difference = 6;
 
