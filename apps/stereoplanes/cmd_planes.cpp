@@ -183,6 +183,18 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
       ->capture_default_str();
   c->add_option("--split-crease", o.split.min_crease_deg, "... of at least this, degrees")
       ->capture_default_str();
+  c->add_option("--split-other-pair", o.split.other_pair,
+                "points in front of their region's plane may be two surfaces standing on it (two "
+                "faces of a box on a table): the pair of planes of random point triples that "
+                "covers the most points is tried")
+      ->capture_default_str();
+  c->add_option("--split-other-pair-samples", o.split.other_pair_samples,
+                "... drawing this many triples")
+      ->capture_default_str();
+  c->add_option("--split-crease-cut", o.split.crease_cut,
+                "... and such a pair's pixels the costs leave undecided are cut along the line "
+                "where the two planes meet")
+      ->capture_default_str();
   c->add_option("--line-prior", o.line_prior.enabled,
                 "planes seen along one image line only take the orientation of a parallel (or "
                 "perpendicular) well-constrained plane, or of gravity, that contains the line")

@@ -1,8 +1,12 @@
 #include "stereoplanes/fit/split.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <numbers>
+#include <random>
+
+#include <Eigen/Dense>
 
 #include <opencv2/imgproc.hpp>
 
@@ -32,11 +36,122 @@ void SplitOptions::Check() const {
   CheckOption(min_crease_deg >= 0 && min_crease_deg <= 90, "SplitOptions.min_crease_deg",
               min_crease_deg, "must be in [0, 90]");
   CheckOption(min_part_px >= 1, "SplitOptions.min_part_px", min_part_px, "must be >= 1");
+  CheckOption(other_pair_samples >= 1, "SplitOptions.other_pair_samples", other_pair_samples,
+              "must be >= 1");
+  CheckOption(std::isfinite(other_pair_min_triangle_px2) && other_pair_min_triangle_px2 > 0,
+              "SplitOptions.other_pair_min_triangle_px2", other_pair_min_triangle_px2,
+              "must be > 0");
+  CheckOption(crease_cut_min_share >= 0.5 && crease_cut_min_share <= 1,
+              "SplitOptions.crease_cut_min_share", crease_cut_min_share, "must be in [0.5, 1]");
   CheckOption(window_radius_px >= 1, "SplitOptions.window_radius_px", window_radius_px,
               "must be >= 1");
   CheckOption(std::isfinite(min_cost_difference) && min_cost_difference > 0,
               "SplitOptions.min_cost_difference", min_cost_difference, "must be > 0");
 }
+
+namespace {
+
+// The points within `threshold` of a plane, as a bit set.
+using PointSet = std::vector<std::uint64_t>;
+PointSet InliersOf(const std::vector<DisparityPoint>& points, const DisparityPlane& plane,
+                   double threshold) {
+  PointSet set((points.size() + 63) / 64, 0);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const DisparityPoint& p = points[i];
+    if (std::abs(p.disparity_px - plane.At(p.x_px, p.y_px)) <= threshold) {
+      set[i / 64] |= std::uint64_t{1} << (i % 64);
+    }
+  }
+  return set;
+}
+int Count(const PointSet& a) {
+  int n = 0;
+  for (const std::uint64_t w : a) n += std::popcount(w);
+  return n;
+}
+int CountUnion(const PointSet& a, const PointSet& b) {
+  int n = 0;
+  for (std::size_t k = 0; k < a.size(); ++k) n += std::popcount(a[k] | b[k]);
+  return n;
+}
+int CountOnlyIn(const PointSet& a, const PointSet& b) {
+  int n = 0;
+  for (std::size_t k = 0; k < a.size(); ++k) n += std::popcount(a[k] & ~b[k]);
+  return n;
+}
+
+// The region's points as two surfaces neither of which is its plane `plane`. Sequential fits
+// cannot find them when the surfaces' edges pair up across them: two faces of a box hold an L
+// of bottom edges on the table and an L of top edges on the box's top, and each L is a plane
+// with more points than either face. So planes are drawn from random triples of points (seeded;
+// each refitted by least squares on its inliers), and the pair whose inliers cover the most
+// points, each with at least `need` points of its own, is kept when it covers `need` more than
+// the best pair holding `plane` does. The better supported of the two is the first surface.
+std::optional<SecondSurface> OtherPair(const std::vector<DisparityPoint>& points,
+                                       const DisparityPlane& plane, double need,
+                                       const FitOptions& fit, const SplitOptions& o,
+                                       std::uint64_t seed_salt) {
+  const double thr = fit.inlier_threshold_px;
+  const int n = static_cast<int>(points.size());
+  if (n < 6) return std::nullopt;
+  std::vector<DisparityPlane> planes{plane};
+  std::vector<PointSet> sets{InliersOf(points, plane, thr)};
+  std::mt19937_64 rng(0x5eedULL ^ (seed_salt * 0x9E3779B97F4A7C15ULL));
+  std::uniform_int_distribution<int> pick(0, n - 1);
+  for (int it = 0; it < o.other_pair_samples; ++it) {
+    const int i = pick(rng), j = pick(rng), k = pick(rng);
+    const DisparityPoint &p = points[i], &q = points[j], &r = points[k];
+    // Twice the triangle's image area: near zero for points on one line.
+    const double area2 =
+        (q.x_px - p.x_px) * (r.y_px - p.y_px) - (r.x_px - p.x_px) * (q.y_px - p.y_px);
+    if (std::abs(area2) < 2 * o.other_pair_min_triangle_px2) continue;
+    Eigen::Matrix3d m;
+    m << p.x_px, p.y_px, 1, q.x_px, q.y_px, 1, r.x_px, r.y_px, 1;
+    const Eigen::Vector3d abc =
+        m.partialPivLu().solve(Eigen::Vector3d(p.disparity_px, q.disparity_px, r.disparity_px));
+    DisparityPlane h{abc[0], abc[1], abc[2]};
+    PointSet set = InliersOf(points, h, thr);
+    if (Count(set) < need) continue;
+    std::vector<bool> use(points.size());
+    for (int t = 0; t < n; ++t) use[t] = (set[t / 64] >> (t % 64)) & 1;
+    if (const auto ls = LeastSquaresPlane(points, &use)) {
+      PointSet refit = InliersOf(points, *ls, thr);
+      if (Count(refit) >= Count(set)) h = *ls, set = std::move(refit);
+    }
+    planes.push_back(h);
+    sets.push_back(std::move(set));
+  }
+  const int m = static_cast<int>(planes.size());
+  int best = -1, best_a = -1, best_b = -1, best_with_plane = 0;
+  for (int a = 0; a < m; ++a) {
+    for (int b = a + 1; b < m; ++b) {
+      const int u = CountUnion(sets[a], sets[b]);
+      if (u <= (a == 0 ? best_with_plane : best)) continue;
+      if (CountOnlyIn(sets[a], sets[b]) < need || CountOnlyIn(sets[b], sets[a]) < need) continue;
+      if (a == 0) {
+        best_with_plane = u;
+      } else {
+        best = u, best_a = a, best_b = b;
+      }
+    }
+  }
+  if (best_a < 0 || best < best_with_plane + need) return std::nullopt;
+  if (Count(sets[best_a]) < Count(sets[best_b])) std::swap(best_a, best_b);
+  SecondSurface s;
+  s.first_plane = planes[best_a];
+  s.plane = planes[best_b];
+  s.first_inlier.assign(points.size(), false);
+  s.second_inlier.assign(points.size(), false);
+  for (int i = 0; i < n; ++i) {
+    const bool in_a = (sets[best_a][i / 64] >> (i % 64)) & 1;
+    const bool in_b = (sets[best_b][i / 64] >> (i % 64)) & 1;
+    s.first_inlier[i] = in_a && !in_b;  // points on both tell neither part
+    s.second_inlier[i] = in_b;
+  }
+  return s;
+}
+
+}  // namespace
 
 std::optional<SecondSurface> FindSecondSurface(const std::vector<DisparityPoint>& points,
                                                const DisparityPlane& plane, const FitOptions& fit,
@@ -78,7 +193,12 @@ std::optional<SecondSurface> FindSecondSurface(const std::vector<DisparityPoint>
       in_front += r > o.front_gap_px;
       separation.push_back(std::abs(r));
     }
-    if (in_front > o.max_front_share * f.inliers) return std::nullopt;  // an occluder's edge
+    if (in_front > o.max_front_share * f.inliers) {
+      // An occluder's edge, or two surfaces in front of a plane through their common edges
+      // (two faces of a box whose bottom edges lie on the table, the region's plane the table's).
+      if (!o.other_pair) return std::nullopt;
+      return OtherPair(points, plane, need, fit, o, seed_salt);
+    }
     std::nth_element(separation.begin(), separation.begin() + separation.size() / 2,
                      separation.end());
     if (separation[separation.size() / 2] >= o.min_separation_px) {
@@ -153,7 +273,7 @@ int SplitRegion(cv::Mat1i& labels, const cv::Rect& box_in, int label, int new_la
                 const cv::Mat3b& left, const cv::Mat3b& right, const DisparityPlane& first_plane,
                 const std::vector<DisparityPlane>& second_planes,
                 const std::vector<cv::Point>& first, const std::vector<cv::Point>& second,
-                const SplitOptions& o, int* chosen) {
+                const SplitOptions& o, int* chosen, bool along_crease) {
   o.Check();
   if (chosen) *chosen = -1;
   const cv::Rect box = box_in & cv::Rect(0, 0, labels.cols, labels.rows);
@@ -222,10 +342,38 @@ int SplitRegion(cv::Mat1i& labels, const cv::Rect& box_in, int label, int new_la
   for (int who = 0; who < 2; ++who) {
     for (int i : decided[who]) owner[i] = static_cast<signed char>(who);
   }
+  // Two planes that meet inside the region at a crease: where their seeds lie on either side
+  // of the image line along which the planes meet, that line is the cut for the pixels the
+  // costs left undecided (a textureless box's two faces).
+  std::vector<int> hull_pixels;
+  bool by_side = false;
+  if (along_crease && best >= 0) {
+    const DisparityPlane& b = second_planes[best];
+    const auto side = [&](const cv::Point& p) { return first_plane.At(p.x, p.y) - b.At(p.x, p.y); };
+    int first_pos = 0, second_pos = 0;
+    for (const cv::Point& p : first) first_pos += side(p) > 0;
+    for (const cv::Point& p : second) second_pos += side(p) > 0;
+    const double nf = static_cast<double>(first.size()), ns = static_cast<double>(second.size());
+    const double q = o.crease_cut_min_share;
+    const int sign = first_pos >= q * nf && ns - second_pos >= q * ns   ? 1
+                     : nf - first_pos >= q * nf && second_pos >= q * ns ? -1
+                                                                        : 0;
+    if (sign != 0 && !first.empty() && !second.empty()) {
+      by_side = true;
+      for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+          const int i = y * w + x;
+          if (owner[i] >= 0 || labels(box.y + y, box.x + x) != label) continue;
+          const bool first_side = sign * side(cv::Point(box.x + x, box.y + y)) > 0;
+          owner[i] = first_side ? 0 : 1;
+          if (first_side) hull_pixels.push_back(i);
+        }
+      }
+    }
+  }
   // The first surface's extent: the convex hull of its seeds (a planar patch's boundary points
   // surround it), where the pixels have not decided otherwise.
-  std::vector<int> hull_pixels;
-  if (o.first_hull && first.size() >= 3) {
+  if (!by_side && o.first_hull && first.size() >= 3) {
     std::vector<cv::Point> in_box;
     for (const cv::Point& p : first) in_box.push_back(p - box.tl());
     std::vector<cv::Point> hull;

@@ -260,13 +260,15 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
         }
       }
       int chosen = -1;
-      if (fit::SplitRegion(labels, seg.regions[r].bbox, r, new_label, left, right, *first[r],
-                           candidates, seeds[0], seeds[1], o.split, &chosen) == 0) {
+      const DisparityPlane first_plane = second->first_plane.value_or(*first[r]);
+      if (fit::SplitRegion(labels, seg.regions[r].bbox, r, new_label, left, right, first_plane,
+                           candidates, seeds[0], seeds[1], o.split, &chosen,
+                           o.split.crease_cut && second->first_plane.has_value()) == 0) {
         continue;
       }
       // Two surfaces meet at an angle (along the cut) or one occludes the other; else the split
       // is undone.
-      if (!fit::AreTwoSurfaces(labels, seg.regions[r].bbox, r, new_label, *first[r],
+      if (!fit::AreTwoSurfaces(labels, seg.regions[r].bbox, r, new_label, first_plane,
                                candidates[chosen], calib, o.split)) {
         const cv::Rect b = seg.regions[r].bbox;
         for (int y = b.y; y < b.br().y; ++y) {

@@ -85,6 +85,74 @@ TEST(Split, TooFewPointsAreNoSecondSurface) {
   EXPECT_TRUE(FindSecondSurface(LegAndUnderside(20, 0), leg, FitOptions{}, o, 1).has_value());
 }
 
+// Two faces of a box, one colour, as one region's points (the crease between them is no edge).
+// The left face has disparity 40 + 0.04 (x - 100), the front face 40 - 0.04 (x - 100): they meet
+// along column 100, nearest there. Their bottom edges form a V on the table and their top edges
+// a V on the box's top, so the strongest points (the bottom edges, against the table) lie on one
+// plane that is neither face, and the top edges on another.
+struct BoxFaces {
+  std::vector<DisparityPoint> points;
+  DisparityPlane left_face{0.04, 0, 36}, front_face{-0.04, 0, 44}, table;
+};
+BoxFaces MakeBoxFaces() {
+  BoxFaces b;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> noise(-0.1, 0.1);
+  const auto face = [&](double x) { return x < 100 ? b.left_face : b.front_face; };
+  const auto bottom = [](double x) { return x < 100 ? 190 + (x - 40) / 6 : 200 - (x - 100) / 8; };
+  const auto add = [&](double x, double y, double weight) {
+    b.points.push_back({x, y, face(x).At(x, y) + noise(rng), weight});
+  };
+  for (int x = 40; x <= 180; x += 3) {
+    add(x, bottom(x), 50);       // bottom edges, against the table
+    add(x, bottom(x) - 80, 20);  // top edges
+  }
+  for (int y = 112; y < 190; y += 3) {
+    add(40, y, 10);  // the faces' outer vertical edges
+    add(180, y, 10);
+  }
+  // The table: the plane through the two bottom edges.
+  std::vector<DisparityPoint> on_table;
+  for (int x = 40; x <= 180; x += 10) on_table.push_back({1.0 * x, bottom(x), face(x).At(x, 0), 1});
+  b.table = *LeastSquaresPlane(on_table);
+  return b;
+}
+
+TEST(Split, TwoFacesStandingOnTheRegionsPlaneAreFoundThroughTheirEdges) {
+  const BoxFaces b = MakeBoxFaces();
+  // The region's plane is the table's through the bottom edges, the faces all in front of it.
+  const SplitOptions o;
+  const auto s = FindSecondSurface(b.points, b.table, FitOptions{}, o, 1);
+  ASSERT_TRUE(s.has_value());
+  ASSERT_TRUE(s->first_plane.has_value());
+  // Which face is first depends on their points' count (the front face's bottom edge is longer).
+  const bool front_first = s->first_plane->a < 0;
+  const DisparityPlane& front = front_first ? *s->first_plane : s->plane;
+  const DisparityPlane& left = front_first ? s->plane : *s->first_plane;
+  for (const auto& [got, want] : {std::pair{front, b.front_face}, std::pair{left, b.left_face}}) {
+    EXPECT_NEAR(got.a, want.a, 0.003);
+    EXPECT_NEAR(got.b, want.b, 0.003);
+    EXPECT_NEAR(got.At(100, 150), want.At(100, 150), 0.1);
+  }
+  // Every point on one face or the other, none on both but along the crease.
+  for (std::size_t i = 0; i < b.points.size(); ++i) {
+    const auto& p = b.points[i];
+    const bool on_first = (p.x_px < 100) != front_first;
+    if (std::abs(p.x_px - 100) < 10) continue;
+    EXPECT_EQ(s->first_inlier[i], on_first) << p.x_px << "," << p.y_px;
+    EXPECT_EQ(s->second_inlier[i], !on_first) << p.x_px << "," << p.y_px;
+  }
+  // Without the search of other pairs, the faces are taken for an occluder's edge in front.
+  SplitOptions sequential;
+  sequential.other_pair = false;
+  EXPECT_FALSE(FindSecondSurface(b.points, b.table, FitOptions{}, sequential, 1).has_value());
+  // The same seed, the same pair.
+  const auto again = FindSecondSurface(b.points, b.table, FitOptions{}, o, 1);
+  ASSERT_TRUE(again.has_value());
+  EXPECT_EQ(again->plane.a, s->plane.a);
+  EXPECT_EQ(again->first_plane->c, s->first_plane->c);
+}
+
 // A rectified pair of one region: columns < split_x at disparity d_left, the rest at d_right,
 // textured with random grey levels (or uniform).
 struct TwoSurfacePair {
@@ -200,6 +268,39 @@ TEST(Split, WithoutTextureTheFirstSurfaceIsTheHullOfItsPoints) {
             100 * 20 * 4 / 5);
 }
 
+// Two textureless faces meeting at a crease along column 100 (the left face d = 7 + 0.05 x, the
+// front face d = 17 - 0.05 x), their seeds on either side: along the crease the cut is the
+// planes' meeting line, where the hull of the first face's seeds stops short of it.
+TEST(Split, TwoFacesAreCutWhereTheirPlanesMeet) {
+  TwoSurfacePair p = MakePair(100, 12, 12, false);
+  const DisparityPlane left_face{0.05, 0, 7}, front_face{-0.05, 0, 17};
+  std::vector<cv::Point> left, front;
+  for (int x = 10; x <= 85; x += 5) left.push_back({x, x % 2 ? 5 : 75});
+  for (int x = 115; x <= 190; x += 5) front.push_back({x, x % 2 ? 5 : 75});
+  SplitOptions o;
+  o.min_decided_share = 0;  // (no texture to back it)
+  const cv::Mat1i before = p.labels.clone();
+  const cv::Rect box(0, 0, 200, 80);
+  EXPECT_EQ(SplitRegion(p.labels, box, 0, 1, p.left, p.right, left_face, {front_face}, left, front,
+                        o, nullptr, true),
+            100 * 80);
+  EXPECT_EQ(cv::countNonZero(p.labels(cv::Rect(0, 0, 100, 80)) != 0), 0);
+  EXPECT_EQ(cv::countNonZero(p.labels(cv::Rect(100, 0, 100, 80)) != 1), 0);
+  // By the hull, the front face takes what the left face's seeds do not surround.
+  cv::Mat1i hull = before.clone();
+  EXPECT_GT(SplitRegion(hull, box, 0, 1, p.left, p.right, left_face, {front_face}, left, front, o),
+            100 * 80 + 5 * 80);
+  // Seeds on one side of the line: no crease to cut along, the hull as before.
+  std::vector<cv::Point> front_on_left;
+  for (int y = 10; y < 70; y += 5) front_on_left.push_back({95, y});
+  cv::Mat1i same_side = before.clone(), hull_again = before.clone();
+  EXPECT_EQ(SplitRegion(same_side, box, 0, 1, p.left, p.right, left_face, {front_face}, left,
+                        front_on_left, o, nullptr, true),
+            SplitRegion(hull_again, box, 0, 1, p.left, p.right, left_face, {front_face}, left,
+                        front_on_left, o));
+  EXPECT_EQ(cv::countNonZero(same_side != hull_again), 0);
+}
+
 TEST(Split, ASplitLeavingASmallPartIsNotMade) {
   // The second surface: the last 10 columns (with the undecided pixels, about 1450).
   TwoSurfacePair p = MakePair(190, 12, 4, true);
@@ -258,6 +359,9 @@ TEST(Split, OptionsAreChecked) {
     EXPECT_THROW(o.Check(), Error);
   };
   bad([](SplitOptions& o) { o.min_gap_px = 0; });
+  bad([](SplitOptions& o) { o.other_pair_samples = 0; });
+  bad([](SplitOptions& o) { o.other_pair_min_triangle_px2 = 0; });
+  bad([](SplitOptions& o) { o.crease_cut_min_share = 0.4; });
   bad([](SplitOptions& o) { o.min_points = 2; });
   bad([](SplitOptions& o) { o.min_point_share = 1.5; });
   bad([](SplitOptions& o) { o.max_front_share = -0.1; });

@@ -356,6 +356,28 @@ TEST(Planes, AUniformBoxTopIsNotTakenForTheTableUnderIt) {
   EXPECT_LT(top.depth_error_relative, 0.01);
 }
 
+// The arm scene, layout 8: box 5's front and left faces are one colour and one region. The
+// region's plane was the table's, through the two faces' bottom edges, and painted both faces
+// 87-88 degrees off; the faces' other edges, in front of it, were taken for an occluder's. The
+// pair of planes that covers the region's points is the two faces, cut where they meet.
+TEST(Planes, TwoFacesOfABoxInOneRegionAreSplitAtTheirCrease) {
+  synth::SynthOptions so;
+  so.family = synth::SceneFamily::kArm;
+  so.seed = 8;
+  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  PlanesOptions o = RangeOf(f);
+  for (const char* face : {"object5.front", "object5.left"}) {
+    const eval::PlaneMatch m = FoundWithTheFloor(f, o, face);
+    ASSERT_TRUE(m.found) << face;
+    EXPECT_LT(m.normal_error_deg, 1.0) << face;
+    EXPECT_LT(m.depth_error_relative, 0.01) << face;
+    EXPECT_GT(m.iou, 0.9) << face;
+  }
+  o.split.other_pair = false;
+  EXPECT_GT(FoundWithTheFloor(f, o, "object5.front").normal_error_deg, 45.0)
+      << "the test needs the pair";
+}
+
 TEST(Planes, OptionsAreChecked) {
   PlanesOptions o;
   EXPECT_NO_THROW(o.Check());

@@ -45,6 +45,16 @@ struct SplitOptions {
   /// and the rest tried again, up to max_attempts planes in all (>= 1).
   double min_separation_px = 1.0;
   int max_attempts = 3;
+  /// When the plane of the points the region's plane leaves out lies in front of it, the points
+  /// may be two surfaces standing on the region's plane rather than an occluder's edge: two faces
+  /// of a box whose bottom edges are on the table, the region's plane the table's through those
+  /// edges. With other_pair, planes drawn from other_pair_samples random triples of points (>= 1;
+  /// triangles of at least other_pair_min_triangle_px2 square pixels, > 0) are paired, and the
+  /// pair covering the most points is the two surfaces when it covers at least min_points (and
+  /// min_point_share) more than the best pair holding the region's plane.
+  bool other_pair = true;
+  int other_pair_samples = 300;
+  double other_pair_min_triangle_px2 = 50;
   /// Smallest part, pixels, >= 1: a split leaving a smaller part is not made (at 100 a 514 px
   /// strip of a textureless wall was split off and joined the wrong wall, 9.9 m deep).
   int min_part_px = 600;
@@ -60,6 +70,14 @@ struct SplitOptions {
   /// colour: the hull is the leg, and the underside is what remains (by nearest pixel, 4900 of
   /// its 7000 pixels had stayed with the leg).
   bool first_hull = true;
+  /// The two surfaces other_pair finds are split along the image line where their planes meet,
+  /// before the hull, when at least crease_cut_min_share (in [0.5, 1]) of each one's seeds lie
+  /// on its own side of it: the hull of one box face's edge points stops short of the crease,
+  /// and the cut there had been a pixel off the planes' meeting line. (Not for every split: a
+  /// textureless wall matched with a bias along some edges was cut so into two planes 24
+  /// degrees apart that met along the cut.)
+  bool crease_cut = true;
+  double crease_cut_min_share = 0.9;
   bool rest_to_second = true;
   /// The pixels must back the split: at least this share of the second part's pixels decided by
   /// their costs, in [0, 1]. Without texture, the points alone mislead: a wall matched with a bias
@@ -79,6 +97,9 @@ struct SplitOptions {
 /// The second surface of a region: its plane, and which of the region's points seed each part.
 struct SecondSurface {
   DisparityPlane plane;
+  /// Set when neither surface is the region's plane (SplitOptions::other_pair): the first
+  /// surface's plane, to split by in its place.
+  std::optional<DisparityPlane> first_plane;
   std::vector<bool> first_inlier;   ///< per point: an inlier of the region's plane, not of `plane`
   std::vector<bool> second_inlier;  ///< per point: an inlier of `plane`
 };
@@ -113,14 +134,16 @@ std::vector<DisparityPlane> GravityPlanesThroughLine(const std::vector<Disparity
 /// hull of the `first` seeds (first_hull) go to the first; the rest to the second
 /// (rest_to_second), or along paths inside the region (8-connected steps) to the part of the
 /// nearest decided pixel or seed pixel (`first` and `second`: pixels of the region, such as the
-/// points each plane explains; ties to the first). The second part is relabelled `new_label`.
+/// points each plane explains; ties to the first). With `along_crease`, undecided pixels are
+/// first split along the image line where the two planes meet when the seeds lie on either side
+/// of it (SplitOptions::crease_cut_min_share). The second part is relabelled `new_label`.
 /// Returns its pixel count; when either part would be smaller than min_part_px, nothing is
 /// relabelled and 0 is returned.
 int SplitRegion(cv::Mat1i& labels, const cv::Rect& box, int label, int new_label,
                 const cv::Mat3b& left, const cv::Mat3b& right, const DisparityPlane& first_plane,
                 const std::vector<DisparityPlane>& second_planes,
                 const std::vector<cv::Point>& first, const std::vector<cv::Point>& second,
-                const SplitOptions& options, int* chosen = nullptr);
+                const SplitOptions& options, int* chosen = nullptr, bool along_crease = false);
 
 /// Where the pixels of `label_b` (inside `box`) meet those of `label_a` (4-neighbours): the
 /// median disparity step between their planes there, pixels (0 when they do not meet). Two
