@@ -191,6 +191,13 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--split-other-pair-samples", o.split.other_pair_samples,
                 "... drawing this many triples")
       ->capture_default_str();
+  c->add_option("--split-other-pair-parallel", o.split.other_pair_parallel_deg,
+                "... a tie goes to that pair when it meets at more than --split-other-pair-crease "
+                "degrees and the pair with the region's plane is parallel within this (their "
+                "disparity gradients' directions, degrees)")
+      ->capture_default_str();
+  c->add_option("--split-other-pair-crease", o.split.other_pair_crease_deg, "... (see above)")
+      ->capture_default_str();
   c->add_option("--split-crease-cut", o.split.crease_cut,
                 "... and such a pair's pixels the costs leave undecided are cut along the line "
                 "where the two planes meet")

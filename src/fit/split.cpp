@@ -41,6 +41,11 @@ void SplitOptions::Check() const {
   CheckOption(std::isfinite(other_pair_min_triangle_px2) && other_pair_min_triangle_px2 > 0,
               "SplitOptions.other_pair_min_triangle_px2", other_pair_min_triangle_px2,
               "must be > 0");
+  CheckOption(other_pair_parallel_deg >= 0 && other_pair_parallel_deg <= 180,
+              "SplitOptions.other_pair_parallel_deg", other_pair_parallel_deg,
+              "must be in [0, 180]");
+  CheckOption(other_pair_crease_deg >= 0 && other_pair_crease_deg <= 180,
+              "SplitOptions.other_pair_crease_deg", other_pair_crease_deg, "must be in [0, 180]");
   CheckOption(crease_cut_min_share >= 0.5 && crease_cut_min_share <= 1,
               "SplitOptions.crease_cut_min_share", crease_cut_min_share, "must be in [0.5, 1]");
   CheckOption(window_radius_px >= 1, "SplitOptions.window_radius_px", window_radius_px,
@@ -86,7 +91,8 @@ int CountOnlyIn(const PointSet& a, const PointSet& b) {
 // with more points than either face. So planes are drawn from random triples of points (seeded;
 // each refitted by least squares on its inliers), and the pair whose inliers cover the most
 // points, each with at least `need` points of its own, is kept when it covers `need` more than
-// the best pair holding `plane` does. The better supported of the two is the first surface.
+// the best pair holding `plane` does, or as many when that pair is a step and it a crease
+// (SplitOptions::other_pair_parallel_deg). The better supported of the two is the first surface.
 std::optional<SecondSurface> OtherPair(const std::vector<DisparityPoint>& points,
                                        const DisparityPlane& plane, double need,
                                        const FitOptions& fit, const SplitOptions& o,
@@ -122,20 +128,31 @@ std::optional<SecondSurface> OtherPair(const std::vector<DisparityPoint>& points
     sets.push_back(std::move(set));
   }
   const int m = static_cast<int>(planes.size());
-  int best = -1, best_a = -1, best_b = -1, best_with_plane = 0;
+  int best = -1, best_a = -1, best_b = -1, best_with_plane = 0, partner = -1;
   for (int a = 0; a < m; ++a) {
     for (int b = a + 1; b < m; ++b) {
       const int u = CountUnion(sets[a], sets[b]);
       if (u <= (a == 0 ? best_with_plane : best)) continue;
       if (CountOnlyIn(sets[a], sets[b]) < need || CountOnlyIn(sets[b], sets[a]) < need) continue;
       if (a == 0) {
-        best_with_plane = u;
+        best_with_plane = u, partner = b;
       } else {
         best = u, best_a = a, best_b = b;
       }
     }
   }
-  if (best_a < 0 || best < best_with_plane + need) return std::nullopt;
+  const auto gradient_deg = [](const DisparityPlane& p, const DisparityPlane& q) {
+    const double np = std::hypot(p.a, p.b), nq = std::hypot(q.a, q.b);
+    if (np < 1e-9 || nq < 1e-9) return 90.0;
+    return std::acos(std::clamp((p.a * q.a + p.b * q.b) / (np * nq), -1.0, 1.0)) * 180 /
+           std::numbers::pi;
+  };
+  // A tie: the region's plane and its partner parallel (a step, which the region's pixels would
+  // show as an edge between the parts), the other pair meeting at an angle (a crease).
+  const bool crease_wins = best_a >= 0 && partner > 0 && best >= best_with_plane &&
+                           gradient_deg(planes[0], planes[partner]) < o.other_pair_parallel_deg &&
+                           gradient_deg(planes[best_a], planes[best_b]) > o.other_pair_crease_deg;
+  if (best_a < 0 || (best < best_with_plane + need && !crease_wins)) return std::nullopt;
   if (Count(sets[best_a]) < Count(sets[best_b])) std::swap(best_a, best_b);
   SecondSurface s;
   s.first_plane = planes[best_a];

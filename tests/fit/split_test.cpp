@@ -94,7 +94,7 @@ struct BoxFaces {
   std::vector<DisparityPoint> points;
   DisparityPlane left_face{0.04, 0, 36}, front_face{-0.04, 0, 44}, table;
 };
-BoxFaces MakeBoxFaces() {
+BoxFaces MakeBoxFaces(bool outer_edges = true) {
   BoxFaces b;
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> noise(-0.1, 0.1);
@@ -107,7 +107,7 @@ BoxFaces MakeBoxFaces() {
     add(x, bottom(x), 50);       // bottom edges, against the table
     add(x, bottom(x) - 80, 20);  // top edges
   }
-  for (int y = 112; y < 190; y += 3) {
+  for (int y = 112; y < 190 && outer_edges; y += 3) {
     add(40, y, 10);  // the faces' outer vertical edges
     add(180, y, 10);
   }
@@ -151,6 +151,22 @@ TEST(Split, TwoFacesStandingOnTheRegionsPlaneAreFoundThroughTheirEdges) {
   ASSERT_TRUE(again.has_value());
   EXPECT_EQ(again->plane.a, s->plane.a);
   EXPECT_EQ(again->first_plane->c, s->first_plane->c);
+}
+
+// The same faces matched along their bottom and top edges only: the table's plane and the top's
+// cover every point, as the faces do. Two parallel planes would be a step, which the region's
+// pixels would show as an edge; the faces meet at a crease, and the tie is theirs.
+TEST(Split, ATieBetweenAStepAndACreaseGoesToTheCrease) {
+  const BoxFaces b = MakeBoxFaces(false);
+  const auto s = FindSecondSurface(b.points, b.table, FitOptions{}, SplitOptions{}, 1);
+  ASSERT_TRUE(s.has_value());
+  ASSERT_TRUE(s->first_plane.has_value());
+  const bool front_first = s->first_plane->a < 0;
+  EXPECT_NEAR((front_first ? *s->first_plane : s->plane).a, b.front_face.a, 0.003);
+  EXPECT_NEAR((front_first ? s->plane : *s->first_plane).a, b.left_face.a, 0.003);
+  SplitOptions no_tie_break;
+  no_tie_break.other_pair_parallel_deg = 0;
+  EXPECT_FALSE(FindSecondSurface(b.points, b.table, FitOptions{}, no_tie_break, 1).has_value());
 }
 
 // A rectified pair of one region: columns < split_x at disparity d_left, the rest at d_right,
@@ -362,6 +378,8 @@ TEST(Split, OptionsAreChecked) {
   bad([](SplitOptions& o) { o.other_pair_samples = 0; });
   bad([](SplitOptions& o) { o.other_pair_min_triangle_px2 = 0; });
   bad([](SplitOptions& o) { o.crease_cut_min_share = 0.4; });
+  bad([](SplitOptions& o) { o.other_pair_parallel_deg = -1; });
+  bad([](SplitOptions& o) { o.other_pair_crease_deg = 181; });
   bad([](SplitOptions& o) { o.min_points = 2; });
   bad([](SplitOptions& o) { o.min_point_share = 1.5; });
   bad([](SplitOptions& o) { o.max_front_share = -0.1; });

@@ -55,6 +55,14 @@ struct SplitOptions {
   bool other_pair = true;
   int other_pair_samples = 300;
   double other_pair_min_triangle_px2 = 50;
+  /// A tie goes to the other pair when the region's plane and its partner have disparity
+  /// gradients within other_pair_parallel_deg of one direction (parallel planes: a step, which
+  /// would show as an edge between the parts) and the other pair's differ by more than
+  /// other_pair_crease_deg (a crease), degrees in [0, 180]. A box's faces whose bottom and top
+  /// edges alone are matched: the table's plane and the top's cover the points as well as the
+  /// faces do (arm layout 5's box 5, its left face 90 -> 1.0 degrees).
+  double other_pair_parallel_deg = 15;
+  double other_pair_crease_deg = 30;
   /// Smallest part, pixels, >= 1: a split leaving a smaller part is not made (at 100 a 514 px
   /// strip of a textureless wall was split off and joined the wrong wall, 9.9 m deep).
   int min_part_px = 600;
