@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <set>
 
 #include <Eigen/Dense>
 
@@ -102,6 +103,8 @@ std::optional<SecondSurface> OtherPair(const std::vector<DisparityPoint>& points
   if (n < 6) return std::nullopt;
   std::vector<DisparityPlane> planes{plane};
   std::vector<PointSet> sets{InliersOf(points, plane, thr)};
+  // Planes with the inliers of an earlier one add no pair: only the first is kept.
+  std::set<PointSet> seen{sets[0]};
   std::mt19937_64 rng(0x5eedULL ^ (seed_salt * 0x9E3779B97F4A7C15ULL));
   std::uniform_int_distribution<int> pick(0, n - 1);
   for (int it = 0; it < o.other_pair_samples; ++it) {
@@ -124,6 +127,7 @@ std::optional<SecondSurface> OtherPair(const std::vector<DisparityPoint>& points
       PointSet refit = InliersOf(points, *ls, thr);
       if (Count(refit) >= Count(set)) h = *ls, set = std::move(refit);
     }
+    if (!seen.insert(set).second) continue;
     planes.push_back(h);
     sets.push_back(std::move(set));
   }
