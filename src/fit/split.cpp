@@ -92,8 +92,9 @@ int CountOnlyIn(const PointSet& a, const PointSet& b) {
 // with more points than either face. So planes are drawn from random triples of points (seeded;
 // each refitted by least squares on its inliers), and the pair whose inliers cover the most
 // points, each with at least `need` points of its own, is kept when it covers `need` more than
-// the best pair holding `plane` does, or as many when that pair is a step and it a crease
-// (SplitOptions::other_pair_parallel_deg). The better supported of the two is the first surface.
+// the best pair holding `plane` (or `plane` alone) does, or as many when that pair is a step and it
+// a crease (SplitOptions::other_pair_parallel_deg). The better supported of the two is the first
+// surface.
 std::optional<SecondSurface> OtherPair(const std::vector<DisparityPoint>& points,
                                        const DisparityPlane& plane, double need,
                                        const FitOptions& fit, const SplitOptions& o,
@@ -156,7 +157,9 @@ std::optional<SecondSurface> OtherPair(const std::vector<DisparityPoint>& points
   const bool crease_wins = best_a >= 0 && partner > 0 && best >= best_with_plane &&
                            gradient_deg(planes[0], planes[partner]) < o.other_pair_parallel_deg &&
                            gradient_deg(planes[best_a], planes[best_b]) > o.other_pair_crease_deg;
-  if (best_a < 0 || (best < best_with_plane + need && !crease_wins)) return std::nullopt;
+  // (The region's plane alone is the floor when no pair holding it qualifies.)
+  const int baseline = std::max(best_with_plane, Count(sets[0]));
+  if (best_a < 0 || (best < baseline + need && !crease_wins)) return std::nullopt;
   if (Count(sets[best_a]) < Count(sets[best_b])) std::swap(best_a, best_b);
   SecondSurface s;
   s.first_plane = planes[best_a];

@@ -51,7 +51,7 @@ struct SplitOptions {
   /// edges. With other_pair, planes drawn from other_pair_samples random triples of points (>= 1;
   /// triangles of at least other_pair_min_triangle_px2 square pixels, > 0) are paired, and the
   /// pair covering the most points is the two surfaces when it covers at least min_points (and
-  /// min_point_share) more than the best pair holding the region's plane.
+  /// min_point_share) more than the best pair holding the region's plane (or that plane alone).
   bool other_pair = true;
   int other_pair_samples = 300;
   double other_pair_min_triangle_px2 = 50;
