@@ -240,6 +240,12 @@ TEST(Cli, PlanesWritesItsOutputsAndRefusesAnAllBlackImage) {
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("LinePriorOptions.max_contact_rms_px = 0"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir / "q"));
+  // And the split's search of other pairs.
+  r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
+                      "/calib.txt --split-other-pair-samples 0 --out " + (dir / "q"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("SplitOptions.other_pair_samples = 0"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "q"));
 }
 
 // Each bad input: one line on stderr that names the input, the documented exit code, and no
