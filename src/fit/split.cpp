@@ -369,7 +369,7 @@ int SplitRegion(cv::Mat1i& labels, const cv::Rect& box_in, int label, int new_la
   // Two planes that meet inside the region at a crease: where their seeds lie on either side
   // of the image line along which the planes meet, that line is the cut for the pixels the
   // costs left undecided (a textureless box's two faces).
-  std::vector<int> hull_pixels;
+  std::vector<int> first_pixels;  // the undecided pixels given to the first part (side or hull)
   bool by_side = false;
   if (along_crease && best >= 0) {
     const DisparityPlane& b = second_planes[best];
@@ -390,7 +390,7 @@ int SplitRegion(cv::Mat1i& labels, const cv::Rect& box_in, int label, int new_la
           if (owner[i] >= 0 || labels(box.y + y, box.x + x) != label) continue;
           const bool first_side = sign * side(cv::Point(box.x + x, box.y + y)) > 0;
           owner[i] = first_side ? 0 : 1;
-          if (first_side) hull_pixels.push_back(i);
+          if (first_side) first_pixels.push_back(i);
         }
       }
     }
@@ -409,7 +409,7 @@ int SplitRegion(cv::Mat1i& labels, const cv::Rect& box_in, int label, int new_la
         const int i = y * w + x;
         if (inside(y, x) && owner[i] < 0 && labels(box.y + y, box.x + x) == label) {
           owner[i] = 0;
-          hull_pixels.push_back(i);
+          first_pixels.push_back(i);
         }
       }
     }
@@ -423,7 +423,7 @@ int SplitRegion(cv::Mat1i& labels, const cv::Rect& box_in, int label, int new_la
   }
   for (int who = 0; who < 2; ++who) {
     for (int i : decided[who]) queue.push_back(i);
-    if (who == 0) queue.insert(queue.end(), hull_pixels.begin(), hull_pixels.end());
+    if (who == 0) queue.insert(queue.end(), first_pixels.begin(), first_pixels.end());
     for (const cv::Point& p : who == 0 ? first : second) {
       if (!box.contains(p) || labels(p.y, p.x) != label) continue;
       const int i = (p.y - box.y) * w + (p.x - box.x);

@@ -29,6 +29,14 @@ synth::RenderedFrame Corridor(std::uint64_t seed = 1) {
   return synth::RenderFrame(synth::MakeScene(o), 0);
 }
 
+// Frame 0 of the arm scene (boxes on a table, seen from above; no floor), layout `seed`.
+synth::RenderedFrame Arm(std::uint64_t seed) {
+  synth::SynthOptions o;
+  o.family = synth::SceneFamily::kArm;
+  o.seed = seed;
+  return synth::RenderFrame(synth::MakeScene(o), 0);
+}
+
 PlanesOptions Options() {
   PlanesOptions o;
   o.match.max_disparity_px = 144;
@@ -330,10 +338,7 @@ TEST(Planes, ASurfaceMatchedWithABiasIsNotSplit) {
 // in front of the table, where no plane beside them explains them, and the check gives it back
 // its plane.
 TEST(Planes, AUniformBoxTopIsNotTakenForTheTableUnderIt) {
-  synth::SynthOptions so;
-  so.family = synth::SceneFamily::kArm;
-  so.seed = 1;
-  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  const auto f = Arm(1);
   PlanesInput in{f.left, f.right, f.scene.calibration, std::nullopt};
   for (const auto& p : f.scene.planes) {
     if (p.name == "table.top") in.ground_in_cam = p.plane_in_cam;
@@ -359,12 +364,10 @@ TEST(Planes, AUniformBoxTopIsNotTakenForTheTableUnderIt) {
 // The arm scene, layout 8: box 5's front and left faces are one colour and one region. The
 // region's plane was the table's, through the two faces' bottom edges, and painted both faces
 // 87-88 degrees off; the faces' other edges, in front of it, were taken for an occluder's. The
-// pair of planes that covers the region's points is the two faces, cut where they meet.
+// pair of planes that covers the region's points is the two faces, cut where they meet. (The
+// scene has no floor: no ground is given, as in the bench's arm/mixed row.)
 TEST(Planes, TwoFacesOfABoxInOneRegionAreSplitAtTheirCrease) {
-  synth::SynthOptions so;
-  so.family = synth::SceneFamily::kArm;
-  so.seed = 8;
-  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  const auto f = Arm(8);
   PlanesOptions o = RangeOf(f);
   for (const char* face : {"object5.front", "object5.left"}) {
     const eval::PlaneMatch m = FoundWithTheFloor(f, o, face);
