@@ -15,8 +15,9 @@
 // every frame pair's errors; --only runs the sequences whose "name range" (e.g. "room/mixed
 // exact", "... , range planes", " 6" for 6 DOF) contains the text; --predict 0 registers each
 // pair without the last pair's motion as the predicted one (the map always has it);
-// --photometric-affine 1 sets PhotometricOptions::affine_brightness; --segment-angle sets the
-// stereo frames' BoundaryOptions::min_segment_angle_deg (`planes --segment-angle`). With
+// --map-detail 1 prints, per plane seen in every frame, the map planes it ended in and their
+// observations; --photometric-affine 1 sets PhotometricOptions::affine_brightness; --segment-angle
+// sets the stereo frames' BoundaryOptions::min_segment_angle_deg (`planes --segment-angle`). With
 // --per-pair 1 the map's steps are printed too: each frame's motion from the last in the map's
 // trajectory against the true one.
 // Per sequence: frame-to-frame registration (3 DOF with the ground the robot knows; 6 DOF
@@ -74,6 +75,7 @@ int main(int argc, char** argv) {
   bool stereo_only = false;
   bool velocity_prior = true;
   bool per_pair = false;             // one line per frame pair
+  bool map_detail = false;           // the map planes of each plane seen in every frame
   bool predict = true;               // the last motion as the photometric alignment's extra start
   std::string only;                  // run the sequences whose "name range" label contains this
   double segment_angle = -1;         // the stereo frames' steep-segment limit; < 0: the default
@@ -84,6 +86,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--stereo-only")) stereo_only = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--velocity-prior")) velocity_prior = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--per-pair")) per_pair = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--map-detail")) map_detail = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--predict")) predict = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--photometric-affine")) {
       ro.photometric.affine_brightness = std::atoi(argv[i + 1]) != 0;
@@ -249,7 +252,8 @@ int main(int argc, char** argv) {
     map_options.registration = ro;
     map_options.free_motion_from_velocity = velocity_prior;
     const mapping::MapResult m = mapping::BuildMap(views, map_options);
-    std::map<std::string, int> map_planes_of, fragments_of;
+    std::map<std::string, int> map_planes_of, fragments_of, origin_copies_of;
+    std::map<std::string, std::string> detail_of;  // --map-detail: per GT plane, its map planes
 
     for (const mapping::MapPlane& p : m.planes) {
       std::map<std::string, long> votes;
@@ -268,30 +272,74 @@ int main(int argc, char** argv) {
       // (a small region whose plane `patches` got wrong).
       const auto g = gt_world.find(best);
       const mapping::MapOptions mo;
-      if (g != gt_world.end() && p.plane_in_world.AngleToDeg(g->second) < mo.merge_angle_deg &&
-          std::abs(p.plane_in_world.offset_m - g->second.offset_m) < mo.merge_offset_m) {
+      // Where it was seen: the true plane's distance from the map plane's centroid, within the
+      // map's merge tolerance there (MapOptions::merge_offset_m, or merge_offset_share of the
+      // nearest view's distance). The offsets (at the first camera) differ by more for a small
+      // tilt of a far wall: that criterion is counted too (before session 23 the only one).
+      const bool aligned =
+          g != gt_world.end() && p.plane_in_world.AngleToDeg(g->second) < mo.merge_angle_deg;
+      const bool copy =
+          aligned && std::abs(g->second.SignedDistance(p.centroid_in_world)) <
+                         std::max(mo.merge_offset_m, mo.merge_offset_share * p.nearest_m);
+      const bool copy_at_origin =
+          aligned && std::abs(p.plane_in_world.offset_m - g->second.offset_m) < mo.merge_offset_m;
+      if (copy) {
         ++map_planes_of[best];
       } else {
         ++fragments_of[best];
       }
+      if (copy_at_origin) ++origin_copies_of[best];
+      if (map_detail && g != gt_world.end()) {
+        char buf[160];
+        std::snprintf(buf, sizeof buf,
+                      "\n      map plane %d: %zu observations, %.0f px, %.2f deg, %.1f mm at its "
+                      "centroid (offsets %.1f mm apart)%s",
+                      p.id, p.observations.size(), p.weight, p.plane_in_world.AngleToDeg(g->second),
+                      1000 * g->second.SignedDistance(p.centroid_in_world),
+                      1000 * (p.plane_in_world.offset_m - g->second.offset_m),
+                      copy ? "" : " (fragment)");
+        detail_of[best] += buf;
+        // Each observation: frame, pixels, its angle to the true plane and the true plane's
+        // distance from its centroid (world frame at the true first pose), distance seen from.
+        for (const mapping::Observation& ob : p.observations) {
+          for (const ScenePlane& sp : views[ob.frame].scene.planes) {
+            if (sp.id != ob.plane_id) continue;
+            const Pose first_from_cam = gt[0].Inverse() * gt[ob.frame];
+            std::snprintf(buf, sizeof buf,
+                          "\n        frame %d: %d px, %.2f deg, %.0f mm, seen from %.2f m",
+                          ob.frame, sp.area_px,
+                          sp.plane_in_cam.Transformed(first_from_cam).AngleToDeg(g->second),
+                          1000 * g->second.SignedDistance(first_from_cam * CentroidOnPlane(sp)),
+                          sp.distance_m);
+            detail_of[best] += buf;
+          }
+        }
+      }
     }
-    int always = 0, single = 0, fragments = 0;
+    int always = 0, single = 0, fragments = 0, single_at_origin = 0;
     std::string other;
     for (const auto& [name, seen] : frames_seen) {
       if (seen < frames) continue;
       ++always;
       fragments += fragments_of[name];
+      single_at_origin += origin_copies_of[name] == 1;
       if (map_planes_of[name] == 1) {
         ++single;
       } else {
         other += " " + name + "(" + std::to_string(map_planes_of[name]) + ")";
       }
     }
+    if (map_detail) {
+      for (const auto& [name, seen] : frames_seen) {
+        if (seen == frames) std::printf("    %s:%s\n", name.c_str(), detail_of[name].c_str());
+      }
+    }
     std::printf(
         "    map: %zu planes from %d frames; of the %d planes seen in every frame %d are "
-        "one map plane%s%s; %d misfit fragments (other orientation or offset) on them\n",
+        "one map plane%s%s; %d misfit fragments (other orientation or offset) on them; %d one "
+        "map plane by the offsets at the first camera\n",
         m.planes.size(), frames, always, single, other.empty() ? "" : ", not:", other.c_str(),
-        fragments);
+        fragments, single_at_origin);
     // The map's own trajectory: frames that do not register are registered to the last that
     // did, and a motion free along one direction takes it from the velocity.
     std::vector<Pose> map_est;

@@ -147,6 +147,7 @@ nlohmann::json MapToJson(const mapping::MapResult& m) {
                        {p.centroid_in_world.x(), p.centroid_in_world.y(), p.centroid_in_world.z()}},
                       {"area_m2", p.area_m2},
                       {"hull_in_world", hull},
+                      {"seen_nearest_m", p.nearest_m},
                       {"observations", obs}});
   }
   nlohmann::json frames = nlohmann::json::array();
@@ -320,6 +321,13 @@ void AddMapCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--merge-angle", o.merge_angle_deg, "map planes merge within this angle, deg")
       ->capture_default_str();
   c->add_option("--merge-offset", o.merge_offset_m, "map planes merge within this offset, m")
+      ->capture_default_str();
+  c->add_option("--merge-offset-share", o.merge_offset_share,
+                "... or within this share of the distance they were seen from, when more")
+      ->capture_default_str();
+  c->add_option("--merge-angle-max", o.merge_angle_max_deg,
+                "map planes up to this angle apart merge when they stay within the offset "
+                "tolerance of each other across their extents, deg")
       ->capture_default_str();
   c->add_flag("!--no-velocity-prior", o.free_motion_from_velocity,
               "a frame whose planes leave one direction free (a corridor) does not register, "

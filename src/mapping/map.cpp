@@ -122,16 +122,32 @@ void SetHull(MapPlane& m, const std::vector<Eigen::Vector3d>& points) {
   m.area_m2 = Area(h);
 }
 
-// How well a plane w through `centroid` with extent points `points` fits map plane m: the sum
-// of its angle, distance and extent gap over their merge tolerances; nullopt when any is beyond
-// its tolerance. The distance is the larger of each plane's distance to the other's centroid.
+// How well a plane w through `centroid`, of `weight` pixels and seen nearest from `nearest_m`,
+// with extent points `points` fits map plane m: the sum of its angle, distance and extent gap
+// over their merge tolerances; nullopt when any is beyond its tolerance. The distance is each
+// plane's distance to the other's centroid, weighted by the pixels behind the plane: a small
+// patch's orientation extrapolated to a large wall's centroid metres away says little, the
+// wall's plane at the patch says much. Its tolerance grows with the farther of the two nearest
+// views (MapOptions::merge_offset_share).
 std::optional<double> MergeScore(const MapPlane& m, const Plane& w, const Eigen::Vector3d& centroid,
+                                 double weight, double nearest_m,
                                  const std::vector<Eigen::Vector3d>& points, const MapOptions& o,
                                  bool both_ground) {
   const double angle = w.AngleToDeg(m.plane_in_world);
-  const double doff = std::max(std::abs(m.plane_in_world.SignedDistance(centroid)),
-                               std::abs(w.SignedDistance(m.centroid_in_world)));
-  if (angle > o.merge_angle_deg || doff > o.merge_offset_m) return std::nullopt;
+  const double doff = (m.weight * std::abs(m.plane_in_world.SignedDistance(centroid)) +
+                       weight * std::abs(w.SignedDistance(m.centroid_in_world))) /
+                      std::max(m.weight + weight, 1e-9);
+  const double offset_tolerance =
+      std::max(o.merge_offset_m, o.merge_offset_share * std::max(nearest_m, m.nearest_m));
+  if (angle > o.merge_angle_max_deg || doff > offset_tolerance) return std::nullopt;
+  if (angle > o.merge_angle_deg) {
+    // Each plane's farthest distance from the other over the other's extent.
+    double apart = 0;
+    for (const auto& x : points)
+      apart = std::max(apart, std::abs(m.plane_in_world.SignedDistance(x)));
+    for (const auto& x : m.hull_in_world) apart = std::max(apart, std::abs(w.SignedDistance(x)));
+    if (apart > offset_tolerance) return std::nullopt;
+  }
   const Basis basis(m.plane_in_world);
   std::vector<Eigen::Vector2d> a, b;
   for (const auto& x : m.hull_in_world) a.push_back(basis.To(x));
@@ -139,14 +155,15 @@ std::optional<double> MergeScore(const MapPlane& m, const Plane& w, const Eigen:
   // The ground is one plane: its pieces merge however far apart.
   const double gap = both_ground ? 0.0 : Gap(Hull(a), Hull(b));
   if (gap > o.merge_gap_m) return std::nullopt;
-  return angle / o.merge_angle_deg + doff / o.merge_offset_m + gap / o.merge_gap_m;
+  return angle / o.merge_angle_deg + doff / offset_tolerance + gap / o.merge_gap_m;
 }
 
 // Folds a plane w through `centroid` (weight = its pixels) into map plane m: the normal the
 // weighted mean of the normals (same side), the plane through the weighted mean of the
 // centroids, the extent the hull of both.
 void Absorb(MapPlane& m, const Plane& w, const Eigen::Vector3d& centroid, double weight,
-            const std::vector<Eigen::Vector3d>& points) {
+            double nearest_m, const std::vector<Eigen::Vector3d>& points) {
+  m.nearest_m = std::min(m.nearest_m, nearest_m);
   const Eigen::Vector3d n = m.weight * m.plane_in_world.normal + weight * w.normal;
   const Eigen::Vector3d c =
       (m.weight * m.centroid_in_world + weight * centroid) / (m.weight + weight);
@@ -168,17 +185,18 @@ void Add(std::vector<MapPlane>& map, const ScenePlane& sp, int frame, const Pose
   const Plane w = sp.plane_in_cam.Transformed(world_from_cam);
   const Eigen::Vector3d centroid = world_from_cam * CentroidOnPlane(sp);
   const std::vector<Eigen::Vector3d> boundary = BoundaryInWorld(sp, world_from_cam);
+  const double nearest_m = sp.distance_m;
+  const double weight = std::max(1, sp.area_px);
   int best = -1;
   double best_score = std::numeric_limits<double>::infinity();
   for (std::size_t k = 0; k < map.size(); ++k) {
     const std::optional<double> score =
-        MergeScore(map[k], w, centroid, boundary, o, is_ground && map[k].ground);
+        MergeScore(map[k], w, centroid, weight, nearest_m, boundary, o, is_ground && map[k].ground);
     if (score && *score < best_score) {
       best_score = *score;
       best = static_cast<int>(k);
     }
   }
-  const double weight = std::max(1, sp.area_px);
   if (best < 0) {
     MapPlane m;
     m.id = static_cast<int>(map.size());
@@ -187,13 +205,14 @@ void Add(std::vector<MapPlane>& map, const ScenePlane& sp, int frame, const Pose
     m.ground = is_ground;
     m.weight = weight;
     m.centroid_in_world = centroid;
+    m.nearest_m = nearest_m;
     m.observations.push_back({frame, sp.id});
     SetHull(m, boundary);
     map.push_back(std::move(m));
     return;
   }
   MapPlane& m = map[best];
-  Absorb(m, w, centroid, weight, boundary);
+  Absorb(m, w, centroid, weight, nearest_m, boundary);
   m.observations.push_back({frame, sp.id});
 }
 
@@ -206,11 +225,11 @@ void MergeMapPlanes(std::vector<MapPlane>& map, const MapOptions& o) {
       for (std::size_t j = i + 1; j < map.size() && !merged; ++j) {
         MapPlane& a = map[i];
         const MapPlane& b = map[j];
-        if (!MergeScore(a, b.plane_in_world, b.centroid_in_world, b.hull_in_world, o,
-                        a.ground && b.ground)) {
+        if (!MergeScore(a, b.plane_in_world, b.centroid_in_world, b.weight, b.nearest_m,
+                        b.hull_in_world, o, a.ground && b.ground)) {
           continue;
         }
-        Absorb(a, b.plane_in_world, b.centroid_in_world, b.weight, b.hull_in_world);
+        Absorb(a, b.plane_in_world, b.centroid_in_world, b.weight, b.nearest_m, b.hull_in_world);
         a.observations.insert(a.observations.end(), b.observations.begin(), b.observations.end());
         std::sort(a.observations.begin(), a.observations.end(),
                   [](const Observation& x, const Observation& y) {
@@ -240,6 +259,12 @@ void MapOptions::Check() const {
   CheckOption(min_plane_px >= 1, "MapOptions.min_plane_px", min_plane_px, "must be >= 1");
   CheckOption(merge_angle_deg > 0, "MapOptions.merge_angle_deg", merge_angle_deg, "must be > 0");
   CheckOption(merge_offset_m > 0, "MapOptions.merge_offset_m", merge_offset_m, "must be > 0");
+  CheckOption(std::isfinite(merge_offset_share) && merge_offset_share >= 0,
+              "MapOptions.merge_offset_share", merge_offset_share, "must be >= 0");
+  CheckOption(std::isfinite(merge_angle_max_deg) && merge_angle_max_deg >= merge_angle_deg &&
+                  merge_angle_max_deg < 90,
+              "MapOptions.merge_angle_max_deg", merge_angle_max_deg,
+              "must be >= merge_angle_deg and < 90");
   CheckOption(merge_gap_m >= 0, "MapOptions.merge_gap_m", merge_gap_m, "must be >= 0");
   CheckOption(std::isfinite(ground_tolerance_deg) && ground_tolerance_deg > 0,
               "MapOptions.ground_tolerance_deg", ground_tolerance_deg, "must be > 0");

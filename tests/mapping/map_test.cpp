@@ -239,5 +239,88 @@ TEST(Map, PiecesOfTheGroundAreOneMapPlane) {
   EXPECT_EQ(floors(BuildMap({v}, MapOptions{})), 2);
 }
 
+// Map planes of a one-frame map whose normal is within 1 degree of n.
+int CountFacing(const MapResult& m, const Eigen::Vector3d& n) {
+  int count = 0;
+  for (const MapPlane& p : m.planes)
+    count += p.plane_in_world.normal.dot(n) > std::cos(1 * std::numbers::pi / 180);
+  return count;
+}
+
+// Two patches of one wall 5 cm apart in depth: from 6 m that is within the 1 % of depth a far
+// wall's estimate may be off (one map plane), from 1.5 m it is not (two); with
+// merge_offset_share 0 the far ones stay two as well.
+TEST(Map, TheOffsetToleranceGrowsWithTheDistanceThePlanesWereSeenFrom) {
+  cv::Mat1i labels(240, 320, -1);
+  labels(cv::Rect(0, 0, 160, 240)).setTo(0);
+  labels(cv::Rect(160, 0, 160, 240)).setTo(1);
+  const Eigen::Vector3d n(0, 0, -1);
+  for (const double z : {6.0, 1.5}) {
+    registration::View v =
+        stereoplanes::testing::BlockView(labels, {Plane{n, z}, Plane{n, z + 0.05}});
+    DescribeScene(SceneGeometryOptions{}, v.scene);
+    ASSERT_EQ(v.scene.planes.size(), 2u);
+    const MapResult m = BuildMap({v}, MapOptions{});
+    EXPECT_EQ(CountFacing(m, n), z > 5 ? 1 : 2) << z;
+    MapOptions fixed;
+    fixed.merge_offset_share = 0;
+    EXPECT_EQ(CountFacing(BuildMap({v}, fixed), n), 2) << z;
+  }
+}
+
+// Two estimates of one surface 4 degrees apart (more than merge_angle_deg), crossing at the
+// middle of the patch: over a 0.4 m box front at 2.5 m they stay within 2 cm of each other
+// (one map plane), over a wall 6 m across they part by 20 cm (two). With merge_angle_max_deg
+// at merge_angle_deg the box front stays two as well.
+TEST(Map, PlanesAFewDegreesApartMergeWhenTheyCoincideAcrossTheirExtents) {
+  const double tilt = 4 * std::numbers::pi / 180;
+  const Eigen::Vector3d n0(0, 0, -1), n1(std::sin(tilt), 0, -std::cos(tilt));
+  for (const bool small : {true, false}) {
+    cv::Mat1i labels(240, 320, -1);
+    const cv::Rect box = small ? cv::Rect(120, 100, 80, 40) : cv::Rect(0, 0, 320, 240);
+    labels(cv::Rect(box.x, box.y, box.width / 2, box.height)).setTo(0);
+    labels(cv::Rect(box.x + box.width / 2, box.y, box.width / 2, box.height)).setTo(1);
+    const double z = small ? 2.5 : 6.0;
+    const Eigen::Vector3d centre(0, 0, z);  // both planes pass through it
+    registration::View v = stereoplanes::testing::BlockView(
+        labels, {Plane{n0, -n0.dot(centre)}, Plane{n1, -n1.dot(centre)}});
+    DescribeScene(SceneGeometryOptions{}, v.scene);
+    ASSERT_EQ(v.scene.planes.size(), 2u);
+    EXPECT_EQ(BuildMap({v}, MapOptions{}).planes.size(), small ? 1u : 2u) << small;
+    MapOptions strict;
+    strict.merge_angle_max_deg = strict.merge_angle_deg;
+    EXPECT_EQ(BuildMap({v}, strict).planes.size(), 2u) << small;
+  }
+  MapOptions bad;
+  bad.merge_angle_max_deg = 2;  // below merge_angle_deg
+  EXPECT_THROW(bad.Check(), Error);
+  bad = MapOptions{};
+  bad.merge_offset_share = -0.01;
+  EXPECT_THROW(bad.Check(), Error);
+}
+
+// A small patch at a large wall's edge, its plane 2 degrees off the wall's: the wall's plane
+// passes through the patch, the patch's plane misses the wall's centroid 1.9 m away by 6.6 cm.
+// The distances are weighted by the pixels behind each plane: one map plane.
+TEST(Map, ASmallPatchOfALargeWallMergesWhereTheWallsPlanePassesThroughIt) {
+  cv::Mat1i labels(240, 320, -1);
+  labels(cv::Rect(0, 0, 280, 240)).setTo(0);
+  labels(cv::Rect(280, 100, 40, 40)).setTo(1);
+  const Eigen::Vector3d n(0, 0, -1);
+  const double tilt = 2 * std::numbers::pi / 180;
+  const Eigen::Vector3d n1(std::sin(tilt), 0, -std::cos(tilt));
+  const Eigen::Vector3d patch_centre((299.5 - 159.5) / 250 * 3, 0, 3);
+  registration::View v =
+      stereoplanes::testing::BlockView(labels, {Plane{n, 3}, Plane{n1, -n1.dot(patch_centre)}});
+  DescribeScene(SceneGeometryOptions{}, v.scene);
+  ASSERT_EQ(v.scene.planes.size(), 2u);
+  const Plane patch = v.scene.planes[1].plane_in_cam;
+  ASSERT_GT(std::abs(patch.SignedDistance(v.scene.planes[0].centroid_in_cam)), 0.05);
+  const MapResult m = BuildMap({v}, MapOptions{});
+  ASSERT_EQ(m.planes.size(), 1u);
+  EXPECT_EQ(m.planes[0].observations.size(), 2u);
+  EXPECT_LT(m.planes[0].plane_in_world.AngleToDeg(Plane{n, 3}), 0.1);
+}
+
 }  // namespace
 }  // namespace stereoplanes::mapping

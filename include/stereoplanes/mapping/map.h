@@ -28,6 +28,18 @@ struct MapOptions {
   /// extents overlap or come within merge_gap_m.
   double merge_angle_deg = 3;
   double merge_offset_m = 0.04;
+  /// ... or within merge_offset_share of the distance (>= 0; 0 = merge_offset_m alone) from
+  /// which the plane was seen nearest, when that is more: a depth error grows with the distance
+  /// (stereo's as its square: at 5 m, 12 cm baseline and fx 500 a tenth of a pixel is 4 cm), so
+  /// two views of one wall seen from 5 m differ by more than of one seen from 1 m. The farther
+  /// of the two planes' nearest views sets it; 0.01 is the 1 % of depth the planes are held to.
+  double merge_offset_share = 0.01;
+  /// Normals up to merge_angle_max_deg apart (>= merge_angle_deg) merge too when the two planes
+  /// stay within that offset tolerance of each other across both extents: a small patch's
+  /// orientation is known to a few degrees, and two estimates of one box front 3 degrees apart
+  /// still coincide in space within millimetres; a wall's extent turns the same tilt into
+  /// decimetres.
+  double merge_angle_max_deg = 6;
   double merge_gap_m = 0.3;
   /// A frame's plane within ground_tolerance_deg (degrees, > 0) and ground_tolerance_m
   /// (offsets, metres, > 0) of its view's ground (View::ground_in_cam, given or estimated) is
@@ -63,6 +75,8 @@ struct MapPlane {
   /// The observations' patch centroids, weighted by their pixels; the plane passes through it.
   Eigen::Vector3d centroid_in_world = Eigen::Vector3d::Zero();
   std::vector<Observation> observations;
+  /// The smallest camera-to-patch-centroid distance among the observations, metres.
+  double nearest_m = 0;
   bool ground = false;  ///< made of frames' grounds (MapOptions::ground_tolerance_deg)
 };
 
