@@ -649,7 +649,9 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   }
   // The smallest disparity a group's plane may take at its pixels: that of its farthest
   // supporting point (under the group's plane) over the extrapolation ratio; in disparity,
-  // d + doffs scales as 1 / depth.
+  // d + doffs scales as 1 / depth. A supporting point is an inlier of its region's fit that the
+  // group's plane explains too: a region merged into the group, or given its plane, may have
+  // inliers the group's plane passes far from (beyond infinity, even).
   std::vector<double> min_group_disparity(merged.group_plane.size(), -kInf);
   if (o.max_extrapolation_depth_ratio > 0) {
     for (std::size_t g = 0; g < merged.group_plane.size(); ++g) {
@@ -657,7 +659,8 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       double dmin = kInf;
       for (int r : merged.group_regions[g]) {
         for (const fit::DisparityPoint& q : hyp[r].inliers) {
-          dmin = std::min(dmin, group_plane[g].At(q.x_px, q.y_px));
+          const double d = group_plane[g].At(q.x_px, q.y_px);
+          if (std::abs(d - q.disparity_px) <= fo.inlier_threshold_px) dmin = std::min(dmin, d);
         }
       }
       if (std::isfinite(dmin) && dmin + calib.doffs_px > 0) {

@@ -137,6 +137,27 @@ TEST(Planes, RecoversTheFloorAndTheNearBoxOfARoom) {
   EXPECT_GT(ok, 0.99 * n);
 }
 
+// The largest finite depth of a depth map, metres.
+float LargestDepth(const cv::Mat1f& depth_m) {
+  float out = 0;
+  for (float z : depth_m) {
+    if (std::isfinite(z)) out = std::max(out, z);
+  }
+  return out;
+}
+
+double TotalArea(const PlanarScene& s) {
+  double out = 0;
+  for (const auto& p : s.planes) out += p.area_m2;
+  return out;
+}
+
+double LargestArea(const PlanarScene& s) {
+  double out = 0;
+  for (const auto& p : s.planes) out = std::max(out, p.area_m2);
+  return out;
+}
+
 // The room as `stereoplanes synth` renders it (3x3 samples a pixel): one region there takes a
 // plane seen nearly edge-on, whose depth at the far edge of the region grazes to infinity. Its
 // pixels beyond twice the farthest supporting point get no depth (without the limit: 1624 m,
@@ -146,31 +167,36 @@ TEST(Planes, NoPixelTakesADepthFarBeyondItsPlanesPoints) {
   synth::SynthOptions so;
   so.supersample = 3;
   const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
-  float gt_max = 0;
-  for (float z : f.depth_m) {
-    if (std::isfinite(z)) gt_max = std::max(gt_max, z);
-  }
-  double gt_area = 0;
-  for (const auto& p : f.scene.planes) gt_area += p.area_m2;
+  const float gt_max = LargestDepth(f.depth_m);
   PlanesInput in{f.left, f.right, f.scene.calibration, GroundPlaneFromAttitude(0.25, 0, 0)};
   for (double ratio : {2.0, 0.0}) {
     PlanesOptions o = Options();
     o.ground_contact_weight = 0;
     o.max_extrapolation_depth_ratio = ratio;
     const PlanesResult r = EstimatePlanes(in, o);
-    float est_max = 0;
-    for (float z : r.depth_m) {
-      if (std::isfinite(z)) est_max = std::max(est_max, z);
-    }
-    double largest = 0;
-    for (const auto& p : r.scene.planes) largest = std::max(largest, p.area_m2);
     if (ratio > 0) {
-      EXPECT_LT(est_max, 1.5f * gt_max);
-      EXPECT_LT(largest, gt_area);
+      EXPECT_LT(LargestDepth(r.depth_m), 1.5f * gt_max);
+      EXPECT_LT(LargestArea(r.scene), TotalArea(f.scene));
     } else {
-      EXPECT_GT(est_max, 10 * gt_max);  // the case exists: the limit is what keeps it out
+      // The case exists: the limit is what keeps it out.
+      EXPECT_GT(LargestDepth(r.depth_m), 10 * gt_max);
     }
   }
+}
+
+// Frame 21 of the bench's 30-frame room: the door's region, its own edges hidden by the table
+// in front, merged into a group whose plane is the table's side extended, edge-on to the door.
+// One region of the group has inliers (of its own fit) that the group's plane passes beyond
+// infinity; counted as the farthest supporting point, they lifted the limit, and that plane
+// reached 97 000 m^2 and depths of 1277 m. Only the inliers the group's plane explains count now.
+TEST(Planes, TheDepthLimitCountsOnlyPointsTheGroupsPlaneExplains) {
+  synth::SynthOptions so;
+  so.frames = 30;
+  const auto f = synth::RenderFrame(synth::MakeScene(so), 21);
+  const PlanesResult r = EstimatePlanes(WithTheFloor(f), RangeOf(f));
+  // (The limit allows twice the farthest supporting point: the far wall's 5 m.)
+  EXPECT_LT(LargestDepth(r.depth_m), 2.2f * LargestDepth(f.depth_m));
+  EXPECT_LT(LargestArea(r.scene), TotalArea(f.scene));
 }
 
 // The textureless corridor's near door: its only edge off the image border is one vertical
