@@ -88,6 +88,10 @@ void AddPhotometricFlags(CLI::App& app, registration::RegisterOptions& o) {
                  "a direction the planes leave free is taken from the image when its standard "
                  "deviation is at most this, m")
       ->capture_default_str();
+  app.add_option("--photometric-max-error-rise", o.photometric_max_error_rise,
+                 "with both views' range, the aligned motion is kept when it raises the "
+                 "registration error by at most this share")
+      ->capture_default_str();
 }
 
 io::CalibrationFile CalibFlags::Load(cv::Size image_size) const {

@@ -490,6 +490,9 @@ void RegisterOptions::Check() const {
               "RegisterOptions.photometric_agree_deg", photometric_agree_deg, "must be > 0");
   CheckOption(std::isfinite(photometric_max_sigma_m) && photometric_max_sigma_m > 0,
               "RegisterOptions.photometric_max_sigma_m", photometric_max_sigma_m, "must be > 0");
+  CheckOption(std::isfinite(photometric_max_error_rise) && photometric_max_error_rise >= 0,
+              "RegisterOptions.photometric_max_error_rise", photometric_max_error_rise,
+              "must be >= 0");
   CheckOption(point_refine_min_points >= 1, "RegisterOptions.point_refine_min_points",
               point_refine_min_points, "must be >= 1");
 }
@@ -870,8 +873,11 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
   if (const auto aligned = AlignByImage(a, b, o, res.b_from_a, std::nullopt, predicted, &res)) {
     long points = 0;
     const double err = RegistrationError(a, b, *aligned, res.pairs, o.error_step_px, &points);
-    // With range data the paper's error is the judge, as for the point refinement.
-    if (!std::isfinite(res.registration_error_m) || err <= res.registration_error_m) {
+    // With range data the paper's error is the judge, as for the point refinement: within the
+    // noise of its mean when the image gave the alignment enough pixels, else strictly.
+    const double rise =
+        res.photometric_points >= o.photometric_free_min_points ? o.photometric_max_error_rise : 0;
+    if (!std::isfinite(res.registration_error_m) || err <= (1 + rise) * res.registration_error_m) {
       res.b_from_a = *aligned;
       res.registration_error_m = err;
       res.error_points = points;

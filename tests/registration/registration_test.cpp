@@ -321,6 +321,53 @@ TEST(Register, TheImagesCorrectTheMotionOfPlanesWithErrors) {
   EXPECT_LT(trans[1], 0.003);
 }
 
+// Frames 1 and 2 of the bench's room with a simulated structured-light sensor's range (the
+// bench's draw): the point refinement fits the range's noise, and the image pins the motion
+// better. The registration error, a mean over 40 000 noisy points, rises by 0.3 % under the
+// aligned motion, which a strict comparison refused (5.6 mm and 0.09 degrees off).
+TEST(Register, AnAlignmentWithinTheNoiseOfTheRegistrationErrorIsKept) {
+  synth::SynthOptions so;
+  so.frames = 30;
+  const synth::SynthScene scene = synth::MakeScene(so);
+  View v[2];
+  Pose world_from_cam[2];
+  for (int k = 1; k <= 2; ++k) {
+    const synth::RenderedFrame f = synth::RenderFrame(scene, k);
+    patches::PatchesInput in;
+    in.image = f.left;
+    in.depth_m = synth::SensorDepth(f.depth_m, 200 + k);
+    in.calibration = f.scene.calibration;
+    for (const auto& p : f.scene.planes) {
+      if (p.name == "floor") in.ground_in_cam = p.plane_in_cam;
+    }
+    View& view = v[k - 1];
+    view.scene = patches::EstimatePatches(in, patches::PatchesOptions{}).scene;
+    view.image = f.left;
+    view.depth_m = in.depth_m;
+    view.ground_in_cam = in.ground_in_cam;
+    world_from_cam[k - 1] = f.world_from_cam;
+  }
+  const Pose truth = world_from_cam[1].Inverse() * world_from_cam[0];
+  for (const double rise : {0.05, 0.0}) {
+    RegisterOptions o;
+    o.photometric_max_error_rise = rise;
+    const RegisterResult r = RegisterViews(v[0], v[1], o);
+    ASSERT_TRUE(r.success) << r.failure;
+    const Pose delta = truth.Inverse() * r.b_from_a;
+    if (rise > 0) {
+      EXPECT_TRUE(r.photometric);
+      EXPECT_LT(delta.translation.norm(), 0.001);
+      EXPECT_LT(delta.RotationAngleDeg(), 0.02);
+    } else {
+      EXPECT_FALSE(r.photometric);  // the case exists: the strict comparison refuses it
+      EXPECT_GT(delta.translation.norm(), 0.003);
+    }
+  }
+  RegisterOptions bad;
+  bad.photometric_max_error_rise = -0.1;
+  EXPECT_THROW(bad.Check(), Error);
+}
+
 // The corridor without its end wall: its walls and floor leave the motion along it free. The
 // planes alone report that; with the images (the doors' and the floor's edges move in the
 // image) the photometric alignment determines it.

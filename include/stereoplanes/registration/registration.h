@@ -93,8 +93,13 @@ struct RegisterOptions {
   /// pairing can put the planes' motion a degree or a decimetre off, and the image still pulls
   /// the second start to the right motion. `photometric.iterations` 0 turns it off. The aligned
   /// motion is kept when it lowers the photometric cost from its start, stays within
-  /// max_rotation_deg and max_translation_m, and, with both views' range, does not raise the
-  /// registration error. A motion the planes leave free along one direction (see
+  /// max_rotation_deg and max_translation_m, and, with both views' range, raises the
+  /// registration error by at most photometric_max_error_rise (a share, >= 0) when its last
+  /// step used at least photometric_free_min_points pixels (else not at all): that error, a mean
+  /// over noisy range points, barely moves with the motion (a simulated sensor's room: 5.6 mm of
+  /// motion changed it by 0.3 %), and a strict comparison refused alignments the image had
+  /// pinned far better than the range had; a textureless corridor's thousand pixels pin less. A
+  /// motion the planes leave free along one direction (see
   /// RegisterResult::unconstrained) starts without its component along that direction, and
   /// registers when the image determines it: aligned from that start, from no motion and from
   /// starts photometric_free_probe_m (>= 0) either way along the direction, at least two runs
@@ -108,6 +113,7 @@ struct RegisterOptions {
   /// disagree, or agree on a motion 0.3 degrees off, and the pair stays unconstrained.)
   PhotometricOptions photometric;
   double photometric_max_sigma_m = 0.005;
+  double photometric_max_error_rise = 0.05;
   double photometric_free_probe_m = 0.02;
   double photometric_converged_ratio = 1.2;
   double photometric_agree_deg = 0.1;
