@@ -180,8 +180,10 @@ int main(int argc, char** argv) {
       views.push_back(std::move(v));
       gt.push_back(f.world_from_cam);
       gt_labels.push_back(f.scene.plane_labels);
-      if (k == 0) {
-        for (const auto& p : f.scene.planes) gt_world[p.name] = p.plane_in_cam;
+      // The true planes in the world (the first camera), each as the first frame that sees it
+      // has it.
+      for (const auto& p : f.scene.planes) {
+        gt_world.emplace(p.name, p.plane_in_cam.Transformed(gt.front().Inverse() * gt.back()));
       }
       gt_names.emplace_back();
       for (const auto& p : f.scene.planes) {
@@ -254,6 +256,9 @@ int main(int argc, char** argv) {
     const mapping::MapResult m = mapping::BuildMap(views, map_options);
     std::map<std::string, int> map_planes_of, fragments_of, origin_copies_of;
     std::map<std::string, std::string> detail_of;  // --map-detail: per GT plane, its map planes
+    // Map planes by the frames they were seen in (1, 2, 3-4, 5 or more), and how many of those
+    // are no copy of a true plane (MapOptions::min_frames' case).
+    int by_frames[4] = {0, 0, 0, 0}, misfit_by_frames[4] = {0, 0, 0, 0};
 
     for (const mapping::MapPlane& p : m.planes) {
       std::map<std::string, long> votes;
@@ -289,6 +294,10 @@ int main(int argc, char** argv) {
         ++fragments_of[best];
       }
       if (copy_at_origin) ++origin_copies_of[best];
+      const int seen = mapping::FramesSeen(p);
+      const int bin = seen >= 5 ? 3 : seen >= 3 ? 2 : seen - 1;
+      ++by_frames[bin];
+      misfit_by_frames[bin] += !copy;
       if (map_detail && g != gt_world.end()) {
         char buf[160];
         std::snprintf(buf, sizeof buf,
@@ -329,6 +338,11 @@ int main(int argc, char** argv) {
         other += " " + name + "(" + std::to_string(map_planes_of[name]) + ")";
       }
     }
+    std::printf(
+        "    map planes seen in 1 / 2 / 3-4 / 5+ frames: %d / %d / %d / %d, of them no copy of a "
+        "true plane: %d / %d / %d / %d\n",
+        by_frames[0], by_frames[1], by_frames[2], by_frames[3], misfit_by_frames[0],
+        misfit_by_frames[1], misfit_by_frames[2], misfit_by_frames[3]);
     if (map_detail) {
       for (const auto& [name, seen] : frames_seen) {
         if (seen == frames) std::printf("    %s:%s\n", name.c_str(), detail_of[name].c_str());

@@ -148,6 +148,7 @@ nlohmann::json MapToJson(const mapping::MapResult& m) {
                       {"area_m2", p.area_m2},
                       {"hull_in_world", hull},
                       {"seen_nearest_m", p.nearest_m},
+                      {"frames_seen", mapping::FramesSeen(p)},
                       {"observations", obs}});
   }
   nlohmann::json frames = nlohmann::json::array();
@@ -332,6 +333,9 @@ void AddMapCommand(CLI::App& app, std::function<int()>* run) {
   c->add_flag("!--no-velocity-prior", o.free_motion_from_velocity,
               "a frame whose planes leave one direction free (a corridor) does not register, "
               "instead of taking the motion along it from the last step's velocity");
+  c->add_option("--min-frames", o.min_frames,
+                "map planes seen in fewer frames are left out of the map (1 = keep all)")
+      ->capture_default_str();
   c->add_option("--merge-gap", o.merge_gap_m,
                 "map planes merge when their extents come this near, m")
       ->capture_default_str();

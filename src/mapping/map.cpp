@@ -254,8 +254,16 @@ Pose PerFrame(const Pose& b_from_a, int gap) {
 
 }  // namespace
 
+int FramesSeen(const MapPlane& plane) {
+  std::vector<int> frames;
+  for (const Observation& ob : plane.observations) frames.push_back(ob.frame);
+  std::sort(frames.begin(), frames.end());
+  return static_cast<int>(std::unique(frames.begin(), frames.end()) - frames.begin());
+}
+
 void MapOptions::Check() const {
   registration.Check();
+  CheckOption(min_frames >= 1, "MapOptions.min_frames", min_frames, "must be >= 1");
   CheckOption(min_plane_px >= 1, "MapOptions.min_plane_px", min_plane_px, "must be >= 1");
   CheckOption(merge_angle_deg > 0, "MapOptions.merge_angle_deg", merge_angle_deg, "must be > 0");
   CheckOption(merge_offset_m > 0, "MapOptions.merge_offset_m", merge_offset_m, "must be > 0");
@@ -342,6 +350,10 @@ MapResult BuildMap(const std::vector<registration::View>& views, const MapOption
     }
     MergeMapPlanes(res.planes, o);
     clock.Lap("map");
+  }
+  if (o.min_frames > 1) {
+    std::erase_if(res.planes, [&](const MapPlane& p) { return FramesSeen(p) < o.min_frames; });
+    for (std::size_t k = 0; k < res.planes.size(); ++k) res.planes[k].id = static_cast<int>(k);
   }
   return res;
 }

@@ -322,5 +322,53 @@ TEST(Map, ASmallPatchOfALargeWallMergesWhereTheWallsPlanePassesThroughIt) {
   EXPECT_LT(m.planes[0].plane_in_world.AngleToDeg(Plane{n, 3}), 0.1);
 }
 
+// Three frames of a corridor with its end wall (the same view: at rest); the second frame alone
+// sees a box in front of the end wall. Each map plane knows how many frames saw it, and with
+// min_frames 2 the box, seen once, is left out (the ids dense again).
+TEST(Map, PlanesSeenInFewerThanMinFramesAreLeftOut) {
+  using stereoplanes::testing::BlockView;
+  using stereoplanes::testing::CorridorBlocks;
+  using stereoplanes::testing::CorridorPlanes;
+  std::vector<registration::View> views;
+  for (int k = 0; k < 3; ++k) {
+    cv::Mat1i labels = CorridorBlocks(false);
+    if (k == 1) labels(cv::Rect(140, 40, 40, 40)).setTo(5);  // the box, on the end wall's pixels
+    std::vector<Plane> planes = CorridorPlanes(1.0);
+    planes.push_back(Plane{{0, 0, -1}, 3.0});
+    registration::View v = BlockView(labels, planes);
+    DescribeScene(SceneGeometryOptions{}, v.scene);
+    for (const ScenePlane& p : v.scene.planes) {
+      if (p.id == 2) v.ground_in_cam = p.plane_in_cam;
+    }
+    views.push_back(std::move(v));
+  }
+  auto box = [](const MapResult& m) -> const MapPlane* {
+    for (const MapPlane& p : m.planes) {
+      if (std::abs(p.plane_in_world.offset_m - 3.0) < 0.01) return &p;
+    }
+    return nullptr;
+  };
+  const MapResult all = BuildMap(views, MapOptions{});
+  for (int k = 0; k < 3; ++k) ASSERT_TRUE(all.registered[k]) << k << ": " << all.failures[k];
+  ASSERT_EQ(all.planes.size(), 5u);  // two walls, end wall, floor, box
+  ASSERT_NE(box(all), nullptr);
+  EXPECT_EQ(FramesSeen(*box(all)), 1);
+  for (const MapPlane& p : all.planes) {
+    if (&p != box(all)) {
+      EXPECT_EQ(FramesSeen(p), 3) << p.id;
+    }
+  }
+  MapOptions o;
+  o.min_frames = 2;
+  const MapResult confirmed = BuildMap(views, o);
+  ASSERT_EQ(confirmed.planes.size(), 4u);
+  EXPECT_EQ(box(confirmed), nullptr);
+  for (std::size_t k = 0; k < confirmed.planes.size(); ++k) {
+    EXPECT_EQ(confirmed.planes[k].id, static_cast<int>(k));
+  }
+  o.min_frames = 0;
+  EXPECT_THROW(o.Check(), Error);
+}
+
 }  // namespace
 }  // namespace stereoplanes::mapping

@@ -56,6 +56,12 @@ struct MapOptions {
   /// map (their extents would move with the assumed component). Off: such a frame does not
   /// register. docs/BENCHMARKS.md has the bench's corridors with and without.
   bool free_motion_from_velocity = true;
+  /// Map planes seen in fewer distinct frames than this (>= 1) are left out of the result at the
+  /// end of the sequence (ids dense again; merging saw them all). A plane one frame saw and no
+  /// other confirmed is most often that frame's wrong plane: of the stereo room's 171 map planes,
+  /// 114 are seen in one frame and 110 of those match no true plane (docs/BENCHMARKS.md). 1 keeps
+  /// every plane, also the last frames' new ones.
+  int min_frames = 1;
   void Check() const;
 };
 
@@ -79,6 +85,9 @@ struct MapPlane {
   double nearest_m = 0;
   bool ground = false;  ///< made of frames' grounds (MapOptions::ground_tolerance_deg)
 };
+
+/// The number of distinct frames among a map plane's observations.
+int FramesSeen(const MapPlane& plane);
 
 struct MapResult {
   std::vector<Pose> world_from_cam;   ///< one per frame; the first is the identity
