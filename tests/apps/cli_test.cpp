@@ -616,8 +616,15 @@ TEST(Cli, MapOfAnRgbdSequence) {
     std::set<int> frames;
     for (const auto& o : p["observations"]) frames.insert(o["frame"].get<int>());
     seen_in_all += frames.size() == 4;
+    EXPECT_EQ(p["frames_seen"].get<std::size_t>(), frames.size());
   }
   EXPECT_GE(seen_in_all, 3u) << "floor, far wall, ceiling at least";
+  // Only the planes every frame saw.
+  r = RunCli(dir, "map --rgbd " + s + " --ground-height 0.25 --min-frames 4 --out " + (dir / "m4"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json j4 = nlohmann::json::parse(Slurp(dir / "m4/map.json"));
+  EXPECT_EQ(j4["planes"].size(), seen_in_all);
+  for (const auto& p : j4["planes"]) EXPECT_EQ(p["frames_seen"], 4);
   EXPECT_EQ(Lines(Slurp(dir / "m/trajectory_kitti.txt")), 4);
   // The trajectory is the synthetic one (after aligning the first frames).
   r = RunCli(dir, "eval trajectory --gt " + s + "/poses.txt --est " + (dir / "m/trajectory.txt") +
@@ -638,7 +645,9 @@ TEST(Cli, MapOfAnRgbdSequence) {
         "no image + depth sequence", 3},
        {"no layout", "map --out " + (dir / "x"), "--rgbd", 2},
        {"missing folder", "map --rgbd " + (dir / "nowhere") + " --out " + (dir / "x"),
-        "no such folder", 3}},
+        "no such folder", 3},
+       {"min frames 0", "map --rgbd " + s + " --min-frames 0 --out " + (dir / "x"),
+        "MapOptions.min_frames = 0", 2}},
       json);
 }
 
