@@ -59,7 +59,7 @@ struct MapOptions {
   /// Map planes seen in fewer distinct frames than this (>= 1) are left out of the result at the
   /// end of the sequence (ids dense again; merging saw them all). A plane one frame saw and no
   /// other confirmed is most often that frame's wrong plane: of the stereo room's 171 map planes,
-  /// 114 are seen in one frame and 110 of those match no true plane (docs/BENCHMARKS.md). 1 keeps
+  /// 114 are seen in one frame and 112 of those match no true plane (docs/BENCHMARKS.md). 1 keeps
   /// every plane, also the last frames' new ones.
   int min_frames = 1;
   void Check() const;
