@@ -222,12 +222,16 @@ int main(int argc, char** argv) {
       rot_err.push_back(delta.RotationAngleDeg());
       trans_err.push_back(1000 * delta.translation.norm());
       if (per_pair) {
+        // The paper's error of the true motion over the same pairs: what the range's noise and
+        // the patches leave when the motion is exact.
+        const double true_err = registration::RegistrationError(views[k], views[k + 1], truth,
+                                                                r.pairs, ro.error_step_px);
         std::printf(
             "    pair %2d-%-2d rot %.3f deg  trans %.2f mm  votes %d  photometric %d (%ld px, "
-            "sigma %.2f mm, moved %.2f deg %.1f mm)\n",
+            "sigma %.2f mm, moved %.2f deg %.1f mm)  regerr %.2f mm (true motion %.2f mm)\n",
             k, k + 1, rot_err.back(), trans_err.back(), r.votes, r.photometric ? 1 : 0,
             r.photometric_points, 1000 * r.photometric_sigma_m, r.photometric_change_deg,
-            1000 * r.photometric_change_m);
+            1000 * r.photometric_change_m, 1000 * r.registration_error_m, 1000 * true_err);
       }
       if (std::isfinite(r.registration_error_m)) reg_err.push_back(1000 * r.registration_error_m);
       last_motion = r.b_from_a;
