@@ -287,9 +287,8 @@ int main(int argc, char** argv) {
       // tilt of a far wall: that criterion is counted too (before session 23 the only one).
       const bool aligned =
           g != gt_world.end() && p.plane_in_world.AngleToDeg(g->second) < mo.merge_angle_deg;
-      const bool copy =
-          aligned && std::abs(g->second.SignedDistance(p.centroid_in_world)) <
-                         std::max(mo.merge_offset_m, mo.merge_offset_share * p.nearest_m);
+      const bool copy = aligned && std::abs(g->second.SignedDistance(p.centroid_in_world)) <
+                                       mapping::MergeOffsetToleranceM(mo, p.nearest_m);
       const bool copy_at_origin =
           aligned && std::abs(p.plane_in_world.offset_m - g->second.offset_m) < mo.merge_offset_m;
       if (copy) {

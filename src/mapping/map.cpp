@@ -137,14 +137,14 @@ std::optional<double> MergeScore(const MapPlane& m, const Plane& w, const Eigen:
   const double doff = (m.weight * std::abs(m.plane_in_world.SignedDistance(centroid)) +
                        weight * std::abs(w.SignedDistance(m.centroid_in_world))) /
                       std::max(m.weight + weight, 1e-9);
-  const double offset_tolerance =
-      std::max(o.merge_offset_m, o.merge_offset_share * std::max(nearest_m, m.nearest_m));
+  const double offset_tolerance = MergeOffsetToleranceM(o, std::max(nearest_m, m.nearest_m));
   if (angle > o.merge_angle_max_deg || doff > offset_tolerance) return std::nullopt;
   if (angle > o.merge_angle_deg) {
     // Each plane's farthest distance from the other over the other's extent.
     double apart = 0;
-    for (const auto& x : points)
+    for (const auto& x : points) {
       apart = std::max(apart, std::abs(m.plane_in_world.SignedDistance(x)));
+    }
     for (const auto& x : m.hull_in_world) apart = std::max(apart, std::abs(w.SignedDistance(x)));
     if (apart > offset_tolerance) return std::nullopt;
   }
@@ -253,6 +253,10 @@ Pose PerFrame(const Pose& b_from_a, int gap) {
 }
 
 }  // namespace
+
+double MergeOffsetToleranceM(const MapOptions& o, double nearest_m) {
+  return std::max(o.merge_offset_m, o.merge_offset_share * nearest_m);
+}
 
 int FramesSeen(const MapPlane& plane) {
   std::vector<int> frames;

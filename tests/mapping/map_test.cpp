@@ -242,8 +242,9 @@ TEST(Map, PiecesOfTheGroundAreOneMapPlane) {
 // Map planes of a one-frame map whose normal is within 1 degree of n.
 int CountFacing(const MapResult& m, const Eigen::Vector3d& n) {
   int count = 0;
-  for (const MapPlane& p : m.planes)
+  for (const MapPlane& p : m.planes) {
     count += p.plane_in_world.normal.dot(n) > std::cos(1 * std::numbers::pi / 180);
+  }
   return count;
 }
 

@@ -89,6 +89,10 @@ struct MapPlane {
 /// The number of distinct frames among a map plane's observations.
 int FramesSeen(const MapPlane& plane);
 
+/// The offset tolerance, metres, of planes whose nearest view was `nearest_m` away:
+/// MapOptions::merge_offset_m, or merge_offset_share of that distance when more.
+double MergeOffsetToleranceM(const MapOptions& options, double nearest_m);
+
 struct MapResult {
   std::vector<Pose> world_from_cam;   ///< one per frame; the first is the identity
   std::vector<bool> registered;       ///< per frame: registered to the previous one (frame 0: true)
