@@ -111,11 +111,58 @@ void NaturalWindow(const cv::Mat1i& labels, const cv::Rect& box, int r, cv::Poin
   }
 }
 
-// Colour SAD of one image row against the other's, as prefix sums along the row per disparity:
-// P(x, k) = sum over x' <= x of |left(x') - right(x' - d)| (3 channels), d = d0 + k, 0 for the
-// x' whose match leaves the image. uint16 with wrap-around: a window row's sum is the difference
-// of two entries, exact while it stays under 2^16 (63 px x 765). Rows are built on demand into a
-// ring of `rows` slots, so points visited by increasing y build each image row once.
+// The pixels of each image row that some window reads, as one bit per pixel (rows of
+// `words` 64-bit words): the cost rows below are built only there.
+struct RowCover {
+  int words = 0;
+  std::vector<std::uint64_t> bits;
+
+  void Reset(int w, int h) {
+    words = (w + 63) / 64;
+    bits.assign(static_cast<std::size_t>(words) * h, 0);
+  }
+  void Add(int y, int x0, int x1) {  // [x0, x1], inside the row
+    std::uint64_t* row = bits.data() + static_cast<std::size_t>(y) * words;
+    for (int wd = x0 >> 6; wd <= x1 >> 6; ++wd) {
+      const int lo = std::max(x0 - 64 * wd, 0), hi = std::min(x1 - 64 * wd, 63);
+      const std::uint64_t upto = hi == 63 ? ~0ull : (1ull << (hi + 1)) - 1;
+      row[wd] |= upto & ~((1ull << lo) - 1);
+    }
+  }
+  // Calls f(s, e) for each maximal interval [s, e] of set bits of row y, left to right.
+  template <typename F>
+  void ForEachInterval(int y, int w, F&& f) const {
+    const std::uint64_t* row = bits.data() + static_cast<std::size_t>(y) * words;
+    int x = 0;
+    while (x < w) {
+      // The next set bit at or after x.
+      int wd = x >> 6;
+      std::uint64_t v = row[wd] & (~0ull << (x & 63));
+      while (!v && ++wd < words) v = row[wd];
+      if (!v) return;
+      const int s = 64 * wd + std::countr_zero(v);
+      // The next clear bit after s.
+      wd = s >> 6;
+      v = ~row[wd] & (~0ull << (s & 63));
+      while (!v && ++wd < words) v = ~row[wd];
+      const int e = std::min(v ? 64 * wd + std::countr_zero(v) : 64 * words, w) - 1;
+      f(s, e);
+      x = e + 1;
+    }
+  }
+};
+
+// Colour SAD of one image row against the other's, as prefix sums along the row per disparity,
+// in one of two orientations:
+//   forward (left-referenced): P(x, k) = sum over x' <= x of |left(x') - right(x' - d)|,
+//   backward (right-referenced): P(x, k) = sum over x' <= x of |right(x') - left(x' + d)|,
+// 3 channels, d = d0 + k, 0 for the x' whose match leaves the image; the entries of one x are
+// contiguous in k, so a window row's sums for every disparity are one vector difference. The
+// sums run over the intervals of set pixels of the row's cover only, each restarting from an
+// entry 0 written just before it: a window row inside an interval is still the difference of
+// two entries. uint16 with wrap-around: that difference is exact while the window row's sum
+// stays under 2^16 (63 px x 765). Rows are built on demand into a ring of `rows` slots, so points
+// visited by increasing y build each image row once.
 class RowCostCache {
  public:
   RowCostCache(const cv::Mat3b& left, const cv::Mat3b& right, int d0, int d1, int rows)
@@ -127,12 +174,19 @@ class RowCostCache {
         rows_(rows),
         tag_(rows, -1),
         buf_(static_cast<std::size_t>(rows) * w_ * nd_),
-        rev_(3 * w_) {}
+        planes_(3 * w_) {}
 
   static std::size_t Bytes(int w, int d0, int d1, int rows) {
     return static_cast<std::size_t>(rows) * w * (d1 - d0 + 1) * sizeof(std::uint16_t);
   }
   int nd() const { return nd_; }
+
+  // Starts over in the given orientation and cover (kept by the caller while rows are read).
+  void Reset(bool backward, const RowCover* cover) {
+    backward_ = backward;
+    cover_ = cover;
+    std::fill(tag_.begin(), tag_.end(), -1);
+  }
 
   const std::uint16_t* Row(int y) {
     const int slot = y % rows_;
@@ -145,33 +199,49 @@ class RowCostCache {
   }
 
  private:
-  SP_SIMD_CLONES void Build(int y, std::uint16_t* out) {
-    const uchar* l = left_.ptr<uchar>(y);
-    const uchar* r = right_.ptr<uchar>(y);
-    // The right row reversed and planar: right(x - d) is rev[w - 1 - x + d], forward in d.
-    uchar* rb = rev_.data();
-    uchar* rg = rb + w_;
-    uchar* rr = rg + w_;
+  void Build(int y, std::uint16_t* out) {
+    // The other image's row, planar, read forward in d: right(x - d) is rev[w - 1 - x + d]
+    // (the right row reversed) when forward, left(x + d) is planes[x + d] when backward.
+    const uchar* ref = (backward_ ? right_ : left_).ptr<uchar>(y);
+    const uchar* other = (backward_ ? left_ : right_).ptr<uchar>(y);
     for (int j = 0; j < w_; ++j) {
-      const uchar* q = r + 3 * (w_ - 1 - j);
-      rb[j] = q[0], rg[j] = q[1], rr[j] = q[2];
+      const uchar* q = other + 3 * (backward_ ? j : w_ - 1 - j);
+      planes_[j] = q[0], planes_[w_ + j] = q[1], planes_[2 * w_ + j] = q[2];
     }
-    for (int x = 0; x < w_; ++x) {
+    cover_->ForEachInterval(y, w_, [&](int s, int e) {
+      if (s > 0) std::fill_n(out + static_cast<std::size_t>(s - 1) * nd_, nd_, 0);
+      BuildInterval(ref, s, e, out);
+    });
+  }
+
+  SP_SIMD_CLONES void BuildInterval(const uchar* ref, int s, int e, std::uint16_t* out) {
+    const uchar* pb = planes_.data();
+    const uchar* pg = pb + w_;
+    const uchar* pr = pg + w_;
+    for (int x = s; x <= e; ++x) {
       std::uint16_t* cur = out + static_cast<std::size_t>(x) * nd_;
       const std::uint16_t* prv = x > 0 ? cur - nd_ : nullptr;
-      // d valid when 0 <= x - d <= w - 1.
-      const int klo = std::clamp(x - w_ + 1 - d0_, 0, nd_);
-      const int khi = std::clamp(x - d0_, -1, nd_ - 1);
+      // d valid (the match inside the image) for k in [klo, khi]; the planar index of
+      // disparity d0 + k is j0 + k.
+      int klo, khi, j0;
+      if (backward_) {  // 0 <= x + d <= w - 1
+        klo = std::clamp(-x - d0_, 0, nd_);
+        khi = std::clamp(w_ - 1 - x - d0_, -1, nd_ - 1);
+        j0 = x + d0_;
+      } else {  // 0 <= x - d <= w - 1
+        klo = std::clamp(x - w_ + 1 - d0_, 0, nd_);
+        khi = std::clamp(x - d0_, -1, nd_ - 1);
+        j0 = w_ - 1 - x + d0_;
+      }
       for (int k = 0; k < klo; ++k) cur[k] = prv ? prv[k] : 0;
       for (int k = std::max(khi + 1, klo); k < nd_; ++k) cur[k] = prv ? prv[k] : 0;
       if (khi < klo) continue;
-      const int lb = l[3 * x], lg = l[3 * x + 1], lr = l[3 * x + 2];
-      // Disparity d0 + k reads rev[j0 + k], j0 + k in [0, w - 1] for k in [klo, khi]; the
-      // pointers start at klo so that none points outside the arrays.
-      const int j = w_ - 1 - x + d0_ + klo, n = khi - klo + 1;
-      const uchar* qb = rb + j;
-      const uchar* qg = rg + j;
-      const uchar* qr = rr + j;
+      const int lb = ref[3 * x], lg = ref[3 * x + 1], lr = ref[3 * x + 2];
+      // The pointers start at klo so that none points outside the arrays.
+      const int j = j0 + klo, n = khi - klo + 1;
+      const uchar* qb = pb + j;
+      const uchar* qg = pg + j;
+      const uchar* qr = pr + j;
       std::uint16_t* c = cur + klo;
       if (prv) {
         const std::uint16_t* pv = prv + klo;
@@ -191,85 +261,65 @@ class RowCostCache {
   const cv::Mat3b& left_;
   const cv::Mat3b& right_;
   int w_, d0_, nd_, rows_;
+  bool backward_ = false;
+  const RowCover* cover_ = nullptr;
   std::vector<int> tag_;
   std::vector<std::uint16_t> buf_;
-  std::vector<uchar> rev_;
+  std::vector<uchar> planes_;
 };
 
 // Mean colour SAD per compared pixel and channel over [d0, d1] (cost[k] for d = d0 + k), +inf
-// where fewer than half the window's pixels compare.
+// where fewer than half the window's pixels compare. The cache's orientation decides:
 //   forward: the window in the left image at disparity d matches x - d in the right;
 //   backward: the window shifted by -shift (in the right image) matches x + d in the left.
+// The cache's cover must hold the (shifted) window's pixels.
 SP_SIMD_CLONES void CostCurve(RowCostCache& cache, const Window& win, int w, int d0, int shift,
                               bool backward, std::vector<double>& cost, std::vector<int>& sums,
                               std::vector<int>& counts) {
   const int nd = cache.nd();
   sums.assign(nd, 0);
-  counts.assign(nd + 1, 0);  // as differences: counts[k] - counts[k - 1]
-  // Pixels [x0, x1] compare at every disparity of [k0, k1]: added to the count differences.
-  const auto add_span = [&](int k0, int k1, int len) {
-    k0 = std::max(k0, 0);
-    k1 = std::min(k1, nd - 1);
-    if (k0 > k1) return std::make_pair(0, -1);
-    counts[k0] += len;
-    counts[k1 + 1] -= len;
-    return std::make_pair(k0, k1);
-  };
+  counts.assign(nd, 0);
   for (const Run& run : win.runs) {
+    // The run in the row's own image: [a, b]; entries whose match leaves the other image are 0.
+    const int a = backward ? std::max(run.x0 - shift, 0) : run.x0;
+    const int b = backward ? std::min(run.x1 - shift, w - 1) : run.x1;
+    if (a > b) continue;
     const std::uint16_t* row = cache.Row(run.y);
-    if (!backward) {
-      // left x in [x0, x1] against right x - d: every pixel's match stays in the image when
-      // x1 - w + 1 <= d <= x0; entries whose match leaves it are 0 in the prefix rows.
-      const std::uint16_t* pb = row + static_cast<std::size_t>(run.x1) * nd;
-      if (run.x0 > 0) {
-        const std::uint16_t* pa = row + static_cast<std::size_t>(run.x0 - 1) * nd;
-        for (int k = 0; k < nd; ++k) sums[k] += static_cast<std::uint16_t>(pb[k] - pa[k]);
-      } else {
-        for (int k = 0; k < nd; ++k) sums[k] += pb[k];
-      }
-      const auto [k0, k1] = add_span(run.x1 - w + 1 - d0, run.x0 - d0, run.x1 - run.x0 + 1);
+    const std::uint16_t* pb = row + static_cast<std::size_t>(b) * nd;
+    if (a > 0) {
+      const std::uint16_t* pa = row + static_cast<std::size_t>(a - 1) * nd;
+      for (int k = 0; k < nd; ++k) sums[k] += static_cast<std::uint16_t>(pb[k] - pa[k]);
+    } else {
+      for (int k = 0; k < nd; ++k) sums[k] += pb[k];
+    }
+    // The pixels of [a, b] whose match at d stays in the image: x - d in [0, w - 1] forward,
+    // x + d backward.
+    if (backward) {
       for (int k = 0; k < nd; ++k) {
-        if (k == k0) k = k1 + 1;
-        if (k >= nd) break;
-        const int d = d0 + k, n = std::min(run.x1, w - 1 + d) - std::max(run.x0, d) + 1;
-        if (n > 0) counts[k] += n, counts[k + 1] -= n;
+        const int d = d0 + k;
+        counts[k] += std::max(std::min(b, w - 1 - d) - std::max(a, -d) + 1, 0);
       }
     } else {
-      // right x in [a, b] against left x + d, the left prefix entries on the diagonal
-      // (x + d, d): those of [a + d, b + d] clipped to the image.
-      const int a = std::max(run.x0 - shift, 0), b = std::min(run.x1 - shift, w - 1);
-      if (a > b) continue;
-      const auto [k0, k1] = add_span(1 - a - d0, w - 1 - b - d0, b - a + 1);
-      if (k0 <= k1) {
-        // Entry (x, k) is row[x nd + k]: along the diagonal x = b + d0 + k the stride is nd + 1.
-        // The pointers start at k0 (inside the row: a + d0 + k0 >= 1, b + d0 + k1 <= w - 1).
-        const std::size_t stride = static_cast<std::size_t>(nd) + 1;
-        const std::uint16_t* pb = row + static_cast<std::size_t>(b + d0 + k0) * nd + k0;
-        const std::uint16_t* pa = row + static_cast<std::size_t>(a + d0 - 1 + k0) * nd + k0;
-        int* sk = sums.data() + k0;
-        for (int i = 0; i <= k1 - k0; ++i) {
-          sk[i] += static_cast<std::uint16_t>(pb[i * stride] - pa[i * stride]);
-        }
-      }
       for (int k = 0; k < nd; ++k) {
-        if (k == k0) k = k1 + 1;
-        if (k >= nd) break;
         const int d = d0 + k;
-        const int lo = std::max(a + d, 0), hi = std::min(b + d, w - 1);
-        if (lo > hi) continue;
-        const std::uint16_t vb = row[static_cast<std::size_t>(hi) * nd + k];
-        const std::uint16_t va = lo > 0 ? row[static_cast<std::size_t>(lo - 1) * nd + k] : 0;
-        sums[k] += static_cast<std::uint16_t>(vb - va);
-        counts[k] += hi - lo + 1;
-        counts[k + 1] -= hi - lo + 1;
+        counts[k] += std::max(std::min(b, w - 1 + d) - std::max(a, d) + 1, 0);
       }
     }
   }
-  cost.assign(nd, kInf);
-  int c = 0;
+  // Two branch-free loops (both vectorise): the quotients everywhere, then +inf where too few
+  // pixels compare.
+  cost.resize(nd);
+  const int need = win.pixels;
+  const int* __restrict cn = counts.data();
+  const int* __restrict sm = sums.data();
+  double* __restrict out = cost.data();
   for (int k = 0; k < nd; ++k) {
-    c += counts[k];
-    if (c > 0 && 2 * c >= win.pixels) cost[k] = sums[k] / (3.0 * c);
+    const int c = cn[k];
+    out[k] = static_cast<double>(sm[k]) / (3.0 * static_cast<double>(c + (c == 0)));
+  }
+  for (int k = 0; k < nd; ++k) {
+    const int c = cn[k];
+    if (!((c > 0) & (2 * c >= need))) out[k] = kInf;
   }
 }
 
@@ -604,17 +654,42 @@ std::vector<PointMatch> MatchPoints(const cv::Mat3b& left, const cv::Mat3b& righ
     std::vector<double> cost, back;
     std::vector<int> sums, counts;
     Window win;
+    // The chunk's windows, all of them, kept for the cross-check's pass.
+    std::vector<Run> runs;
+    std::vector<std::size_t> first_run;
+    RowCover cover;
     for (int c = cr.start; c < cr.end; ++c) {
       RowCostCache cache(left, right, d0, d1, ring);
       const std::size_t begin = todo.size() * c / chunks, end = todo.size() * (c + 1) / chunks;
+      // The natural window grows with the region (eq. 3): about a third of its smaller side.
+      runs.clear();
+      first_run.assign(1, 0);
+      cover.Reset(w, left.rows);
+      for (std::size_t t = begin; t < end; ++t) {
+        const auto [i, r] = todo[t];
+        NaturalWindow(seg.labels, seg.regions[r].bbox, r, bnd.points[i].px, o, win);
+        if (win.pixels >= 5) {
+          for (const Run& run : win.runs) cover.Add(run.y, run.x0, run.x1);
+          runs.insert(runs.end(), win.runs.begin(), win.runs.end());
+        }
+        first_run.push_back(runs.size());
+      }
+      const auto window = [&](std::size_t t) {
+        const std::size_t k = t - begin;
+        win.runs.assign(runs.begin() + static_cast<std::ptrdiff_t>(first_run[k]),
+                        runs.begin() + static_cast<std::ptrdiff_t>(first_run[k + 1]));
+        win.pixels = 0;
+        for (const Run& run : win.runs) win.pixels += run.x1 - run.x0 + 1;
+      };
+      // The left windows searched along the right image.
+      cache.Reset(false, &cover);
+      std::vector<int> best(end - begin, -1);  // the match's disparity index, to cross-check
       for (std::size_t t = begin; t < end; ++t) {
         const auto [i, r] = todo[t];
         const boundary::InterestPoint& ip = bnd.points[i];
         PointMatch& pm = out[i];
         pm.point = i;
-        const cv::Point p = ip.px;
-        // The natural window grows with the region (eq. 3): about a third of its smaller side.
-        NaturalWindow(seg.labels, seg.regions[r].bbox, r, p, o, win);
+        window(t);
         if (win.pixels < 5) continue;
         CostCurve(cache, win, w, d0, 0, false, cost, sums, counts);
         const Best b = FindBest(cost);
@@ -628,12 +703,29 @@ std::vector<PointMatch> MatchPoints(const cv::Mat3b& left, const cv::Mat3b& righ
         }
         pm.disparity_px = d_int + sub;
         pm.confidence = std::isfinite(b.second) && b.second > 0 ? b.cost / b.second : 1.0;
-        // Cross-check: the right patch at x - d searched back into the left image (only for a
-        // match that would otherwise be reliable: the others are not, whatever it says).
+        // Cross-checked below only when the match would otherwise be reliable: the others are
+        // not, whatever it says.
         if (pm.confidence > o.max_confidence_ratio || ip.on_border) continue;
-        CostCurve(cache, win, w, d0, static_cast<int>(d_int), true, back, sums, counts);
+        best[t - begin] = b.index;
+      }
+      // Cross-check: the right patch at x - d searched back into the left image.
+      cover.Reset(w, left.rows);
+      for (std::size_t t = begin; t < end; ++t) {
+        if (best[t - begin] < 0) continue;
+        const int shift = d0 + best[t - begin];
+        for (std::size_t k = first_run[t - begin]; k < first_run[t - begin + 1]; ++k) {
+          const int a = std::max(runs[k].x0 - shift, 0), b = std::min(runs[k].x1 - shift, w - 1);
+          if (a <= b) cover.Add(runs[k].y, a, b);
+        }
+      }
+      cache.Reset(true, &cover);
+      for (std::size_t t = begin; t < end; ++t) {
+        if (best[t - begin] < 0) continue;
+        window(t);
+        CostCurve(cache, win, w, d0, d0 + best[t - begin], true, back, sums, counts);
         const Best bb = FindBest(back);
-        pm.reliable = bb.index >= 0 && std::abs(bb.index - b.index) <= o.cross_check_tolerance_px;
+        out[todo[t].first].reliable =
+            bb.index >= 0 && std::abs(bb.index - best[t - begin]) <= o.cross_check_tolerance_px;
       }
     }
   });

@@ -32,10 +32,19 @@ struct SetState {
 };
 class DisjointSet {
  public:
-  DisjointSet(int n, double k, std::vector<Node>& node, std::vector<SetState>& state)
-      : k_(k), node_(node), state_(state) {
+  DisjointSet(int n, double k, std::vector<Node>& node, std::vector<SetState>& state,
+              std::vector<int>& k_over_size)
+      : node_(node), state_(state), k_over_size_(k_over_size) {
     node_.resize(n);
-    const int limit = static_cast<int>(std::min(std::floor(k), 1e9));  // (see Join)
+    // floor(k / size) by size, saturated (see Join); 0 beyond the table, where size > k.
+    const double sizes = std::min(std::floor(k) + 1, static_cast<double>(n));
+    k_over_size_.resize(static_cast<std::size_t>(std::max(sizes, 1.0)) + 1);
+    k_over_size_[0] = 0;
+    for (std::size_t size = 1; size < k_over_size_.size(); ++size) {
+      k_over_size_[size] =
+          static_cast<int>(std::min(std::floor(k / static_cast<double>(size)), 1e9));
+    }
+    const int limit = k_over_size_[1];
     for (int i = 0; i < n; ++i) node_[i] = Node{i, limit};
     state_.assign(n, SetState{1, 0});
   }
@@ -53,17 +62,19 @@ class DisjointSet {
     SetState& s = state_[a];
     s.size += state_[b].size;
     s.internal = std::max({s.internal, state_[b].internal, weight});
-    // Limits beyond any weight (tiny components, huge k) saturate: the test is the same.
-    node_[a].limit = static_cast<int>(std::min(std::floor(s.internal + k_ / s.size), 1e9));
+    // floor(internal + k / size) = internal + floor(k / size), internal being an integer; limits
+    // beyond any weight (tiny components, huge k) saturate: the test is the same.
+    const int q = s.size < static_cast<int>(k_over_size_.size()) ? k_over_size_[s.size] : 0;
+    node_[a].limit = std::min(s.internal + q, 1000000000);
     return a;
   }
   int Size(int root) const { return state_[root].size; }
   int Limit(int root) const { return node_[root].limit; }
 
  private:
-  double k_;
   std::vector<Node>& node_;
   std::vector<SetState>& state_;
+  std::vector<int>& k_over_size_;
 };
 
 // Per-thread scratch of the graph segmentation, kept between calls: the edge list and the
@@ -75,7 +86,10 @@ struct GraphScratch {
   std::vector<int> count;
   std::vector<Node> node;
   std::vector<SetState> state;
-  std::vector<std::uint8_t> large;  // per pixel: its component is already >= min_region_px
+  std::vector<int> k_over_size;
+  std::vector<std::uint8_t> large;        // per pixel: its component is already >= min_region_px
+  std::vector<std::uint8_t> small_edges;  // per pixel: bit k = its edge k touches a small one
+  std::vector<std::uint32_t> second;      // those edges, sorted by weight
 };
 
 // Felzenszwalb-Huttenlocher on an 8-connected grid; weights are L1 colour differences (integers
@@ -143,7 +157,7 @@ cv::Mat1i GraphSegment(const cv::Mat3b& img, const SegmentOptions& o) {
   }
   // Edge endpoints: the pixel and its neighbour in the edge's direction.
   const int step[4] = {1, w, w + 1, 1 - w};
-  DisjointSet sets(w * h, o.graph_k, scratch.node, scratch.state);
+  DisjointSet sets(w * h, o.graph_k, scratch.node, scratch.state, scratch.k_over_size);
   for (int wt = 0; wt <= kMaxWeight; ++wt) {
     for (int i = count[wt]; i < count[wt + 1]; ++i) {
       const int pa = static_cast<int>(edges[i] >> 2);
@@ -155,13 +169,53 @@ cv::Mat1i GraphSegment(const cv::Mat3b& img, const SegmentOptions& o) {
   }
   // Small components join the neighbour across their weakest edge (edges in weight order). An
   // edge between two pixels whose components are already large cannot join anything (sizes
-  // only grow): those edges, nearly all of them, are skipped without a Find.
+  // only grow): only the edges touching a pixel of a small component are visited, gathered in
+  // the order of the full list (by weight, then by pixel and direction).
   std::vector<std::uint8_t>& large = scratch.large;
-  large.resize(static_cast<std::size_t>(w) * h);
-  for (int i = 0; i < w * h; ++i) large[i] = sets.Size(sets.Find(i)) >= o.min_region_px;
+  large.resize(npx);
+  for (std::size_t i = 0; i < npx; ++i) {
+    large[i] = sets.Size(sets.Find(static_cast<int>(i))) >= o.min_region_px;
+  }
+  std::vector<std::uint8_t>& mark = scratch.small_edges;
+  mark.assign(npx, 0);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * w + x;
+      if (large[i]) continue;
+      // Its own edges, and its neighbours' edges that end at it (left, up, up-left, down-left).
+      mark[i] |= 0xF;
+      if (x > 0) mark[i - 1] |= 1;
+      if (y > 0) mark[i - w] |= 2;
+      if (x > 0 && y > 0) mark[i - w - 1] |= 4;
+      if (x > 0 && y + 1 < h) mark[i + w - 1] |= 8;
+    }
+  }
+  std::fill(count.begin(), count.end(), 0);
+  std::vector<std::uint32_t>& second = scratch.second;
+  second.clear();
+  for (std::size_t i = 0; i < npx; ++i) {
+    if (!mark[i]) continue;
+    for (std::uint32_t k = 0; k < 4; ++k) {
+      if ((mark[i] >> k & 1) && wts[k * npx + i] != kNoEdge) ++count[wts[k * npx + i] + 1];
+    }
+  }
+  for (int i = 1; i < static_cast<int>(count.size()); ++i) count[i] += count[i - 1];
+  second.resize(static_cast<std::size_t>(count.back()));
+  {
+    std::vector<int> pos(count.begin(), count.end() - 1);
+    for (std::size_t i = 0; i < npx; ++i) {
+      if (!mark[i]) continue;
+      for (std::uint32_t k = 0; k < 4; ++k) {
+        const std::uint16_t wt = wts[k * npx + i];
+        if ((mark[i] >> k & 1) && wt != kNoEdge) {
+          second[pos[wt]++] = static_cast<std::uint32_t>(i) << 2 | k;
+        }
+      }
+    }
+  }
   for (int wt = 0; wt <= kMaxWeight; ++wt) {
     for (int i = count[wt]; i < count[wt + 1]; ++i) {
-      const int pa = static_cast<int>(edges[i] >> 2), pb = pa + step[edges[i] & 3];
+      const int pa = static_cast<int>(second[i] >> 2), pb = pa + step[second[i] & 3];
       if (large[pa] & large[pb]) continue;
       const int a = sets.Find(pa), b = sets.Find(pb);
       if (a != b && (sets.Size(a) < o.min_region_px || sets.Size(b) < o.min_region_px)) {
@@ -185,7 +239,8 @@ cv::Mat1i MeanShiftSegment(const cv::Mat3b& img, const SegmentOptions& o) {
   const int w = img.cols, h = img.rows;
   std::vector<Node> node;
   std::vector<SetState> state;
-  DisjointSet sets(w * h, 1.0, node, state);  // k unused: no merge thresholds here
+  std::vector<int> k_over_size;
+  DisjointSet sets(w * h, 1.0, node, state, k_over_size);  // k unused: no merge thresholds here
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       const cv::Vec3b p = filtered(y, x);
