@@ -1,6 +1,7 @@
 #include "stereoplanes/fit/fit.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -10,6 +11,7 @@
 #include <Eigen/Dense>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/core/simd.h"
 #include "stereoplanes/core/subpixel_edge.h"
 
 namespace stereoplanes::fit {
@@ -170,6 +172,31 @@ double NormalSigmaDeg(const std::vector<DisparityPoint>& pts, const DisparityPla
   return std::min(90.0, std::sqrt(std::max(var, 0.0)) * 180.0 / std::numbers::pi);
 }
 
+namespace {
+
+// The points of a RANSAC fit as arrays, for the vectorised vote: image position, disparity,
+// weight, and minus the weight a point behind the plane takes away.
+struct VotePoints {
+  std::vector<double> x, y, d, w, minus_behind;
+};
+
+// Each point's vote for the plane d = a x + b y + c: its weight when within `threshold` of it,
+// minus `minus_behind` when more than `margin` behind it, 0 else (zeros left as they are).
+SP_SIMD_CLONES void Votes(const VotePoints& v, int begin, int end, double a, double b, double c,
+                          double threshold, double margin, double* out) {
+  const double* __restrict x = v.x.data();
+  const double* __restrict y = v.y.data();
+  const double* __restrict d = v.d.data();
+  const double* __restrict w = v.w.data();
+  const double* __restrict mb = v.minus_behind.data();
+  for (int u = begin; u < end; ++u) {
+    const double res = d[u] - (a * x[u] + b * y[u] + c);
+    out[u - begin] = std::abs(res) <= threshold ? w[u] : (res < -margin ? mb[u] : 0.0);
+  }
+}
+
+}  // namespace
+
 PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOptions& o,
                            std::uint64_t salt) {
   o.Check();
@@ -228,6 +255,19 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
   auto along_line = [&](double slope, double d0) {
     return DisparityPlane{slope * along.x(), slope * along.y(), d0 - slope * along.dot(centre)};
   };
+  thread_local VotePoints votes;
+  votes.x.resize(n);
+  votes.y.resize(n);
+  votes.d.resize(n);
+  votes.w.resize(n);
+  votes.minus_behind.resize(n);
+  for (int i = 0; i < n; ++i) {
+    votes.x[i] = pts[i].x_px;
+    votes.y[i] = pts[i].y_px;
+    votes.d[i] = pts[i].disparity_px;
+    votes.w[i] = pts[i].weight;
+    votes.minus_behind[i] = -(o.behind_penalty * pts[i].weight);
+  }
   double best_score = -1;
   DisparityPlane best_plane;
   for (int it = 0; it < o.iterations; ++it) {
@@ -252,19 +292,16 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
       plane = DisparityPlane{s[0], s[1], s[2]};
     }
     if (!InRange(plane)) continue;
+    // The votes computed 16 at a time (vectorised), summed in the points' order: the same
+    // score, to the bit, as adding them one by one.
     double score = 0;
     bool hopeless = false;
     for (int i0 = 0; i0 < n && !hopeless; i0 += 16) {
       const int i1 = std::min(n, i0 + 16);
-      for (int u = i0; u < i1; ++u) {
-        const auto& t = pts[u];
-        const double res = t.disparity_px - plane.At(t.x_px, t.y_px);
-        if (std::abs(res) <= o.inlier_threshold_px) {
-          score += t.weight;
-        } else if (res < -o.behind_margin_px) {
-          score -= o.behind_penalty * t.weight;
-        }
-      }
+      std::array<double, 16> vote;
+      Votes(votes, i0, i1, plane.a, plane.b, plane.c, o.inlier_threshold_px, o.behind_margin_px,
+            vote.data());
+      for (int u = 0; u < i1 - i0; ++u) score += vote[u];
       hopeless = score + suffix[i1] < best_score - margin;
     }
     if (!hopeless && score > best_score) {

@@ -12,18 +12,12 @@
 #include <opencv2/imgproc.hpp>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/core/simd.h"
 
 namespace stereoplanes::match {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-// The SAD loops are compiled twice, for AVX2 and for the baseline, picked at load time.
-#if defined(__GNUC__) && defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__)
-#define SP_SIMD_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define SP_SIMD_CLONES
-#endif
 
 struct Best {
   int index = -1;

@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/core/simd.h"
 
 #if defined(__GNUC__) && defined(__x86_64__)
 #include <immintrin.h>
@@ -267,10 +268,7 @@ inline float Despeckle(float z, float zl, float zr, float f, float a, float b) {
   return keep ? z : 0.0f;
 }
 
-#if defined(__GNUC__) && defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__)
-__attribute__((target_clones("avx2", "default")))
-#endif
-void DespeckleRow(const float* in, float* out, int w, float f, float a, float b) {
+SP_SIMD_CLONES void DespeckleRow(const float* in, float* out, int w, float f, float a, float b) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
   if (w == 1) {
     out[0] = Despeckle(in[0], nan, nan, f, a, b);
