@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/core/simd.h"
 
 namespace stereoplanes::segment {
 namespace {
@@ -81,6 +82,7 @@ class DisjointSet {
 // union-find arrays of a 640x480 image are ~11 MB, and fresh pages each call cost more than the
 // segmentation itself on a virtual machine (page faults).
 struct GraphScratch {
+  cv::Mat1b planes[3];                 // the image's channels
   std::vector<std::uint16_t> weights;  // per direction plane, per pixel
   std::vector<std::uint32_t> edges;    // pixel index << 2 | direction, sorted by weight
   std::vector<int> count;
@@ -91,6 +93,18 @@ struct GraphScratch {
   std::vector<std::uint8_t> small_edges;  // per pixel: bit k = its edge k touches a small one
   std::vector<std::uint32_t> second;      // those edges, sorted by weight
 };
+
+// L1 colour differences of n pixel pairs, channel by channel: out[x] = |b0 - b1| + |g0 - g1| +
+// |r0 - r1| at x.
+SP_SIMD_CLONES void EdgeWeights(const uchar* __restrict b0, const uchar* __restrict g0,
+                                const uchar* __restrict r0, const uchar* __restrict b1,
+                                const uchar* __restrict g1, const uchar* __restrict r1, int n,
+                                std::uint16_t* __restrict out) {
+  for (int x = 0; x < n; ++x) {
+    out[x] = static_cast<std::uint16_t>(std::abs(b0[x] - b1[x]) + std::abs(g0[x] - g1[x]) +
+                                        std::abs(r0[x] - r1[x]));
+  }
+}
 
 // Felzenszwalb-Huttenlocher on an 8-connected grid; weights are L1 colour differences (integers
 // in [0, 765]), sorted by counting sort into buckets (the weight of an edge is its bucket's).
@@ -103,25 +117,23 @@ cv::Mat1i GraphSegment(const cv::Mat3b& img, const SegmentOptions& o) {
   // Neighbours right, down, down-right, up-right.
   const int dx[4] = {1, 0, 1, 1};
   // Each edge's weight, computed once, in one plane per direction (kNoEdge where the neighbour
-  // is outside the image).
+  // is outside the image), from the image's channels as planes (the loops vectorise).
   const std::size_t npx = static_cast<std::size_t>(w) * h;
   std::vector<std::uint16_t>& wts = scratch.weights;
   wts.resize(4 * npx);
   constexpr std::uint16_t kNoEdge = 0xFFFF;
+  cv::Mat1b* planes = scratch.planes;
+  for (cv::Mat1b& c : scratch.planes) c.create(h, w);  // kept between calls
+  cv::split(img, planes);
   for (int y = 0; y < h; ++y) {
-    const uchar* p = img.ptr<uchar>(y);
-    const uchar* rows[4] = {p, y + 1 < h ? img.ptr<uchar>(y + 1) : nullptr,
-                            y + 1 < h ? img.ptr<uchar>(y + 1) : nullptr,
-                            y > 0 ? img.ptr<uchar>(y - 1) : nullptr};
+    // The neighbour rows of directions right, down, down-right, up-right.
+    const int ny[4] = {y, y + 1, y + 1, y - 1};
     for (int k = 0; k < 4; ++k) {
       std::uint16_t* out = wts.data() + k * npx + static_cast<std::size_t>(y) * w;
-      const int n = rows[k] ? w - dx[k] : 0;
-      const uchar* q = rows[k] ? rows[k] + 3 * dx[k] : nullptr;
-      for (int x = 0; x < n; ++x) {
-        out[x] = static_cast<std::uint16_t>(std::abs(p[3 * x] - q[3 * x]) +
-                                            std::abs(p[3 * x + 1] - q[3 * x + 1]) +
-                                            std::abs(p[3 * x + 2] - q[3 * x + 2]));
-      }
+      const int n = ny[k] >= 0 && ny[k] < h ? w - dx[k] : 0;
+      if (n > 0)
+        EdgeWeights(planes[0][y], planes[1][y], planes[2][y], planes[0][ny[k]] + dx[k],
+                    planes[1][ny[k]] + dx[k], planes[2][ny[k]] + dx[k], n, out);
       std::fill(out + n, out + w, kNoEdge);
     }
   }
