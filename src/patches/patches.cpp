@@ -9,6 +9,7 @@
 #include <Eigen/Dense>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/core/simd.h"
 
 namespace stereoplanes::patches {
 
@@ -91,6 +92,30 @@ std::optional<PlaneFitResult> Refine(const std::vector<Eigen::Vector3d>& pts, Pl
   return r;
 }
 
+// Points as coordinate arrays with their inlier thresholds, for the vectorised count below.
+struct ScoredPoints {
+  std::vector<double> x, y, z, threshold;
+};
+
+// How many of the points lie within their threshold of the plane n . p + offset = 0, the
+// distance computed as Plane::SignedDistance does (((nx x + ny y) + nz z) + offset, Eigen's
+// order for a 3-vector): the same count as point by point.
+SP_SIMD_CLONES int CountInliers(const ScoredPoints& s, const Eigen::Vector3d& normal,
+                                double offset) {
+  const double* __restrict x = s.x.data();
+  const double* __restrict y = s.y.data();
+  const double* __restrict z = s.z.data();
+  const double* __restrict t = s.threshold.data();
+  const double a = normal.x(), b = normal.y(), c = normal.z();
+  const int n = static_cast<int>(s.x.size());
+  int count = 0;
+  for (int i = 0; i < n; ++i) {
+    const double d = ((a * x[i] + b * y[i]) + c * z[i]) + offset;
+    count += std::abs(d) <= t[i];
+  }
+  return count;
+}
+
 // Seeded RANSAC over 3-point samples; `accept` filters candidate planes (e.g. ground-like).
 template <typename Accept>
 std::optional<PlaneFitResult> Ransac(const std::vector<Eigen::Vector3d>& pts,
@@ -100,12 +125,18 @@ std::optional<PlaneFitResult> Ransac(const std::vector<Eigen::Vector3d>& pts,
   const auto n = static_cast<std::uint64_t>(pts.size());
   // Hypotheses are scored on at most kScored evenly spread points; the refinement uses all.
   constexpr std::size_t kScored = 400;
-  std::vector<Eigen::Vector3d> scored;
-  const std::vector<Eigen::Vector3d>* score_on = &pts;
-  if (pts.size() > kScored) {
-    scored.reserve(kScored);
-    for (std::size_t k = 0; k < kScored; ++k) scored.push_back(pts[k * pts.size() / kScored]);
-    score_on = &scored;
+  const std::size_t scored = std::min(kScored, pts.size());
+  thread_local ScoredPoints score_on;
+  score_on.x.resize(scored);
+  score_on.y.resize(scored);
+  score_on.z.resize(scored);
+  score_on.threshold.resize(scored);
+  for (std::size_t k = 0; k < scored; ++k) {
+    const Eigen::Vector3d& p = pts.size() > kScored ? pts[k * pts.size() / kScored] : pts[k];
+    score_on.x[k] = p.x();
+    score_on.y[k] = p.y();
+    score_on.z[k] = p.z();
+    score_on.threshold[k] = Threshold(o, p);
   }
   std::optional<Plane> best;
   int best_count = -1;
@@ -114,10 +145,7 @@ std::optional<PlaneFitResult> Ransac(const std::vector<Eigen::Vector3d>& pts,
     if (i == j || j == k || i == k) continue;
     const auto plane = Plane::FromPoints(pts[i], pts[j], pts[k]);
     if (!plane || !accept(*plane)) continue;
-    int count = 0;
-    for (const auto& p : *score_on) {
-      count += std::abs(plane->SignedDistance(p)) <= Threshold(o, p);
-    }
+    const int count = CountInliers(score_on, plane->normal, plane->offset_m);
     if (count > best_count) {
       best_count = count;
       best = plane;
@@ -170,27 +198,56 @@ std::optional<PlaneFitResult> VerticalPlane(const std::vector<Eigen::Vector3d>& 
   const double radius = 0.5 * (hi - lo).norm() + o.hough_distance_step_m;
   const int n_theta = static_cast<int>(std::ceil(180.0 / o.hough_angle_step_deg));
   const int n_rho = 2 * static_cast<int>(std::ceil(radius / o.hough_distance_step_m)) + 1;
-  std::vector<int> votes(static_cast<std::size_t>(n_theta) * n_rho, 0);
-  std::vector<double> cs(n_theta), sn(n_theta);
-  for (int t = 0; t < n_theta; ++t) {
-    const double a = t * o.hough_angle_step_deg * kPi / 180.0;
-    cs[t] = std::cos(a);
-    sn[t] = std::sin(a);
+  // The angles' cosines and sines, computed once per step size.
+  thread_local double trig_step = -1;
+  thread_local std::vector<double> cs, sn;
+  if (trig_step != o.hough_angle_step_deg) {
+    cs.resize(n_theta);
+    sn.resize(n_theta);
+    for (int t = 0; t < n_theta; ++t) {
+      const double a = t * o.hough_angle_step_deg * kPi / 180.0;
+      cs[t] = std::cos(a);
+      sn[t] = std::sin(a);
+    }
+    trig_step = o.hough_angle_step_deg;
   }
-  // Votes from at most 400 evenly spread points (the least squares below uses all of them).
+  // Votes from at most 400 evenly spread points (the least squares below uses all of them), one
+  // angle at a time into one row of distances; the first cell of most votes in angle-major
+  // order wins (the maximum of the whole accumulator).
   const std::size_t voters = std::min<std::size_t>(q.size(), 400);
-  const double inv_step = 1.0 / o.hough_distance_step_m;
-  const double half = n_rho / 2 + 0.5;  // rounding by truncation of a positive number
+  thread_local std::vector<double> vx, vy;
+  vx.resize(voters);
+  vy.resize(voters);
   for (std::size_t k = 0; k < voters; ++k) {
     const Eigen::Vector2d c = q[k * q.size() / voters] - centre;
-    for (int t = 0; t < n_theta; ++t) {
-      const double rho = c.x() * cs[t] + c.y() * sn[t];
-      const int r = static_cast<int>(rho * inv_step + half);
-      if (r >= 0 && r < n_rho) ++votes[static_cast<std::size_t>(t) * n_rho + r];
+    vx[k] = c.x();
+    vy[k] = c.y();
+  }
+  const double inv_step = 1.0 / o.hough_distance_step_m;
+  const double half = n_rho / 2 + 0.5;  // rounding by truncation of a positive number
+  thread_local std::vector<int> row, cell;
+  row.assign(n_rho, 0);
+  cell.resize(voters);
+  int bt = 0, br = 0, best_votes = -1;
+  for (int t = 0; t < n_theta; ++t) {
+    for (std::size_t k = 0; k < voters; ++k) {
+      const double rho = vx[k] * cs[t] + vy[k] * sn[t];
+      cell[k] = static_cast<int>(rho * inv_step + half);
+    }
+    // The row's first maximum: among the cells voted for (the others hold 0), the lowest index
+    // of the largest count; 0 at cell 0 when none is.
+    int top = 0, at = 0;
+    for (std::size_t k = 0; k < voters; ++k) {
+      const int r = cell[k];
+      if (r < 0 || r >= n_rho) continue;
+      const int v = ++row[r];
+      if (v > top || (v == top && r < at)) top = v, at = r;
+    }
+    if (top > best_votes) best_votes = top, bt = t, br = at;
+    for (std::size_t k = 0; k < voters; ++k) {
+      if (cell[k] >= 0 && cell[k] < n_rho) row[cell[k]] = 0;
     }
   }
-  const auto best = std::max_element(votes.begin(), votes.end()) - votes.begin();
-  const int bt = static_cast<int>(best / n_rho), br = static_cast<int>(best % n_rho);
   double rho = (br - n_rho / 2) * o.hough_distance_step_m;
   // The line's normal (in the ground plane) is (cs, sn); as a 3D vertical plane: normal
   // cs e1 + sn e2, through the points where (q - centre) . (cs, sn) = rho.
