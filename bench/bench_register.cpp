@@ -17,7 +17,8 @@
 // pair without the last pair's motion as the predicted one (the map always has it);
 // --map-detail 1 prints, per plane seen in every frame, the map planes it ended in and their
 // observations; --photometric-affine 1 sets PhotometricOptions::affine_brightness; --segment-angle
-// sets the stereo frames' BoundaryOptions::min_segment_angle_deg (`planes --segment-angle`). With
+// sets the stereo frames' BoundaryOptions::min_segment_angle_deg (`planes --segment-angle`);
+// --seen-share sets MapOptions::min_seen_share (0 keeps every map plane). With
 // --per-pair 1 the map's steps are printed too: each frame's motion from the last in the map's
 // trajectory against the true one.
 // Per sequence: frame-to-frame registration (3 DOF with the ground the robot knows; 6 DOF
@@ -79,6 +80,7 @@ int main(int argc, char** argv) {
   bool predict = true;               // the last motion as the photometric alignment's extra start
   std::string only;                  // run the sequences whose "name range" label contains this
   double segment_angle = -1;         // the stereo frames' steep-segment limit; < 0: the default
+  double seen_share = -1;            // MapOptions::min_seen_share; < 0: the default
   registration::RegisterOptions ro;  // the library's defaults unless --point-refine
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--frames")) frames = std::max(2, std::atoi(argv[i + 1]));
@@ -92,6 +94,7 @@ int main(int argc, char** argv) {
       ro.photometric.affine_brightness = std::atoi(argv[i + 1]) != 0;
     }
     if (!std::strcmp(argv[i], "--only")) only = argv[i + 1];
+    if (!std::strcmp(argv[i], "--seen-share")) seen_share = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--segment-angle")) segment_angle = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--photometric")) {
       ro.photometric.iterations = std::max(0, std::atoi(argv[i + 1]));
@@ -257,12 +260,14 @@ int main(int argc, char** argv) {
     mapping::MapOptions map_options;
     map_options.registration = ro;
     map_options.free_motion_from_velocity = velocity_prior;
+    if (seen_share >= 0) map_options.min_seen_share = seen_share;
     const mapping::MapResult m = mapping::BuildMap(views, map_options);
     std::map<std::string, int> map_planes_of, fragments_of, origin_copies_of;
     std::map<std::string, std::string> detail_of;  // --map-detail: per GT plane, its map planes
     // Map planes by the frames they were seen in (1, 2, 3-4, 5 or more), and how many of those
     // are no copy of a true plane (MapOptions::min_frames' case).
     int by_frames[4] = {0, 0, 0, 0}, misfit_by_frames[4] = {0, 0, 0, 0};
+    int by_share[4] = {0, 0, 0, 0}, misfit_by_share[4] = {0, 0, 0, 0};
 
     for (const mapping::MapPlane& p : m.planes) {
       std::map<std::string, long> votes;
@@ -301,6 +306,11 @@ int main(int argc, char** argv) {
       const int bin = seen >= 5 ? 3 : seen >= 3 ? 2 : seen - 1;
       ++by_frames[bin];
       misfit_by_frames[bin] += !copy;
+      // The share of the frames that had it in view that saw it (MapPlane::frames_in_view).
+      const double share = p.frames_in_view > 0 ? static_cast<double>(seen) / p.frames_in_view : 1;
+      const int sbin = share < 0.25 ? 0 : share < 0.5 ? 1 : share < 0.75 ? 2 : 3;
+      ++by_share[sbin];
+      misfit_by_share[sbin] += !copy;
       if (map_detail && g != gt_world.end()) {
         char buf[160];
         std::snprintf(buf, sizeof buf,
@@ -346,6 +356,11 @@ int main(int argc, char** argv) {
         "true plane: %d / %d / %d / %d\n",
         by_frames[0], by_frames[1], by_frames[2], by_frames[3], misfit_by_frames[0],
         misfit_by_frames[1], misfit_by_frames[2], misfit_by_frames[3]);
+    std::printf(
+        "    map planes seen in < 25 %% / 25-50 %% / 50-75 %% / >= 75 %% of the frames that had "
+        "them in view: %d / %d / %d / %d, of them no copy of a true plane: %d / %d / %d / %d\n",
+        by_share[0], by_share[1], by_share[2], by_share[3], misfit_by_share[0], misfit_by_share[1],
+        misfit_by_share[2], misfit_by_share[3]);
     if (map_detail) {
       for (const auto& [name, seen] : frames_seen) {
         if (seen == frames) std::printf("    %s:%s\n", name.c_str(), detail_of[name].c_str());

@@ -149,6 +149,7 @@ nlohmann::json MapToJson(const mapping::MapResult& m) {
                       {"hull_in_world", hull},
                       {"seen_nearest_m", p.nearest_m},
                       {"frames_seen", mapping::FramesSeen(p)},
+                      {"frames_in_view", p.frames_in_view},
                       {"observations", obs}});
   }
   nlohmann::json frames = nlohmann::json::array();
@@ -334,7 +335,11 @@ void AddMapCommand(CLI::App& app, std::function<int()>* run) {
               "a frame whose planes leave one direction free (a corridor) does not register, "
               "instead of taking the motion along it from the last step's velocity");
   c->add_option("--min-frames", o.min_frames,
-                "map planes seen in fewer frames are left out of the map (1 = keep all)")
+                "map planes seen in fewer frames are left out of the map (1 = no count)")
+      ->capture_default_str();
+  c->add_option("--min-seen-share", o.min_seen_share,
+                "map planes seen in a smaller share of the frames that had them in view are left "
+                "out of the map (0 = keep all)")
       ->capture_default_str();
   c->add_option("--merge-gap", o.merge_gap_m,
                 "map planes merge when their extents come this near, m")

@@ -268,6 +268,8 @@ int FramesSeen(const MapPlane& plane) {
 void MapOptions::Check() const {
   registration.Check();
   CheckOption(min_frames >= 1, "MapOptions.min_frames", min_frames, "must be >= 1");
+  CheckOption(min_seen_share >= 0 && min_seen_share <= 1, "MapOptions.min_seen_share",
+              min_seen_share, "must be in [0, 1]");
   CheckOption(min_plane_px >= 1, "MapOptions.min_plane_px", min_plane_px, "must be >= 1");
   CheckOption(merge_angle_deg > 0, "MapOptions.merge_angle_deg", merge_angle_deg, "must be > 0");
   CheckOption(merge_offset_m > 0, "MapOptions.merge_offset_m", merge_offset_m, "must be > 0");
@@ -355,8 +357,36 @@ MapResult BuildMap(const std::vector<registration::View>& views, const MapOption
     MergeMapPlanes(res.planes, o);
     clock.Lap("map");
   }
-  if (o.min_frames > 1) {
-    std::erase_if(res.planes, [&](const MapPlane& p) { return FramesSeen(p) < o.min_frames; });
+  // Which mapped frames, from the plane's first observation on, had its centroid in view: in the
+  // image, in front of the camera, and no deeper than the frame's deepest plane reaches (its
+  // farthest boundary vertex; a sensor's range or a search range's smallest disparity ends
+  // there). The frames before do not count: a far wall seen wrong until the camera comes near
+  // enough is confirmed from then on.
+  for (MapPlane& p : res.planes) p.frames_in_view = 0;
+  for (std::size_t k = 0; k < views.size(); ++k) {
+    if (!res.registered[k] || res.from_velocity[k]) continue;
+    const Pose cam_from_world = res.world_from_cam[k].Inverse();
+    const StereoCalibration& calib = views[k].scene.calibration;
+    const cv::Size size = views[k].scene.plane_labels.size();
+    double reach = 0;
+    for (const ScenePlane& sp : views[k].scene.planes) {
+      reach = std::max(reach, sp.centroid_in_cam.z());
+      for (const Eigen::Vector3d& q : sp.boundary_in_cam) reach = std::max(reach, q.z());
+    }
+    for (MapPlane& p : res.planes) {
+      if (static_cast<int>(k) < p.observations.front().frame) continue;  // before it was seen
+      const Eigen::Vector3d c = cam_from_world * p.centroid_in_world;
+      if (!(c.z() > 0) || c.z() > reach) continue;
+      const Eigen::Vector2d q = calib.Project(c);
+      p.frames_in_view +=
+          q.x() >= -0.5 && q.y() >= -0.5 && q.x() < size.width - 0.5 && q.y() < size.height - 0.5;
+    }
+  }
+  if (o.min_frames > 1 || o.min_seen_share > 0) {
+    std::erase_if(res.planes, [&](const MapPlane& p) {
+      const int seen = FramesSeen(p);
+      return seen < o.min_frames || seen < o.min_seen_share * p.frames_in_view;
+    });
     for (std::size_t k = 0; k < res.planes.size(); ++k) res.planes[k].id = static_cast<int>(k);
   }
   return res;

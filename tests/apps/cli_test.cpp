@@ -617,6 +617,8 @@ TEST(Cli, MapOfAnRgbdSequence) {
     for (const auto& o : p["observations"]) frames.insert(o["frame"].get<int>());
     seen_in_all += frames.size() == 4;
     EXPECT_EQ(p["frames_seen"].get<std::size_t>(), frames.size());
+    // The default share: seen in at least a quarter of the frames that had it in view.
+    EXPECT_GE(4 * p["frames_seen"].get<int>(), p["frames_in_view"].get<int>()) << p["id"];
   }
   EXPECT_GE(seen_in_all, 3u) << "floor, far wall, ceiling at least";
   // Only the planes every frame saw.
@@ -647,7 +649,9 @@ TEST(Cli, MapOfAnRgbdSequence) {
        {"missing folder", "map --rgbd " + (dir / "nowhere") + " --out " + (dir / "x"),
         "no such folder", 3},
        {"min frames 0", "map --rgbd " + s + " --min-frames 0 --out " + (dir / "x"),
-        "MapOptions.min_frames = 0", 2}},
+        "MapOptions.min_frames = 0", 2},
+       {"seen share 2", "map --rgbd " + s + " --min-seen-share 2 --out " + (dir / "x"),
+        "MapOptions.min_seen_share = 2", 2}},
       json);
 }
 

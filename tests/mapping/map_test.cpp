@@ -1,5 +1,6 @@
 #include "stereoplanes/mapping/map.h"
 
+#include <algorithm>
 #include <map>
 #include <numbers>
 #include <set>
@@ -326,12 +327,13 @@ TEST(Map, ASmallPatchOfALargeWallMergesWhereTheWallsPlanePassesThroughIt) {
 // Three frames of a corridor with its end wall (the same view: at rest); the second frame alone
 // sees a box in front of the end wall. Each map plane knows how many frames saw it, and with
 // min_frames 2 the box, seen once, is left out (the ids dense again).
-TEST(Map, PlanesSeenInFewerThanMinFramesAreLeftOut) {
+// `frames` views of a static corridor, with a box in front of the end wall in frame 1 only.
+std::vector<registration::View> CorridorWithABoxInFrameOne(int frames) {
   using stereoplanes::testing::BlockView;
   using stereoplanes::testing::CorridorBlocks;
   using stereoplanes::testing::CorridorPlanes;
   std::vector<registration::View> views;
-  for (int k = 0; k < 3; ++k) {
+  for (int k = 0; k < frames; ++k) {
     cv::Mat1i labels = CorridorBlocks(false);
     if (k == 1) labels(cv::Rect(140, 40, 40, 40)).setTo(5);  // the box, on the end wall's pixels
     std::vector<Plane> planes = CorridorPlanes(1.0);
@@ -343,6 +345,11 @@ TEST(Map, PlanesSeenInFewerThanMinFramesAreLeftOut) {
     }
     views.push_back(std::move(v));
   }
+  return views;
+}
+
+TEST(Map, PlanesSeenInFewerThanMinFramesAreLeftOut) {
+  const std::vector<registration::View> views = CorridorWithABoxInFrameOne(3);
   auto box = [](const MapResult& m) -> const MapPlane* {
     for (const MapPlane& p : m.planes) {
       if (std::abs(p.plane_in_world.offset_m - 3.0) < 0.01) return &p;
@@ -368,6 +375,36 @@ TEST(Map, PlanesSeenInFewerThanMinFramesAreLeftOut) {
     EXPECT_EQ(confirmed.planes[k].id, static_cast<int>(k));
   }
   o.min_frames = 0;
+  EXPECT_THROW(o.Check(), Error);
+}
+
+// Six frames of a static corridor; a box in front of the end wall in frame 1 only. Every plane is
+// in view of every frame from its first observation on (the box: frames 1-5); the box, seen in
+// one of its five, is left out at the default share (1 < 0.25 x 5) and kept when the share is
+// off or at most a fifth.
+TEST(Map, PlanesSeenInFewOfTheFramesThatHadThemInViewAreLeftOut) {
+  const std::vector<registration::View> views = CorridorWithABoxInFrameOne(6);
+  auto has_box = [](const MapResult& m) {
+    return std::any_of(m.planes.begin(), m.planes.end(), [](const MapPlane& p) {
+      return std::abs(p.plane_in_world.offset_m - 3.0) < 0.01;
+    });
+  };
+  MapOptions o;
+  o.min_seen_share = 0;
+  const MapResult all = BuildMap(views, o);
+  for (int k = 0; k < 6; ++k) ASSERT_TRUE(all.registered[k]) << k << ": " << all.failures[k];
+  ASSERT_EQ(all.planes.size(), 5u);
+  EXPECT_TRUE(has_box(all));
+  for (const MapPlane& p : all.planes) {
+    const bool box = std::abs(p.plane_in_world.offset_m - 3.0) < 0.01;
+    EXPECT_EQ(p.frames_in_view, box ? 5 : 6) << p.id;
+  }
+  o.min_seen_share = 0.2;
+  EXPECT_TRUE(has_box(BuildMap(views, o)));
+  const MapResult confirmed = BuildMap(views, MapOptions{});
+  EXPECT_EQ(confirmed.planes.size(), 4u);
+  EXPECT_FALSE(has_box(confirmed));
+  o.min_seen_share = 1.5;
   EXPECT_THROW(o.Check(), Error);
 }
 

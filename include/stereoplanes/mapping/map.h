@@ -59,9 +59,17 @@ struct MapOptions {
   /// Map planes seen in fewer distinct frames than this (>= 1) are left out of the result at the
   /// end of the sequence (ids dense again; merging saw them all). A plane one frame saw and no
   /// other confirmed is most often that frame's wrong plane: of the stereo room's 171 map planes,
-  /// 114 are seen in one frame and 112 of those match no true plane (docs/BENCHMARKS.md). 1 keeps
-  /// every plane, also the last frames' new ones.
+  /// 114 are seen in one frame and 112 of those match no true plane (docs/BENCHMARKS.md). 1 sets
+  /// no count (min_seen_share still applies); a count also drops the last frames' new planes.
   int min_frames = 1;
+  /// Map planes seen in fewer than this share (in [0, 1]; 0 = off) of the frames that could have
+  /// confirmed them (MapPlane::frames_in_view) are left out at the end of the sequence, like
+  /// min_frames. A true surface in view is found in most frames, a frame's wrong plane recurs in
+  /// a few: at 0.25 the bench's stereo room keeps 64 of its 171 map planes, 10 of the 11 copies
+  /// of true planes and 54 of the 160 others (docs/BENCHMARKS.md). A plane first seen in the
+  /// last frames has had few chances and is kept; one hidden in most of the frames that have
+  /// its centroid in view is not.
+  double min_seen_share = 0.25;
   void Check() const;
 };
 
@@ -83,6 +91,11 @@ struct MapPlane {
   std::vector<Observation> observations;
   /// The smallest camera-to-patch-centroid distance among the observations, metres.
   double nearest_m = 0;
+  /// The frames from the first observation on that added planes to the map (registered, not
+  /// placed by the velocity) and in whose image the centroid lies, in front of the camera and no
+  /// deeper than that frame's deepest plane reaches (its farthest boundary vertex): the frames
+  /// that could have confirmed the plane, occlusion aside. Set at the end of BuildMap.
+  int frames_in_view = 0;
   bool ground = false;  ///< made of frames' grounds (MapOptions::ground_tolerance_deg)
 };
 
