@@ -672,16 +672,33 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   scene.plane_labels = cv::Mat1i(left.size(), -1);
   res.disparity_px = cv::Mat1f(left.size(), kInf);
   res.depth_m = cv::Mat1f(left.size(), kInf);
+  // Row by row, a run of one region at a time (its group looked up once); the depth as
+  // StereoCalibration::DepthFromDisparity gives it, inline.
+  const double fb = calib.fx * calib.baseline_m;
   for (int y = 0; y < left.rows; ++y) {
-    for (int x = 0; x < left.cols; ++x) {
-      const int g = merged.group_of_region[seg.labels(y, x)];
-      if (g < 0 || plane_of_group[g] < 0) continue;
-      const double d = group_plane[g].At(x, y);
-      if (!(d + calib.doffs_px > 0)) continue;   // at or beyond infinity: no depth
-      if (d < min_group_disparity[g]) continue;  // extrapolated far beyond its points
-      scene.plane_labels(y, x) = plane_of_group[g];
-      res.disparity_px(y, x) = static_cast<float>(d);
-      res.depth_m(y, x) = static_cast<float>(calib.DepthFromDisparity(d));
+    const int* lab = seg.labels[y];
+    int* out_label = scene.plane_labels[y];
+    float* out_d = res.disparity_px[y];
+    float* out_z = res.depth_m[y];
+    for (int x = 0; x < left.cols;) {
+      int e = x + 1;
+      while (e < left.cols && lab[e] == lab[x]) ++e;
+      const int g = merged.group_of_region[lab[x]];
+      if (g >= 0 && plane_of_group[g] >= 0) {
+        const DisparityPlane& pl = group_plane[g];
+        const int id = plane_of_group[g];
+        const double dmin = min_group_disparity[g];
+        for (int u = x; u < e; ++u) {
+          const double d = pl.At(u, y);
+          const double denom = d + calib.doffs_px;
+          if (!(denom > 0)) continue;  // at or beyond infinity: no depth
+          if (d < dmin) continue;      // extrapolated far beyond its points
+          out_label[u] = id;
+          out_d[u] = static_cast<float>(d);
+          out_z[u] = static_cast<float>(fb / denom);
+        }
+      }
+      x = e;
     }
   }
   if (scene.planes.empty()) {
