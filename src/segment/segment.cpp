@@ -317,16 +317,32 @@ void AbsorbEdgeStrips(cv::Mat1i& labels, int n, const cv::Mat3b& img, double max
     const int* up = labels[std::max(y - 1, 0)];
     const int* row = labels[y];
     const int* down = labels[std::min(y + 1, h - 1)];
-    const cv::Vec3b* p = img[y];
-    for (int x = 0; x < w; ++x) {
+    const uchar* p = img.ptr<uchar>(y);
+    // Runs of one label: integer sums, the same in any order. A pixel is on the perimeter when
+    // a 4-neighbour has another label; out-of-image neighbours are clamped to the pixel itself
+    // (never another label), and along the row only a run's ends can differ.
+    for (int x = 0; x < w;) {
       const int l = row[x];
-      ++area[l];
-      sum[l][0] += p[x][0];
-      sum[l][1] += p[x][1];
-      sum[l][2] += p[x][2];
-      // Out-of-image neighbours are clamped to the pixel itself: never a different label.
-      perimeter[l] += (row[std::max(x - 1, 0)] != l) | (row[std::min(x + 1, w - 1)] != l) |
-                      (up[x] != l) | (down[x] != l);
+      int e = x + 1;
+      while (e < w && row[e] == l) ++e;
+      area[l] += e - x;
+      std::int64_t b = 0, g = 0, r = 0;
+      int across = 0;
+      for (int u = x; u < e; ++u) {
+        b += p[3 * u];
+        g += p[3 * u + 1];
+        r += p[3 * u + 2];
+        across += (up[u] != l) | (down[u] != l);
+      }
+      sum[l][0] += b;
+      sum[l][1] += g;
+      sum[l][2] += r;
+      // The ends, when their only other-label neighbour is along the row.
+      const bool left_end = x > 0 && up[x] == l && down[x] == l;
+      const bool right_end = e < w && e - 1 != x && up[e - 1] == l && down[e - 1] == l;
+      const bool single = e - 1 == x && x == 0 && e < w && up[x] == l && down[x] == l;
+      perimeter[l] += across + left_end + right_end + single;
+      x = e;
     }
   }
   std::vector<char> strip(n, 0);
