@@ -273,6 +273,7 @@ SP_SIMD_CLONES void CostCurve(RowCostCache& cache, const Window& win, int w, int
   const int nd = cache.nd();
   sums.assign(nd, 0);
   counts.assign(nd, 0);
+  int everywhere = 0;  // pixels that compare at every disparity
   for (const Run& run : win.runs) {
     // The run in the row's own image: [a, b]; entries whose match leaves the other image are 0.
     const int a = backward ? std::max(run.x0 - shift, 0) : run.x0;
@@ -287,8 +288,11 @@ SP_SIMD_CLONES void CostCurve(RowCostCache& cache, const Window& win, int w, int
       for (int k = 0; k < nd; ++k) sums[k] += pb[k];
     }
     // The pixels of [a, b] whose match at d stays in the image: x - d in [0, w - 1] forward,
-    // x + d backward.
-    if (backward) {
+    // x + d backward; all of them at every disparity for most runs, counted once.
+    const int d1 = d0 + nd - 1;
+    if (backward ? (a + d0 >= 0 && b + d1 <= w - 1) : (a >= d1 && b <= w - 1 + d0)) {
+      everywhere += b - a + 1;
+    } else if (backward) {
       for (int k = 0; k < nd; ++k) {
         const int d = d0 + k;
         counts[k] += std::max(std::min(b, w - 1 - d) - std::max(a, -d) + 1, 0);
@@ -300,6 +304,7 @@ SP_SIMD_CLONES void CostCurve(RowCostCache& cache, const Window& win, int w, int
       }
     }
   }
+  for (int k = 0; k < nd; ++k) counts[k] += everywhere;
   // Two branch-free loops (both vectorise): the quotients everywhere, then +inf where too few
   // pixels compare.
   cost.resize(nd);
