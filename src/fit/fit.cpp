@@ -180,8 +180,8 @@ struct VotePoints {
   std::vector<double> x, y, d, w, minus_behind;
 };
 
-// Each point's vote for the plane d = a x + b y + c: its weight when within `threshold` of it,
-// minus `minus_behind` when more than `margin` behind it, 0 else (zeros left as they are).
+// Each point's vote for the plane d = a x + b y + c, into out[u - begin]: its weight when within
+// `threshold` of it, its minus_behind when more than `margin` behind it, else 0.
 SP_SIMD_CLONES void Votes(const VotePoints& v, int begin, int end, double a, double b, double c,
                           double threshold, double margin, double* out) {
   const double* __restrict x = v.x.data();

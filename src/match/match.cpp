@@ -174,6 +174,7 @@ class RowCostCache {
     return static_cast<std::size_t>(rows) * w * (d1 - d0 + 1) * sizeof(std::uint16_t);
   }
   int nd() const { return nd_; }
+  bool backward() const { return backward_; }
 
   // Starts over in the given orientation and cover (kept by the caller while rows are read).
   void Reset(bool backward, const RowCover* cover) {
@@ -268,9 +269,10 @@ class RowCostCache {
 //   backward: the window shifted by -shift (in the right image) matches x + d in the left.
 // The cache's cover must hold the (shifted) window's pixels.
 SP_SIMD_CLONES void CostCurve(RowCostCache& cache, const Window& win, int w, int d0, int shift,
-                              bool backward, std::vector<double>& cost, std::vector<int>& sums,
+                              std::vector<double>& cost, std::vector<int>& sums,
                               std::vector<int>& counts) {
   const int nd = cache.nd();
+  const bool backward = cache.backward();
   sums.assign(nd, 0);
   counts.assign(nd, 0);
   int everywhere = 0;  // pixels that compare at every disparity
@@ -690,7 +692,7 @@ std::vector<PointMatch> MatchPoints(const cv::Mat3b& left, const cv::Mat3b& righ
         pm.point = i;
         window(t);
         if (win.pixels < 5) continue;
-        CostCurve(cache, win, w, d0, 0, false, cost, sums, counts);
+        CostCurve(cache, win, w, d0, 0, cost, sums, counts);
         const Best b = FindBest(cost);
         if (b.index < 0) continue;
         const double d_int = d0 + b.index;
@@ -721,7 +723,7 @@ std::vector<PointMatch> MatchPoints(const cv::Mat3b& left, const cv::Mat3b& righ
       for (std::size_t t = begin; t < end; ++t) {
         if (best[t - begin] < 0) continue;
         window(t);
-        CostCurve(cache, win, w, d0, d0 + best[t - begin], true, back, sums, counts);
+        CostCurve(cache, win, w, d0, d0 + best[t - begin], back, sums, counts);
         const Best bb = FindBest(back);
         out[todo[t].first].reliable =
             bb.index >= 0 && std::abs(bb.index - best[t - begin]) <= o.cross_check_tolerance_px;
