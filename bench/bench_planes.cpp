@@ -6,6 +6,7 @@
 //   [--supersample N] [--ransac-seed N] [--boundary-refine PASSES]
 //   [--boundary-refine-difference GREY] [--gravity-snap DEG]
 //   [--ground-tilt DEG] [--ground-check 0|1] [--contact-front PX] [--only SCENE]
+//   [--min-hole-perimeter PX] [--ownership-credit C]
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
 //   --estimate-ground 0: nor is it estimated; --arm-table 1: the arm scene, which has no
 //   ground, is given its table top as one; --only arm/mixed: the multi-layout summary of that
@@ -89,6 +90,8 @@ double g_refine_diff = -1;      // --boundary-refine-difference: ...boundary_ref
 double g_contact_front = -1;    // --contact-front: ground_contact_max_front_px (< 0: default)
 int g_ground_check = -1;        // --ground-check: ground_check.enabled (< 0: the default)
 double g_ground_tilt = -1;      // --ground-tilt: ground_estimate.max_tilt_deg (< 0: the default)
+int g_min_hole = -1;            // --min-hole-perimeter: BoundaryOptions::min_hole_perimeter_px
+double g_own_credit = -1;       // --ownership-credit: OwnershipOptions::occluded_credit
 std::string g_only;             // --only NAME: the multi-layout summary of that scene case only
 
 // The options the flags change, on the synthetic scenes and the Middlebury pairs alike.
@@ -104,6 +107,8 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
   if (g_refine_passes >= 0) o.segment.boundary_refine_passes = g_refine_passes;
   if (g_gravity_snap >= 0) o.line_prior.gravity_snap_deg = g_gravity_snap;
+  if (g_min_hole >= 0) o.boundary.min_hole_perimeter_px = g_min_hole;
+  if (g_own_credit >= 0) o.ownership.occluded_credit = g_own_credit;
   if (g_refine_diff >= 0) o.segment.boundary_refine_min_difference = g_refine_diff;
   if (g_contact_front >= 0) o.ground_contact_max_front_px = g_contact_front;
   if (g_ground_check >= 0) o.ground_check.enabled = g_ground_check != 0;
@@ -315,6 +320,8 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--ransac-seed")) g_ransac_seed = std::atol(argv[i + 1]);
     if (!std::strcmp(argv[i], "--boundary-refine")) g_refine_passes = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--gravity-snap")) g_gravity_snap = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--min-hole-perimeter")) g_min_hole = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--ownership-credit")) g_own_credit = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--boundary-refine-difference"))
       g_refine_diff = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-decided-share")) g_split_share = std::atof(argv[i + 1]);

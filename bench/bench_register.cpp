@@ -18,7 +18,8 @@
 // --map-detail 1 prints, per plane seen in every frame, the map planes it ended in and their
 // observations; --photometric-affine 1 sets PhotometricOptions::affine_brightness; --segment-angle
 // sets the stereo frames' BoundaryOptions::min_segment_angle_deg (`planes --segment-angle`);
-// --seen-share sets MapOptions::min_seen_share (0 keeps every map plane). With
+// --seen-share sets MapOptions::min_seen_share (0 keeps every map plane); --min-hole-perimeter
+// sets the stereo frames' BoundaryOptions::min_hole_perimeter_px. With
 // --per-pair 1 the map's steps are printed too: each frame's motion from the last in the map's
 // trajectory against the true one.
 // Per sequence: frame-to-frame registration (3 DOF with the ground the robot knows; 6 DOF
@@ -80,6 +81,7 @@ int main(int argc, char** argv) {
   bool predict = true;               // the last motion as the photometric alignment's extra start
   std::string only;                  // run the sequences whose "name range" label contains this
   double segment_angle = -1;         // the stereo frames' steep-segment limit; < 0: the default
+  int min_hole = -1;                 // the stereo frames' min_hole_perimeter_px; < 0: the default
   double seen_share = -1;            // MapOptions::min_seen_share; < 0: the default
   registration::RegisterOptions ro;  // the library's defaults unless --point-refine
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -96,6 +98,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--only")) only = argv[i + 1];
     if (!std::strcmp(argv[i], "--seen-share")) seen_share = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--segment-angle")) segment_angle = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--min-hole-perimeter")) min_hole = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--photometric")) {
       ro.photometric.iterations = std::max(0, std::atoi(argv[i + 1]));
     }
@@ -160,6 +163,7 @@ int main(int argc, char** argv) {
         planes::PlanesInput in{f.left, f.right, f.scene.calibration, ground};
         planes::PlanesOptions po;
         if (segment_angle >= 0) po.boundary.min_segment_angle_deg = segment_angle;
+        if (min_hole >= 0) po.boundary.min_hole_perimeter_px = min_hole;
         double max_d = 0;
         for (const float d : f.disparity_left) {
           if (std::isfinite(d)) max_d = std::max(max_d, static_cast<double>(d));

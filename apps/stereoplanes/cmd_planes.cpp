@@ -113,6 +113,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--segment-angle", o.boundary.min_segment_angle_deg,
                 "boundary segments steeper than this get points along them, degrees")
       ->capture_default_str();
+  c->add_option("--min-hole-perimeter", o.boundary.min_hole_perimeter_px,
+                "the outline of a hole in a region (an object standing on a table) gets points "
+                "when at least this long, px")
+      ->capture_default_str();
   c->add_option("--max-confidence", o.match.max_confidence_ratio,
                 "largest SAD1/SAD2 of a reliable match")
       ->capture_default_str();
@@ -253,6 +257,11 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
       ->capture_default_str();
   c->add_option("--ownership-margin", o.ownership.front_margin_px,
                 "... in front by more than this, px")
+      ->capture_default_str();
+  c->add_option("--ownership-credit", o.ownership.occluded_credit,
+                "... the region's first plane judges instead when it accounts for more points: "
+                "on it, or a suspect whose neighbour is in front of it, counted this share "
+                "(0 = the plane without the suspects always judges)")
       ->capture_default_str();
   c->add_option("--right-view-tolerance", o.right_view_tolerance_px,
                 "a boundary point that a nearer neighbour hides from the right camera by this "

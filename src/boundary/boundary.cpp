@@ -20,6 +20,8 @@ void BoundaryOptions::Check() const {
   CheckOption(border_margin_px >= 0, "BoundaryOptions.border_margin_px", border_margin_px,
               "must be >= 0");
   CheckOption(min_region_px >= 1, "BoundaryOptions.min_region_px", min_region_px, "must be >= 1");
+  CheckOption(min_hole_perimeter_px >= 0, "BoundaryOptions.min_hole_perimeter_px",
+              min_hole_perimeter_px, "must be >= 0");
 }
 
 Boundaries ExtractBoundaries(const Segmentation& seg, const BoundaryOptions& o,
@@ -35,29 +37,9 @@ Boundaries ExtractBoundaries(const Segmentation& seg, const BoundaryOptions& o,
     return p.x < o.border_margin_px || p.y < o.border_margin_px ||
            p.x >= labels.cols - o.border_margin_px || p.y >= labels.rows - o.border_margin_px;
   };
-  for (int r = 0; r < n; ++r) {
-    out.first_point[r] = static_cast<int>(out.points.size());
-    const RegionStats& st = seg.regions[r];
-    out.regions[r].region = r;
-    if (st.area_px < o.min_region_px || (select && !(*select)[r])) continue;
-    // A one-pixel frame keeps contours of regions touching the bbox edge closed.
-    const cv::Rect box = st.bbox;
-    cv::Mat1b mask(box.height + 2, box.width + 2, uchar{0});
-    for (int y = 0; y < box.height; ++y) {
-      const int* row = labels[box.y + y] + box.x;
-      uchar* m = mask[y + 1] + 1;
-      for (int x = 0; x < box.width; ++x) m[x] = row[x] == r ? 255 : 0;
-    }
-    std::vector<std::vector<cv::Point>> contours;
-    cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE,
-                     cv::Point(box.x - 1, box.y - 1));
-    if (contours.empty()) continue;
-    const auto& contour =
-        *std::max_element(contours.begin(), contours.end(),
-                          [](const auto& a, const auto& b) { return a.size() < b.size(); });
-    std::vector<cv::Point> poly;
-    cv::approxPolyDP(contour, poly, o.polygon_tolerance_px, true);
-    out.regions[r].polygon = poly;
+  // Interest points of one closed polygon of region r: its joints, and points every
+  // sample_step_px along its non-horizontal segments.
+  auto add_points = [&](const std::vector<cv::Point>& poly, int r) {
     const int m = static_cast<int>(poly.size());
     for (int i = 0; i < m; ++i) {
       const cv::Point a = poly[i], b = poly[(i + 1) % m];
@@ -84,6 +66,46 @@ Boundaries ExtractBoundaries(const Segmentation& seg, const BoundaryOptions& o,
         if (labels(q.y, q.x) != r) continue;
         out.points.push_back({q, r, false, on_border(q)});
       }
+    }
+  };
+  for (int r = 0; r < n; ++r) {
+    out.first_point[r] = static_cast<int>(out.points.size());
+    const RegionStats& st = seg.regions[r];
+    out.regions[r].region = r;
+    if (st.area_px < o.min_region_px || (select && !(*select)[r])) continue;
+    // A one-pixel frame keeps contours of regions touching the bbox edge closed.
+    const cv::Rect box = st.bbox;
+    cv::Mat1b mask(box.height + 2, box.width + 2, uchar{0});
+    for (int y = 0; y < box.height; ++y) {
+      const int* row = labels[box.y + y] + box.x;
+      uchar* m = mask[y + 1] + 1;
+      for (int x = 0; x < box.width; ++x) m[x] = row[x] == r ? 255 : 0;
+    }
+    // Outer boundaries and the boundaries of holes (a table around the objects standing on it,
+    // a wall around a picture): both are edges of the region, and a region whose outer boundary
+    // is the image border has all its edges inside.
+    std::vector<std::vector<cv::Point>> contours;
+    std::vector<cv::Vec4i> hierarchy;
+    cv::findContours(mask, contours, hierarchy, cv::RETR_CCOMP, cv::CHAIN_APPROX_NONE,
+                     cv::Point(box.x - 1, box.y - 1));
+    if (contours.empty()) continue;
+    // The largest outer contour is the region's polygon; every other contour long enough to
+    // carry a point gets its points too, in findContours' order.
+    int outer = -1;
+    for (int c = 0; c < static_cast<int>(contours.size()); ++c) {
+      if (hierarchy[c][3] < 0 &&
+          (outer < 0 || contours[c].size() > contours[static_cast<std::size_t>(outer)].size())) {
+        outer = c;
+      }
+    }
+    for (int c = 0; c < static_cast<int>(contours.size()); ++c) {
+      const bool is_hole = hierarchy[c][3] >= 0;
+      if (c != outer && !is_hole) continue;
+      if (is_hole && static_cast<int>(contours[c].size()) < o.min_hole_perimeter_px) continue;
+      std::vector<cv::Point> poly;
+      cv::approxPolyDP(contours[c], poly, o.polygon_tolerance_px, true);
+      if (c == outer) out.regions[r].polygon = poly;
+      add_points(poly, r);
     }
   }
   out.first_point[n] = static_cast<int>(out.points.size());

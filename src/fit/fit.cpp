@@ -480,6 +480,8 @@ void OwnershipOptions::Check() const {
   CheckOption(std::isfinite(min_spread_px) && min_spread_px >= 0, "OwnershipOptions.min_spread_px",
               min_spread_px, "must be >= 0");
   CheckOption(min_matches >= 3, "OwnershipOptions.min_matches", min_matches, "must be >= 3");
+  CheckOption(std::isfinite(occluded_credit) && occluded_credit >= 0 && occluded_credit <= 1,
+              "OwnershipOptions.occluded_credit", occluded_credit, "must be in [0, 1]");
 }
 
 std::vector<bool> KeepPointsNotOwnedByOccluders(
@@ -522,9 +524,38 @@ std::vector<bool> KeepPointsNotOwnedByOccluders(
   if (rest_matches < o.min_matches) return keep;
   const PlaneFit f = FitDisparityPlane(rest, fit, seed_salt);
   if (!f.success || f.spread_px < o.min_spread_px) return keep;
+  // The judge: the plane without the suspects, or the region's first plane when that one
+  // accounts for the region's points better. A point on the plane counts its weight; a suspect
+  // whose neighbour stands more than front_margin_px in front of the plane (an occluder's edge)
+  // counts occluded_credit of it (all of it by default: at half, box fronts behind a table leg
+  // went back to planes through the leg's edge); a point behind the plane counts against it
+  // (occlusion ordering, FitOptions::behind_penalty). The refit stands on the points that are no
+  // suspects; when they are few (a table whose edges are mostly where objects stand on it: their
+  // contacts are explained by the objects' faces too, and so are suspects), it is the plane of a
+  // few edges, and the first plane, through the contacts, is the region's.
+  auto accounted = [&](const DisparityPlane& pl) {
+    double score = 0;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const DisparityPoint& p = points[i];
+      const double at = pl.At(p.x_px, p.y_px), res = p.disparity_px - at;
+      if (std::abs(res) <= fit.inlier_threshold_px) {
+        score += p.weight;
+      } else if (i < n_matches && front[i] != kNone && front[i] > at + o.front_margin_px) {
+        score += o.occluded_credit * p.weight;
+      } else if (res < -fit.behind_margin_px) {
+        score -= fit.behind_penalty * p.weight;
+      }
+    }
+    return score;
+  };
+  DisparityPlane judge = f.plane;
+  if (o.occluded_credit > 0 && plane_of_region[region] &&
+      accounted(*plane_of_region[region]) > accounted(f.plane)) {
+    judge = *plane_of_region[region];
+  }
   for (std::size_t i = 0; i < n_matches; ++i) {
     if (front[i] == kNone) continue;
-    keep[i] = front[i] <= f.plane.At(points[i].x_px, points[i].y_px) + o.front_margin_px;
+    keep[i] = front[i] <= judge.At(points[i].x_px, points[i].y_px) + o.front_margin_px;
   }
   return keep;
 }

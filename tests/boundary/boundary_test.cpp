@@ -46,5 +46,37 @@ TEST(Boundary, PointsOnTheImageBorderAreFlagged) {
   EXPECT_GT(border, 0);  // the background's outline is the image frame
 }
 
+// The background holds the rectangle as a hole: the hole's outline is an edge of the background
+// too (a table around an object standing on it) and gets its points, on the background's pixels
+// next to the rectangle, joints at its corners and samples along its vertical sides only.
+TEST(Boundary, TheOutlineOfAHoleGetsPoints) {
+  const Segmentation seg = Rectangle();
+  const Boundaries b = ExtractBoundaries(seg, BoundaryOptions{});
+  int joints = 0, samples = 0;
+  for (int i = b.first_point[0]; i < b.first_point[1]; ++i) {
+    const InterestPoint& p = b.points[i];
+    EXPECT_EQ(seg.labels(p.px.y, p.px.x), 0);
+    if (p.on_border) continue;  // the image frame
+    // Next to the rectangle (x 30..69, y 20..49): one pixel outside it.
+    EXPECT_TRUE(p.px.x >= 29 && p.px.x <= 70 && p.px.y >= 19 && p.px.y <= 50) << p.px;
+    EXPECT_TRUE(p.px.x == 29 || p.px.x == 70 || p.px.y == 19 || p.px.y == 50) << p.px;
+    if (p.joint) {
+      ++joints;
+      EXPECT_TRUE((p.px.x <= 30 || p.px.x >= 69) && (p.px.y <= 20 || p.px.y >= 49)) << p.px;
+    } else {
+      ++samples;
+      EXPECT_TRUE(p.px.x == 29 || p.px.x == 70) << "sampled off a vertical side: " << p.px;
+    }
+  }
+  EXPECT_GE(joints, 4);
+  EXPECT_GE(samples, 16);
+  // A hole outline shorter than min_hole_perimeter_px gets none: the frame's points alone.
+  BoundaryOptions outer_only;
+  outer_only.min_hole_perimeter_px = 1000;
+  const Boundaries o = ExtractBoundaries(seg, outer_only);
+  for (int i = o.first_point[0]; i < o.first_point[1]; ++i) EXPECT_TRUE(o.points[i].on_border);
+  EXPECT_EQ(o.first_point[2] - o.first_point[1], b.first_point[2] - b.first_point[1]);
+}
+
 }  // namespace
 }  // namespace stereoplanes::boundary

@@ -164,6 +164,36 @@ TEST(Fit, OwnershipKeepsTheFrontRegionsEdgeAndNeedsEvidenceBesidesTheSuspects) {
   EXPECT_EQ(std::count(k3.begin(), k3.end(), false), 10);
 }
 
+// A table (region 0, d = 0.1 y + 30) with a box on it: the box's side (region 1) meets the table
+// along y = 70.5, its top (region 2) stands 5 px in front. The table's points along the contact
+// are explained by the side's plane and those along the top's edge by the top's: all suspects.
+// The few points left (a short edge far off, mismatched 2 px and more in front) give a refit that
+// puts the contacts behind it; the first plane, through the contacts, accounts for the points
+// better and judges: the top's edge is dropped, the contacts kept. With occluded_credit 0 the
+// refit judges and keeps everything, the top's edge included.
+TEST(Fit, TheFirstPlaneJudgesWhenTheSuspectsAreTheRegionsContacts) {
+  const DisparityPlane table{0, 0.1, 30}, side{0, -0.2, 51.15}, top{0, 0.1, 35};
+  const DisparityPlane wrong{-0.1, 0.1, 41};
+  cv::Mat1i labels(100, 110, 0);
+  labels(cv::Rect(20, 60, 30, 10)).setTo(1);
+  labels(cv::Rect(20, 40, 30, 20)).setTo(2);
+  std::vector<DisparityPoint> pts;
+  for (int x = 20; x < 50; x += 2) pts.push_back({double(x), 70, table.At(x, 70), 4});  // contact
+  for (int x = 20; x < 50; x += 2) pts.push_back({double(x), 39, top.At(x, 39), 4});    // occluded
+  for (const double y : {4.0, 16.0}) {
+    for (const double x : {78.0, 85.0, 92.0, 99.0}) pts.push_back({x, y, wrong.At(x, y), 4});
+  }
+  const std::vector<std::optional<DisparityPlane>> planes = {table, side, top};
+  const std::vector<bool> keep =
+      KeepPointsNotOwnedByOccluders(pts, pts.size(), 0, labels, planes, FitOptions{}, 0, {});
+  for (std::size_t i = 0; i < pts.size(); ++i) EXPECT_EQ(keep[i], pts[i].y_px != 39) << i;
+  OwnershipOptions refit_judges;
+  refit_judges.occluded_credit = 0;
+  const std::vector<bool> all = KeepPointsNotOwnedByOccluders(pts, pts.size(), 0, labels, planes,
+                                                              FitOptions{}, 0, refit_judges);
+  EXPECT_EQ(std::count(all.begin(), all.end(), false), 0);
+}
+
 // Ground contacts (the points after n_matches) are never suspects; they join the refit.
 TEST(Fit, OwnershipNeverDropsContacts) {
   const DisparityPlane box{0, 0, 10}, leg{0, 0, 20};

@@ -452,7 +452,13 @@ TEST(Register, AnUnconstrainedMotionIsRightAcrossItsFreeDirection) {
   const synth::SynthScene scene = StereoCorridor();
   planes::PlanesOptions po;
   po.boundary.min_segment_angle_deg = 13;  // as found (the default since)
-  View v[2];                               // with their images: the candidate pairs' colours
+  // As found, too: without points on the outlines of holes (the default since 2026-12-23). With
+  // them frame 17's east wall moves by 1.5 mm (it is 4.7 cm off the truth either way), the vote
+  // then prefers another pairing of the east side's planes, and the motion is 19 mm off across
+  // the free direction instead of 5 mm: this pair's planes leave the choice nearly tied, which is
+  // the planes' accuracy, not the free direction's handling that this test is about.
+  po.boundary.min_hole_perimeter_px = 1 << 20;
+  View v[2];  // with their images: the candidate pairs' colours
   std::vector<Pose> world_from_cam;
   for (int k = 16; k <= 18; ++k) {
     const synth::RenderedFrame f = synth::RenderFrame(scene, k);

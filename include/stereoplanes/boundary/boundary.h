@@ -23,6 +23,10 @@ struct BoundaryOptions {
   int border_margin_px = 3;
   /// Regions smaller than this get no interest points, pixels, >= 1.
   int min_region_px = 30;
+  /// The boundary of a hole in a region (the objects on a table, a picture on a wall) gets
+  /// interest points when it is at least this long, pixels (0 = every hole; a very large value
+  /// gives the outer boundary alone, as before 2026-12-23).
+  int min_hole_perimeter_px = 12;
 
   void Check() const;
 };

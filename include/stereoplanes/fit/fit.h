@@ -118,14 +118,22 @@ namespace stereoplanes::fit {
 /// across their main direction, a suspect is dropped where its neighbour lies more than
 /// front_margin_px in front of that plane. The plane without the suspects is the judge, not the
 /// region's first fit: that one went through them (an earlier rule that trusted it dropped good
-/// points: the arm scene's bad1 50 -> 84 %). A crease, where both planes pass through the shared
-/// edge, and a region in front of its neighbour keep their points.
+/// points: the arm scene's bad1 50 -> 84 %) — unless the first fit accounts for the region's
+/// points better (occluded_credit): a table whose edges are mostly where objects stand on it has
+/// its contacts among the suspects (the objects' faces explain them too), and the few points left
+/// give a plane of a few edges. A crease, where both planes pass through the shared edge, and a
+/// region in front of its neighbour keep their points.
 struct OwnershipOptions {
   int radius_px = 3;             ///< pixels, >= 0; 0 = off
   double tolerance_px = 1.0;     ///< pixels, > 0
   double front_margin_px = 3.0;  ///< pixels, > 0
   double min_spread_px = 5.0;    ///< pixels, >= 0
   int min_matches = 6;           ///< >= 3
+  /// The region's first plane judges instead of the refit when it accounts for more of the
+  /// region's points: each on the plane counts its weight, each suspect whose neighbour stands in
+  /// front of the plane this share of it, in [0, 1], and each behind the plane
+  /// FitOptions::behind_penalty times it against; 0 = the refit always judges.
+  double occluded_credit = 1.0;
   void Check() const;
 };
 
