@@ -38,6 +38,8 @@ void SceneGeometryOptions::Check() const {
               "must be in [0, 45)");
   CheckOption(polygon_tolerance_px > 0, "SceneGeometryOptions.polygon_tolerance_px",
               polygon_tolerance_px, "must be > 0");
+  CheckOption(min_hole_area_px >= 1, "SceneGeometryOptions.min_hole_area_px", min_hole_area_px,
+              "must be >= 1");
   CheckOption(min_shared_boundary_px >= 1, "SceneGeometryOptions.min_shared_boundary_px",
               min_shared_boundary_px, "must be >= 1");
 }
@@ -153,28 +155,57 @@ void DescribeScene(const SceneGeometryOptions& options, PlanarScene& scene) {
     p.area_m2 = sum_area[i];
     p.boundary_px.clear();
     p.boundary_in_cam.clear();
+    p.holes_px.clear();
+    p.holes_in_cam.clear();
     if (count[i] == 0) continue;
     p.centroid_in_cam = sum_point[i] / count[i];
     p.distance_m = p.centroid_in_cam.norm();
-    // Outer boundary of the largest connected piece, simplified.
+    // Outer boundary of the largest connected piece and the holes in it, simplified.
     // Within the plane's box, framed by one pixel so that contours touching it stay closed.
     const cv::Rect b(box[i].x0, box[i].y0, box[i].x1 - box[i].x0 + 1, box[i].y1 - box[i].y0 + 1);
     cv::Mat1b mask(b.height + 2, b.width + 2, uchar{0});
     mask(cv::Rect(1, 1, b.width, b.height)) = (labels(b) == p.id);
     std::vector<std::vector<cv::Point>> contours;
-    cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE,
+    std::vector<cv::Vec4i> hierarchy;
+    cv::findContours(mask, contours, hierarchy, cv::RETR_CCOMP, cv::CHAIN_APPROX_NONE,
                      cv::Point(b.x - 1, b.y - 1));
-    if (contours.empty()) continue;
-    const auto largest = std::max_element(
-        contours.begin(), contours.end(),
-        [](const auto& u, const auto& v) { return cv::contourArea(u) < cv::contourArea(v); });
-    std::vector<cv::Point> poly;
-    cv::approxPolyDP(*largest, poly, options.polygon_tolerance_px, true);
-    for (const cv::Point& q : poly) {
-      p.boundary_px.emplace_back(q.x, q.y);
-      if (const auto z = p.plane_in_cam.DepthAtPixel(calib, q.x, q.y)) {
-        p.boundary_in_cam.push_back(calib.BackProject(q.x, q.y, *z));
+    int largest = -1;
+    double largest_area = -1;
+    for (int c = 0; c < static_cast<int>(contours.size()); ++c) {
+      if (hierarchy[c][3] >= 0) continue;  // a hole
+      const double a = cv::contourArea(contours[c]);
+      if (a > largest_area) {
+        largest = c;
+        largest_area = a;
       }
+    }
+    if (largest < 0) continue;
+    // The polygon in the image and, where its pixels' rays meet the plane, on the plane.
+    auto polygon = [&](const std::vector<cv::Point>& contour, std::vector<Eigen::Vector2d>& px,
+                       std::vector<Eigen::Vector3d>& cam) {
+      std::vector<cv::Point> poly;
+      cv::approxPolyDP(contour, poly, options.polygon_tolerance_px, true);
+      for (const cv::Point& q : poly) {
+        px.emplace_back(q.x, q.y);
+        if (const auto z = p.plane_in_cam.DepthAtPixel(calib, q.x, q.y)) {
+          cam.push_back(calib.BackProject(q.x, q.y, *z));
+        }
+      }
+    };
+    polygon(contours[largest], p.boundary_px, p.boundary_in_cam);
+    // The holes of that piece: its children in the two-level hierarchy, largest first (ties in
+    // findContours' order).
+    std::vector<std::pair<double, int>> holes;
+    for (int c = hierarchy[largest][2]; c >= 0; c = hierarchy[c][0]) {
+      const double a = cv::contourArea(contours[c]);
+      if (a >= options.min_hole_area_px) holes.emplace_back(-a, c);
+    }
+    std::stable_sort(holes.begin(), holes.end(),
+                     [](const auto& u, const auto& v) { return u.first < v.first; });
+    for (const auto& [neg_area, c] : holes) {
+      p.holes_px.emplace_back();
+      p.holes_in_cam.emplace_back();
+      polygon(contours[c], p.holes_px.back(), p.holes_in_cam.back());
     }
   }
 

@@ -88,6 +88,17 @@ json SceneToJson(const PlanarScene& scene) {
     json bpx = json::array(), b3 = json::array();
     for (const auto& v : p.boundary_px) bpx.push_back(Vec(v));
     for (const auto& v : p.boundary_in_cam) b3.push_back(Vec(v));
+    json hpx = json::array(), h3 = json::array();
+    for (const auto& hole : p.holes_px) {
+      json poly = json::array();
+      for (const auto& v : hole) poly.push_back(Vec(v));
+      hpx.push_back(std::move(poly));
+    }
+    for (const auto& hole : p.holes_in_cam) {
+      json poly = json::array();
+      for (const auto& v : hole) poly.push_back(Vec(v));
+      h3.push_back(std::move(poly));
+    }
     planes.push_back(
         {{"id", p.id},
          {"name", p.name},
@@ -109,7 +120,9 @@ json SceneToJson(const PlanarScene& scene) {
            {"normal_sigma_deg", p.fit_normal_sigma_deg}}},
          {"regions", p.regions},
          {"boundary_px", bpx},
-         {"boundary_in_cam", b3}});
+         {"boundary_in_cam", b3},
+         {"holes_px", hpx},
+         {"holes_in_cam", h3}});
   }
   json relations = json::array();
   for (const PlaneRelation& r : scene.relations) {
@@ -207,6 +220,18 @@ static PlanarScene SceneFromJsonUnchecked(const json& j, const std::string& sour
     }
     for (const auto& v : pj.value("boundary_in_cam", json::array())) {
       p.boundary_in_cam.push_back(Vector<3>(v, source, w + "boundary_in_cam"));
+    }
+    for (const auto& hole : pj.value("holes_px", json::array())) {
+      if (!hole.is_array()) ThrowBadInput(source + ": " + w + "holes_px must hold polygons");
+      p.holes_px.emplace_back();
+      for (const auto& v : hole) p.holes_px.back().push_back(Vector<2>(v, source, w + "holes_px"));
+    }
+    for (const auto& hole : pj.value("holes_in_cam", json::array())) {
+      if (!hole.is_array()) ThrowBadInput(source + ": " + w + "holes_in_cam must hold polygons");
+      p.holes_in_cam.emplace_back();
+      for (const auto& v : hole) {
+        p.holes_in_cam.back().push_back(Vector<3>(v, source, w + "holes_in_cam"));
+      }
     }
     scene.planes.push_back(std::move(p));
   }

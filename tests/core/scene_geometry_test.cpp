@@ -95,6 +95,53 @@ TEST(SceneGeometry, ClassesAreasAndTransitions) {
   EXPECT_EQ(box_on_floor->transition, TransitionType::kConcave);
 }
 
+// A wall (z = 3) with a picture on it (z = 2.95, pixels x 100..179, y 80..139) and an 8x8
+// speck without a plane: the wall's extent is its boundary less one hole, the picture's outline,
+// on the wall's plane; the speck (64 px) is under min_hole_area_px. The picture has no hole.
+TEST(SceneGeometry, HolesInAPlaneAreItsPolygonsToo) {
+  PlanarScene s;
+  s.calibration.fx = s.calibration.fy = 300;
+  s.calibration.cx = 159.5;
+  s.calibration.cy = 119.5;
+  s.calibration.baseline_m = 0.1;
+  s.plane_labels = cv::Mat1i(240, 320, 0);
+  s.plane_labels(cv::Rect(100, 80, 80, 60)).setTo(1);
+  s.plane_labels(cv::Rect(20, 20, 8, 8)).setTo(-1);
+  ScenePlane wall, picture;
+  wall.id = 0;
+  wall.plane_in_cam = *Plane::FromNormalOffset({0, 0, -1}, 3);
+  picture.id = 1;
+  picture.plane_in_cam = *Plane::FromNormalOffset({0, 0, -1}, 2.95);
+  s.planes = {wall, picture};
+  DescribeScene(SceneGeometryOptions{}, s);
+  const ScenePlane& w = s.planes[0];
+  ASSERT_EQ(w.holes_px.size(), 1u);
+  ASSERT_EQ(w.holes_in_cam.size(), 1u);
+  ASSERT_GE(w.holes_px[0].size(), 4u);
+  EXPECT_EQ(w.holes_in_cam[0].size(), w.holes_px[0].size());
+  for (const Eigen::Vector2d& q : w.holes_px[0]) {
+    // On the picture's outline, to a pixel.
+    EXPECT_GE(q.x(), 99);
+    EXPECT_LE(q.x(), 180);
+    EXPECT_GE(q.y(), 79);
+    EXPECT_LE(q.y(), 140);
+    EXPECT_TRUE(q.x() <= 100 || q.x() >= 179 || q.y() <= 80 || q.y() >= 139) << q.transpose();
+  }
+  for (const Eigen::Vector3d& q : w.holes_in_cam[0]) EXPECT_NEAR(q.z(), 3.0, 1e-9);
+  EXPECT_TRUE(s.planes[1].holes_px.empty());
+  // The wall's area counts its own pixels only: less the picture and the speck.
+  EXPECT_EQ(w.area_px, 240 * 320 - 80 * 60 - 64);
+  SceneGeometryOptions small;
+  small.min_hole_area_px = 10;  // the speck too, the larger hole first
+  DescribeScene(small, s);
+  ASSERT_EQ(s.planes[0].holes_px.size(), 2u);
+  EXPECT_GT(s.planes[0].holes_px[0].size(), 0u);
+  for (const Eigen::Vector2d& q : s.planes[0].holes_px[1]) {
+    EXPECT_NEAR(q.x(), 23.5, 5);
+    EXPECT_NEAR(q.y(), 23.5, 5);
+  }
+}
+
 TEST(SceneGeometry, ClassifyAndIntersect) {
   const Eigen::Vector3d up(0, -1, 0);
   EXPECT_EQ(ClassifyPlane(*Plane::FromNormalOffset({0, 1, 0}, 2.0), up, 15), PlaneClass::kCeiling);
@@ -108,6 +155,9 @@ TEST(SceneGeometry, OptionsCheck) {
   SceneGeometryOptions o;
   EXPECT_NO_THROW(o.Check());
   o.class_tolerance_deg = 60;
+  EXPECT_THROW(o.Check(), Error);
+  o = SceneGeometryOptions{};
+  o.min_hole_area_px = 0;
   EXPECT_THROW(o.Check(), Error);
 }
 

@@ -37,7 +37,12 @@ PlanarScene Example() {
   p.regions = {1, 5, 9};
   p.boundary_px = {{0, 0}, {10, 0}, {10, 10}};
   p.boundary_in_cam = {{0, 0.25, 1}, {1, 0.25, 1}, {1, 0.25, 2}};
+  p.holes_px = {{{2, 2}, {4, 2}, {4, 4}}, {{6, 6}, {7, 6}, {7, 7}, {6, 7}}};
+  p.holes_in_cam = {{{0.1, 0.25, 1.1}, {0.2, 0.25, 1.1}, {0.2, 0.25, 1.2}},
+                    {{0.3, 0.25, 1.3}, {0.4, 0.25, 1.3}, {0.4, 0.25, 1.4}, {0.3, 0.25, 1.4}}};
   s.planes.push_back(p);
+  p.holes_px.clear();
+  p.holes_in_cam.clear();
   p.id = 7;
   p.name = "wall";
   p.plane_class = PlaneClass::kWall;
@@ -73,6 +78,9 @@ TEST(JsonIo, SceneRoundTripsExactly) {
   EXPECT_EQ(b.disparity.c, a.disparity.c);
   EXPECT_EQ(b.regions, a.regions);
   EXPECT_EQ(b.boundary_in_cam, a.boundary_in_cam);
+  EXPECT_EQ(b.holes_px, a.holes_px);
+  EXPECT_EQ(b.holes_in_cam, a.holes_in_cam);
+  EXPECT_TRUE(back.planes[1].holes_px.empty());
   EXPECT_EQ(b.area_px, a.area_px);
   EXPECT_EQ(b.fit_points, 412);
   EXPECT_EQ(b.fit_inliers, 398);

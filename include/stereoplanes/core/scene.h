@@ -63,6 +63,11 @@ struct ScenePlane {
   std::vector<int> regions;                      ///< segmentation labels that make up the plane
   std::vector<Eigen::Vector2d> boundary_px;      ///< outer boundary polygon in the image
   std::vector<Eigen::Vector3d> boundary_in_cam;  ///< the same polygon on the plane, metres
+  /// The holes in that piece (what stands on a table top, a door or a window in a wall): each a
+  /// polygon in the image and the same on the plane, metres; those of at least
+  /// SceneGeometryOptions::min_hole_area_px, largest first.
+  std::vector<std::vector<Eigen::Vector2d>> holes_px;
+  std::vector<std::vector<Eigen::Vector3d>> holes_in_cam;
 };
 
 /// The patch centroid moved onto its plane (a description may leave it a hair off); the foot of

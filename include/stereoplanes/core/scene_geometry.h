@@ -28,6 +28,9 @@ struct SceneGeometryOptions {
   double parallel_tolerance_deg = 2.0;      ///< degrees, in [0, 45)
   /// Douglas-Peucker tolerance of the boundary polygons, pixels, > 0.
   double polygon_tolerance_px = 1.5;
+  /// A hole in a plane's largest piece gets its polygon (ScenePlane::holes_px) when its area is
+  /// at least this, pixels, >= 1.
+  int min_hole_area_px = 100;
   /// Adjacent planes need at least this many shared boundary pixel pairs to be related, >= 1.
   int min_shared_boundary_px = 8;
 
