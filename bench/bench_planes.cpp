@@ -6,7 +6,7 @@
 //   [--supersample N] [--ransac-seed N] [--boundary-refine PASSES]
 //   [--boundary-refine-difference GREY] [--gravity-snap DEG]
 //   [--ground-tilt DEG] [--ground-check 0|1] [--contact-front PX] [--only SCENE]
-//   [--min-hole-perimeter PX] [--ownership-credit C]
+//   [--min-hole-perimeter PX] [--ownership-credit C] [--fragment-chroma C]
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
 //   --estimate-ground 0: nor is it estimated; --arm-table 1: the arm scene, which has no
 //   ground, is given its table top as one; --only arm/mixed: the multi-layout summary of that
@@ -92,6 +92,7 @@ int g_ground_check = -1;        // --ground-check: ground_check.enabled (< 0: th
 double g_ground_tilt = -1;      // --ground-tilt: ground_estimate.max_tilt_deg (< 0: the default)
 int g_min_hole = -1;            // --min-hole-perimeter: BoundaryOptions::min_hole_perimeter_px
 double g_own_credit = -1;       // --ownership-credit: OwnershipOptions::occluded_credit
+double g_fragment = -1;         // --fragment-chroma: MergeOptions::fragment_max_chroma
 std::string g_only;             // --only NAME: the multi-layout summary of that scene case only
 
 // The options the flags change, on the synthetic scenes and the Middlebury pairs alike.
@@ -109,6 +110,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_gravity_snap >= 0) o.line_prior.gravity_snap_deg = g_gravity_snap;
   if (g_min_hole >= 0) o.boundary.min_hole_perimeter_px = g_min_hole;
   if (g_own_credit >= 0) o.ownership.occluded_credit = g_own_credit;
+  if (g_fragment >= 0) o.merge.fragment_max_chroma = g_fragment;
   if (g_refine_diff >= 0) o.segment.boundary_refine_min_difference = g_refine_diff;
   if (g_contact_front >= 0) o.ground_contact_max_front_px = g_contact_front;
   if (g_ground_check >= 0) o.ground_check.enabled = g_ground_check != 0;
@@ -322,6 +324,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--gravity-snap")) g_gravity_snap = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--min-hole-perimeter")) g_min_hole = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--ownership-credit")) g_own_credit = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--fragment-chroma")) g_fragment = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--boundary-refine-difference"))
       g_refine_diff = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-decided-share")) g_split_share = std::atof(argv[i + 1]);

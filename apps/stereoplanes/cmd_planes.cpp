@@ -171,6 +171,11 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--merge-disparity", o.merge.max_disparity_difference_px,
                 "largest disparity difference of merged planes, px")
       ->capture_default_str();
+  c->add_option("--fragment-chroma", o.merge.fragment_max_chroma,
+                "adjacent regions of one colour under shading (mean chromaticities within this, "
+                "L1) merge when the plane of the one with twice the points explains the other's "
+                "points: a shaded surface cut into bands (0 = off)")
+      ->capture_default_str();
   c->add_option("--merge-angle", o.merge.max_angle_deg, "largest normal angle of merged planes")
       ->capture_default_str();
   c->add_option("--split", o.split.enabled,

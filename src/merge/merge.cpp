@@ -41,6 +41,19 @@ void MergeOptions::Check() const {
   CheckOption(cost_sample_step_px >= 1, "MergeOptions.cost_sample_step_px", cost_sample_step_px,
               "must be >= 1");
   CheckOption(max_passes >= 1, "MergeOptions.max_passes", max_passes, "must be >= 1");
+  CheckOption(std::isfinite(fragment_max_chroma) && fragment_max_chroma >= 0,
+              "MergeOptions.fragment_max_chroma", fragment_max_chroma, "must be >= 0");
+  CheckOption(std::isfinite(fragment_max_brightness_ratio) && fragment_max_brightness_ratio >= 1,
+              "MergeOptions.fragment_max_brightness_ratio", fragment_max_brightness_ratio,
+              "must be >= 1");
+  CheckOption(std::isfinite(fragment_min_support_ratio) && fragment_min_support_ratio >= 1,
+              "MergeOptions.fragment_min_support_ratio", fragment_min_support_ratio,
+              "must be >= 1");
+  CheckOption(fragment_min_explained_share >= 0 && fragment_min_explained_share <= 1,
+              "MergeOptions.fragment_min_explained_share", fragment_min_explained_share,
+              "must be in [0, 1]");
+  CheckOption(std::isfinite(fragment_tolerance_px) && fragment_tolerance_px > 0,
+              "MergeOptions.fragment_tolerance_px", fragment_tolerance_px, "must be > 0");
 }
 
 MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
@@ -94,6 +107,43 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
   };
   std::vector<bool> gfixed = fixed;  // per group root
   std::vector<int> support(n, 0);
+  std::vector<bool> fragment(n, false);  // merged as a fragment of a neighbour: not refitted on
+  // The matched points behind a group's plane: its regions' inliers (fragments' left out).
+  auto group_points = [&](int g) {
+    std::vector<fit::DisparityPoint> pts;
+    for (int r = 0; r < n; ++r) {
+      if (find(r) == g && !fragment[r]) {
+        pts.insert(pts.end(), hyp[r].inliers.begin(), hyp[r].inliers.end());
+      }
+    }
+    return pts;
+  };
+  // One colour under shading (MergeOptions::fragment_max_chroma).
+  auto one_colour = [&](int a, int b) {
+    const Eigen::Vector3d& ca = seg.regions[a].mean_color;
+    const Eigen::Vector3d& cb = seg.regions[b].mean_color;
+    const double sa = ca.sum(), sb = cb.sum();
+    if (!(sa > 0) || !(sb > 0)) return false;
+    return (ca / sa - cb / sb).lpNorm<1>() <= o.fragment_max_chroma &&
+           std::max(sa, sb) <= o.fragment_max_brightness_ratio * std::min(sa, sb);
+  };
+  // Whether group `weak`'s points are explained by group `strong`'s plane, `strong` standing on
+  // enough more points (a fixed plane on any number).
+  auto explains = [&](int strong, int weak) {
+    const std::vector<fit::DisparityPoint> w = group_points(weak);
+    if (w.empty()) return false;
+    if (!gfixed[strong] && static_cast<double>(group_points(strong).size()) <
+                               o.fragment_min_support_ratio * static_cast<double>(w.size())) {
+      return false;
+    }
+    const DisparityPlane& p = gplane[strong];
+    std::size_t near = 0;
+    for (const fit::DisparityPoint& q : w) {
+      near += std::abs(q.disparity_px - p.At(q.x_px, q.y_px)) <= o.fragment_tolerance_px;
+    }
+    return static_cast<double>(near) >=
+           o.fragment_min_explained_share * static_cast<double>(w.size());
+  };
   for (int pass = 0; pass < o.max_passes; ++pass) {
     bool merged = false;
     for (const RegionAdjacency& e : seg.adjacency) {
@@ -101,12 +151,30 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
       if (ga == gb || !gplane.count(ga) || !gplane.count(gb)) continue;
       const DisparityPlane& pa = gplane[ga];
       const DisparityPlane& pb = gplane[gb];
-      if (MaxDisparityDifference(pa, pb, seg.regions[e.a].bbox, seg.regions[e.b].bbox) >
-              o.max_disparity_difference_px ||
-          NormalAngleDeg(pa, pb, calib) > o.max_angle_deg) {
-        continue;
+      // The plane the merged group starts from: either (the same plane), or a fragment's
+      // stronger neighbour's. A fragment takes that plane; its points, which agree with it only
+      // within the looser fragment tolerance, stay out of the group's refits.
+      int from = -1;
+      if (MaxDisparityDifference(pa, pb, seg.regions[e.a].bbox, seg.regions[e.b].bbox) <=
+              o.max_disparity_difference_px &&
+          NormalAngleDeg(pa, pb, calib) <= o.max_angle_deg) {
+        from = std::min(ga, gb);
+      } else if (o.fragment_max_chroma > 0 && !(gfixed[ga] && gfixed[gb]) && one_colour(e.a, e.b)) {
+        int weak = -1;
+        if (!gfixed[gb] && explains(ga, gb)) {
+          from = ga;
+          weak = gb;
+        } else if (!gfixed[ga] && explains(gb, ga)) {
+          from = gb;
+          weak = ga;
+        }
+        for (int r = 0; weak >= 0 && r < n; ++r) {
+          if (find(r) == weak) fragment[r] = true;
+        }
       }
+      if (from < 0) continue;
       const int keep = std::min(ga, gb), drop = std::max(ga, gb);
+      if (from == drop) gplane[keep] = gplane[drop];
       // A fixed (given ground) plane survives the merge whichever root is kept.
       if (gfixed[drop]) {
         gplane[keep] = gplane[drop];
@@ -125,7 +193,7 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
       const bool is_fixed = gfixed[g];
       std::vector<fit::DisparityPoint> pts;
       for (int r : regs) {
-        pts.insert(pts.end(), hyp[r].inliers.begin(), hyp[r].inliers.end());
+        if (!fragment[r]) pts.insert(pts.end(), hyp[r].inliers.begin(), hyp[r].inliers.end());
       }
       support[g] = static_cast<int>(pts.size());
       if (is_fixed || !merged) continue;

@@ -76,6 +76,56 @@ TEST(Merge, RejoinsAPlaneSplitInTwoAndFillsAPlanelessRegion) {
 
 // A given (fixed) ground plane survives a merge with a near-identical neighbour, even when the
 // neighbour has the lower label and so becomes the group's root.
+// The floor cut in two bands of one colour (as shading cuts a textureless surface): band 0 with
+// its plane on points all over it, band 1 with a few points in one corner and a plane through
+// them that tilts away from the floor across the band (3 px off at its far corner). The planes
+// differ at the boxes' corners, but band 0's plane explains band 1's points: band 1 is its
+// fragment and takes that plane, its own points left out of the refit. Not when band 0 stands
+// on fewer than twice band 1's points, nor with the rule off.
+TEST(Merge, AFragmentWhosePlaneIsRightOnlyAtItsPointsJoinsItsNeighbour) {
+  const auto f = SmallRoom();
+  const int floor = FloorId(f);
+  cv::Mat1i labels(f.left.size(), 2);  // everything else
+  for (int y = 0; y < labels.rows; ++y) {
+    for (int x = 0; x < labels.cols; ++x) {
+      if (f.scene.plane_labels(y, x) == floor) labels(y, x) = x < 70 ? 0 : 1;
+    }
+  }
+  const Segmentation seg = BuildSegmentation(labels, f.left);
+  const DisparityPlane gt = f.scene.FindPlane(floor)->disparity;
+  auto run = [&](std::size_t strong_points, const MergeOptions& mo) {
+    std::vector<RegionHypothesis> hyp(3);
+    hyp[0].plane = gt;
+    for (int y = 110; y < 150; y += 5) {
+      for (int x = 2; x < 70; x += 5) {
+        if (hyp[0].inliers.size() < strong_points) {
+          hyp[0].inliers.push_back({double(x), double(y), gt.At(x, y), 1});
+        }
+      }
+    }
+    hyp[1].plane = DisparityPlane{gt.a + 0.04, gt.b + 0.03, gt.c - 0.04 * 77 - 0.03 * 117};
+    for (int x = 72; x < 84; x += 3) {
+      for (int y = 111; y < 124; y += 3) {
+        hyp[1].inliers.push_back({double(x), double(y), hyp[1].plane->At(x, y), 1});
+      }
+    }
+    return MergePlanes(f.left, f.right, seg, hyp, f.scene.calibration, mo, fit::FitOptions{});
+  };
+  const MergeResult r = run(1000, MergeOptions{});
+  ASSERT_GE(r.group_of_region[0], 0);
+  ASSERT_EQ(r.group_of_region[1], r.group_of_region[0]);
+  const DisparityPlane& p = r.group_plane[r.group_of_region[0]];
+  EXPECT_NEAR(p.At(139, 149), gt.At(139, 149), 1e-6) << "the fragment's points stay out";
+  const MergeResult weak = run(39, MergeOptions{});  // band 1 has 20 points
+  ASSERT_GE(weak.group_of_region[1], 0);
+  EXPECT_NE(weak.group_of_region[1], weak.group_of_region[0]);
+  MergeOptions off;
+  off.fragment_max_chroma = 0;
+  const MergeResult o = run(1000, off);
+  ASSERT_GE(o.group_of_region[1], 0);
+  EXPECT_NE(o.group_of_region[1], o.group_of_region[0]);
+}
+
 TEST(Merge, FixedGroundPlaneIsKeptExactly) {
   const auto f = SmallRoom();
   const int floor = FloorId(f);

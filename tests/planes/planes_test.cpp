@@ -281,7 +281,9 @@ TEST(Planes, ABoxFaceSeenAlongOneEdgeIsTurnedByItsEdgeOnTheFloor) {
 
 // The textureless corridor (layout 2): its east wall recedes along the whole view, matched only
 // along a few edges, and its fit was 5.9 degrees off. Its bottom edge on the floor, at the
-// floor's disparity, holds it (1.1 degrees).
+// floor's disparity, holds it (1.1 degrees). (Since 2026-12-23 the wall's shading bands also join
+// the band with the most points as its fragments, which holds it as well: off for the
+// counter-test.)
 TEST(Planes, AWallStandingOnTheFloorIsHeldByItsContactLine) {
   const auto f = Corridor(2);
   PlanesOptions o = RangeOf(f);
@@ -289,6 +291,8 @@ TEST(Planes, AWallStandingOnTheFloorIsHeldByItsContactLine) {
   ASSERT_TRUE(with.found);
   EXPECT_LT(with.normal_error_deg, 1.5);
   EXPECT_LT(with.depth_error_relative, 0.015);
+  o.merge.fragment_max_chroma = 0;
+  EXPECT_LT(FoundWithTheFloor(f, o, "wall_east").normal_error_deg, 1.5);
   o.ground_contact_weight = 0;
   EXPECT_GT(FoundWithTheFloor(f, o, "wall_east").normal_error_deg, 4.0)
       << "the test needs the contact";

@@ -28,6 +28,20 @@ struct MergeOptions {
   double max_angle_deg = 3.0;
   int cost_sample_step_px = 2;  ///< pixel stride of the cost, >= 1
   int max_passes = 8;           ///< adoption and merging passes, >= 1
+  /// A fragment of its neighbour: two adjacent regions of one colour under shading (mean
+  /// chromaticities, B G R over their sum, within fragment_max_chroma in L1, and mean brightnesses
+  /// within fragment_max_brightness_ratio, >= 1) merge also when their planes differ away from
+  /// their points, if the plane of the side with at least fragment_min_support_ratio (>= 1) times
+  /// the other's matched points explains at least fragment_min_explained_share ([0, 1]) of the
+  /// other's points within fragment_tolerance_px (> 0). The segmentation cuts a shaded
+  /// textureless surface into bands, and a band whose few points lie in one corner of it fits a
+  /// plane that is right there and tens of degrees off across it (a table top 20 degrees off
+  /// over 24000 px). fragment_max_chroma = 0 turns it off.
+  double fragment_max_chroma = 0.03;
+  double fragment_max_brightness_ratio = 1.15;
+  double fragment_min_support_ratio = 2.0;
+  double fragment_min_explained_share = 0.9;
+  double fragment_tolerance_px = 1.0;
   void Check() const;
 };
 
