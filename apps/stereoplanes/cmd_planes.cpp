@@ -176,6 +176,13 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "L1) merge when the plane of the one with twice the points explains the other's "
                 "points: a shaded surface cut into bands (0 = off)")
       ->capture_default_str();
+  c->add_option("--fragment-edge-factor", o.merge.fragment_edge_factor,
+                "... and they meet without an edge: the colour step across their boundary at "
+                "most this times the larger step between neighbouring pixels inside either ...")
+      ->capture_default_str();
+  c->add_option("--fragment-edge-slack", o.merge.fragment_edge_slack,
+                "... plus this, grey levels summed over channels")
+      ->capture_default_str();
   c->add_option("--merge-angle", o.merge.max_angle_deg, "largest normal angle of merged planes")
       ->capture_default_str();
   c->add_option("--split", o.split.enabled,

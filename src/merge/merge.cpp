@@ -54,6 +54,10 @@ void MergeOptions::Check() const {
               "must be in [0, 1]");
   CheckOption(std::isfinite(fragment_tolerance_px) && fragment_tolerance_px > 0,
               "MergeOptions.fragment_tolerance_px", fragment_tolerance_px, "must be > 0");
+  CheckOption(std::isfinite(fragment_edge_factor) && fragment_edge_factor >= 0,
+              "MergeOptions.fragment_edge_factor", fragment_edge_factor, "must be >= 0");
+  CheckOption(std::isfinite(fragment_edge_slack) && fragment_edge_slack >= 0,
+              "MergeOptions.fragment_edge_slack", fragment_edge_slack, "must be >= 0");
 }
 
 MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
@@ -127,6 +131,50 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
     return (ca / sa - cb / sb).lpNorm<1>() <= o.fragment_max_chroma &&
            std::max(sa, sb) <= o.fragment_max_brightness_ratio * std::min(sa, sb);
   };
+  // Whether two regions meet without an edge: the mean colour step (sum over channels of
+  // |left(p) - left(q)|) over the 4-neighbour pixel pairs across their shared boundary at most
+  // fragment_edge_factor times the larger of the mean steps between neighbouring pixels inside
+  // either, plus fragment_edge_slack: image noise and texture between two bands of one shaded
+  // surface, a clear step at a crease between two walls of one paint. Measured within the
+  // smaller region's box grown by 8 px (the texture beside the boundary), once per pair.
+  std::map<std::pair<int, int>, bool> edge_free;
+  auto no_edge = [&](int a, int b) {
+    const auto key = std::pair(std::min(a, b), std::max(a, b));
+    if (const auto it = edge_free.find(key); it != edge_free.end()) return it->second;
+    const int small = seg.regions[a].area_px <= seg.regions[b].area_px ? a : b;
+    const cv::Rect w = (seg.regions[small].bbox + cv::Size(16, 16) - cv::Point(8, 8)) &
+                       cv::Rect(0, 0, seg.labels.cols, seg.labels.rows);
+    double sum[3] = {0, 0, 0};  // inside a, inside b, across
+    long count[3] = {0, 0, 0};
+    auto add = [&](int la, int lb, const cv::Vec3b& ca, const cv::Vec3b& cb) {
+      const int k = la == a   ? (lb == a   ? 0
+                                 : lb == b ? 2
+                                           : -1)
+                    : la == b ? (lb == b   ? 1
+                                 : lb == a ? 2
+                                           : -1)
+                              : -1;
+      if (k < 0) return;
+      sum[k] += std::abs(ca[0] - cb[0]) + std::abs(ca[1] - cb[1]) + std::abs(ca[2] - cb[2]);
+      ++count[k];
+    };
+    for (int y = w.y; y < w.y + w.height; ++y) {
+      for (int x = w.x; x < w.x + w.width; ++x) {
+        if (x + 1 < w.x + w.width) {
+          add(seg.labels(y, x), seg.labels(y, x + 1), left(y, x), left(y, x + 1));
+        }
+        if (y + 1 < w.y + w.height) {
+          add(seg.labels(y, x), seg.labels(y + 1, x), left(y, x), left(y + 1, x));
+        }
+      }
+    }
+    auto mean = [&](int k) { return count[k] > 0 ? sum[k] / static_cast<double>(count[k]) : 0.0; };
+    const bool free =
+        count[2] > 0 &&
+        mean(2) <= o.fragment_edge_factor * std::max(mean(0), mean(1)) + o.fragment_edge_slack;
+    edge_free[key] = free;
+    return free;
+  };
   // Whether group `weak`'s points are explained by group `strong`'s plane, `strong` standing on
   // enough more points (a fixed plane on any number).
   auto explains = [&](int strong, int weak) {
@@ -159,7 +207,8 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
               o.max_disparity_difference_px &&
           NormalAngleDeg(pa, pb, calib) <= o.max_angle_deg) {
         from = std::min(ga, gb);
-      } else if (o.fragment_max_chroma > 0 && !(gfixed[ga] && gfixed[gb]) && one_colour(e.a, e.b)) {
+      } else if (o.fragment_max_chroma > 0 && !(gfixed[ga] && gfixed[gb]) && one_colour(e.a, e.b) &&
+                 no_edge(e.a, e.b)) {
         int weak = -1;
         if (!gfixed[gb] && explains(ga, gb)) {
           from = ga;

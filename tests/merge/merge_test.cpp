@@ -126,6 +126,42 @@ TEST(Merge, AFragmentWhosePlaneIsRightOnlyAtItsPointsJoinsItsNeighbour) {
   EXPECT_NE(o.group_of_region[1], o.group_of_region[0]);
 }
 
+// Two walls of one paint at a crease: one colour, the right one 12 % brighter, with a step
+// across their boundary and none inside either. The left wall's plane explains the right one's
+// few points (near the crease, as a crease's points are), but an edge between them says two
+// surfaces: no merge — unless the edge test is relaxed.
+TEST(Merge, TwoSurfacesOfOneColourMeetingAtAStepAreNoFragments) {
+  cv::Mat3b left(60, 100, cv::Vec3b(100, 100, 100));
+  left(cv::Rect(50, 0, 50, 60)).setTo(cv::Vec3b(112, 112, 112));
+  cv::Mat1i labels(60, 100, 0);
+  labels(cv::Rect(50, 0, 50, 60)).setTo(1);
+  const Segmentation seg = BuildSegmentation(labels, left);
+  StereoCalibration calib;
+  calib.fx = calib.fy = 100;
+  calib.cx = 49.5;
+  calib.cy = 29.5;
+  calib.baseline_m = 0.1;
+  std::vector<RegionHypothesis> hyp(2);
+  hyp[0].plane = DisparityPlane{0, 0, 5};
+  for (int y = 5; y < 60; y += 5) {
+    for (int x = 5; x < 50; x += 5) hyp[0].inliers.push_back({double(x), double(y), 5.0, 1});
+  }
+  hyp[1].plane = DisparityPlane{0.05, 0, 5 - 0.05 * 55};
+  for (int y = 5; y < 60; y += 6) {
+    for (int x = 51; x < 60; x += 4) {
+      hyp[1].inliers.push_back({double(x), double(y), hyp[1].plane->At(x, y), 1});
+    }
+  }
+  const MergeResult r = MergePlanes(left, left, seg, hyp, calib, MergeOptions{}, fit::FitOptions{});
+  ASSERT_GE(r.group_of_region[0], 0);
+  ASSERT_GE(r.group_of_region[1], 0);
+  EXPECT_NE(r.group_of_region[0], r.group_of_region[1]);
+  MergeOptions relaxed;
+  relaxed.fragment_edge_slack = 100;
+  const MergeResult m = MergePlanes(left, left, seg, hyp, calib, relaxed, fit::FitOptions{});
+  EXPECT_EQ(m.group_of_region[0], m.group_of_region[1]);
+}
+
 TEST(Merge, FixedGroundPlaneIsKeptExactly) {
   const auto f = SmallRoom();
   const int floor = FloorId(f);

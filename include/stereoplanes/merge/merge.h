@@ -33,7 +33,11 @@ struct MergeOptions {
   /// within fragment_max_brightness_ratio, >= 1) merge also when their planes differ away from
   /// their points, if the plane of the side with at least fragment_min_support_ratio (>= 1) times
   /// the other's matched points explains at least fragment_min_explained_share ([0, 1]) of the
-  /// other's points within fragment_tolerance_px (> 0). The segmentation cuts a shaded
+  /// other's points within fragment_tolerance_px (> 0), and when they meet without an edge: the
+  /// mean colour step across their shared boundary (4-neighbour pixel pairs, summed over the
+  /// channels) at most fragment_edge_factor (>= 0) times the larger mean step between
+  /// neighbouring pixels inside either, plus fragment_edge_slack (grey levels, >= 0) — two walls
+  /// of one paint meet at a crease with a step in their shading. The segmentation cuts a shaded
   /// textureless surface into bands, and a band whose few points lie in one corner of it fits a
   /// plane that is right there and tens of degrees off across it (a table top 20 degrees off
   /// over 24000 px). fragment_max_chroma = 0 turns it off.
@@ -42,6 +46,8 @@ struct MergeOptions {
   double fragment_min_support_ratio = 2.0;
   double fragment_min_explained_share = 0.9;
   double fragment_tolerance_px = 1.0;
+  double fragment_edge_factor = 1.5;
+  double fragment_edge_slack = 2.0;
   void Check() const;
 };
 
