@@ -58,6 +58,8 @@ void MergeOptions::Check() const {
               "MergeOptions.fragment_edge_factor", fragment_edge_factor, "must be >= 0");
   CheckOption(std::isfinite(fragment_edge_slack) && fragment_edge_slack >= 0,
               "MergeOptions.fragment_edge_slack", fragment_edge_slack, "must be >= 0");
+  CheckOption(fragment_edge_window_px >= 0, "MergeOptions.fragment_edge_window_px",
+              fragment_edge_window_px, "must be >= 0");
 }
 
 MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
@@ -122,6 +124,13 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
     }
     return pts;
   };
+  auto group_point_count = [&](int g) {
+    std::size_t count = 0;
+    for (int r = 0; r < n; ++r) {
+      if (find(r) == g && !fragment[r]) count += hyp[r].inliers.size();
+    }
+    return count;
+  };
   // One colour under shading (MergeOptions::fragment_max_chroma).
   auto one_colour = [&](int a, int b) {
     const Eigen::Vector3d& ca = seg.regions[a].mean_color;
@@ -136,24 +145,23 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
   // fragment_edge_factor times the larger of the mean steps between neighbouring pixels inside
   // either, plus fragment_edge_slack: image noise and texture between two bands of one shaded
   // surface, a clear step at a crease between two walls of one paint. Measured within the
-  // smaller region's box grown by 8 px (the texture beside the boundary), once per pair.
+  // smaller region's box grown by fragment_edge_window_px (the texture beside the boundary),
+  // once per pair.
   std::map<std::pair<int, int>, bool> edge_free;
   auto no_edge = [&](int a, int b) {
     const auto key = std::pair(std::min(a, b), std::max(a, b));
     if (const auto it = edge_free.find(key); it != edge_free.end()) return it->second;
     const int small = seg.regions[a].area_px <= seg.regions[b].area_px ? a : b;
-    const cv::Rect w = (seg.regions[small].bbox + cv::Size(16, 16) - cv::Point(8, 8)) &
+    const int m = o.fragment_edge_window_px;
+    const cv::Rect w = (seg.regions[small].bbox + cv::Size(2 * m, 2 * m) - cv::Point(m, m)) &
                        cv::Rect(0, 0, seg.labels.cols, seg.labels.rows);
     double sum[3] = {0, 0, 0};  // inside a, inside b, across
     long count[3] = {0, 0, 0};
+    // 0: a's own pixel pair, 1: b's, 2: one pixel of each; -1: any other pair.
+    auto side = [&](int l) { return l == a ? 0 : l == b ? 1 : -1; };
     auto add = [&](int la, int lb, const cv::Vec3b& ca, const cv::Vec3b& cb) {
-      const int k = la == a   ? (lb == a   ? 0
-                                 : lb == b ? 2
-                                           : -1)
-                    : la == b ? (lb == b   ? 1
-                                 : lb == a ? 2
-                                           : -1)
-                              : -1;
+      const int sa = side(la), sb = side(lb);
+      const int k = sa < 0 || sb < 0 ? -1 : sa == sb ? sa : 2;
       if (k < 0) return;
       sum[k] += std::abs(ca[0] - cb[0]) + std::abs(ca[1] - cb[1]) + std::abs(ca[2] - cb[2]);
       ++count[k];
@@ -180,7 +188,7 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
   auto explains = [&](int strong, int weak) {
     const std::vector<fit::DisparityPoint> w = group_points(weak);
     if (w.empty()) return false;
-    if (!gfixed[strong] && static_cast<double>(group_points(strong).size()) <
+    if (!gfixed[strong] && static_cast<double>(group_point_count(strong)) <
                                o.fragment_min_support_ratio * static_cast<double>(w.size())) {
       return false;
     }

@@ -48,6 +48,8 @@ struct MergeOptions {
   double fragment_tolerance_px = 1.0;
   double fragment_edge_factor = 1.5;
   double fragment_edge_slack = 2.0;
+  /// The steps are measured within the smaller region's box grown by this, pixels, >= 0.
+  int fragment_edge_window_px = 8;
   void Check() const;
 };
 
