@@ -2,7 +2,7 @@
 //   build/bench/bench_planes [--runs N] [--data ../shared/data] [--refine ITERATIONS] [--speed-only
 //   1] [--per-plane 1|2] [--seeds N] [--line-prior 0|1] [--ground 0|1] [--estimate-ground 0|1]
 //   [--segment-angle DEG] [--arm-table 0|1] [--merge-disparity PX] [--split 0|1]
-//   [--split-decided-share S] [--split-rest-to-second 0|1] [--mask-dilation PX]
+//   [--split-decided-share S] [--split-rest-to-second 0|1] [--level-split 0|1] [--mask-dilation PX]
 //   [--supersample N] [--ransac-seed N] [--boundary-refine PASSES]
 //   [--boundary-refine-difference GREY] [--gravity-snap DEG]
 //   [--ground-tilt DEG] [--ground-check 0|1] [--contact-front PX] [--only SCENE]
@@ -81,6 +81,7 @@ bool g_arm_table = false;       // --arm-table: give the arm scene its table top
 int g_split = -1;               // --split: PlanesOptions::split.enabled (< 0: the default)
 double g_split_share = -1;      // --split-decided-share: split.min_decided_share
 int g_split_rest = -1;          // --split-rest-to-second: split.rest_to_second
+int g_level_split = -1;         // --level-split: split.level_split
 int g_mask_dilation = -1;       // --mask-dilation: MatchOptions::mask_dilation_px
 int g_supersample = -1;         // --supersample: SynthOptions::supersample
 long g_ransac_seed = -1;        // --ransac-seed: FitOptions::seed
@@ -105,6 +106,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_ransac_seed >= 0) o.fit.seed = static_cast<std::uint64_t>(g_ransac_seed);
   if (g_split_share >= 0) o.split.min_decided_share = g_split_share;
   if (g_split_rest >= 0) o.split.rest_to_second = g_split_rest != 0;
+  if (g_level_split >= 0) o.split.level_split = g_level_split != 0;
   if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
   if (g_refine_passes >= 0) o.segment.boundary_refine_passes = g_refine_passes;
   if (g_gravity_snap >= 0) o.line_prior.gravity_snap_deg = g_gravity_snap;
@@ -329,6 +331,7 @@ int main(int argc, char** argv) {
       g_refine_diff = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-decided-share")) g_split_share = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-rest-to-second")) g_split_rest = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--level-split")) g_level_split = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--mask-dilation")) g_mask_dilation = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--arm-table")) g_arm_table = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--ground-tilt")) g_ground_tilt = std::atof(argv[i + 1]);

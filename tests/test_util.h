@@ -54,6 +54,18 @@ inline synth::RenderedFrame TinyRoomFrame() {
   return synth::RenderFrame(synth::MakeScene(o), 0);
 }
 
+/// The bench scenes' rectified rig: 640x480, fx = fy = 500, centred, 12 cm baseline.
+inline StereoCalibration VgaCalibration() {
+  StereoCalibration c;
+  c.fx = c.fy = 500;
+  c.cx = 319.5;
+  c.cy = 239.5;
+  c.width = 640;
+  c.height = 480;
+  c.baseline_m = 0.12;
+  return c;
+}
+
 /// The small synthetic frames' rectified rig: 320x240, fx = fy = 250, centred, 12 cm baseline.
 inline StereoCalibration SmallCalibration() {
   StereoCalibration c;

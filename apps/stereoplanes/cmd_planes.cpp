@@ -218,6 +218,21 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "... and such a pair's pixels the costs leave undecided are cut along the line "
                 "where the two planes meet")
       ->capture_default_str();
+  c->add_option("--level-split", o.split.level_split,
+                "with a ground plane, a region whose points off its upright plane lie along a "
+                "level line is split without the pixels' backing, the rest level through that "
+                "line (a table's underside and a leg of its colour)")
+      ->capture_default_str();
+  c->add_option("--level-split-tilt", o.split.level_split_max_tilt_deg,
+                "... when the region's plane is within this of upright, degrees")
+      ->capture_default_str();
+  c->add_option("--level-split-seeds", o.split.level_split_min_seed_share,
+                "... and the level part holds at least this share of the line's points (0-1)")
+      ->capture_default_str();
+  c->add_option("--level-split-margin", o.split.level_split_front_margin_px,
+                "... points in front of the region's plane farther than this from its inliers' "
+                "box (px) not counting as an occluder's edge")
+      ->capture_default_str();
   c->add_option("--line-prior", o.line_prior.enabled,
                 "planes seen along one image line only take the orientation of a parallel (or "
                 "perpendicular) well-constrained plane, or of gravity, that contains the line")

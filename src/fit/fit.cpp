@@ -67,6 +67,59 @@ std::optional<DisparityPlane> LeastSquaresPlane(const std::vector<DisparityPoint
   return DisparityPlane{s[0], s[1], s[2] - s[0] * mx - s[1] * my};
 }
 
+PlaneFit FitPlaneOfOrientation(const std::vector<DisparityPoint>& pts,
+                               const Eigen::Vector3d& normal, const StereoCalibration& calib,
+                               const FitOptions& o) {
+  o.Check();
+  PlaneFit fit;
+  fit.is_inlier.assign(pts.size(), false);
+  Plane unit;
+  unit.normal = normal;
+  unit.offset_m = 1;
+  const std::optional<DisparityPlane> at_unit = ToDisparityPlane(unit, calib);
+  if (!at_unit) return fit;
+  // d + doffs = g(x, y) / offset: g is the plane at a unit offset, without doffs.
+  const double doffs = calib.doffs_px;
+  const auto g = [&](const DisparityPoint& q) { return at_unit->At(q.x_px, q.y_px) + doffs; };
+  std::vector<double> ratio;  // 1 / offset per point
+  for (const DisparityPoint& q : pts) {
+    if (g(q) > 0) ratio.push_back((q.disparity_px + doffs) / g(q));
+  }
+  if (ratio.empty()) return fit;
+  std::nth_element(ratio.begin(), ratio.begin() + ratio.size() / 2, ratio.end());
+  double scale = ratio[ratio.size() / 2];
+  // Inliers of the median's plane, then of the least-squares scale over them, twice.
+  for (int pass = 0; pass < 3; ++pass) {
+    double num = 0, den = 0;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      const double gi = g(pts[i]);
+      const double d = pts[i].disparity_px + doffs;
+      fit.is_inlier[i] = gi > 0 && std::abs(d - scale * gi) <= o.inlier_threshold_px;
+      if (!fit.is_inlier[i]) continue;
+      num += pts[i].weight * d * gi;
+      den += pts[i].weight * gi * gi;
+    }
+    if (pass == 2 || !(den > 0)) break;
+    scale = num / den;
+  }
+  double total = 0, w_in = 0, sq = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    total += pts[i].weight;
+    if (!fit.is_inlier[i]) continue;
+    ++fit.inliers;
+    w_in += pts[i].weight;
+    const double r = pts[i].disparity_px + doffs - scale * g(pts[i]);
+    sq += r * r;
+  }
+  fit.plane =
+      DisparityPlane{scale * at_unit->a, scale * at_unit->b, scale * (at_unit->c + doffs) - doffs};
+  fit.inlier_weight_fraction = total > 0 ? w_in / total : 0;
+  fit.rms_px = fit.inliers ? std::sqrt(sq / fit.inliers) : 0;
+  fit.spread_px = SpreadOf(pts, fit.is_inlier, true).across_px;
+  fit.success = scale > 0 && fit.inliers >= o.min_inliers;
+  return fit;
+}
+
 std::optional<Line3d> LineThroughPoints(const std::vector<DisparityPoint>& points,
                                         const DisparityPlane& plane,
                                         const StereoCalibration& calib) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <set>
@@ -25,11 +26,21 @@ void SplitOptions::Check() const {
               max_front_share, "must be in [0, 1]");
   CheckOption(std::isfinite(front_gap_px) && front_gap_px > 0, "SplitOptions.front_gap_px",
               front_gap_px, "must be > 0");
+  CheckOption(front_margin_px >= 0, "SplitOptions.front_margin_px", front_margin_px,
+              "must be >= 0");
   CheckOption(std::isfinite(min_separation_px) && min_separation_px > 0,
               "SplitOptions.min_separation_px", min_separation_px, "must be > 0");
   CheckOption(max_attempts >= 1, "SplitOptions.max_attempts", max_attempts, "must be >= 1");
   CheckOption(min_decided_share >= 0 && min_decided_share <= 1, "SplitOptions.min_decided_share",
               min_decided_share, "must be in [0, 1]");
+  CheckOption(level_split_max_tilt_deg >= 0 && level_split_max_tilt_deg <= 90,
+              "SplitOptions.level_split_max_tilt_deg", level_split_max_tilt_deg,
+              "must be in [0, 90]");
+  CheckOption(level_split_front_margin_px >= 0, "SplitOptions.level_split_front_margin_px",
+              level_split_front_margin_px, "must be >= 0");
+  CheckOption(level_split_min_seed_share >= 0 && level_split_min_seed_share <= 1,
+              "SplitOptions.level_split_min_seed_share", level_split_min_seed_share,
+              "must be in [0, 1]");
   CheckOption(std::isfinite(min_cut_step_px) && min_cut_step_px >= 0,
               "SplitOptions.min_cut_step_px", min_cut_step_px, "must be >= 0");
   CheckOption(std::isfinite(max_crease_step_px) && max_crease_step_px >= 0,
@@ -202,6 +213,20 @@ std::optional<SecondSurface> FindSecondSurface(const std::vector<DisparityPoint>
   }
   const double need = std::max<double>(o.min_points, o.min_point_share * static_cast<double>(n));
   if (first < fit.min_inliers) return std::nullopt;
+  // Where the region's plane is supported: the box of its inliers, widened by front_margin_px.
+  // Farther out it is extrapolated (a table leg's plane, 200 px to the side), and a point there
+  // in front of it is no occluder's edge.
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  double x0 = kInf, y0 = kInf, x1 = -kInf, y1 = -kInf;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!s.first_inlier[i]) continue;
+    x0 = std::min(x0, points[i].x_px), x1 = std::max(x1, points[i].x_px);
+    y0 = std::min(y0, points[i].y_px), y1 = std::max(y1, points[i].y_px);
+  }
+  const auto supported = [&](const DisparityPoint& p) {
+    return p.x_px >= x0 - o.front_margin_px && p.x_px <= x1 + o.front_margin_px &&
+           p.y_px >= y0 - o.front_margin_px && p.y_px <= y1 + o.front_margin_px;
+  };
   // Planes of the rest in turn: one too close to the region's plane (a band of its own points
   // matched with a bias) is set aside with its inliers, and the next one tried.
   for (int attempt = 0; attempt < o.max_attempts; ++attempt) {
@@ -214,7 +239,7 @@ std::optional<SecondSurface> FindSecondSurface(const std::vector<DisparityPoint>
     for (std::size_t k = 0; k < rest.size(); ++k) {
       if (!f.is_inlier[k]) continue;
       const double r = rest[k].disparity_px - plane.At(rest[k].x_px, rest[k].y_px);
-      in_front += r > o.front_gap_px;
+      in_front += r > o.front_gap_px && supported(rest[k]);
       separation.push_back(std::abs(r));
     }
     if (in_front > o.max_front_share * f.inliers) {

@@ -231,6 +231,13 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
     }
     spread[g] = fit::SpreadOf(pts[g], {}, false);
   }
+  // Groups whose orientation gravity set keep it.
+  std::vector<bool> level(ng, false);
+  for (int g = 0; g < ng; ++g) {
+    level[g] = std::all_of(merged.group_regions[g].begin(), merged.group_regions[g].end(),
+                           [&](int r) { return hyp[r].level; });
+    if (level[g]) out.source[g] = OrientationSource::kGravity;
+  }
   auto contact_rms = [&](int g, const DisparityPlane& dp) {
     double sq = 0;
     for (const auto& q : contacts[g]) sq += std::pow(q.disparity_px - dp.At(q.x_px, q.y_px), 2);
@@ -466,7 +473,7 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
   };
   const int radius = o.occluder_radius_px;
   for (int g = 0; g < ng; ++g) {
-    if (merged.group_fixed[g] || pts[g].size() < 4) continue;
+    if (merged.group_fixed[g] || level[g] || pts[g].size() < 4) continue;
     const auto current = PlaneFromDisparityPlane(merged.group_plane[g], calib);
     if (!current) continue;
     long px = 0;

@@ -254,7 +254,13 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
       }
       support[g] = static_cast<int>(pts.size());
       if (is_fixed || !merged) continue;
-      const fit::PlaneFit refit = fit::FitDisparityPlane(pts, fo, static_cast<std::uint64_t>(g));
+      // Regions whose orientation gravity set keep it: their points place it.
+      const bool level = std::all_of(regs.begin(), regs.end(), [&](int r) { return hyp[r].level; });
+      const std::optional<Plane> level_plane =
+          level ? PlaneFromDisparityPlane(*hyp[regs.front()].plane, calib) : std::nullopt;
+      const fit::PlaneFit refit =
+          level_plane ? fit::FitPlaneOfOrientation(pts, level_plane->normal, calib, fo)
+                      : fit::FitDisparityPlane(pts, fo, static_cast<std::uint64_t>(g));
       // The refit stays the plane its regions agreed on: their union can hold a plane they do not
       // (a box's front and a sliver of its side: their ground contacts, an L on the floor, are all
       // on the floor's plane, and outweigh the face's matches).

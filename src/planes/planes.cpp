@@ -135,6 +135,9 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   std::vector<std::vector<bool>> contact_found(n);
   // The contacts of a region seen along one line, out of its fits: those with a found edge.
   std::vector<std::vector<fit::DisparityPoint>> line_contact(n);
+  // The camera-frame normal of a region gravity split off as level (stage 5b): its fits place
+  // that orientation and do not turn it.
+  std::vector<std::optional<Eigen::Vector3d>> level_normal(n);
   std::optional<Plane> ground_cam = in.ground_in_cam;
   std::optional<DisparityPlane> ground;
   // Region r's reliable matches as fit points, weighted by their tickets.
@@ -169,7 +172,9 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
         if (!own[r]) continue;
         std::vector<fit::DisparityPoint> pts = reliable_points(r, again);
         const fit::PlaneFit f =
-            fit::FitDisparityPlane(with_contact(r, pts), fo, static_cast<std::uint64_t>(r));
+            level_normal[r]
+                ? fit::FitPlaneOfOrientation(pts, *level_normal[r], calib, fo)
+                : fit::FitDisparityPlane(with_contact(r, pts), fo, static_cast<std::uint64_t>(r));
         if (!f.success) continue;
         first[r] = f.plane;
         points[r] = std::move(pts);
@@ -234,11 +239,24 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   auto split_regions = [&]() {
     cv::Mat1i labels = seg.labels.clone();
     std::vector<int> changed;
+    // The parts gravity split off: their first plane is the level one, not a fit of the few
+    // matches their old region left them (a line, and whatever strayed onto it).
+    std::vector<std::pair<int, DisparityPlane>> level_parts;
     const int n_before = n;
     for (int r = 0; r < n_before; ++r) {
       if (res.ground_regions[r] || !first[r]) continue;
-      const auto second =
+      auto second =
           fit::FindSecondSurface(points[r], *first[r], fo, o.split, static_cast<std::uint64_t>(r));
+      // Else, with gravity, a level one the region's extrapolated plane hid.
+      bool level_only = false;
+      if (!second && ground_cam && o.split.level_split) {
+        fit::SplitOptions near_support = o.split;
+        near_support.front_margin_px = o.split.level_split_front_margin_px;
+        second = fit::FindSecondSurface(points[r], *first[r], fo, near_support,
+                                        static_cast<std::uint64_t>(r));
+        if (second && second->first_plane) second.reset();  // not two faces standing on it
+        level_only = second.has_value();
+      }
       if (!second) continue;
       std::vector<cv::Point> seeds[2];
       for (std::size_t k = 0; k < points[r].size(); ++k) {
@@ -249,33 +267,68 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       const int new_label = n_before + static_cast<int>(changed.size()) / 2;
       // A second surface seen along one line may also be level or upright through it.
       std::vector<DisparityPlane> candidates{second->plane};
+      std::optional<DisparityPlane> level;  // the level one, when the first is upright
       if (ground_cam) {
         std::vector<fit::DisparityPoint> inliers;
         for (std::size_t k = 0; k < points[r].size(); ++k) {
           if (second->second_inlier[k]) inliers.push_back(points[r][k]);
         }
+        const Eigen::Vector3d& up = ground_cam->normal;
+        const auto first_cam =
+            PlaneFromDisparityPlane(second->first_plane.value_or(*first[r]), calib);
+        const bool first_upright =
+            first_cam && std::abs(first_cam->normal.dot(up)) <=
+                             std::sin(o.split.level_split_max_tilt_deg * std::numbers::pi / 180);
         for (const DisparityPlane& p : fit::GravityPlanesThroughLine(
-                 inliers, second->plane, calib, ground_cam->normal, o.line_prior.max_spread_px)) {
+                 inliers, second->plane, calib, up, o.line_prior.max_spread_px)) {
           candidates.push_back(p);
+          const auto p_cam = PlaneFromDisparityPlane(p, calib);
+          if (first_upright && o.split.level_split && p_cam &&
+              std::abs(p_cam->normal.dot(up)) > std::cos(1e-3)) {
+            level = p;
+          }
         }
       }
+      const cv::Rect box = seg.regions[r].bbox;
+      auto undo = [&]() {
+        for (int y = box.y; y < box.br().y; ++y) {
+          for (int x = box.x; x < box.br().x; ++x) {
+            if (labels(y, x) == new_label) labels(y, x) = r;
+          }
+        }
+      };
       int chosen = -1;
       const DisparityPlane first_plane = second->first_plane.value_or(*first[r]);
-      if (fit::SplitRegion(labels, seg.regions[r].bbox, r, new_label, left, right, first_plane,
-                           candidates, seeds[0], seeds[1], o.split, &chosen,
-                           o.split.crease_cut && second->first_plane.has_value()) == 0) {
+      DisparityPlane second_plane;
+      if (!level_only &&
+          fit::SplitRegion(labels, box, r, new_label, left, right, first_plane, candidates,
+                           seeds[0], seeds[1], o.split, &chosen,
+                           o.split.crease_cut && second->first_plane.has_value()) > 0) {
+        second_plane = candidates[chosen];
+      } else if (level) {
+        // Without texture: gravity backs the split when the level part holds its points.
+        fit::SplitOptions by_gravity = o.split;
+        by_gravity.min_decided_share = 0;
+        if (fit::SplitRegion(labels, box, r, new_label, left, right, first_plane, {*level},
+                             seeds[0], seeds[1], by_gravity, &chosen, false) == 0) {
+          continue;
+        }
+        int held = 0;
+        for (const cv::Point& p : seeds[1]) held += labels(p.y, p.x) == new_label;
+        if (held < o.split.level_split_min_seed_share * static_cast<double>(seeds[1].size())) {
+          undo();
+          continue;
+        }
+        second_plane = *level;
+        level_parts.emplace_back(new_label, *level);
+      } else {
         continue;
       }
       // Two surfaces meet at an angle (along the cut) or one occludes the other; else the split
       // is undone.
-      if (!fit::AreTwoSurfaces(labels, seg.regions[r].bbox, r, new_label, first_plane,
-                               candidates[chosen], calib, o.split)) {
-        const cv::Rect b = seg.regions[r].bbox;
-        for (int y = b.y; y < b.br().y; ++y) {
-          for (int x = b.x; x < b.br().x; ++x) {
-            if (labels(y, x) == new_label) labels(y, x) = r;
-          }
-        }
+      if (!fit::AreTwoSurfaces(labels, box, r, new_label, first_plane, second_plane, calib,
+                               o.split)) {
+        undo();
         continue;
       }
       changed.push_back(r);
@@ -337,7 +390,13 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     contact.resize(n);
     line_contact.resize(n);
     for (int r : changed) contact[r] = fresh[r];
+    level_normal.resize(n);
     for (int r : changed) fit_region(r);
+    for (const auto& [r, plane] : level_parts) {
+      level_normal[r] = PlaneFromDisparityPlane(plane, calib)->normal;
+      const fit::PlaneFit f = fit::FitPlaneOfOrientation(points[r], *level_normal[r], calib, fo);
+      first[r] = f.success ? f.plane : plane;
+    }
     return true;
   };
   // A ground region whose own edges stand in front of the ground, unexplained by the planes
@@ -518,9 +577,12 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
                                              o.match.max_disparity_px, o.right_view_tolerance_px,
                                              max_supported));
     }
-    const fit::PlaneFit f = fit::FitDisparityPlane(pts, fo, static_cast<std::uint64_t>(r));
+    const fit::PlaneFit f = level_normal[r]
+                                ? fit::FitPlaneOfOrientation(pts, *level_normal[r], calib, fo)
+                                : fit::FitDisparityPlane(pts, fo, static_cast<std::uint64_t>(r));
     if (!f.success) continue;
     hyp[r].plane = f.plane;
+    hyp[r].level = level_normal[r].has_value();
     for (std::size_t k = 0; k < pts.size(); ++k) {
       if (f.is_inlier[k]) hyp[r].inliers.push_back(pts[k]);
     }

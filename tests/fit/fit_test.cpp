@@ -10,6 +10,7 @@
 
 #include "stereoplanes/core/error.h"
 #include "stereoplanes/synth/synth.h"
+#include "test_util.h"
 
 namespace stereoplanes::fit {
 namespace {
@@ -521,17 +522,50 @@ TEST(Fit, GroundContactPointsAtTheSubPixelEdgeLieCloserToTheirPlanes) {
   }
 }
 
+// A table's underside 0.46 m above a camera 0.25 m off the floor, seen along its back edge: the
+// orientation is known (level), and its points, a third of them strays, only place it. With a
+// Middlebury-style doffs the disparity is not proportional to 1/offset: the fit must allow it.
+TEST(Fit, APlaneOfAKnownOrientationIsPlacedByItsPoints) {
+  StereoCalibration calib = testing::VgaCalibration();
+  for (const double doffs : {0.0, 24.5}) {
+    calib.doffs_px = doffs;
+    Plane truth;
+    truth.normal = Eigen::Vector3d(0, 1, 0);
+    truth.offset_m = 0.46;
+    const DisparityPlane dp = *ToDisparityPlane(truth, calib);
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> ux(420, 630), noise(-0.2, 0.2), stray(0, 60);
+    std::vector<DisparityPoint> pts;
+    for (int i = 0; i < 30; ++i) {
+      const double x = ux(rng), y = 160 - 0.3 * (x - 420);  // a receding edge
+      pts.push_back({x, y, i % 3 == 0 ? stray(rng) : dp.At(x, y) + noise(rng), 5});
+    }
+    const PlaneFit f = FitPlaneOfOrientation(pts, truth.normal, calib, FitOptions{});
+    ASSERT_TRUE(f.success) << doffs;
+    const Plane got = *PlaneFromDisparityPlane(f.plane, calib);
+    EXPECT_LT(got.AngleToDeg(truth), 1e-6) << doffs;
+    EXPECT_NEAR(got.offset_m, 0.46, 0.46 * 0.005) << doffs;
+    EXPECT_GE(f.inliers, 19) << doffs;
+    EXPECT_LE(f.inliers, 21) << doffs;
+    for (std::size_t i = 0; i < pts.size(); i += 3) EXPECT_FALSE(f.is_inlier[i] && i % 3 == 0);
+    // A free fit of the same points turns about their line.
+    const PlaneFit free = FitDisparityPlane(pts, FitOptions{}, 1);
+    if (free.success) {
+      EXPECT_GT(PlaneFromDisparityPlane(free.plane, calib)->AngleToDeg(truth), 0.05) << doffs;
+    }
+  }
+  // Too few points place nothing.
+  const std::vector<DisparityPoint> few{{500, 150, 20, 1}, {510, 148, 20.2, 1}};
+  EXPECT_FALSE(FitPlaneOfOrientation(few, Eigen::Vector3d(0, 1, 0), calib, FitOptions{}).success);
+}
+
 // The normal's stated uncertainty matches the scatter of least-squares normals over noisy draws
 // of the matched points: a slanted wall about 3 m away at a 12 cm baseline, 60 points with
 // 0.1 px of disparity noise over a square of 120 px and over a strip 10 px wide (weak about its
 // axis). Over 300 draws the RMS angle to the truth is within 15 % of the mean stated sigma, and
 // the strip's is several times the square's.
 TEST(Fit, NormalSigmaMatchesTheScatterOfNoisyFits) {
-  StereoCalibration calib;
-  calib.fx = calib.fy = 500;
-  calib.cx = 319.5;
-  calib.cy = 239.5;
-  calib.baseline_m = 0.12;
+  const StereoCalibration calib = testing::VgaCalibration();
   const DisparityPlane truth{0.02, -0.01, 14.0};
   const Plane truth3 = *PlaneFromDisparityPlane(truth, calib);
   double rms_of[2] = {0, 0};

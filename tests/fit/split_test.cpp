@@ -1,5 +1,6 @@
 #include "stereoplanes/fit/split.h"
 
+#include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -58,6 +59,42 @@ TEST(Split, AnOccludersEdgeIsNoSecondSurface) {
   SplitOptions any_side;
   any_side.max_front_share = 1;
   EXPECT_TRUE(FindSecondSurface(region, far_wall, FitOptions{}, any_side, 1).has_value());
+}
+
+TEST(Split, InFrontOfTheRegionsPlaneCountsOnlyWhereThatPlaneIsSupported) {
+  // The leg's plane turned about its two edges (0.15 px of disparity per column): 80-200 px to
+  // the side, over the underside, it lies behind the underside's points.
+  std::vector<DisparityPoint> pts;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> noise(-0.15, 0.15), ux(480, 620), uy(140, 160);
+  const DisparityPlane leg{-0.15, 0, 30 + 0.15 * 405};
+  for (int y = 130; y < 300; y += 3) {
+    for (const double x : {400.0, 410.0})
+      pts.push_back({x, double(y), leg.At(x, y) + noise(rng), 50});
+  }
+  for (int i = 0; i < 30; ++i) {
+    const double x = ux(rng), y = uy(rng);
+    pts.push_back({x, y, 0.26 * (239.5 - y) + noise(rng), 5});
+    ASSERT_GT(pts.back().disparity_px, leg.At(x, y) + 1.5);
+  }
+  EXPECT_FALSE(FindSecondSurface(pts, leg, FitOptions{}, SplitOptions{}, 1).has_value())
+      << "by default every point in front counts: an occluder's edge";
+  SplitOptions near_support;
+  near_support.front_margin_px = 20;
+  const auto s = FindSecondSurface(pts, leg, FitOptions{}, near_support, 1);
+  ASSERT_TRUE(s.has_value());
+  EXPECT_NEAR(s->plane.b, -0.26, 0.02);
+  // An occluder's edge over the leg's own pixels still counts.
+  std::vector<DisparityPoint> edge = pts;
+  edge.resize(pts.size() - 30);
+  for (int y = 130; y < 300; y += 5) {
+    for (const double x : {402.0, 408.0}) edge.push_back({x, double(y), 36 + noise(rng), 5});
+  }
+  EXPECT_FALSE(FindSecondSurface(edge, leg, FitOptions{}, near_support, 1).has_value());
+  SplitOptions any_side = near_support;
+  any_side.max_front_share = 1;
+  EXPECT_TRUE(FindSecondSurface(edge, leg, FitOptions{}, any_side, 1).has_value())
+      << "it is the depth order that refuses the edge";
 }
 
 TEST(Split, APlaneCloseToTheRegionsIsNoSecondSurface) {
@@ -393,6 +430,10 @@ TEST(Split, OptionsAreChecked) {
   bad([](SplitOptions& o) { o.min_part_px = 0; });
   bad([](SplitOptions& o) { o.window_radius_px = 0; });
   bad([](SplitOptions& o) { o.min_cost_difference = 0; });
+  bad([](SplitOptions& o) { o.front_margin_px = -1; });
+  bad([](SplitOptions& o) { o.level_split_max_tilt_deg = 91; });
+  bad([](SplitOptions& o) { o.level_split_min_seed_share = 1.5; });
+  bad([](SplitOptions& o) { o.level_split_front_margin_px = std::nan(""); });
   EXPECT_NO_THROW(SplitOptions{}.Check());
 }
 

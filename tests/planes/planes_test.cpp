@@ -319,28 +319,32 @@ TEST(Planes, ABoxBehindATableLegTakesThePlaneAlongItsOwnEdge) {
 // The room (layout 1, mixed textures): the table's underside and the front of a leg below it
 // have one colour and are one region, whose plane is the leg's (its two vertical edges hold
 // most of the points); the underside, seen along one receding edge, took it, 88 degrees off.
-// Split (stage 5b, here without the pixels' backing: the underside is nearly textureless in the
-// table's shadow, and by default the split is not made), the leg's points' hull is the leg, the
-// rest the underside, and it comes out level. (Its depth stays some 3 % off: its edge is matched
-// half a pixel short.)
-TEST(Planes, ATableLegAndTheUndersideOfItsColourAreSplit) {
+// The pixels cannot back a split (the underside is textureless in the table's shadow), but
+// gravity can: the points the leg's plane leaves out lie along a level line, the leg stands
+// upright, and the level plane through that line takes the rest of the region (stage 5b's
+// level split). Its fits then only place that orientation.
+TEST(Planes, ATableLegAndTheUndersideOfItsColourAreSplitByGravity) {
   synth::SynthOptions so;
   const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
   PlanesOptions o = RangeOf(f);
-  o.split.enabled = false;
+  o.split.level_split = false;
+  const PlanesResult joined = EstimatePlanes(WithTheFloor(f), o);
   EXPECT_GT(FoundWithTheFloor(f, o, "table.bottom").normal_error_deg, 45.0)
       << "the test needs the joined region";
-  o.split.enabled = true;
+  // The pixels' backing waived instead: the same split, but the underside's plane then is
+  // fitted freely on the few points its part holds.
   o.split.min_decided_share = 0;
+  const eval::PlaneMatch unbacked = FoundWithTheFloor(f, o, "table.bottom");
+  ASSERT_TRUE(unbacked.found);
+  EXPECT_GT(unbacked.depth_error_relative, 0.02);
+  o = RangeOf(f);
   const eval::PlaneMatch split = FoundWithTheFloor(f, o, "table.bottom");
   ASSERT_TRUE(split.found);
-  EXPECT_LT(split.normal_error_deg, 1.0);
-  EXPECT_LT(split.depth_error_relative, 0.05);
+  EXPECT_LT(split.normal_error_deg, 0.05);
+  EXPECT_LT(split.depth_error_relative, 0.01);
   // Deterministic as the rest: the same input, the same regions and depth.
   const PlanesResult a = EstimatePlanes(WithTheFloor(f), o), b = EstimatePlanes(WithTheFloor(f), o);
-  EXPECT_GT(
-      a.segmentation.regions.size(),
-      EstimatePlanes(WithTheFloor(f), RangeOf(f)).segmentation.regions.size());  // it did split
+  EXPECT_EQ(a.segmentation.regions.size(), joined.segmentation.regions.size() + 1);  // one split
   EXPECT_EQ(cv::countNonZero(a.segmentation.labels != b.segmentation.labels), 0);
   EXPECT_EQ(cv::countNonZero(a.disparity_px != b.disparity_px), 0);
 }

@@ -92,6 +92,15 @@ struct PlaneFit {
 PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& points, const FitOptions& options,
                            std::uint64_t seed_salt = 0);
 
+/// The plane of camera-frame normal `normal` (unit) that fits `points` best: one normal, its
+/// offset from the median of the offsets the points give, then weighted least squares (in
+/// disparity) over those within inlier_threshold_px, twice. Succeeds with min_inliers inliers
+/// and the plane in front of the camera. For a surface whose orientation is known (level, by
+/// gravity) and whose points only place it.
+PlaneFit FitPlaneOfOrientation(const std::vector<DisparityPoint>& points,
+                               const Eigen::Vector3d& normal, const StereoCalibration& calib,
+                               const FitOptions& options);
+
 /// Weighted least-squares disparity plane through points (nullopt when degenerate).
 std::optional<DisparityPlane> LeastSquaresPlane(const std::vector<DisparityPoint>& points,
                                                 const std::vector<bool>* use = nullptr);

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -38,6 +39,11 @@ struct SplitOptions {
   /// them lie in front of the region's plane by more than front_gap_px, in [0, 1].
   double max_front_share = 0.5;
   double front_gap_px = 1.5;  ///< pixels, > 0
+  /// ... counting only those within this many pixels (>= 0) of the box of the region's plane's
+  /// inliers: beyond it the plane is extrapolated (a table leg's, 200 px along the underside it
+  /// holds up), and a point in front of it there is no occluder's edge. Infinite (the default):
+  /// every inlier; level_split_front_margin_px below for the level split.
+  double front_margin_px = std::numeric_limits<double>::infinity();
   /// The median distance of those inliers from the region's plane must be at least this,
   /// pixels, > 0: two planes closer than that over the points are one surface matched with a
   /// bias along some of its edges (a table leg's edge 0.8 px off its plane; the textureless
@@ -92,6 +98,20 @@ struct SplitOptions {
   /// along some of its edges looks like two surfaces (two textureless walls split so were 15 and
   /// 19 degrees off after it, against 5 and 1.6).
   double min_decided_share = 0.2;
+  /// Gravity backs a split the pixels cannot (with a ground plane only): a level second surface
+  /// through its points' line beside a first surface within level_split_max_tilt_deg of upright
+  /// (degrees, in [0, 90]) needs no decided pixels when its part holds at least
+  /// level_split_min_seed_share of those points (in [0, 1]: a biased edge of a wall lies inside
+  /// the wall's hull, not in the rest). A table's underside and a leg of its colour in front of
+  /// it, one region: the leg's edges fit an upright plane and the underside's back edge a level
+  /// line, and without texture no pixel tells them apart.
+  /// When the region's plane finds no second surface, one is looked for again with
+  /// front_margin_px at level_split_front_margin_px (>= 0), and split off only as level: a leg's
+  /// plane, extrapolated, puts the underside's edge in front of it.
+  bool level_split = true;
+  double level_split_max_tilt_deg = 10;
+  double level_split_min_seed_share = 0.8;
+  double level_split_front_margin_px = 20;
   /// Two surfaces, not one seen with a bias: where the parts meet, their planes differ by at
   /// least min_cut_step_px (pixels, >= 0; one occludes the other), or they meet there (within
   /// max_crease_step_px, >= 0) at min_crease_deg or more (degrees, in [0, 90]; a crease).

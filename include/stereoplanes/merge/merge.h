@@ -61,6 +61,9 @@ struct RegionHypothesis {
   /// a region seen along one line, whose orientation the line prior chooses.
   std::vector<fit::DisparityPoint> line_contacts;
   bool fixed = false;  ///< the plane is given (ground): never refitted
+  /// Gravity set the plane's orientation (level: a region split off as level, stage 5b) and its
+  /// points only placed it: the line prior leaves a group of such regions alone (kGravity).
+  bool level = false;
 };
 
 struct MergeResult {
