@@ -82,19 +82,20 @@ int g_split = -1;               // --split: PlanesOptions::split.enabled (< 0: t
 double g_split_share = -1;      // --split-decided-share: split.min_decided_share
 int g_split_rest = -1;          // --split-rest-to-second: split.rest_to_second
 int g_level_split = -1;         // --level-split: split.level_split
-int g_mask_dilation = -1;       // --mask-dilation: MatchOptions::mask_dilation_px
-int g_supersample = -1;         // --supersample: SynthOptions::supersample
-long g_ransac_seed = -1;        // --ransac-seed: FitOptions::seed
-int g_refine_passes = -1;       // --boundary-refine: SegmentOptions::boundary_refine_passes
-double g_gravity_snap = -1;     // --gravity-snap: LinePriorOptions::gravity_snap_deg
-double g_refine_diff = -1;      // --boundary-refine-difference: ...boundary_refine_min_difference
-double g_contact_front = -1;    // --contact-front: ground_contact_max_front_px (< 0: default)
-int g_ground_check = -1;        // --ground-check: ground_check.enabled (< 0: the default)
-double g_ground_tilt = -1;      // --ground-tilt: ground_estimate.max_tilt_deg (< 0: the default)
-int g_min_hole = -1;            // --min-hole-perimeter: BoundaryOptions::min_hole_perimeter_px
-double g_own_credit = -1;       // --ownership-credit: OwnershipOptions::occluded_credit
-double g_fragment = -1;         // --fragment-chroma: MergeOptions::fragment_max_chroma
-std::string g_only;             // --only NAME: the multi-layout summary of that scene case only
+double g_contact_front_penalty = -1;  // --contact-front-penalty: fit.contact_front_penalty
+int g_mask_dilation = -1;             // --mask-dilation: MatchOptions::mask_dilation_px
+int g_supersample = -1;               // --supersample: SynthOptions::supersample
+long g_ransac_seed = -1;              // --ransac-seed: FitOptions::seed
+int g_refine_passes = -1;             // --boundary-refine: SegmentOptions::boundary_refine_passes
+double g_gravity_snap = -1;           // --gravity-snap: LinePriorOptions::gravity_snap_deg
+double g_refine_diff = -1;    // --boundary-refine-difference: ...boundary_refine_min_difference
+double g_contact_front = -1;  // --contact-front: ground_contact_max_front_px (< 0: default)
+int g_ground_check = -1;      // --ground-check: ground_check.enabled (< 0: the default)
+double g_ground_tilt = -1;    // --ground-tilt: ground_estimate.max_tilt_deg (< 0: the default)
+int g_min_hole = -1;          // --min-hole-perimeter: BoundaryOptions::min_hole_perimeter_px
+double g_own_credit = -1;     // --ownership-credit: OwnershipOptions::occluded_credit
+double g_fragment = -1;       // --fragment-chroma: MergeOptions::fragment_max_chroma
+std::string g_only;           // --only NAME: the multi-layout summary of that scene case only
 
 // The options the flags change, on the synthetic scenes and the Middlebury pairs alike.
 void ApplyFlags(planes::PlanesOptions& o) {
@@ -107,6 +108,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_split_share >= 0) o.split.min_decided_share = g_split_share;
   if (g_split_rest >= 0) o.split.rest_to_second = g_split_rest != 0;
   if (g_level_split >= 0) o.split.level_split = g_level_split != 0;
+  if (g_contact_front_penalty >= 0) o.fit.contact_front_penalty = g_contact_front_penalty;
   if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
   if (g_refine_passes >= 0) o.segment.boundary_refine_passes = g_refine_passes;
   if (g_gravity_snap >= 0) o.line_prior.gravity_snap_deg = g_gravity_snap;
@@ -332,6 +334,9 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--split-decided-share")) g_split_share = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-rest-to-second")) g_split_rest = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--level-split")) g_level_split = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--contact-front-penalty")) {
+      g_contact_front_penalty = std::atof(argv[i + 1]);
+    }
     if (!std::strcmp(argv[i], "--mask-dilation")) g_mask_dilation = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--arm-table")) g_arm_table = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--ground-tilt")) g_ground_tilt = std::atof(argv[i + 1]);

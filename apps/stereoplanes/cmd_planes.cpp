@@ -155,6 +155,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--behind-penalty", o.fit.behind_penalty,
                 "RANSAC vote lost per point behind a plane, in tickets (0 = the paper's vote)")
       ->capture_default_str();
+  c->add_option("--contact-front-penalty", o.fit.contact_front_penalty,
+                "... and per ground contact in front of it (the plane would pass under the "
+                "floor), times the contact's tickets")
+      ->capture_default_str();
   c->add_option("--fit-range-margin", o.fit_range_margin_px,
                 "planes stay within the search range widened by this, px")
       ->capture_default_str();

@@ -28,6 +28,8 @@ void FitOptions::Check() const {
                   max_disparity_px > min_disparity_px,
               "FitOptions.max_disparity_px", max_disparity_px, "must be > min_disparity_px");
   CheckOption(min_spread_px >= 0, "FitOptions.min_spread_px", min_spread_px, "must be >= 0");
+  CheckOption(std::isfinite(contact_front_penalty) && contact_front_penalty >= 0,
+              "FitOptions.contact_front_penalty", contact_front_penalty, "must be >= 0");
   CheckOption(min_inlier_weight_fraction >= 0 && min_inlier_weight_fraction <= 1,
               "FitOptions.min_inlier_weight_fraction", min_inlier_weight_fraction,
               "must be in [0, 1]");
@@ -230,11 +232,12 @@ namespace {
 // The points of a RANSAC fit as arrays, for the vectorised vote: image position, disparity,
 // weight, and minus the weight a point behind the plane takes away.
 struct VotePoints {
-  std::vector<double> x, y, d, w, minus_behind;
+  std::vector<double> x, y, d, w, minus_behind, minus_front;
 };
 
 // Each point's vote for the plane d = a x + b y + c, into out[u - begin]: its weight when within
-// `threshold` of it, its minus_behind when more than `margin` behind it, else 0.
+// `threshold` of it, its minus_behind when more than `margin` behind it, its minus_front (0 but
+// for ground contacts) when more than `margin` in front, else 0.
 SP_SIMD_CLONES void Votes(const VotePoints& v, int begin, int end, double a, double b, double c,
                           double threshold, double margin, double* out) {
   const double* __restrict x = v.x.data();
@@ -242,9 +245,13 @@ SP_SIMD_CLONES void Votes(const VotePoints& v, int begin, int end, double a, dou
   const double* __restrict d = v.d.data();
   const double* __restrict w = v.w.data();
   const double* __restrict mb = v.minus_behind.data();
+  const double* __restrict mf = v.minus_front.data();
   for (int u = begin; u < end; ++u) {
     const double res = d[u] - (a * x[u] + b * y[u] + c);
-    out[u - begin] = std::abs(res) <= threshold ? w[u] : (res < -margin ? mb[u] : 0.0);
+    out[u - begin] = std::abs(res) <= threshold ? w[u]
+                     : res < -margin            ? mb[u]
+                     : res > margin             ? mf[u]
+                                                : 0.0;
   }
 }
 
@@ -314,7 +321,9 @@ PlaneFit FitDisparityPlane(const std::vector<DisparityPoint>& pts, const FitOpti
   votes.d.resize(n);
   votes.w.resize(n);
   votes.minus_behind.resize(n);
+  votes.minus_front.resize(n);
   for (int i = 0; i < n; ++i) {
+    votes.minus_front[i] = pts[i].contact ? -(o.contact_front_penalty * pts[i].weight) : 0.0;
     votes.x[i] = pts[i].x_px;
     votes.y[i] = pts[i].y_px;
     votes.d[i] = pts[i].disparity_px;
@@ -505,7 +514,7 @@ std::vector<std::vector<DisparityPoint>> GroundContactPoints(
           const int l = labels(y + 1, x);
           if (l >= 0 && l < n && is_ground[l]) {
             const double ye = edge_row(x, y);
-            out[r].push_back({static_cast<double>(x), ye, ground.At(x, ye), weight});
+            out[r].push_back({static_cast<double>(x), ye, ground.At(x, ye), weight, true});
             if (located) (*located)[r].push_back(found);
           }
         }

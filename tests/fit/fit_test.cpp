@@ -522,6 +522,43 @@ TEST(Fit, GroundContactPointsAtTheSubPixelEdgeLieCloserToTheirPlanes) {
   }
 }
 
+// A box front and a sliver of its left face in one region (room layout 3's box1): the front's
+// right edge is sharp (50 tickets a point), the face's far edge weak and 6.9 px behind the front's
+// plane there, the front's bottom edge on the floor. The plane through the two vertical edges
+// leaves nothing behind it, but passes under the floor along the bottom edge: the contacts there,
+// in front of it, rule it out.
+TEST(Fit, APlaneMayNotPassUnderTheFloorAlongTheRegionsContacts) {
+  const DisparityPlane front{-0.035, 0, 40.15};
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> noise(-0.1, 0.1);
+  std::vector<DisparityPoint> pts;
+  for (int y = 213; y <= 289; y += 3) pts.push_back({231, double(y), front.At(231, y), 50});
+  for (int y = 214; y <= 302; y += 3) pts.push_back({77, double(y), 30.6 + noise(rng), 5.5});
+  for (int x = 110; x <= 228; x += 6) {
+    const double y = 315 - 0.12 * (x - 110);
+    pts.push_back({double(x), y, front.At(x, y) + noise(rng), 6});
+  }
+  for (int x = 89; x <= 224; x += 3) {
+    const double y = 316 - 0.12 * (x - 89);
+    pts.push_back({double(x), y, front.At(x, y) + noise(rng), 4, true});
+  }
+  const PlaneFit with = FitDisparityPlane(pts, FitOptions{}, 1);
+  ASSERT_TRUE(with.success);
+  EXPECT_NEAR(with.plane.a, front.a, 0.003);
+  EXPECT_NEAR(with.plane.At(150, 250), front.At(150, 250), 0.3);
+  // The same points as plain matches: the plane through the two edges wins.
+  for (auto& p : pts) p.contact = false;
+  const PlaneFit without = FitDisparityPlane(pts, FitOptions{}, 1);
+  ASSERT_TRUE(without.success);
+  EXPECT_GT(without.plane.a, 0) << "the test needs the wrong plane to win without contacts";
+  FitOptions off;
+  off.contact_front_penalty = 0;
+  for (auto& p : pts) p.contact = true;
+  EXPECT_GT(FitDisparityPlane(pts, off, 1).plane.a, 0);
+  off.contact_front_penalty = -1;
+  EXPECT_THROW(off.Check(), Error);
+}
+
 // A table's underside 0.46 m above a camera 0.25 m off the floor, seen along its back edge: the
 // orientation is known (level), and its points, a third of them strays, only place it. With a
 // Middlebury-style doffs the disparity is not proportional to 1/offset: the fit must allow it.

@@ -458,6 +458,9 @@ TEST(Register, AnUnconstrainedMotionIsRightAcrossItsFreeDirection) {
   // the free direction instead of 5 mm: this pair's planes leave the choice nearly tied, which is
   // the planes' accuracy, not the free direction's handling that this test is about.
   po.boundary.min_hole_perimeter_px = 1 << 20;
+  // Likewise without the penalty for ground contacts in front of a plane (the default since
+  // 2026-12-24): 25 mm across with it, by the same near tie.
+  po.fit.contact_front_penalty = 0;
   View v[2];  // with their images: the candidate pairs' colours
   std::vector<Pose> world_from_cam;
   for (int k = 16; k <= 18; ++k) {

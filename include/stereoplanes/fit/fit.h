@@ -20,6 +20,11 @@ namespace stereoplanes::fit {
 struct DisparityPoint {
   double x_px = 0, y_px = 0, disparity_px = 0;
   double weight = 1;  ///< tickets, e^(1/C) capped
+  /// A ground contact (GroundContactPoints): where the region meets the ground, so no plane of
+  /// the region passes under it. FitDisparityPlane penalises a hypothesis it lies in front of as
+  /// it does one a point lies behind (a plane through a box's far edge went under the floor
+  /// along the box's bottom edge).
+  bool contact = false;
 };
 
 struct FitOptions {
@@ -36,6 +41,13 @@ struct FitOptions {
   /// behind_margin_px behind it, >= 0 (0 = the paper's plain vote).
   double behind_penalty = 3.0;
   double behind_margin_px = 1.0;  ///< pixels, > 0
+  /// A ground contact (DisparityPoint::contact) more than behind_margin_px in front of a
+  /// hypothesis costs it this many times its tickets, >= 0 (as a point behind costs
+  /// behind_penalty times its own): the plane would pass under the floor along the region's
+  /// bottom edge. Over the bench's eight layouts: 154 -> 155 planes within at 3 (box1's front in
+  /// room/strong layout 3, 38.7 -> 0.8 degrees); at 12.5 the same box in the other textures too,
+  /// but a ceiling of the wall scene 0.1 -> 10 degrees.
+  double contact_front_penalty = 3.0;
   /// A plane must keep its disparity within [min_disparity_px, max_disparity_px] over the
   /// bounding box of the region's points (RANSAC hypotheses that leave it are refused); the
   /// pipeline sets it to the search range with a margin. Unbounded by default.
