@@ -233,6 +233,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--level-split-seeds", o.split.level_split_min_seed_share,
                 "... and the level part holds at least this share of the line's points (0-1)")
       ->capture_default_str();
+  c->add_option("--level-split-points", o.split.level_split_min_points,
+                "... a level line found among the region's points when it has at least this many "
+                "(the second look, when the region's plane finds no second surface)")
+      ->capture_default_str();
   c->add_option("--level-split-margin", o.split.level_split_front_margin_px,
                 "... points in front of the region's plane farther than this from its inliers' "
                 "box (px) not counting as an occluder's edge")

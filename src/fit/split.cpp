@@ -36,6 +36,8 @@ void SplitOptions::Check() const {
   CheckOption(level_split_max_tilt_deg >= 0 && level_split_max_tilt_deg <= 90,
               "SplitOptions.level_split_max_tilt_deg", level_split_max_tilt_deg,
               "must be in [0, 90]");
+  CheckOption(level_split_min_points >= 3, "SplitOptions.level_split_min_points",
+              level_split_min_points, "must be >= 3");
   CheckOption(level_split_front_margin_px >= 0, "SplitOptions.level_split_front_margin_px",
               level_split_front_margin_px, "must be >= 0");
   CheckOption(level_split_min_seed_share >= 0 && level_split_min_seed_share <= 1,

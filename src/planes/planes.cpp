@@ -252,6 +252,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       if (!second && ground_cam && o.split.level_split) {
         fit::SplitOptions near_support = o.split;
         near_support.front_margin_px = o.split.level_split_front_margin_px;
+        near_support.min_points = o.split.level_split_min_points;
         second = fit::FindSecondSurface(points[r], *first[r], fo, near_support,
                                         static_cast<std::uint64_t>(r));
         if (second && second->first_plane) second.reset();  // not two faces standing on it

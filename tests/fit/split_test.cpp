@@ -434,6 +434,7 @@ TEST(Split, OptionsAreChecked) {
   bad([](SplitOptions& o) { o.level_split_max_tilt_deg = 91; });
   bad([](SplitOptions& o) { o.level_split_min_seed_share = 1.5; });
   bad([](SplitOptions& o) { o.level_split_front_margin_px = std::nan(""); });
+  bad([](SplitOptions& o) { o.level_split_min_points = 2; });
   EXPECT_NO_THROW(SplitOptions{}.Check());
 }
 

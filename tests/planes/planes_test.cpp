@@ -349,6 +349,22 @@ TEST(Planes, ATableLegAndTheUndersideOfItsColourAreSplitByGravity) {
   EXPECT_EQ(cv::countNonZero(a.disparity_px != b.disparity_px), 0);
 }
 
+// Layout 5: the underside's back edge has 9 points the leg's plane leaves out, fewer than the
+// 10 a second surface needs; with gravity fixing the orientation they need only place the line.
+TEST(Planes, AFewPointsAlongALevelLinePlaceTheUnderside) {
+  synth::SynthOptions so;
+  so.seed = 5;
+  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  PlanesOptions o = RangeOf(f);
+  const eval::PlaneMatch split = FoundWithTheFloor(f, o, "table.bottom");
+  ASSERT_TRUE(split.found);
+  EXPECT_LT(split.normal_error_deg, 0.05);
+  EXPECT_LT(split.depth_error_relative, 0.01);
+  o.split.level_split_min_points = 10;
+  EXPECT_GT(FoundWithTheFloor(f, o, "table.bottom").normal_error_deg, 45.0)
+      << "the test needs the points to be fewer than 10";
+}
+
 // The textureless room, layout 5: the east wall is one region whose points off its plane (a
 // band matched with a bias) agree on another plane, 24 degrees from the first but only 1.1 px
 // from it where the two parts would meet: neither a crease nor an occlusion step. The split is

@@ -106,12 +106,15 @@ struct SplitOptions {
   /// it, one region: the leg's edges fit an upright plane and the underside's back edge a level
   /// line, and without texture no pixel tells them apart.
   /// When the region's plane finds no second surface, one is looked for again with
-  /// front_margin_px at level_split_front_margin_px (>= 0), and split off only as level: a leg's
-  /// plane, extrapolated, puts the underside's edge in front of it.
+  /// front_margin_px at level_split_front_margin_px (>= 0) and min_points at
+  /// level_split_min_points (>= 3: gravity fixes the orientation, and the points need only place
+  /// the line; 10 missed two undersides whose back edge had 9), and split off only as level: a
+  /// leg's plane, extrapolated, puts the underside's edge in front of it.
   bool level_split = true;
   double level_split_max_tilt_deg = 10;
   double level_split_min_seed_share = 0.8;
   double level_split_front_margin_px = 20;
+  int level_split_min_points = 6;
   /// Two surfaces, not one seen with a bias: where the parts meet, their planes differ by at
   /// least min_cut_step_px (pixels, >= 0; one occludes the other), or they meet there (within
   /// max_crease_step_px, >= 0) at min_crease_deg or more (degrees, in [0, 90]; a crease).
