@@ -289,6 +289,16 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
             level = p;
           }
         }
+        // Points over a band rather than along one line: the level plane that fits them, when
+        // their own plane is near level.
+        const auto second_cam = PlaneFromDisparityPlane(second->plane, calib);
+        if (!level && first_upright && o.split.level_split && second_cam &&
+            std::abs(second_cam->normal.dot(up)) >=
+                std::cos(o.split.level_split_max_tilt_deg * std::numbers::pi / 180)) {
+          const Eigen::Vector3d side = second_cam->normal.dot(up) > 0 ? up : Eigen::Vector3d(-up);
+          const fit::PlaneFit f = fit::FitPlaneOfOrientation(inliers, side, calib, fo);
+          if (f.success) level = f.plane;
+        }
       }
       const cv::Rect box = seg.regions[r].bbox;
       auto undo = [&]() {

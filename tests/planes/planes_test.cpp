@@ -365,6 +365,24 @@ TEST(Planes, AFewPointsAlongALevelLinePlaceTheUnderside) {
       << "the test needs the points to be fewer than 10";
 }
 
+// The textureless room, layout 8: the points the leg's plane leaves out spread over a band, not
+// along one line, so no level plane through a line is offered; their own plane is near level,
+// and the level plane that fits them is the underside (90 degrees off and 28 % deep without the
+// level split).
+TEST(Planes, ALevelBandOfPointsPlacesTheUnderside) {
+  synth::SynthOptions so;
+  so.texture = synth::TextureMode::kNone;
+  so.seed = 8;
+  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  PlanesOptions o = RangeOf(f);
+  const eval::PlaneMatch split = FoundWithTheFloor(f, o, "table.bottom");
+  ASSERT_TRUE(split.found);
+  EXPECT_LT(split.normal_error_deg, 0.05);
+  EXPECT_LT(split.depth_error_relative, 0.01);
+  o.split.level_split = false;
+  EXPECT_GT(FoundWithTheFloor(f, o, "table.bottom").normal_error_deg, 45.0);
+}
+
 // The textureless room, layout 5: the east wall is one region whose points off its plane (a
 // band matched with a bias) agree on another plane, 24 degrees from the first but only 1.1 px
 // from it where the two parts would meet: neither a crease nor an occlusion step. The split is

@@ -99,8 +99,10 @@ struct SplitOptions {
   /// 19 degrees off after it, against 5 and 1.6).
   double min_decided_share = 0.2;
   /// Gravity backs a split the pixels cannot (with a ground plane only): a level second surface
-  /// through its points' line beside a first surface within level_split_max_tilt_deg of upright
-  /// (degrees, in [0, 90]) needs no decided pixels when its part holds at least
+  /// through its points' line (or, when they spread over a band and their plane is within
+  /// level_split_max_tilt_deg of level, the level plane that fits them) beside a first surface
+  /// within level_split_max_tilt_deg of upright (degrees, in [0, 90]) needs no decided pixels
+  /// when its part holds at least
   /// level_split_min_seed_share of those points (in [0, 1]: a biased edge of a wall lies inside
   /// the wall's hull, not in the rest). A table's underside and a leg of its colour in front of
   /// it, one region: the leg's edges fit an upright plane and the underside's back edge a level
