@@ -230,7 +230,7 @@ double NormalSigmaDeg(const std::vector<DisparityPoint>& pts, const DisparityPla
 namespace {
 
 // The points of a RANSAC fit as arrays, for the vectorised vote: image position, disparity,
-// weight, and minus the weight a point behind the plane takes away.
+// weight, and minus the weight a point behind the plane (a contact in front of it) takes away.
 struct VotePoints {
   std::vector<double> x, y, d, w, minus_behind, minus_front;
 };

@@ -404,7 +404,9 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     level_normal.resize(n);
     for (int r : changed) fit_region(r);
     for (const auto& [r, plane] : level_parts) {
-      level_normal[r] = PlaneFromDisparityPlane(plane, calib)->normal;
+      const std::optional<Plane> level_cam = PlaneFromDisparityPlane(plane, calib);
+      if (!level_cam) continue;  // (a level candidate is a camera plane: not reached)
+      level_normal[r] = level_cam->normal;
       const fit::PlaneFit f = fit::FitPlaneOfOrientation(points[r], *level_normal[r], calib, fo);
       first[r] = f.success ? f.plane : plane;
     }
