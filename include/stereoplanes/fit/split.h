@@ -102,11 +102,12 @@ struct SplitOptions {
   /// through its points' line (or, when they spread over a band and their plane is within
   /// level_split_max_tilt_deg of level, the level plane that fits them) beside a first surface
   /// within level_split_max_tilt_deg of upright (degrees, in [0, 90]) needs no decided pixels
-  /// when its part holds at least
-  /// level_split_min_seed_share of those points (in [0, 1]: a biased edge of a wall lies inside
-  /// the wall's hull, not in the rest). A table's underside and a leg of its colour in front of
-  /// it, one region: the leg's edges fit an upright plane and the underside's back edge a level
-  /// line, and without texture no pixel tells them apart.
+  /// when its part holds at least level_split_min_seed_share of those points (in [0, 1]: a
+  /// biased edge of a wall lies inside the wall's hull, not in the rest). A table's underside
+  /// and a leg of its colour in front of it, one region: the leg's edges fit an upright plane
+  /// and the underside's back edge a level line, and without texture no pixel tells them apart.
+  /// Over the bench's eight layouts: 10 of its 24 undersides within, none without (147 -> 157 of
+  /// 235 planes; docs/BENCHMARKS.md, session 26).
   /// When the region's plane finds no second surface, one is looked for again with
   /// front_margin_px at level_split_front_margin_px (>= 0) and min_points at
   /// level_split_min_points (>= 3: gravity fixes the orientation, and the points need only place
