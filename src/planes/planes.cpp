@@ -283,6 +283,8 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
         for (const DisparityPlane& p : fit::GravityPlanesThroughLine(
                  inliers, second->plane, calib, up, o.line_prior.max_spread_px)) {
           candidates.push_back(p);
+          // (GravityPlanesThroughLine's level plane has the normal `up` itself: 1 mrad tells
+          // it from the upright one.)
           const auto p_cam = PlaneFromDisparityPlane(p, calib);
           if (first_upright && o.split.level_split && p_cam &&
               std::abs(p_cam->normal.dot(up)) > std::cos(1e-3)) {

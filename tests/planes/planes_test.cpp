@@ -20,6 +20,14 @@ synth::RenderedFrame Room() {
   return synth::RenderFrame(synth::MakeScene(o), 0);
 }
 
+// Frame 0 of the room at the renderer's defaults but texture and layout.
+synth::RenderedFrame RoomLayout(synth::TextureMode texture, std::uint64_t seed) {
+  synth::SynthOptions o;
+  o.texture = texture;
+  o.seed = seed;
+  return synth::RenderFrame(synth::MakeScene(o), 0);
+}
+
 // Frame 0 of the textureless corridor, layout `seed`.
 synth::RenderedFrame Corridor(std::uint64_t seed = 1) {
   synth::SynthOptions o;
@@ -265,10 +273,7 @@ TEST(Planes, PointsOnShallowEdgesHoldAPlane) {
 // found on the floor (0.02 px RMS about the plane through its line that fits them, 0.19 px about
 // that orientation) turn it (session 21).
 TEST(Planes, ABoxFaceSeenAlongOneEdgeIsTurnedByItsEdgeOnTheFloor) {
-  synth::SynthOptions so;
-  so.texture = synth::TextureMode::kNone;
-  so.seed = 1;
-  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  const auto f = RoomLayout(synth::TextureMode::kNone, 1);
   PlanesOptions o = RangeOf(f);
   const eval::PlaneMatch held = FoundWithTheFloor(f, o, "box1.front");
   ASSERT_TRUE(held.found);
@@ -303,9 +308,7 @@ TEST(Planes, AWallStandingOnTheFloorIsHeldByItsContactLine) {
 // contour runs on past the box's top edge (a T-junction): the box is behind it, and takes the
 // plane along its own edge.
 TEST(Planes, ABoxBehindATableLegTakesThePlaneAlongItsOwnEdge) {
-  synth::SynthOptions so;
-  so.texture = synth::TextureMode::kNone;
-  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  const auto f = RoomLayout(synth::TextureMode::kNone, 1);
   PlanesOptions o = RangeOf(f);
   const eval::PlaneMatch with = FoundWithTheFloor(f, o, "box2.front");
   ASSERT_TRUE(with.found);
@@ -324,8 +327,7 @@ TEST(Planes, ABoxBehindATableLegTakesThePlaneAlongItsOwnEdge) {
 // upright, and the level plane through that line takes the rest of the region (stage 5b's
 // level split). Its fits then only place that orientation.
 TEST(Planes, ATableLegAndTheUndersideOfItsColourAreSplitByGravity) {
-  synth::SynthOptions so;
-  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  const auto f = RoomLayout(synth::TextureMode::kMixed, 1);
   PlanesOptions o = RangeOf(f);
   o.split.level_split = false;
   const PlanesResult joined = EstimatePlanes(WithTheFloor(f), o);
@@ -352,9 +354,7 @@ TEST(Planes, ATableLegAndTheUndersideOfItsColourAreSplitByGravity) {
 // Layout 5: the underside's back edge has 9 points the leg's plane leaves out, fewer than the
 // 10 a second surface needs; with gravity fixing the orientation they need only place the line.
 TEST(Planes, AFewPointsAlongALevelLinePlaceTheUnderside) {
-  synth::SynthOptions so;
-  so.seed = 5;
-  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  const auto f = RoomLayout(synth::TextureMode::kMixed, 5);
   PlanesOptions o = RangeOf(f);
   const eval::PlaneMatch split = FoundWithTheFloor(f, o, "table.bottom");
   ASSERT_TRUE(split.found);
@@ -370,10 +370,7 @@ TEST(Planes, AFewPointsAlongALevelLinePlaceTheUnderside) {
 // and the level plane that fits them is the underside (90 degrees off and 28 % deep without the
 // level split).
 TEST(Planes, ALevelBandOfPointsPlacesTheUnderside) {
-  synth::SynthOptions so;
-  so.texture = synth::TextureMode::kNone;
-  so.seed = 8;
-  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  const auto f = RoomLayout(synth::TextureMode::kNone, 8);
   PlanesOptions o = RangeOf(f);
   const eval::PlaneMatch split = FoundWithTheFloor(f, o, "table.bottom");
   ASSERT_TRUE(split.found);
@@ -388,10 +385,7 @@ TEST(Planes, ALevelBandOfPointsPlacesTheUnderside) {
 // from it where the two parts would meet: neither a crease nor an occlusion step. The split is
 // not made; made, the wall's larger part kept 21 points and a plane 19 degrees off.
 TEST(Planes, ASurfaceMatchedWithABiasIsNotSplit) {
-  synth::SynthOptions so;
-  so.texture = synth::TextureMode::kNone;
-  so.seed = 5;
-  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  const auto f = RoomLayout(synth::TextureMode::kNone, 5);
   PlanesOptions o = RangeOf(f);
   const eval::PlaneMatch kept = FoundWithTheFloor(f, o, "wall_east");
   ASSERT_TRUE(kept.found);
