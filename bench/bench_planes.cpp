@@ -83,6 +83,7 @@ double g_split_share = -1;      // --split-decided-share: split.min_decided_shar
 int g_split_rest = -1;          // --split-rest-to-second: split.rest_to_second
 int g_level_split = -1;         // --level-split: split.level_split
 double g_contact_front_penalty = -1;  // --contact-front-penalty: fit.contact_front_penalty
+int g_check_explained = -1;           // --ground-check-explained: ground_check.fit_with_explained
 int g_mask_dilation = -1;             // --mask-dilation: MatchOptions::mask_dilation_px
 int g_supersample = -1;               // --supersample: SynthOptions::supersample
 long g_ransac_seed = -1;              // --ransac-seed: FitOptions::seed
@@ -109,6 +110,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_split_rest >= 0) o.split.rest_to_second = g_split_rest != 0;
   if (g_level_split >= 0) o.split.level_split = g_level_split != 0;
   if (g_contact_front_penalty >= 0) o.fit.contact_front_penalty = g_contact_front_penalty;
+  if (g_check_explained >= 0) o.ground_check.fit_with_explained = g_check_explained != 0;
   if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
   if (g_refine_passes >= 0) o.segment.boundary_refine_passes = g_refine_passes;
   if (g_gravity_snap >= 0) o.line_prior.gravity_snap_deg = g_gravity_snap;
@@ -336,6 +338,9 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--level-split")) g_level_split = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--contact-front-penalty")) {
       g_contact_front_penalty = std::atof(argv[i + 1]);
+    }
+    if (!std::strcmp(argv[i], "--ground-check-explained")) {
+      g_check_explained = std::atoi(argv[i + 1]);
     }
     if (!std::strcmp(argv[i], "--mask-dilation")) g_mask_dilation = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--arm-table")) g_arm_table = std::atoi(argv[i + 1]) != 0;

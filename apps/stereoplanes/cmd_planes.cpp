@@ -134,6 +134,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "with a ground plane, a ground region whose own edges stand in front of it is not "
                 "ground (a uniform face passes --ground-sad under any plane)")
       ->capture_default_str();
+  c->add_option("--ground-check-explained", o.ground_check.fit_with_explained,
+                "the check also fits a region's points in front with those its neighbours' "
+                "planes explain, when some are unexplained (a box front meeting its sides)")
+      ->capture_default_str();
   c->add_option("--ground-check-texture", o.ground_check.max_texture,
                 "only ground regions with at most this horizontal texture are checked, grey "
                 "levels summed over channels")

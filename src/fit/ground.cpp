@@ -253,6 +253,15 @@ GroundCheck CheckGroundRegions(const std::vector<std::vector<DisparityPoint>>& p
       out.contradicted[r] =
           stands(*plane_of_region[by[k]], front, front.size() + along.size(), true);
     }
+    // ... or the plane of all its points in front, when a neighbour explains some and nothing
+    // the rest: a face that meets its neighbours at convex edges, whose edges those faces' planes
+    // explain as well, but not its edges where nothing stands (a box front on a table, its sides
+    // and top beside it). Background seen past occluders has every edge in front explained.
+    if (!out.contradicted[r] && o.fit_with_explained && !against.empty() && !excused.empty() &&
+        static_cast<int>(front.size()) >= o.min_points) {
+      const PlaneFit f = FitDisparityPlane(front, fit, static_cast<std::uint64_t>(r));
+      out.contradicted[r] = f.success && stands(f.plane, front, front.size() + along.size(), true);
+    }
   }
   return out;
 }

@@ -244,6 +244,43 @@ TEST(GroundCheck, ABandOfAFaceWhosePlaneExplainsItAllRoundIsNotGround) {
   EXPECT_TRUE(c.contradicted[2]);
 }
 
+TEST(GroundCheck, AFrontWhoseConvexEdgesItsNeighboursExplainIsNotGround) {
+  // A box front on a table (region 1, labelled ground), its top (region 3) and right side
+  // (region 2) beside it, not ground, with their planes; the front's plane leans back (the arm
+  // camera looks down on it) and meets theirs along its top and right edges, whose points those
+  // planes explain. Only five points on its left edge, beside the table, nothing explains: too
+  // few to stand on, and each neighbour's plane holds its own edge only.
+  CheckScene s({cv::Rect(40, 40, 40, 30), cv::Rect(80, 40, 10, 30), cv::Rect(40, 30, 50, 10)});
+  ASSERT_EQ(s.seg.labels(50, 60), 1);
+  ASSERT_EQ(s.seg.labels(50, 85), 2);
+  ASSERT_EQ(s.seg.labels(35, 60), 3);
+  const DisparityPlane front{0, -0.1, 36};                      // 32 at its top, 29.1 at its bottom
+  const DisparityPlane side{0.5, -0.1, 36 - 0.5 * 79};          // through its right edge (x = 79)
+  const DisparityPlane top{0, -0.3, 36 - 0.1 * 40 + 0.3 * 40};  // through its top edge (y = 40)
+  s.is_ground[2] = s.is_ground[3] = false;
+  s.plane[2] = side;
+  s.plane[3] = top;
+  s.Edge(1, 79, 40, 79, 69, front);
+  s.Edge(1, 41, 40, 78, 40, front);
+  s.Edge(1, 40, 57, 40, 69, front);
+  const GroundCheck c = s.Run();
+  EXPECT_EQ(c.contradicting[1], 5);
+  EXPECT_TRUE(c.contradicted[1]);
+  GroundCheckOptions neighbours_only;
+  neighbours_only.fit_with_explained = false;
+  EXPECT_FALSE(s.Run(neighbours_only).contradicted[1]);
+  // Without the left edge's points every point in front is explained, as for background seen
+  // past occluders: it stays ground.
+  CheckScene past({cv::Rect(40, 40, 40, 30), cv::Rect(80, 40, 10, 30), cv::Rect(40, 30, 50, 10)});
+  past.is_ground[2] = past.is_ground[3] = false;
+  past.plane[2] = side;
+  past.plane[3] = top;
+  past.Edge(1, 79, 40, 79, 69, front);
+  past.Edge(1, 41, 40, 78, 40, front);
+  EXPECT_EQ(past.Run().contradicting[1], 0);
+  EXPECT_FALSE(past.Run().contradicted[1]);
+}
+
 TEST(GroundCheck, EdgesInACornerOfAFloorSeenOnItsOwnEdgesLeaveItGround) {
   // A textureless floor: 6 points of its own on the ground (its crease with a wall), and 14
   // along one edge of an object whose plane is off, which nothing explains. The contradicting

@@ -60,6 +60,15 @@ PlanesInput WithTheFloor(const synth::RenderedFrame& f) {
   return in;
 }
 
+// An arm frame's pair with its table top as the ground plane.
+PlanesInput WithTheTable(const synth::RenderedFrame& f) {
+  PlanesInput in{f.left, f.right, f.scene.calibration, std::nullopt};
+  for (const auto& p : f.scene.planes) {
+    if (p.name == "table.top") in.ground_in_cam = p.plane_in_cam;
+  }
+  return in;
+}
+
 // Default options searching up to the frame's largest true disparity (+10 %).
 PlanesOptions RangeOf(const synth::RenderedFrame& f) {
   PlanesOptions o;
@@ -401,10 +410,7 @@ TEST(Planes, ASurfaceMatchedWithABiasIsNotSplit) {
 // its plane.
 TEST(Planes, AUniformBoxTopIsNotTakenForTheTableUnderIt) {
   const auto f = Arm(1);
-  PlanesInput in{f.left, f.right, f.scene.calibration, std::nullopt};
-  for (const auto& p : f.scene.planes) {
-    if (p.name == "table.top") in.ground_in_cam = p.plane_in_cam;
-  }
+  const PlanesInput in = WithTheTable(f);
   ASSERT_TRUE(in.ground_in_cam);
   auto found = [&](const PlanesOptions& o) {
     const PlanesResult r = EstimatePlanes(in, o);
@@ -421,6 +427,53 @@ TEST(Planes, AUniformBoxTopIsNotTakenForTheTableUnderIt) {
   ASSERT_TRUE(top.found);
   EXPECT_LT(top.normal_error_deg, 1.0);
   EXPECT_LT(top.depth_error_relative, 0.01);
+}
+
+// The arm scene, layout 6, given its table top as the ground: two boxes' fronts, uniform, pass
+// the global match's SAD test under the table's plane. Their top and side edges lie on the
+// planes of the box's top and side faces, which explain them as they would an occluder's edge;
+// only a few points on their other edges stand unexplained in front of the table. The plane of
+// all their points in front stands on them, and they are not ground.
+TEST(Planes, ABoxFrontMeetingItsSidesIsNotTakenForTheTableUnderIt) {
+  const auto f = Arm(6);
+  const PlanesInput in = WithTheTable(f);
+  ASSERT_TRUE(in.ground_in_cam);
+  // Per face: the share of its pixels in regions labelled ground, and the median disparity error
+  // over them.
+  auto face = [&](const PlanesOptions& o, const std::string& name) {
+    const PlanesResult r = EstimatePlanes(in, o);
+    const ScenePlane* gp = nullptr;
+    for (const auto& p : f.scene.planes) {
+      if (p.name == name) gp = &p;
+    }
+    int px = 0, ground = 0;
+    std::vector<double> err;
+    for (int y = 0; y < f.left.rows; ++y) {
+      for (int x = 0; x < f.left.cols; ++x) {
+        if (f.scene.plane_labels(y, x) != gp->id) continue;
+        ++px;
+        ground += r.ground_regions[r.segmentation.labels(y, x)];
+        const float d = r.disparity_px(y, x);
+        err.push_back(
+            IsValidDisparity(d) ? std::abs(static_cast<double>(d - f.disparity_left(y, x))) : 1e9);
+      }
+    }
+    std::nth_element(err.begin(), err.begin() + err.size() / 2, err.end());
+    return std::pair{static_cast<double>(ground) / px, err[err.size() / 2]};
+  };
+  PlanesOptions o = RangeOf(f);
+  PlanesOptions neighbours_only = o;
+  neighbours_only.ground_check.fit_with_explained = false;
+  for (const char* name : {"object3.front", "object5.front"}) {
+    const auto [ground, error] = face(o, name);
+    const auto [ground_before, error_before] = face(neighbours_only, name);
+    ASSERT_GT(ground_before, 0.4) << name << ": the test needs the front labelled table";
+    EXPECT_LT(ground, 0.05) << name;
+    // 1.6 and 0.5 px (5.1 and 1.8 as the table's): the fronts' own points are biased where the
+    // face leans back steeply, but they are the face's.
+    EXPECT_LT(error, 2.0) << name;
+    EXPECT_LT(error, error_before) << name;
+  }
 }
 
 // The arm scene, layout 8: box 5's front and left faces are one colour and one region. The
