@@ -4,7 +4,8 @@
 //   [--segment-angle DEG] [--arm-table 0|1] [--merge-disparity PX] [--split 0|1]
 //   [--split-decided-share S] [--split-rest-to-second 0|1] [--level-split 0|1] [--mask-dilation PX]
 //   [--supersample N] [--ransac-seed N] [--boundary-refine PASSES]
-//   [--boundary-refine-difference GREY] [--gravity-snap DEG]
+//   [--boundary-refine-difference GREY] [--gravity-snap DEG] [--snap-chi2-per-point C]
+//   [--support-share S] [--ground-check-explained 0|1]
 //   [--ground-tilt DEG] [--ground-check 0|1] [--contact-front PX] [--only SCENE]
 //   [--min-hole-perimeter PX] [--ownership-credit C] [--fragment-chroma C]
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
@@ -89,6 +90,9 @@ int g_supersample = -1;               // --supersample: SynthOptions::supersampl
 long g_ransac_seed = -1;              // --ransac-seed: FitOptions::seed
 int g_refine_passes = -1;             // --boundary-refine: SegmentOptions::boundary_refine_passes
 double g_gravity_snap = -1;           // --gravity-snap: LinePriorOptions::gravity_snap_deg
+double g_snap_per_point =
+    -1;  // --snap-chi2-per-point: LinePriorOptions::gravity_snap_chi2_per_point
+double g_support_share = -1;  // --support-share: LinePriorOptions::support_min_share
 double g_refine_diff = -1;    // --boundary-refine-difference: ...boundary_refine_min_difference
 double g_contact_front = -1;  // --contact-front: ground_contact_max_front_px (< 0: default)
 int g_ground_check = -1;      // --ground-check: ground_check.enabled (< 0: the default)
@@ -114,6 +118,8 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
   if (g_refine_passes >= 0) o.segment.boundary_refine_passes = g_refine_passes;
   if (g_gravity_snap >= 0) o.line_prior.gravity_snap_deg = g_gravity_snap;
+  if (g_snap_per_point >= 0) o.line_prior.gravity_snap_chi2_per_point = g_snap_per_point;
+  if (g_support_share >= 0) o.line_prior.support_min_share = g_support_share;
   if (g_min_hole >= 0) o.boundary.min_hole_perimeter_px = g_min_hole;
   if (g_own_credit >= 0) o.ownership.occluded_credit = g_own_credit;
   if (g_fragment >= 0) o.merge.fragment_max_chroma = g_fragment;
@@ -328,6 +334,8 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--ransac-seed")) g_ransac_seed = std::atol(argv[i + 1]);
     if (!std::strcmp(argv[i], "--boundary-refine")) g_refine_passes = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--gravity-snap")) g_gravity_snap = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--snap-chi2-per-point")) g_snap_per_point = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--support-share")) g_support_share = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--min-hole-perimeter")) g_min_hole = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--ownership-credit")) g_own_credit = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--fragment-chroma")) g_fragment = std::atof(argv[i + 1]);

@@ -332,6 +332,14 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--gravity-snap-chi2", o.line_prior.gravity_snap_max_chi2,
                 "... allowing its points' chi-square to rise by at most this")
       ->capture_default_str();
+  c->add_option("--gravity-snap-chi2-per-point", o.line_prior.gravity_snap_chi2_per_point,
+                "... or by this many times its number of points, whichever is larger")
+      ->capture_default_str();
+  c->add_option("--support-share", o.line_prior.support_min_share,
+                "without a ground plane, the largest plane, when it covers at least this share of "
+                "the image, stands in for gravity in the snap: parallel or perpendicular to it "
+                "(0 = off)")
+      ->capture_default_str();
   c->add_option(
        "--manhattan-snap", o.line_prior.manhattan_snap_deg,
        "... and a vertical one within this many degrees of parallel or perpendicular to "

@@ -202,6 +202,11 @@ void LinePriorOptions::Check() const {
       "LinePriorOptions.manhattan_snap_deg", manhattan_snap_deg, "must be in [0, 20]");
   CheckOption(gravity_snap_max_chi2 > 0, "LinePriorOptions.gravity_snap_max_chi2",
               gravity_snap_max_chi2, "must be > 0");
+  CheckOption(std::isfinite(gravity_snap_chi2_per_point) && gravity_snap_chi2_per_point >= 0,
+              "LinePriorOptions.gravity_snap_chi2_per_point", gravity_snap_chi2_per_point,
+              "must be >= 0");
+  CheckOption(support_min_share >= 0 && support_min_share <= 1,
+              "LinePriorOptions.support_min_share", support_min_share, "must be in [0, 1]");
   CheckOption(occluder_max_depth_ratio >= 1, "LinePriorOptions.occluder_max_depth_ratio",
               occluder_max_depth_ratio, "must be >= 1");
 }
@@ -614,7 +619,24 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
   // points do not contradict it. m = n / offset maps linearly to (a, b, c + doffs), so a
   // constrained orientation is a linear subspace of the disparity plane's parameters: vertical
   // normals span two dimensions (the offset and the azimuth stay free), the horizontal one.
-  if (up_in_cam && o.gravity_snap_deg > 0) {
+  // Without a ground plane, the largest well-constrained group, when it covers support_min_share
+  // of the image, stands in for gravity: parallel and perpendicular to it.
+  int support = -1;
+  if (!up_in_cam && o.support_min_share > 0) {
+    double largest = 0;
+    for (const Reference& ref : refs) {
+      if (ref.area_px > largest) support = ref.group, largest = ref.area_px;
+    }
+    if (largest < o.support_min_share * static_cast<double>(seg.labels.total())) support = -1;
+  }
+  std::optional<Eigen::Vector3d> snap_up = up_in_cam;
+  if (support >= 0) {
+    if (const auto p = PlaneFromDisparityPlane(merged.group_plane[support], calib)) {
+      snap_up = p->normal.normalized();
+    }
+  }
+  if (snap_up && o.gravity_snap_deg > 0) {
+    const Eigen::Vector3d& axis = *snap_up;  // gravity, or the support's normal
     // The map m -> (a, b, c + doffs), column by column: ToDisparityPlane of unit m.
     Eigen::Matrix3d lin;
     for (int i = 0; i < 3; ++i) {
@@ -648,7 +670,8 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       const double sigma2 = NoiseVariance(pts[g], fitted, o.min_sigma_px);
       if (CappedChi2(pts[g], snapped, sigma2, o.max_point_chi2) -
               CappedChi2(pts[g], fitted, sigma2, o.max_point_chi2) >
-          o.gravity_snap_max_chi2) {
+          std::max(o.gravity_snap_max_chi2,
+                   o.gravity_snap_chi2_per_point * static_cast<double>(pts[g].size()))) {
         return;
       }
       long px = 0;
@@ -665,7 +688,9 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
     };
     const double snap_sin = std::sin(o.gravity_snap_deg * kDeg);
     for (int g = 0; g < ng; ++g) {
-      if (merged.group_fixed[g] || out.source[g] != OrientationSource::kMeasured) continue;
+      if (merged.group_fixed[g] || g == support || out.source[g] != OrientationSource::kMeasured) {
+        continue;
+      }
       // (At least 4 points: their noise about a plane has n - 3 degrees of freedom.)
       if (static_cast<int>(pts[g].size()) < std::max(o.min_reference_points, 4) ||
           seen_along_line(spread[g])) {
@@ -673,15 +698,16 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
       }
       const auto current = PlaneFromDisparityPlane(out.group_plane[g], calib);
       if (!current) continue;
-      const double along_up = current->normal.dot(up);
+      const double along_up = current->normal.dot(axis);
       Eigen::MatrixXd basis;  // columns: the allowed directions of m
-      if (std::abs(along_up) < snap_sin) {
-        const Eigen::Vector3d e1 = (current->normal - along_up * up).normalized();
+      const bool upright = std::abs(along_up) < snap_sin;
+      if (upright) {
+        const Eigen::Vector3d e1 = (current->normal - along_up * axis).normalized();
         basis.resize(3, 2);
         basis.col(0) = e1;
-        basis.col(1) = up.cross(e1).normalized();
+        basis.col(1) = axis.cross(e1).normalized();
       } else if (std::abs(along_up) > std::sqrt(1 - snap_sin * snap_sin)) {
-        basis = up;
+        basis = axis;
       } else {
         continue;
       }
@@ -692,12 +718,17 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
           snapped_plane->normal.dot(current->normal) < std::cos(o.gravity_snap_deg * kDeg)) {
         continue;
       }
-      take(g, *snapped, OrientationSource::kGravity, -1);
+      if (support < 0) {
+        take(g, *snapped, OrientationSource::kGravity, -1);
+      } else {
+        take(g, *snapped,
+             upright ? OrientationSource::kPerpendicular : OrientationSource::kParallel, support);
+      }
     }
     // Manhattan azimuth: a vertical group within manhattan_snap_deg of parallel or perpendicular
     // to the largest vertical reference (walls meet at right angles; cabinets and doors stand
     // along them) takes that azimuth too, under the same tests (its offset refitted).
-    if (o.manhattan_snap_deg > 0) {
+    if (o.manhattan_snap_deg > 0 && up_in_cam) {
       int wall = -1;
       double wall_area = 0;
       Eigen::Vector3d wall_normal = Eigen::Vector3d::Zero();

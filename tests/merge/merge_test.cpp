@@ -618,11 +618,16 @@ struct SnapCase {
       if (p.name == name) target = &p;
     }
     if (!up || !target) return;
+    tilted = Leaning(2.0);
+  }
+  // The target's plane turned by `deg` out of vertical about a horizontal line through its
+  // centroid.
+  DisparityPlane Leaning(double deg) const {
     const Eigen::Vector3d axis = target->plane_in_cam.normal.cross(*up).normalized();
     const Eigen::Vector3d n =
-        Eigen::AngleAxisd(2.0 * std::numbers::pi / 180, axis) * target->plane_in_cam.normal;
-    tilted = *ToDisparityPlane(*Plane::FromNormalOffset(n, -n.dot(target->centroid_in_cam)),
-                               c.frame.scene.calibration);
+        Eigen::AngleAxisd(deg * std::numbers::pi / 180, axis) * target->plane_in_cam.normal;
+    return *ToDisparityPlane(*Plane::FromNormalOffset(n, -n.dot(target->centroid_in_cam)),
+                             c.frame.scene.calibration);
   }
   LinePriorResult Run(const DisparityPlane& points_plane, double noise_px,
                       const std::optional<Eigen::Vector3d>& gravity, const LinePriorOptions& o = {},
@@ -671,8 +676,10 @@ TEST(LinePrior, AWallNearlyVerticalSnapsToVerticalUnlessItsPointsMeasureTheTilt)
   const LinePriorResult kept = k.Run(k.tilted, 0.02, k.up);
   EXPECT_EQ(kept.source[g], OrientationSource::kMeasured);
   EXPECT_EQ(kept.group_plane[g].a, k.tilted.a);
-  // No gravity: nothing snaps.
-  const LinePriorResult none = k.Run(truth, 0.15, std::nullopt);
+  // No gravity, nor the largest plane in its place: nothing snaps.
+  LinePriorOptions no_support;
+  no_support.support_min_share = 0;
+  const LinePriorResult none = k.Run(truth, 0.15, std::nullopt, no_support);
   EXPECT_EQ(none.source[g], OrientationSource::kMeasured);
   EXPECT_EQ(none.group_plane[g].a, k.tilted.a);
   // Three points measure no noise about a plane: no snap, whatever min_reference_points allows.
@@ -713,6 +720,61 @@ TEST(LinePrior, AVerticalWallNearlyParallelToTheLargestTakesItsAzimuth) {
   EXPECT_GT(AngleDeg(r0.group_plane[g], truth, calib), 1e-3);
 }
 
+// The east wall's points exactly on a plane 1.1 degrees out of vertical: snapped, their chi-square
+// rises by more than gravity_snap_max_chi2 over its 2012 points but by less than a quarter per
+// point (an RMS of about 0.1 px at the 0.2 px noise floor: the bias of an edge's matches along
+// its length, which the statistical test alone reads as a measured tilt).
+TEST(LinePrior, ASnapMayRaiseTheChiSquareByAQuarterPerPoint) {
+  SnapCase k("wall_east");
+  ASSERT_TRUE(k.up && k.target);
+  const auto& calib = k.c.frame.scene.calibration;
+  const DisparityPlane leaning = k.Leaning(1.1);
+  const LinePriorResult r = k.Run(leaning, 0.02, k.up);
+  const int g = k.c.merged.group_of_region[k.c.target];
+  ASSERT_GE(g, 0);
+  ASSERT_EQ(k.c.points[k.c.target].size(), 2012u);
+  EXPECT_EQ(r.source[g], OrientationSource::kGravity);
+  EXPECT_LT(std::abs(PlaneFromDisparityPlane(r.group_plane[g], calib)->normal.dot(*k.up)), 1e-9);
+  EXPECT_LT(AngleDeg(r.group_plane[g], k.target->disparity, calib), 0.5);  // 0.23: its azimuth
+  LinePriorOptions statistical;
+  statistical.gravity_snap_chi2_per_point = 0;
+  const LinePriorResult kept = k.Run(leaning, 0.02, k.up, statistical);
+  EXPECT_EQ(kept.source[g], OrientationSource::kMeasured);
+  // 1.2 degrees is more than a quarter per point.
+  EXPECT_EQ(k.Run(k.Leaning(1.2), 0.02, k.up).source[g], OrientationSource::kMeasured);
+}
+
+// Without gravity, the largest plane (the corridor's floor, 39 % of the image) stands in for it:
+// the east wall, its fit 2 degrees out of square with the floor, is made perpendicular to it. Off
+// (support_min_share 0), or when the floor is under the share asked, nothing snaps.
+TEST(LinePrior, WithoutGravityTheLargestPlaneStandsInForIt) {
+  SnapCase k("wall_east");
+  ASSERT_TRUE(k.up && k.target);
+  const auto& calib = k.c.frame.scene.calibration;
+  const DisparityPlane truth = k.target->disparity;
+  const LinePriorResult r = k.Run(truth, 0.15, std::nullopt);
+  const int g = k.c.merged.group_of_region[k.c.target];
+  ASSERT_GE(g, 0);
+  int floor_group = -1;
+  for (const auto& p : k.c.frame.scene.planes) {
+    if (p.name == "floor") floor_group = k.c.merged.group_of_region.at(k.region_of_id.at(p.id));
+  }
+  ASSERT_GE(floor_group, 0);
+  EXPECT_EQ(r.source[g], OrientationSource::kPerpendicular);
+  EXPECT_EQ(r.reference_group[g], floor_group);
+  EXPECT_LT(AngleDeg(r.group_plane[g], truth, calib), 0.2);
+  const double to_floor = AngleDeg(r.group_plane[g], k.c.merged.group_plane[floor_group], calib);
+  EXPECT_NEAR(to_floor, 90.0, 1e-6);
+  EXPECT_EQ(r.source[floor_group], OrientationSource::kMeasured);  // the reference stays
+  for (const double share : {0.0, 0.9}) {
+    LinePriorOptions o;
+    o.support_min_share = share;
+    const LinePriorResult none = k.Run(truth, 0.15, std::nullopt, o);
+    EXPECT_EQ(none.source[g], OrientationSource::kMeasured) << share;
+    EXPECT_EQ(none.group_plane[g].a, k.tilted.a) << share;
+  }
+}
+
 TEST(LinePrior, OptionsAreChecked) {
   LinePriorOptions o;
   o.max_spread_px = 0;
@@ -737,6 +799,12 @@ TEST(LinePrior, OptionsAreChecked) {
   EXPECT_THROW(o.Check(), Error);
   o = {};
   o.max_point_chi2 = 0;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.gravity_snap_chi2_per_point = -1;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.support_min_share = 1.5;
   EXPECT_THROW(o.Check(), Error);
   o = {};
   o.gravity_snap_deg = 30;

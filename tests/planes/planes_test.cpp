@@ -179,7 +179,9 @@ double LargestArea(const PlanarScene& s) {
 // plane seen nearly edge-on, whose depth at the far edge of the region grazes to infinity. Its
 // pixels beyond twice the farthest supporting point get no depth (without the limit: 1624 m,
 // and that plane 156 458 m^2); nothing is reported much beyond the room. (Without the ground
-// contacts, which change the planes there: the case is what the test needs.)
+// contacts, which change the planes there, and with the gravity snap's statistical test alone:
+// with its quarter per point the plane is snapped upright and reaches 37 m without the limit.
+// The case is what the test needs.)
 TEST(Planes, NoPixelTakesADepthFarBeyondItsPlanesPoints) {
   synth::SynthOptions so;
   so.supersample = 3;
@@ -189,6 +191,7 @@ TEST(Planes, NoPixelTakesADepthFarBeyondItsPlanesPoints) {
   for (double ratio : {2.0, 0.0}) {
     PlanesOptions o = Options();
     o.ground_contact_weight = 0;
+    o.line_prior.gravity_snap_chi2_per_point = 0;
     o.max_extrapolation_depth_ratio = ratio;
     const PlanesResult r = EstimatePlanes(in, o);
     if (ratio > 0) {

@@ -102,9 +102,10 @@ struct GroundCheckOptions {
   /// another band of it, not an occluder along one edge.
   /// Or, when nothing explains some of its points in front and a neighbour's plane the others,
   /// when the plane of all of them does the same, spread over the region: a box front on a
-  /// table, whose convex edges with its sides and top lie on their planes too (arm scene with
-  /// its table given: 9 fronts of 60 taken as the table, 0 with it, docs/BENCHMARKS.md session
-  /// 27). Background seen past occluders has every point in front explained; it stays ground.
+  /// table, whose convex edges with its sides and top lie on their planes too (the bench's arm
+  /// scene given its table: 5 box fronts and 2 tops of its 60 planes taken for the table, 2 and
+  /// 1 with it, docs/BENCHMARKS.md session 27). Background seen past occluders has every point in
+  /// front explained; it stays ground.
   bool fit_with_explained = true;
   int min_points = 8;  ///< >= 3
   double min_share = 0.67;

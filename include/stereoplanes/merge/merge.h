@@ -187,6 +187,17 @@ struct LinePriorOptions {
   /// cost_slack). Walls, doors, box sides stand vertical; floors, table tops, ceilings lie level.
   double gravity_snap_deg = 5.0;
   double gravity_snap_max_chi2 = 9.0;
+  /// ... or this many times the group's number of points, whichever is larger (>= 0): edges
+  /// matched 0.1 px off along their length (occlusion bands, a crease's blur) raise a level box
+  /// top's chi-square by 24 over its 103 points, which the statistical test alone refuses.
+  double gravity_snap_chi2_per_point = 0.25;
+  /// Without a ground plane (up_in_cam nullopt), the largest well-constrained group, when it
+  /// covers at least this share of the image (a table seen from above), stands in for gravity
+  /// in the snap: groups within gravity_snap_deg of parallel or perpendicular to it are made
+  /// exactly so under the same tests (kParallel or kPerpendicular, that group the reference).
+  /// In [0, 1], 0 = off. Man-made things stand square on what supports them; the bench's arm
+  /// scene without a ground: 31 -> 36 of 60 planes within with the per-point test (session 27).
+  double support_min_share = 0.25;
   /// Then a vertical group within this of parallel or perpendicular to the largest vertical
   /// reference (degrees, [0, 20], 0 = off) takes that azimuth under the same tests. Off by
   /// default: a frame's planes come out closer to the truth (eight bench layouts within 124 -> 126
