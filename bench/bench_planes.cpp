@@ -5,7 +5,8 @@
 //   [--split-decided-share S] [--split-rest-to-second 0|1] [--level-split 0|1] [--mask-dilation PX]
 //   [--supersample N] [--ransac-seed N] [--boundary-refine PASSES]
 //   [--boundary-refine-difference GREY] [--gravity-snap DEG] [--snap-chi2-per-point C]
-//   [--support-share S] [--ground-check-explained 0|1]
+//   [--support-share S] [--ground-check-explained 0|1] [--ownership-margin PX]
+//   [--ownership-leave-one-out 0|1]
 //   [--ground-tilt DEG] [--ground-check 0|1] [--contact-front PX] [--only SCENE]
 //   [--min-hole-perimeter PX] [--ownership-credit C] [--fragment-chroma C]
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
@@ -90,17 +91,18 @@ int g_supersample = -1;               // --supersample: SynthOptions::supersampl
 long g_ransac_seed = -1;              // --ransac-seed: FitOptions::seed
 int g_refine_passes = -1;             // --boundary-refine: SegmentOptions::boundary_refine_passes
 double g_gravity_snap = -1;           // --gravity-snap: LinePriorOptions::gravity_snap_deg
-double g_snap_per_point =
-    -1;  // --snap-chi2-per-point: LinePriorOptions::gravity_snap_chi2_per_point
-double g_support_share = -1;  // --support-share: LinePriorOptions::support_min_share
-double g_refine_diff = -1;    // --boundary-refine-difference: ...boundary_refine_min_difference
-double g_contact_front = -1;  // --contact-front: ground_contact_max_front_px (< 0: default)
-int g_ground_check = -1;      // --ground-check: ground_check.enabled (< 0: the default)
-double g_ground_tilt = -1;    // --ground-tilt: ground_estimate.max_tilt_deg (< 0: the default)
-int g_min_hole = -1;          // --min-hole-perimeter: BoundaryOptions::min_hole_perimeter_px
-double g_own_credit = -1;     // --ownership-credit: OwnershipOptions::occluded_credit
-double g_fragment = -1;       // --fragment-chroma: MergeOptions::fragment_max_chroma
-std::string g_only;           // --only NAME: the multi-layout summary of that scene case only
+double g_snap_per_point = -1;         // --snap-chi2-per-point: ...gravity_snap_chi2_per_point
+double g_support_share = -1;          // --support-share: LinePriorOptions::support_min_share
+double g_refine_diff = -1;     // --boundary-refine-difference: ...boundary_refine_min_difference
+double g_contact_front = -1;   // --contact-front: ground_contact_max_front_px (< 0: default)
+int g_ground_check = -1;       // --ground-check: ground_check.enabled (< 0: the default)
+double g_ground_tilt = -1;     // --ground-tilt: ground_estimate.max_tilt_deg (< 0: the default)
+int g_min_hole = -1;           // --min-hole-perimeter: BoundaryOptions::min_hole_perimeter_px
+double g_own_credit = -1;      // --ownership-credit: OwnershipOptions::occluded_credit
+double g_own_margin = -1;      // --ownership-margin: OwnershipOptions::front_margin_px
+int g_own_leave_one_out = -1;  // --ownership-leave-one-out: OwnershipOptions::leave_one_out
+double g_fragment = -1;        // --fragment-chroma: MergeOptions::fragment_max_chroma
+std::string g_only;            // --only NAME: the multi-layout summary of that scene case only
 
 // The options the flags change, on the synthetic scenes and the Middlebury pairs alike.
 void ApplyFlags(planes::PlanesOptions& o) {
@@ -122,6 +124,8 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_support_share >= 0) o.line_prior.support_min_share = g_support_share;
   if (g_min_hole >= 0) o.boundary.min_hole_perimeter_px = g_min_hole;
   if (g_own_credit >= 0) o.ownership.occluded_credit = g_own_credit;
+  if (g_own_margin >= 0) o.ownership.front_margin_px = g_own_margin;
+  if (g_own_leave_one_out >= 0) o.ownership.leave_one_out = g_own_leave_one_out != 0;
   if (g_fragment >= 0) o.merge.fragment_max_chroma = g_fragment;
   if (g_refine_diff >= 0) o.segment.boundary_refine_min_difference = g_refine_diff;
   if (g_contact_front >= 0) o.ground_contact_max_front_px = g_contact_front;
@@ -338,6 +342,10 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--support-share")) g_support_share = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--min-hole-perimeter")) g_min_hole = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--ownership-credit")) g_own_credit = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--ownership-margin")) g_own_margin = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--ownership-leave-one-out")) {
+      g_own_leave_one_out = std::atoi(argv[i + 1]);
+    }
     if (!std::strcmp(argv[i], "--fragment-chroma")) g_fragment = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--boundary-refine-difference"))
       g_refine_diff = std::atof(argv[i + 1]);

@@ -302,6 +302,11 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "on it, or a suspect whose neighbour is in front of it, counted this share "
                 "(0 = the plane without the suspects always judges)")
       ->capture_default_str();
+  c->add_option("--ownership-leave-one-out", o.ownership.leave_one_out,
+                "... and when every point is a suspect (an occluder's edge and creases all "
+                "round), each neighbour's are judged by the plane of the others, one occluder "
+                "at most")
+      ->capture_default_str();
   c->add_option("--right-view-tolerance", o.right_view_tolerance_px,
                 "a boundary point that a nearer neighbour hides from the right camera by this "
                 "many px is left out of its region's second fit (0 = off)")

@@ -557,6 +557,7 @@ std::vector<bool> KeepPointsNotOwnedByOccluders(
   // Per suspect, the nearest (largest) disparity among the neighbours' planes that explain it.
   constexpr double kNone = -std::numeric_limits<double>::infinity();
   std::vector<double> front(points.size(), kNone);
+  std::vector<int> by(points.size(), -1);  // the neighbour whose plane gives front
   bool any = false;
   for (std::size_t i = 0; i < n_matches; ++i) {
     const DisparityPoint& p = points[i];
@@ -569,23 +570,13 @@ std::vector<bool> KeepPointsNotOwnedByOccluders(
         if (l == region || l < 0 || !plane_of_region[l]) continue;
         const double other = plane_of_region[l]->At(p.x_px, p.y_px);
         if (std::abs(other - p.disparity_px) <= o.tolerance_px) {
-          front[i] = std::max(front[i], other);
+          if (other > front[i]) front[i] = other, by[i] = l;
           any = true;
         }
       }
     }
   }
   if (!any) return keep;
-  std::vector<DisparityPoint> rest;
-  int rest_matches = 0;
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    if (front[i] != kNone) continue;
-    rest.push_back(points[i]);
-    rest_matches += i < n_matches;
-  }
-  if (rest_matches < o.min_matches) return keep;
-  const PlaneFit f = FitDisparityPlane(rest, fit, seed_salt);
-  if (!f.success || f.spread_px < o.min_spread_px) return keep;
   // The judge: the plane without the suspects, or the region's first plane when that one
   // accounts for the region's points better. A point on the plane counts its weight; a suspect
   // whose neighbour stands more than front_margin_px in front of the plane (an occluder's edge)
@@ -610,16 +601,64 @@ std::vector<bool> KeepPointsNotOwnedByOccluders(
     }
     return score;
   };
-  DisparityPlane judge = f.plane;
-  if (o.occluded_credit > 0 && plane_of_region[region] &&
-      accounted(*plane_of_region[region]) > accounted(f.plane)) {
-    judge = *plane_of_region[region];
+  // The judge fitted without the suspects that `left_out` selects; nullopt when the points left
+  // are too few or along a line.
+  auto judge_without = [&](auto left_out) -> std::optional<DisparityPlane> {
+    std::vector<DisparityPoint> rest;
+    int rest_matches = 0;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      if (front[i] != kNone && left_out(i)) continue;
+      rest.push_back(points[i]);
+      rest_matches += i < n_matches;
+    }
+    if (rest_matches < o.min_matches) return std::nullopt;
+    const PlaneFit f = FitDisparityPlane(rest, fit, seed_salt);
+    if (!f.success || f.spread_px < o.min_spread_px) return std::nullopt;
+    if (o.occluded_credit > 0 && plane_of_region[region] &&
+        accounted(*plane_of_region[region]) > accounted(f.plane)) {
+      return *plane_of_region[region];
+    }
+    return f.plane;
+  };
+  // A suspect is dropped where its neighbour stands clearly in front of the judge.
+  auto judge_suspects = [&](const DisparityPlane& judge, auto selected) {
+    for (std::size_t i = 0; i < n_matches; ++i) {
+      if (front[i] == kNone || !selected(i)) continue;
+      keep[i] = front[i] <= judge.At(points[i].x_px, points[i].y_px) + o.front_margin_px;
+    }
+  };
+  const auto every = [](std::size_t) { return true; };
+  if (const auto judge = judge_without(every)) {
+    judge_suspects(*judge, every);
+    return keep;
   }
+  // Every edge of the region explained by a neighbour (a wall between an occluder's edge and
+  // its creases with the next wall and the ceiling): each neighbour's suspects are judged in
+  // turn by the plane of the region's other points, the others' suspects among them (a crease
+  // lies on both planes). One neighbour at most is an occluder: the one whose judge accounts for
+  // the region's points best (judged by a plane through another occluder's edge, two would
+  // both be, and the region would keep neither's points nor its own plane).
+  if (!o.leave_one_out) return keep;
+  std::vector<int> neighbours;
   for (std::size_t i = 0; i < n_matches; ++i) {
-    if (front[i] == kNone) continue;
-    keep[i] = front[i] <= judge.At(points[i].x_px, points[i].y_px) + o.front_margin_px;
+    if (by[i] >= 0) neighbours.push_back(by[i]);
   }
-  return keep;
+  std::sort(neighbours.begin(), neighbours.end());
+  neighbours.erase(std::unique(neighbours.begin(), neighbours.end()), neighbours.end());
+  if (neighbours.size() < 2) return keep;
+  std::vector<bool> verdict = keep;
+  double best = -std::numeric_limits<double>::infinity();
+  for (const int l : neighbours) {
+    const auto of_l = [&](std::size_t i) { return by[i] == l; };
+    const auto judge = judge_without(of_l);
+    if (!judge) continue;
+    std::fill(keep.begin(), keep.end(), true);
+    judge_suspects(*judge, of_l);
+    if (std::find(keep.begin(), keep.end(), false) == keep.end()) continue;
+    const double score = accounted(*judge);
+    if (score > best) best = score, verdict = keep;
+  }
+  return verdict;
 }
 
 }  // namespace stereoplanes::fit

@@ -165,6 +165,59 @@ TEST(Fit, OwnershipKeepsTheFrontRegionsEdgeAndNeedsEvidenceBesidesTheSuspects) {
   EXPECT_EQ(std::count(k3.begin(), k3.end(), false), 10);
 }
 
+// A wall (region 0, d = 14 - 0.05 x) seen between an occluder on its left (region 1, d = 18, 5 px
+// in front at the wall's edge) and its creases with the next wall (region 2) and the ceiling
+// (region 3), whose planes pass through its right and top edges. Every point of the wall is
+// explained by a neighbour: there is no plane without the suspects. Each neighbour in turn is
+// judged by the plane of the others' points: the occluder's edge stands in front of the plane of
+// the two creases, and is dropped; each crease lies on or behind the plane of the other points,
+// and is kept. Without leave_one_out, everything is kept.
+TEST(Fit, AWallBetweenAnOccludersEdgeAndItsCreasesDropsOnlyTheOccludersPoints) {
+  const DisparityPlane wall{-0.05, 0, 14}, occluder{0, 0, 18};
+  const DisparityPlane next{0.05, 0, wall.At(59.5, 0) - 0.05 * 59.5};   // meets it at x = 59.5
+  const DisparityPlane ceiling{-0.05, 0.3, wall.At(0, 0) - 0.3 * 9.5};  // at y = 9.5
+  cv::Mat1i labels(120, 80, 0);
+  labels(cv::Rect(0, 0, 20, 120)).setTo(1);
+  labels(cv::Rect(60, 0, 20, 120)).setTo(2);
+  labels(cv::Rect(20, 0, 40, 10)).setTo(3);
+  std::vector<DisparityPoint> pts;
+  for (int y = 12; y <= 116; y += 4) pts.push_back({20, double(y), occluder.At(20, y), 10});
+  for (int y = 12; y <= 116; y += 4) pts.push_back({59, double(y), wall.At(59, y), 4});
+  for (int x = 24; x <= 56; x += 4) pts.push_back({double(x), 10, wall.At(x, 10), 4});
+  const PlaneFit first = FitDisparityPlane(pts, FitOptions{});
+  ASSERT_TRUE(first.success);
+  ASSERT_GT(first.plane.At(20, 60), 17.0) << "the test needs the first fit through the occluder";
+  const std::vector<std::optional<DisparityPlane>> planes = {first.plane, occluder, next, ceiling};
+  const std::vector<bool> keep =
+      KeepPointsNotOwnedByOccluders(pts, pts.size(), 0, labels, planes, FitOptions{}, 0, {});
+  for (std::size_t i = 0; i < pts.size(); ++i) EXPECT_EQ(keep[i], pts[i].x_px != 20) << i;
+  OwnershipOptions all_out;
+  all_out.leave_one_out = false;
+  const std::vector<bool> kept =
+      KeepPointsNotOwnedByOccluders(pts, pts.size(), 0, labels, planes, FitOptions{}, 0, all_out);
+  EXPECT_EQ(std::count(kept.begin(), kept.end(), false), 0);
+  // An occluder on either side (region 2 now one too, at d = 16) and the ceiling's crease
+  // heavier: each occluder's edge stands in front of the plane through the other's edge and the
+  // crease, but one at most is dropped (both were, before that rule).
+  std::vector<DisparityPoint> two;
+  const DisparityPlane occluder2{0, 0, 16};
+  for (int y = 12; y <= 116; y += 4) two.push_back({20, double(y), occluder.At(20, y), 10});
+  for (int y = 12; y <= 116; y += 4) two.push_back({59, double(y), occluder2.At(59, y), 10});
+  for (int x = 22; x <= 58; x += 2) two.push_back({double(x), 10, wall.At(x, 10), 20});
+  const PlaneFit first2 = FitDisparityPlane(two, FitOptions{});
+  ASSERT_TRUE(first2.success);
+  const std::vector<std::optional<DisparityPlane>> planes2 = {first2.plane, occluder, occluder2,
+                                                              ceiling};
+  const std::vector<bool> k2 =
+      KeepPointsNotOwnedByOccluders(two, two.size(), 0, labels, planes2, FitOptions{}, 0, {});
+  bool left = false, right = false;
+  for (std::size_t i = 0; i < two.size(); ++i) {
+    left |= !k2[i] && two[i].x_px == 20;
+    right |= !k2[i] && two[i].x_px == 59;
+  }
+  EXPECT_FALSE(left && right);
+}
+
 // A table (region 0, d = 0.1 y + 30) with a box on it: the box's side (region 1) meets the table
 // along y = 70.5, its top (region 2) stands 5 px in front. The table's points along the contact
 // are explained by the side's plane and those along the top's edge by the top's: all suspects.

@@ -145,16 +145,26 @@ namespace stereoplanes::fit {
 /// give a plane of a few edges. A crease, where both planes pass through the shared edge, and a
 /// region in front of its neighbour keep their points.
 struct OwnershipOptions {
-  int radius_px = 3;             ///< pixels, >= 0; 0 = off
-  double tolerance_px = 1.0;     ///< pixels, > 0
-  double front_margin_px = 3.0;  ///< pixels, > 0
-  double min_spread_px = 5.0;    ///< pixels, >= 0
-  int min_matches = 6;           ///< >= 3
+  int radius_px = 3;          ///< pixels, >= 0; 0 = off
+  double tolerance_px = 1.0;  ///< pixels, > 0
+  /// Pixels, > 0. 3 until session 27: the default room's cabinet stands 3.6 px in front of the
+  /// west wall behind it, 3.1 px in front of the plane of the wall's creases.
+  double front_margin_px = 2.0;
+  double min_spread_px = 5.0;  ///< pixels, >= 0
+  int min_matches = 6;         ///< >= 3
   /// The region's first plane judges instead of the refit when it accounts for more of the
   /// region's points: each on the plane counts its weight, each suspect whose neighbour stands in
   /// front of the plane this share of it, in [0, 1], and each behind the plane
   /// FitOptions::behind_penalty times it against; 0 = the refit always judges.
   double occluded_credit = 1.0;
+  /// When every point of the region is a suspect (its edges an occluder's and creases with the
+  /// walls and ceiling beside it, whose planes pass through them too) there is no refit: each
+  /// neighbour's suspects are then judged in turn by the plane of the others (the region's
+  /// creases), under the same rules. The default room's west wall, between the cabinet in
+  /// front and its creases, 16.2 -> 3.3 degrees and 14.2 -> 0.85 % in depth (docs/BENCHMARKS.md,
+  /// session 27). One neighbour at most is judged an occluder so: the one whose judge accounts
+  /// for the region's points best.
+  bool leave_one_out = true;
   void Check() const;
 };
 
