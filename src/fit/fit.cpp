@@ -632,12 +632,13 @@ std::vector<bool> KeepPointsNotOwnedByOccluders(
     judge_suspects(*judge, every);
     return keep;
   }
-  // Every edge of the region explained by a neighbour (a wall between an occluder's edge and
-  // its creases with the next wall and the ceiling): each neighbour's suspects are judged in
-  // turn by the plane of the region's other points, the others' suspects among them (a crease
-  // lies on both planes). One neighbour at most is an occluder: the one whose judge accounts for
-  // the region's points best (judged by a plane through another occluder's edge, two would
-  // both be, and the region would keep neither's points nor its own plane).
+  // No refit without the suspects: every edge of the region explained by a neighbour (a wall
+  // between an occluder's edge and its creases with the next wall and the ceiling). Each
+  // neighbour's suspects are judged in turn by the plane of the region's other points, the
+  // others' suspects among them (a crease lies on both planes). One neighbour at most is an
+  // occluder: the one whose judge accounts for the region's points best (judged by a plane through
+  // another occluder's edge, two would both be, and the region would keep neither's points nor its
+  // own plane).
   if (!o.leave_one_out) return keep;
   std::vector<int> neighbours;
   for (std::size_t i = 0; i < n_matches; ++i) {

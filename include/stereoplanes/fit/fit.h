@@ -157,13 +157,13 @@ struct OwnershipOptions {
   /// front of the plane this share of it, in [0, 1], and each behind the plane
   /// FitOptions::behind_penalty times it against; 0 = the refit always judges.
   double occluded_credit = 1.0;
-  /// When every point of the region is a suspect (its edges an occluder's and creases with the
-  /// walls and ceiling beside it, whose planes pass through them too) there is no refit: each
-  /// neighbour's suspects are then judged in turn by the plane of the others (the region's
-  /// creases), under the same rules. The default room's west wall, between the cabinet in
-  /// front and its creases, 16.2 -> 3.3 degrees and 14.2 -> 0.85 % in depth (docs/BENCHMARKS.md,
-  /// session 27). One neighbour at most is judged an occluder so: the one whose judge accounts
-  /// for the region's points best.
+  /// When the points that are no suspects give no refit (too few, or along a line: every edge of
+  /// the region an occluder's or a crease with the walls and ceiling beside it, whose planes pass
+  /// through it too), each neighbour's suspects are judged in turn by the plane of the others'
+  /// (the region's creases) and the rest, under the same rules. The default room's west wall,
+  /// between the cabinet in front and its creases, 16.2 -> 3.3 degrees and 14.2 -> 0.85 % in depth
+  /// (docs/BENCHMARKS.md, session 27). One neighbour at most is judged an occluder so: the one
+  /// whose judge accounts for the region's points best.
   bool leave_one_out = true;
   void Check() const;
 };
