@@ -651,6 +651,7 @@ std::vector<bool> KeepPointsNotOwnedByOccluders(
   double best = -std::numeric_limits<double>::infinity();
   for (const int l : neighbours) {
     const auto of_l = [&](std::size_t i) { return by[i] == l; };
+    if (std::count(by.begin(), by.end(), l) < o.min_matches) continue;  // no edge to speak of
     const auto judge = judge_without(of_l);
     if (!judge) continue;
     std::fill(keep.begin(), keep.end(), true);

@@ -162,8 +162,9 @@ struct OwnershipOptions {
   /// through it too), each neighbour's suspects are judged in turn by the plane of the others'
   /// (the region's creases) and the rest, under the same rules. The default room's west wall,
   /// between the cabinet in front and its creases, 16.2 -> 3.3 degrees and 14.2 -> 0.85 % in depth
-  /// (docs/BENCHMARKS.md, session 27). One neighbour at most is judged an occluder so: the one
-  /// whose judge accounts for the region's points best.
+  /// (docs/BENCHMARKS.md, session 27). Only neighbours that explain at least min_matches points
+  /// are judged (an occluder's edge), and one at most is judged an occluder so: the one whose
+  /// judge accounts for the region's points best.
   bool leave_one_out = true;
   void Check() const;
 };
