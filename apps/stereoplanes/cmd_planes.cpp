@@ -303,9 +303,9 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "(0 = the plane without the suspects always judges)")
       ->capture_default_str();
   c->add_option("--ownership-leave-one-out", o.ownership.leave_one_out,
-                "... and when every point is a suspect (an occluder's edge and creases all "
-                "round), each neighbour's are judged by the plane of the others, one occluder "
-                "at most")
+                "... and when the points besides the suspects give no plane (an occluder's edge "
+                "and creases all round), each neighbour explaining enough points is judged by the "
+                "plane of the others, one occluder at most")
       ->capture_default_str();
   c->add_option("--right-view-tolerance", o.right_view_tolerance_px,
                 "a boundary point that a nearer neighbour hides from the right camera by this "

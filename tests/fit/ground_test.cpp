@@ -277,8 +277,9 @@ TEST(GroundCheck, AFrontWhoseConvexEdgesItsNeighboursExplainIsNotGround) {
   past.plane[3] = top;
   past.Edge(1, 79, 40, 79, 69, front);
   past.Edge(1, 41, 40, 78, 40, front);
-  EXPECT_EQ(past.Run().contradicting[1], 0);
-  EXPECT_FALSE(past.Run().contradicted[1]);
+  const GroundCheck p = past.Run();
+  EXPECT_EQ(p.contradicting[1], 0);
+  EXPECT_FALSE(p.contradicted[1]);
 }
 
 TEST(GroundCheck, EdgesInACornerOfAFloorSeenOnItsOwnEdgesLeaveItGround) {

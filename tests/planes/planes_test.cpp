@@ -441,14 +441,15 @@ TEST(Planes, ABoxFrontMeetingItsSidesIsNotTakenForTheTableUnderIt) {
   const auto f = Arm(6);
   const PlanesInput in = WithTheTable(f);
   ASSERT_TRUE(in.ground_in_cam);
-  // Per face: the share of its pixels in regions labelled ground, and the median disparity error
-  // over them.
-  auto face = [&](const PlanesOptions& o, const std::string& name) {
-    const PlanesResult r = EstimatePlanes(in, o);
+  // Per face of a result: the share of its pixels in regions labelled ground, and the median
+  // disparity error over them.
+  auto face = [&](const PlanesResult& r, const std::string& name) {
     const ScenePlane* gp = nullptr;
     for (const auto& p : f.scene.planes) {
       if (p.name == name) gp = &p;
     }
+    EXPECT_NE(gp, nullptr) << name;
+    if (!gp) return std::pair{1.0, 1e9};
     int px = 0, ground = 0;
     std::vector<double> err;
     for (int y = 0; y < f.left.rows; ++y) {
@@ -464,12 +465,13 @@ TEST(Planes, ABoxFrontMeetingItsSidesIsNotTakenForTheTableUnderIt) {
     std::nth_element(err.begin(), err.begin() + err.size() / 2, err.end());
     return std::pair{static_cast<double>(ground) / px, err[err.size() / 2]};
   };
-  PlanesOptions o = RangeOf(f);
+  const PlanesOptions o = RangeOf(f);
   PlanesOptions neighbours_only = o;
   neighbours_only.ground_check.fit_with_explained = false;
+  const PlanesResult with = EstimatePlanes(in, o), without = EstimatePlanes(in, neighbours_only);
   for (const char* name : {"object3.front", "object5.front"}) {
-    const auto [ground, error] = face(o, name);
-    const auto [ground_before, error_before] = face(neighbours_only, name);
+    const auto [ground, error] = face(with, name);
+    const auto [ground_before, error_before] = face(without, name);
     ASSERT_GT(ground_before, 0.4) << name << ": the test needs the front labelled table";
     EXPECT_LT(ground, 0.05) << name;
     // 1.6 and 0.5 px (5.1 and 1.8 as the table's): the fronts' own points are biased where the
