@@ -2,7 +2,8 @@
 //   build/bench/bench_planes [--runs N] [--data ../shared/data] [--refine ITERATIONS] [--speed-only
 //   1] [--per-plane 1|2] [--seeds N] [--line-prior 0|1] [--ground 0|1] [--estimate-ground 0|1]
 //   [--segment-angle DEG] [--arm-table 0|1] [--merge-disparity PX] [--split 0|1]
-//   [--split-decided-share S] [--split-rest-to-second 0|1] [--level-split 0|1] [--mask-dilation PX]
+//   [--split-decided-share S] [--split-rest-to-second 0|1] [--level-split 0|1] [--level-unreliable
+//   0|1] [--mask-dilation PX]
 //   [--supersample N] [--ransac-seed N] [--boundary-refine PASSES]
 //   [--boundary-refine-difference GREY] [--gravity-snap DEG] [--snap-chi2-per-point C]
 //   [--support-share S] [--ground-check-explained 0|1] [--ownership-margin PX]
@@ -84,6 +85,7 @@ int g_split = -1;               // --split: PlanesOptions::split.enabled (< 0: t
 double g_split_share = -1;      // --split-decided-share: split.min_decided_share
 int g_split_rest = -1;          // --split-rest-to-second: split.rest_to_second
 int g_level_split = -1;         // --level-split: split.level_split
+int g_level_unreliable = -1;    // --level-unreliable: split.level_from_unreliable
 double g_contact_front_penalty = -1;  // --contact-front-penalty: fit.contact_front_penalty
 int g_check_explained = -1;           // --ground-check-explained: ground_check.fit_with_explained
 int g_mask_dilation = -1;             // --mask-dilation: MatchOptions::mask_dilation_px
@@ -115,6 +117,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_split_share >= 0) o.split.min_decided_share = g_split_share;
   if (g_split_rest >= 0) o.split.rest_to_second = g_split_rest != 0;
   if (g_level_split >= 0) o.split.level_split = g_level_split != 0;
+  if (g_level_unreliable >= 0) o.split.level_from_unreliable = g_level_unreliable != 0;
   if (g_contact_front_penalty >= 0) o.fit.contact_front_penalty = g_contact_front_penalty;
   if (g_check_explained >= 0) o.ground_check.fit_with_explained = g_check_explained != 0;
   if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
@@ -352,6 +355,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--split-decided-share")) g_split_share = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-rest-to-second")) g_split_rest = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--level-split")) g_level_split = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--level-unreliable")) g_level_unreliable = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--contact-front-penalty")) {
       g_contact_front_penalty = std::atof(argv[i + 1]);
     }

@@ -245,6 +245,22 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "... points in front of the region's plane farther than this from its inliers' "
                 "box (px) not counting as an occluder's edge")
       ->capture_default_str();
+  c->add_option("--level-unreliable", o.split.level_from_unreliable,
+                "with a ground plane, the level plane most of a region's matches off its upright "
+                "plane agree on, reliable or not, is split off where the pixels decide it (a "
+                "textured table underside seen at a grazing angle)")
+      ->capture_default_str();
+  c->add_option("--level-unreliable-points", o.split.level_unreliable_min_points,
+                "... when at least this many matches agree on it")
+      ->capture_default_str();
+  c->add_option("--level-unreliable-radius", o.split.level_unreliable_neighbour_radius_px,
+                "... unless most of them lie within this of a neighbour whose plane is that level "
+                "plane there (the crease it shares with the region), px")
+      ->capture_default_str();
+  c->add_option("--level-unreliable-cost-ratio", o.split.level_unreliable_max_cost_ratio,
+                "... and when the part's mean colour SAD under the level plane is at most this "
+                "times the rest's under the region's plane")
+      ->capture_default_str();
   c->add_option("--line-prior", o.line_prior.enabled,
                 "planes seen along one image line only take the orientation of a parallel (or "
                 "perpendicular) well-constrained plane, or of gravity, that contains the line")

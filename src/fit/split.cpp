@@ -494,6 +494,23 @@ int SplitRegion(cv::Mat1i& labels, const cv::Rect& box_in, int label, int new_la
   return moved;
 }
 
+double MeanPixelCost(const cv::Mat1i& labels, const cv::Rect& box_in, int label,
+                     const cv::Mat3b& left, const cv::Mat3b& right, const DisparityPlane& plane) {
+  const cv::Rect box = box_in & cv::Rect(0, 0, labels.cols, labels.rows);
+  double sum = 0;
+  long count = 0;
+  for (int y = box.y; y < box.br().y; ++y) {
+    for (int x = box.x; x < box.br().x; ++x) {
+      double c = 0;
+      if (labels(y, x) == label && PixelCost(left, right, x, y, plane.At(x, y), c)) {
+        sum += c;
+        ++count;
+      }
+    }
+  }
+  return count > 0 ? sum / static_cast<double>(count) : std::numeric_limits<double>::infinity();
+}
+
 double StepAlongCut(const cv::Mat1i& labels, const cv::Rect& box_in, int label_a, int label_b,
                     const DisparityPlane& plane_a, const DisparityPlane& plane_b) {
   const cv::Rect box = box_in & cv::Rect(0, 0, labels.cols, labels.rows);

@@ -243,8 +243,134 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     // matches their old region left them (a line, and whatever strayed onto it).
     std::vector<std::pair<int, DisparityPlane>> level_parts;
     const int n_before = n;
+    const double upright_sin = std::sin(o.split.level_split_max_tilt_deg * std::numbers::pi / 180);
+    // Region r's level plane from all its matches off its first plane (SplitOptions::
+    // level_from_unreliable), split off by the pixels; whether it was.
+    auto split_level_by_all_matches = [&](int r, int new_label) {
+      const auto first_cam = PlaneFromDisparityPlane(*first[r], calib);
+      if (!first_cam || !(std::abs(first_cam->normal.dot(ground_cam->normal)) <= upright_sin)) {
+        return false;
+      }
+      std::vector<fit::DisparityPoint> off;
+      std::vector<cv::Point> first_seeds;
+      for (int i = res.boundaries.first_point[r]; i < res.boundaries.first_point[r + 1]; ++i) {
+        const match::PointMatch& m = res.matches[i];
+        const boundary::InterestPoint& ip = res.boundaries.points[i];
+        if (ip.on_border || !(m.confidence < 1) || !std::isfinite(m.disparity_px)) continue;
+        const double gap = std::abs(m.disparity_px - first[r]->At(ip.px.x, ip.px.y));
+        if (m.reliable && gap <= fo.inlier_threshold_px) first_seeds.push_back(ip.px);
+        if (gap < o.split.min_gap_px) continue;
+        off.push_back(
+            {static_cast<double>(ip.px.x), static_cast<double>(ip.px.y), m.disparity_px, 1.0});
+      }
+      if (static_cast<int>(off.size()) < o.split.level_unreliable_min_points) return false;
+      // The level plane most of them agree on: each point's (either side of the camera), its
+      // inliers counted; then the least-squares level plane of the best one's inliers.
+      const double doffs = calib.doffs_px;
+      std::optional<DisparityPlane> best;
+      int best_count = 0;
+      for (const Eigen::Vector3d& side :
+           {Eigen::Vector3d(ground_cam->normal), Eigen::Vector3d(-ground_cam->normal)}) {
+        Plane unit;
+        unit.normal = side;
+        unit.offset_m = 1;
+        const std::optional<DisparityPlane> g = ToDisparityPlane(unit, calib);
+        if (!g) continue;
+        for (const fit::DisparityPoint& q : off) {
+          const double gq = g->At(q.x_px, q.y_px) + doffs;
+          if (!(gq > 0)) continue;
+          const double scale = (q.disparity_px + doffs) / gq;
+          int count = 0;
+          for (const fit::DisparityPoint& u : off) {
+            const double gu = g->At(u.x_px, u.y_px) + doffs;
+            count +=
+                gu > 0 && std::abs(u.disparity_px + doffs - scale * gu) <= fo.inlier_threshold_px;
+          }
+          if (count > best_count) {
+            best_count = count;
+            best = DisparityPlane{scale * g->a, scale * g->b, scale * (g->c + doffs) - doffs};
+          }
+        }
+      }
+      if (!best || best_count < o.split.level_unreliable_min_points) return false;
+      std::vector<fit::DisparityPoint> agree;
+      for (const fit::DisparityPoint& q : off) {
+        if (std::abs(q.disparity_px - best->At(q.x_px, q.y_px)) <= fo.inlier_threshold_px) {
+          agree.push_back(q);
+        }
+      }
+      const auto best_cam = PlaneFromDisparityPlane(*best, calib);
+      if (!best_cam) return false;
+      const fit::PlaneFit f = fit::FitPlaneOfOrientation(agree, best_cam->normal, calib, fo);
+      if (!f.success) return false;
+      std::vector<cv::Point> level_seeds;
+      for (std::size_t k = 0; k < agree.size(); ++k) {
+        if (f.is_inlier[k]) {
+          level_seeds.emplace_back(static_cast<int>(agree[k].x_px),
+                                   static_cast<int>(agree[k].y_px));
+        }
+      }
+      // Points along the edge of a neighbour whose plane is that level plane are its crease or
+      // edge, not a surface of this region (a wall's top edge under the ceiling's plane).
+      const int reach = o.split.level_unreliable_neighbour_radius_px;
+      for (const int q : seg.Neighbours(r)) {
+        if (q >= static_cast<int>(first.size()) || !first[q]) continue;
+        int shared = 0;
+        for (const cv::Point& p : level_seeds) {
+          if (!(std::abs(f.plane.At(p.x, p.y) - first[q]->At(p.x, p.y)) <=
+                fo.inlier_threshold_px)) {
+            continue;
+          }
+          bool beside = false;
+          for (int y = std::max(p.y - reach, 0);
+               y <= std::min(p.y + reach, seg.labels.rows - 1) && !beside; ++y) {
+            for (int x = std::max(p.x - reach, 0);
+                 x <= std::min(p.x + reach, seg.labels.cols - 1) && !beside; ++x) {
+              beside = seg.labels(y, x) == q;
+            }
+          }
+          shared += beside;
+        }
+        if (2 * shared > static_cast<int>(level_seeds.size())) return false;
+      }
+      const cv::Rect box = seg.regions[r].bbox;
+      int chosen = -1;
+      // Undecided pixels to the part of the nearest decided pixel or seed: the upright plane's
+      // inliers may be two legs, whose hull holds the underside between them.
+      fit::SplitOptions by_path = o.split;
+      by_path.first_hull = false;
+      by_path.rest_to_second = false;
+      if (fit::SplitRegion(labels, box, r, new_label, left, right, *first[r], {f.plane},
+                           first_seeds, level_seeds, by_path, &chosen, false) == 0) {
+        return false;
+      }
+      // No crease or step test (AreTwoSurfaces): no bias of one surface's points makes an upright
+      // and a level plane, the pixels decided the cut, and the upright plane may be off where the
+      // parts meet (two legs' plane). Instead the level plane must explain its part about as
+      // well as the region's plane explains the rest.
+      if (!(fit::MeanPixelCost(labels, box, new_label, left, right, f.plane) <=
+            o.split.level_unreliable_max_cost_ratio *
+                fit::MeanPixelCost(labels, box, r, left, right, *first[r]))) {
+        for (int y = box.y; y < box.br().y; ++y) {
+          for (int x = box.x; x < box.br().x; ++x) {
+            if (labels(y, x) == new_label) labels(y, x) = r;
+          }
+        }
+        return false;
+      }
+      level_parts.emplace_back(new_label, f.plane);
+      return true;
+    };
     for (int r = 0; r < n_before; ++r) {
       if (res.ground_regions[r] || !first[r]) continue;
+      if (ground_cam && o.split.level_split && o.split.level_from_unreliable) {
+        const int new_label = n_before + static_cast<int>(changed.size()) / 2;
+        if (split_level_by_all_matches(r, new_label)) {
+          changed.push_back(r);
+          changed.push_back(new_label);
+          continue;
+        }
+      }
       auto second =
           fit::FindSecondSurface(points[r], *first[r], fo, o.split, static_cast<std::uint64_t>(r));
       // Else, with gravity, a level one the region's extrapolated plane hid.

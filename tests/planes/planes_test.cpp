@@ -392,6 +392,54 @@ TEST(Planes, ALevelBandOfPointsPlacesTheUnderside) {
   EXPECT_GT(FoundWithTheFloor(f, o, "table.bottom").normal_error_deg, 45.0);
 }
 
+// The strongly textured room, layout 1: the table's underside, seen at a grazing angle from
+// below, is one region with the inner faces of two legs, whose edges hold the reliable points; its
+// own boundary points span 3-4 px of disparity across a fronto-parallel window, so they match
+// about right but rarely reliably, and the region took the legs' upright plane (90 degrees off).
+// With gravity, the level plane most of the region's matches off that plane agree on, reliable or
+// not, is split off where the pixels decide it (stage 5b, SplitOptions::level_from_unreliable).
+TEST(Planes, ATexturedUndersideSeenAtAGrazingAngleIsSplitOffLevel) {
+  const auto f = RoomLayout(synth::TextureMode::kStrong, 1);
+  PlanesOptions o = RangeOf(f);
+  const eval::PlaneMatch split = FoundWithTheFloor(f, o, "table.bottom");
+  ASSERT_TRUE(split.found);
+  EXPECT_LT(split.normal_error_deg, 0.05);
+  EXPECT_LT(split.depth_error_relative, 0.01);
+  o.split.level_from_unreliable = false;
+  EXPECT_GT(FoundWithTheFloor(f, o, "table.bottom").normal_error_deg, 45.0)
+      << "the test needs the legs' plane";
+}
+
+// Nor a wall's top edge: in the room's layout 1 (the demo), 15 of the 16 points that agree on a
+// level plane off the west wall's first plane lie along a piece of the ceiling whose plane that
+// is. They are the crease the wall shares with it; split off, a band of 1338 px of the wall took
+// the ceiling's plane, and the wall's own plane turned 3.3 -> 9.3 degrees.
+TEST(Planes, AWallsTopEdgeOnTheCeilingsPlaneSplitsNoLevelPartOff) {
+  const auto f = RoomLayout(synth::TextureMode::kMixed, 1);
+  PlanesOptions o = RangeOf(f);
+  const eval::PlaneMatch kept = FoundWithTheFloor(f, o, "wall_west");
+  ASSERT_TRUE(kept.found);
+  EXPECT_LT(kept.normal_error_deg, 5.0);
+  o.split.level_unreliable_neighbour_radius_px = 0;  // no point is beside another region
+  EXPECT_GT(FoundWithTheFloor(f, o, "wall_west").normal_error_deg, 7.0)
+      << "the test needs the false split";
+}
+
+// Nor a part its level plane explains worse than the region's plane explains the rest: in the
+// room's layout 6, a level plane through a few points of the door's edge took 1600 px of the door
+// (such parts cost 15-17 grey levels under their level plane in three other layouts, their rest
+// 7-10 under the region's), and the cabinet's side beside it turned 0.7 -> 3.2 degrees.
+TEST(Planes, ALevelPartItsPlaneExplainsWorseThanTheRestIsNotSplitOff) {
+  const auto f = RoomLayout(synth::TextureMode::kMixed, 6);
+  PlanesOptions o = RangeOf(f);
+  const eval::PlaneMatch kept = FoundWithTheFloor(f, o, "cabinet.right");
+  ASSERT_TRUE(kept.found);
+  EXPECT_LT(kept.normal_error_deg, 1.0);
+  o.split.level_unreliable_max_cost_ratio = 1e9;  // any cost
+  EXPECT_GT(FoundWithTheFloor(f, o, "cabinet.right").normal_error_deg, 2.0)
+      << "the test needs the false split";
+}
+
 // The textureless room, layout 5: the east wall is one region whose points off its plane (a
 // band matched with a bias) agree on another plane, 24 degrees from the first but only 1.1 px
 // from it where the two parts would meet: neither a crease nor an occlusion step. The split is

@@ -118,6 +118,27 @@ struct SplitOptions {
   double level_split_min_seed_share = 0.8;
   double level_split_front_margin_px = 20;
   int level_split_min_points = 6;
+  /// With a ground plane, a textured level surface seen at a grazing angle (a table's underside
+  /// above the camera) beside a first surface within level_split_max_tilt_deg of upright: its
+  /// fronto-parallel windows span several pixels of disparity, so its boundary points match
+  /// about right but rarely reliably, and the region's plane is the upright one of its reliable
+  /// points. The level plane that most of the region's matches off that plane agree on (reliable
+  /// or not; at least level_unreliable_min_points of them, >= 3) is tried before any other split,
+  /// and split off where the pixels decide it (min_decided_share, as for any split), when:
+  /// - most of those points do not lie within level_unreliable_neighbour_radius_px (>= 0) of a
+  ///   neighbour whose plane is that level plane there: they would be the crease or edge the
+  ///   region shares with it (a wall's top edge, on the ceiling's plane, took a band of the wall);
+  /// - its plane explains the part (mean colour SAD) at most level_unreliable_max_cost_ratio
+  ///   (> 0) times as badly as the region's plane explains the rest: level planes through a
+  ///   few points of a door's edge took 1200-1600 px of the door (at costs of 15-17 against the
+  ///   rest's 7-10), and one turned a cabinet's side beside it 0.7 -> 3.2 degrees; the
+  ///   undersides' parts cost 3.6-3.9, their rest 5-14.
+  /// Over the bench's eight layouts: 5 of the strongly textured room's 8 undersides within, none
+  /// before (docs/BENCHMARKS.md, session 28).
+  bool level_from_unreliable = true;
+  int level_unreliable_min_points = 10;
+  int level_unreliable_neighbour_radius_px = 2;
+  double level_unreliable_max_cost_ratio = 1.0;
   /// Two surfaces, not one seen with a bias: where the parts meet, their planes differ by at
   /// least min_cut_step_px (pixels, >= 0; one occludes the other), or they meet there (within
   /// max_crease_step_px, >= 0) at min_crease_deg or more (degrees, in [0, 90]; a crease).
@@ -178,6 +199,12 @@ int SplitRegion(cv::Mat1i& labels, const cv::Rect& box, int label, int new_label
                 const std::vector<DisparityPlane>& second_planes,
                 const std::vector<cv::Point>& first, const std::vector<cv::Point>& second,
                 const SplitOptions& options, int* chosen = nullptr, bool along_crease = false);
+
+/// The mean colour SAD (summed over channels, the right image sampled linearly) of the pixels of
+/// `label` inside `box` under `plane`, over those whose match lands inside the right image; +inf
+/// when none does.
+double MeanPixelCost(const cv::Mat1i& labels, const cv::Rect& box, int label, const cv::Mat3b& left,
+                     const cv::Mat3b& right, const DisparityPlane& plane);
 
 /// Where the pixels of `label_b` (inside `box`) meet those of `label_a` (4-neighbours): the
 /// median disparity step between their planes there, pixels (0 when they do not meet). Two
