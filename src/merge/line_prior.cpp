@@ -239,8 +239,7 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
   // Groups whose orientation gravity set keep it.
   std::vector<bool> level(ng, false);
   for (int g = 0; g < ng; ++g) {
-    level[g] = std::all_of(merged.group_regions[g].begin(), merged.group_regions[g].end(),
-                           [&](int r) { return hyp[r].level; });
+    level[g] = LevelRegionOfGroup(merged.group_regions[g], hyp) >= 0;
     if (level[g]) out.source[g] = OrientationSource::kGravity;
   }
   auto contact_rms = [&](int g, const DisparityPlane& dp) {

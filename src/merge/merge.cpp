@@ -62,6 +62,18 @@ void MergeOptions::Check() const {
               fragment_edge_window_px, "must be >= 0");
 }
 
+int LevelRegionOfGroup(const std::vector<int>& regions, const std::vector<RegionHypothesis>& hyp) {
+  std::size_t level_points = 0, points = 0;
+  int first_level = -1;
+  for (const int r : regions) {
+    points += hyp[r].inliers.size();
+    if (!hyp[r].level || !hyp[r].plane) continue;
+    level_points += hyp[r].inliers.size();
+    if (first_level < 0) first_level = r;
+  }
+  return first_level >= 0 && 2 * level_points > points ? first_level : -1;
+}
+
 MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
                         const std::vector<RegionHypothesis>& hyp, const StereoCalibration& calib,
                         const MergeOptions& o, const fit::FitOptions& fo) {
@@ -255,9 +267,9 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
       support[g] = static_cast<int>(pts.size());
       if (is_fixed || !merged) continue;
       // Regions whose orientation gravity set keep it: their points place it.
-      const bool level = std::all_of(regs.begin(), regs.end(), [&](int r) { return hyp[r].level; });
+      const int level = LevelRegionOfGroup(regs, hyp);
       const std::optional<Plane> level_plane =
-          level ? PlaneFromDisparityPlane(*hyp[regs.front()].plane, calib) : std::nullopt;
+          level >= 0 ? PlaneFromDisparityPlane(*hyp[level].plane, calib) : std::nullopt;
       const fit::PlaneFit refit =
           level_plane ? fit::FitPlaneOfOrientation(pts, level_plane->normal, calib, fo)
                       : fit::FitDisparityPlane(pts, fo, static_cast<std::uint64_t>(g));

@@ -306,6 +306,30 @@ double AngleDeg(const DisparityPlane& p, const DisparityPlane& q, const StereoCa
   return PlaneFromDisparityPlane(p, calib)->AngleToDeg(*PlaneFromDisparityPlane(q, calib));
 }
 
+// A group keeps the level orientation of its level regions (split off level by gravity) when
+// they hold most of its points: in the strongly textured room's layout 7, a 103 px fragment of
+// the underside with a plane of its own merged into its level part, and the group, refitted freely,
+// came out 1.24 degrees off level (0.00 now). A group mostly of other regions is not level.
+TEST(Merge, AGroupKeepsTheLevelOrientationOfTheRegionsHoldingMostOfItsPoints) {
+  auto region = [](bool level, int points) {
+    RegionHypothesis h;
+    h.plane = DisparityPlane{0, 0.1, 5};
+    h.level = level;
+    h.inliers.assign(static_cast<std::size_t>(points), fit::DisparityPoint{});
+    return h;
+  };
+  const std::vector<RegionHypothesis> hyp{region(false, 6), region(true, 66), region(true, 9),
+                                          region(false, 80)};
+  EXPECT_EQ(LevelRegionOfGroup({0, 1}, hyp), 1);
+  EXPECT_EQ(LevelRegionOfGroup({1, 2}, hyp), 1);
+  EXPECT_EQ(LevelRegionOfGroup({0, 2}, hyp), 2);   // 9 of 15 points
+  EXPECT_EQ(LevelRegionOfGroup({1, 3}, hyp), -1);  // 66 of 146
+  EXPECT_EQ(LevelRegionOfGroup({0, 3}, hyp), -1);
+  RegionHypothesis planeless = region(true, 50);
+  planeless.plane.reset();
+  EXPECT_EQ(LevelRegionOfGroup({0, 4}, {hyp[0], hyp[1], hyp[2], hyp[3], planeless}), -1);
+}
+
 // A box's front cut in two regions, both with its plane: the left part's inliers are matches
 // along its edge and ground contacts along its bottom, the right part's (a sliver of the box's
 // side, as a segmentation leaves one) contacts receding on the floor beside it. They merge, and

@@ -410,7 +410,19 @@ TEST(Planes, ATexturedUndersideSeenAtAGrazingAngleIsSplitOffLevel) {
       << "the test needs the legs' plane";
 }
 
-// Nor a wall's top edge: in the room's layout 1 (the demo), 15 of the 16 points that agree on a
+// Layout 7 of the same room: the underside's level part and a 103 px fragment of the underside
+// with a plane of its own, merged, keep the part's level orientation (merge::LevelRegionOfGroup;
+// 1.24 degrees off when the group was refitted freely).
+TEST(Planes, AnUndersideMergedWithAFragmentStaysLevel) {
+  const auto f = RoomLayout(synth::TextureMode::kStrong, 7);
+  const eval::PlaneMatch split = FoundWithTheFloor(f, RangeOf(f), "table.bottom");
+  ASSERT_TRUE(split.found);
+  EXPECT_LT(split.normal_error_deg, 0.05);
+  EXPECT_LT(split.depth_error_relative, 0.01);
+}
+
+// The split from all the matches must not take a wall's top edge: in the room's layout 1 (the
+// demo), 15 of the 16 points that agree on a
 // level plane off the west wall's first plane lie along a piece of the ceiling whose plane that
 // is. They are the crease the wall shares with it; split off, a band of 1338 px of the wall took
 // the ceiling's plane, and the wall's own plane turned 3.3 -> 9.3 degrees.

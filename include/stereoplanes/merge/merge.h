@@ -75,6 +75,12 @@ struct MergeResult {
   std::vector<bool> group_fixed;                ///< contains a fixed (ground) region
 };
 
+/// The region of `regions` whose level orientation (RegionHypothesis::level) a group of them
+/// keeps: the first level one with a plane, when those hold more than half of the group's points
+/// (inliers); -1 otherwise. A small region of another orientation merged into a level part (a
+/// fragment of a table's underside with a plane of its own) does not turn it.
+int LevelRegionOfGroup(const std::vector<int>& regions, const std::vector<RegionHypothesis>& hyp);
+
 MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Segmentation& seg,
                         const std::vector<RegionHypothesis>& regions,
                         const StereoCalibration& calib, const MergeOptions& merge_options,
