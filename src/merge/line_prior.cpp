@@ -239,7 +239,14 @@ LinePriorResult ApplyLinePrior(const cv::Mat3b& left, const cv::Mat3b& right,
   // Groups whose orientation gravity set keep it.
   std::vector<bool> level(ng, false);
   for (int g = 0; g < ng; ++g) {
-    level[g] = LevelRegionOfGroup(merged.group_regions[g], hyp) >= 0;
+    // (Only when the group's plane is that level one: the merge's refit may have refused it.)
+    const int lr = LevelRegionOfGroup(merged.group_regions[g], hyp);
+    if (lr >= 0) {
+      const auto group_cam = PlaneFromDisparityPlane(merged.group_plane[g], calib);
+      const auto level_cam = PlaneFromDisparityPlane(*hyp[lr].plane, calib);
+      level[g] = group_cam && level_cam &&
+                 std::abs(group_cam->normal.dot(level_cam->normal)) > std::cos(1e-3);
+    }
     if (level[g]) out.source[g] = OrientationSource::kGravity;
   }
   auto contact_rms = [&](int g, const DisparityPlane& dp) {
