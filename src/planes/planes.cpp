@@ -243,6 +243,14 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     // matches their old region left them (a line, and whatever strayed onto it).
     std::vector<std::pair<int, DisparityPlane>> level_parts;
     const int n_before = n;
+    // Undoes a split: the part's pixels (label `part`, inside `box`) back to region r.
+    auto give_back = [&](const cv::Rect& box, int part, int r) {
+      for (int y = box.y; y < box.br().y; ++y) {
+        for (int x = box.x; x < box.br().x; ++x) {
+          if (labels(y, x) == part) labels(y, x) = r;
+        }
+      }
+    };
     const double upright_sin = std::sin(o.split.level_split_max_tilt_deg * std::numbers::pi / 180);
     // Region r's level plane from all its matches off its first plane (SplitOptions::
     // level_from_unreliable), split off by the pixels; whether it was.
@@ -276,15 +284,18 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
         unit.offset_m = 1;
         const std::optional<DisparityPlane> g = ToDisparityPlane(unit, calib);
         if (!g) continue;
-        for (const fit::DisparityPoint& q : off) {
-          const double gq = g->At(q.x_px, q.y_px) + doffs;
-          if (!(gq > 0)) continue;
-          const double scale = (q.disparity_px + doffs) / gq;
+        // Per point, d + doffs = scale * gs: gs is the plane at a unit offset, without doffs.
+        std::vector<double> gs(off.size());
+        for (std::size_t k = 0; k < off.size(); ++k) {
+          gs[k] = g->At(off[k].x_px, off[k].y_px) + doffs;
+        }
+        for (std::size_t k = 0; k < off.size(); ++k) {
+          if (!(gs[k] > 0)) continue;
+          const double scale = (off[k].disparity_px + doffs) / gs[k];
           int count = 0;
-          for (const fit::DisparityPoint& u : off) {
-            const double gu = g->At(u.x_px, u.y_px) + doffs;
-            count +=
-                gu > 0 && std::abs(u.disparity_px + doffs - scale * gu) <= fo.inlier_threshold_px;
+          for (std::size_t j = 0; j < off.size(); ++j) {
+            count += gs[j] > 0 && std::abs(off[j].disparity_px + doffs - scale * gs[j]) <=
+                                      fo.inlier_threshold_px;
           }
           if (count > best_count) {
             best_count = count;
@@ -334,14 +345,13 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
         if (2 * shared > static_cast<int>(level_seeds.size())) return false;
       }
       const cv::Rect box = seg.regions[r].bbox;
-      int chosen = -1;
       // Undecided pixels to the part of the nearest decided pixel or seed: the upright plane's
       // inliers may be two legs, whose hull holds the underside between them.
       fit::SplitOptions by_path = o.split;
       by_path.first_hull = false;
       by_path.rest_to_second = false;
       if (fit::SplitRegion(labels, box, r, new_label, left, right, *first[r], {f.plane},
-                           first_seeds, level_seeds, by_path, &chosen, false) == 0) {
+                           first_seeds, level_seeds, by_path) == 0) {
         return false;
       }
       // No crease or step test (AreTwoSurfaces): no bias of one surface's points makes an upright
@@ -351,11 +361,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       if (!(fit::MeanPixelCost(labels, box, new_label, left, right, f.plane) <=
             o.split.level_unreliable_max_cost_ratio *
                 fit::MeanPixelCost(labels, box, r, left, right, *first[r]))) {
-        for (int y = box.y; y < box.br().y; ++y) {
-          for (int x = box.x; x < box.br().x; ++x) {
-            if (labels(y, x) == new_label) labels(y, x) = r;
-          }
-        }
+        give_back(box, new_label, r);
         return false;
       }
       level_parts.emplace_back(new_label, f.plane);
@@ -429,13 +435,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
         }
       }
       const cv::Rect box = seg.regions[r].bbox;
-      auto undo = [&]() {
-        for (int y = box.y; y < box.br().y; ++y) {
-          for (int x = box.x; x < box.br().x; ++x) {
-            if (labels(y, x) == new_label) labels(y, x) = r;
-          }
-        }
-      };
+      auto undo = [&]() { give_back(box, new_label, r); };
       int chosen = -1;
       const DisparityPlane first_plane = second->first_plane.value_or(*first[r]);
       DisparityPlane second_plane;
