@@ -7,7 +7,7 @@
 //   [--supersample N] [--ransac-seed N] [--boundary-refine PASSES]
 //   [--boundary-refine-difference GREY] [--gravity-snap DEG] [--snap-chi2-per-point C]
 //   [--support-share S] [--ground-check-explained 0|1] [--ownership-margin PX]
-//   [--ownership-leave-one-out 0|1]
+//   [--ownership-leave-one-out 0|1] [--silhouette 0|1]
 //   [--ground-tilt DEG] [--ground-check 0|1] [--contact-front PX] [--only SCENE]
 //   [--min-hole-perimeter PX] [--ownership-credit C] [--fragment-chroma C]
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
@@ -86,6 +86,7 @@ double g_split_share = -1;      // --split-decided-share: split.min_decided_shar
 int g_split_rest = -1;          // --split-rest-to-second: split.rest_to_second
 int g_level_split = -1;         // --level-split: split.level_split
 int g_level_unreliable = -1;    // --level-unreliable: split.level_from_unreliable
+int g_silhouette = -1;          // --silhouette: silhouette.enabled
 double g_contact_front_penalty = -1;  // --contact-front-penalty: fit.contact_front_penalty
 int g_check_explained = -1;           // --ground-check-explained: ground_check.fit_with_explained
 int g_mask_dilation = -1;             // --mask-dilation: MatchOptions::mask_dilation_px
@@ -118,6 +119,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_split_rest >= 0) o.split.rest_to_second = g_split_rest != 0;
   if (g_level_split >= 0) o.split.level_split = g_level_split != 0;
   if (g_level_unreliable >= 0) o.split.level_from_unreliable = g_level_unreliable != 0;
+  if (g_silhouette >= 0) o.silhouette.enabled = g_silhouette != 0;
   if (g_contact_front_penalty >= 0) o.fit.contact_front_penalty = g_contact_front_penalty;
   if (g_check_explained >= 0) o.ground_check.fit_with_explained = g_check_explained != 0;
   if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
@@ -356,6 +358,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--split-rest-to-second")) g_split_rest = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--level-split")) g_level_split = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--level-unreliable")) g_level_unreliable = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--silhouette")) g_silhouette = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--contact-front-penalty")) {
       g_contact_front_penalty = std::atof(argv[i + 1]);
     }

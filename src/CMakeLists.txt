@@ -54,7 +54,7 @@ sp_add_stage(match
   PRIVATE_DEPS opencv_imgproc)
 
 sp_add_stage(fit
-  SOURCES fit/fit.cpp fit/ground.cpp fit/refine.cpp fit/split.cpp
+  SOURCES fit/fit.cpp fit/ground.cpp fit/refine.cpp fit/split.cpp fit/silhouette.cpp
   PUBLIC_DEPS stereoplanes_core
   PRIVATE_DEPS opencv_imgproc)
 

@@ -323,6 +323,40 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "and creases all round), each neighbour explaining enough points is judged by the "
                 "plane of the others, one occluder at most")
       ->capture_default_str();
+  c->add_option("--silhouette", o.silhouette.enabled,
+                "a region's points along its right silhouette that lie behind the plane of its "
+                "other points, with its neighbour there farther still (a side face's far edge seen "
+                "by the right camera), are left out and its plane refitted on the others")
+      ->capture_default_str();
+  c->add_option("--silhouette-behind", o.silhouette.behind_px,
+                "... behind that plane by more than this, px, the neighbour by more than "
+                "--silhouette-farther")
+      ->capture_default_str();
+  c->add_option("--silhouette-farther", o.silhouette.farther_px, "... px")->capture_default_str();
+  c->add_option("--silhouette-sigma", o.silhouette.max_normal_sigma_deg,
+                "... when that plane's normal is known within this, degrees")
+      ->capture_default_str();
+  c->add_option("--silhouette-gain", o.silhouette.min_gain_share,
+                "... and it explains at least this share of the other points' tickets that the "
+                "region's plane does not, and the pixels better")
+      ->capture_default_str();
+  c->add_option("--silhouette-behind-share", o.silhouette.max_behind_share,
+                "... and puts at most this share of the other matches' tickets behind it beyond "
+                "those behind the region's plane")
+      ->capture_default_str();
+  c->add_option("--silhouette-radius", o.silhouette.radius_px,
+                "... a point is on the right silhouette when the other regions' pixels within "
+                "this many px lie to its right")
+      ->capture_default_str();
+  c->add_option("--silhouette-points", o.silhouette.min_points,
+                "... at least this many of them, and half, past it")
+      ->capture_default_str();
+  c->add_option("--silhouette-others", o.silhouette.min_others,
+                "... at least this many other points, spread at least --silhouette-spread px "
+                "across their main direction")
+      ->capture_default_str();
+  c->add_option("--silhouette-spread", o.silhouette.min_others_spread_px, "... px")
+      ->capture_default_str();
   c->add_option("--right-view-tolerance", o.right_view_tolerance_px,
                 "a boundary point that a nearer neighbour hides from the right camera by this "
                 "many px is left out of its region's second fit (0 = off)")

@@ -47,6 +47,7 @@ void PlanesOptions::Check() const {
   CheckOption(std::isfinite(min_plane_disparity_px) && min_plane_disparity_px >= 0,
               "PlanesOptions.min_plane_disparity_px", min_plane_disparity_px, "must be >= 0");
   ownership.Check();
+  silhouette.Check();
   CheckOption(std::isfinite(right_view_tolerance_px) && right_view_tolerance_px >= 0,
               "PlanesOptions.right_view_tolerance_px", right_view_tolerance_px, "must be >= 0");
   CheckOption(ground_contact_weight >= 0, "PlanesOptions.ground_contact_weight",
@@ -157,12 +158,30 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     all.insert(all.end(), contact[r].begin(), contact[r].end());
     return all;
   };
+  // Region r's plane without the points past its right silhouette (PlanesOptions::silhouette),
+  // the neighbours read from `planes`: `pts` (its matches) and `plane` updated when it applies.
+  auto refit_past_silhouette = [&](int r, std::vector<fit::DisparityPoint>& pts,
+                                   DisparityPlane& plane,
+                                   const std::vector<std::optional<DisparityPlane>>& planes) {
+    if (!o.silhouette.enabled) return;
+    const fit::SilhouetteRefit s = fit::RefitWithoutPointsPastRightSilhouette(
+        with_contact(r, pts), pts.size(), r, plane, seg.labels, seg.regions[r].bbox, planes, left,
+        right, calib, fo, static_cast<std::uint64_t>(r), o.silhouette);
+    if (!s.applied) return;
+    std::vector<fit::DisparityPoint> kept;
+    for (std::size_t k = 0; k < pts.size(); ++k) {
+      if (s.keep[k]) kept.push_back(pts[k]);
+    }
+    pts = std::move(kept);
+    plane = s.plane;
+  };
   // Slanted re-matching: the selected regions' points matched again along their first planes,
   // then the planes refitted on them (kept only when the refit succeeds). Regions are
   // independent: a subset now and the rest later is the same as all at once.
   auto rematch = [&](const std::vector<bool>& select) {
     for (int pass = 0; pass < o.rematch_passes; ++pass) {
-      std::vector<std::optional<DisparityPlane>> own = first;
+      const std::vector<std::optional<DisparityPlane>> before = first;  // the neighbours'
+      std::vector<std::optional<DisparityPlane>> own = before;
       for (int r = 0; r < n; ++r) {
         if (res.ground_regions[r] || !select[r]) own[r].reset();
       }
@@ -171,11 +190,12 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       for (int r = 0; r < n; ++r) {
         if (!own[r]) continue;
         std::vector<fit::DisparityPoint> pts = reliable_points(r, again);
-        const fit::PlaneFit f =
+        fit::PlaneFit f =
             level_normal[r]
                 ? fit::FitPlaneOfOrientation(pts, *level_normal[r], calib, fo)
                 : fit::FitDisparityPlane(with_contact(r, pts), fo, static_cast<std::uint64_t>(r));
         if (!f.success) continue;
+        if (!level_normal[r]) refit_past_silhouette(r, pts, f.plane, before);
         first[r] = f.plane;
         points[r] = std::move(pts);
       }
@@ -626,6 +646,15 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     }
     contact = find_contacts();
     for (int r = 0; r < n; ++r) fit_region(r);
+    {
+      // (Every region's neighbours as fitted, whatever the order.)
+      const std::vector<std::optional<DisparityPlane>> fitted = first;
+      for (int r = 0; r < n; ++r) {
+        if (first[r] && !res.ground_regions[r]) {
+          refit_past_silhouette(r, points[r], *first[r], fitted);
+        }
+      }
+    }
     // Without the ground's estimate of the right camera's response (no ground yet, or too few
     // of its pixels), the response from the regions' first planes: the re-match and every later
     // stage compare the compensated images. Uncompensated, a 3 % gain difference is 4 grey

@@ -561,6 +561,24 @@ TEST(Planes, TwoFacesOfABoxInOneRegionAreSplitAtTheirCrease) {
       << "the test needs the pair";
 }
 
+// The arm scene, layout 5: past box 4's front's right edge the right camera sees its right face,
+// of the front's colour, as a strip the left image barely shows. The front's points along that
+// edge match the right face's far edge, 1-8 px behind the front, confidently: with its bottom edge
+// they outvoted its left and top edges, and its plane, 90 degrees off, cost more than the merge
+// allows (no plane). Without them its plane is the one its other edges give
+// (PlanesOptions::silhouette).
+TEST(Planes, ABoxFrontWhoseRightEdgeSeesASideFaceKeepsItsPlane) {
+  const auto f = Arm(5);
+  PlanesOptions o = RangeOf(f);
+  const eval::PlaneMatch m = FoundWithTheFloor(f, o, "object4.front");
+  ASSERT_TRUE(m.found);
+  EXPECT_LT(m.normal_error_deg, 1.0);
+  EXPECT_LT(m.depth_error_relative, 0.01);
+  o.silhouette.enabled = false;
+  const eval::PlaneMatch off = FoundWithTheFloor(f, o, "object4.front");
+  EXPECT_FALSE(off.found && off.normal_error_deg < 10.0) << "the test needs the side face's edge";
+}
+
 TEST(Planes, OptionsAreChecked) {
   PlanesOptions o;
   EXPECT_NO_THROW(o.Check());
@@ -577,6 +595,9 @@ TEST(Planes, OptionsAreChecked) {
   EXPECT_THROW(o.Check(), Error);
   o = {};
   o.min_plane_disparity_px = -1;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.silhouette.behind_px = -1;
   EXPECT_THROW(o.Check(), Error);
 }
 

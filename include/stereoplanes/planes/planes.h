@@ -14,6 +14,7 @@
 #include "stereoplanes/fit/fit.h"
 #include "stereoplanes/fit/ground.h"
 #include "stereoplanes/fit/refine.h"
+#include "stereoplanes/fit/silhouette.h"
 #include "stereoplanes/fit/split.h"
 #include "stereoplanes/match/match.h"
 #include "stereoplanes/merge/merge.h"
@@ -61,6 +62,11 @@ struct PlanesOptions {
   /// layouts of the bench scenes with right_view_tolerance_px: within 124 -> 125 of 235, box
   /// fronts behind table legs 51-66 -> 2.7-17 degrees, mean bad1 of the room scenes 8.0 -> 7.6 %.
   fit::OwnershipOptions ownership;
+  /// After the regions' first fits and after each re-match's refit (not the level parts'), the
+  /// points along a region's right silhouette that match a side face's far edge behind it are
+  /// left out and its plane refitted on the others (fit::RefitWithoutPointsPastRightSilhouette;
+  /// enabled = false: off).
+  fit::SilhouetteOptions silhouette;
   /// ... and so are the points a nearer neighbour's first plane hides from the right camera by
   /// at least this (fit::KeepPointsVisibleInRightView), pixels, >= 0; 0 = off.
   double right_view_tolerance_px = 1.0;
