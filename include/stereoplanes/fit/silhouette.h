@@ -6,8 +6,13 @@
 // that silhouette match it: behind the surface, by up to the side's depth (an arm's box front
 // 2-8 px behind along its right edge). Confident and many, they outvote the region's other edges
 // in the weighted RANSAC and tilt its plane (the box front turned 90 degrees, its pixels costing
-// more than the merge allows). The left silhouette has no such counterpart: there the left camera
-// sees the side, which is a region of its own.
+// more than the merge allows). At the left silhouette it is the left camera that sees the side;
+// when the side has the front's colour and joins its region, the side's far edge is the region's
+// left boundary, hidden from the right camera, and its points match the background behind (a
+// room's box, 38 degrees off). The same rule on that side fixed that box but its pixel test
+// refused it (a uniform box: the pixels cost more under its true plane), and without the pixel
+// test two other planes were lost (docs/BENCHMARKS.md, session 29): the rule is the right
+// silhouette's only.
 #pragma once
 
 #include <cstdint>
