@@ -4,7 +4,7 @@
 // a strip in the right image. Where that side has the surface's colour, the edge the right image
 // shows is the side's far edge, not the one the left image shows, and the region's points along
 // that silhouette match it: behind the surface, by up to the side's depth (an arm's box front
-// 2-8 px behind along its right edge). Confident and many, they outvote the region's other edges
+// 0.6-8 px behind along its right edge). Confident and many, they outvote the region's other edges
 // in the weighted RANSAC and tilt its plane (the box front turned 90 degrees, its pixels costing
 // more than the merge allows). At the left silhouette it is the left camera that sees the side;
 // when the side has the front's colour and joins its region, the side's far edge is the region's
@@ -30,8 +30,9 @@ namespace stereoplanes::fit {
 /// A point of the region is on its right silhouette when the other regions' pixels within
 /// radius_px of it lie, on average, to its right (within 45 degrees of +x); it is past the
 /// silhouette when it lies more than behind_px behind the plane of the region's other points
-/// and the neighbour across it (the first other region on its row to its right) lies more than
-/// farther_px behind that plane too: the background the side face would stand in front of.
+/// and the neighbour across it (the first other label on its row within radius_px + 2 px to its
+/// right; none, or one without a plane: not past) lies more than farther_px behind that plane
+/// too: the background the side face would stand in front of.
 /// The other points' plane replaces the region's when they are at least min_others points
 /// (ground contacts included) spread at least min_others_spread_px across their main direction,
 /// its normal is known within max_normal_sigma_deg (NormalSigmaDeg over its inliers), at least
