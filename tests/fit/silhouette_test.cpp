@@ -186,6 +186,18 @@ TEST(Silhouette, APlaneThatLeavesTheRegionsOwnEdgesBehindItIsRefused) {
   EXPECT_NEAR(taken.plane.At(kX1, kY1), in_front.At(kX1, kY1), 0.1);
 }
 
+// The pixels have the last word: rendered under the plane through the side face's edge, the pair
+// backs the region's plane, and the others' plane, though it passes every geometric test (as in
+// the first test), is not taken.
+TEST(Silhouette, APlaneThePixelsRefuseIsNotTaken) {
+  Scene s = MakeScene(SideFace);
+  const PlaneFit all = FitDisparityPlane(s.points, FitOptions{}, 1);
+  ASSERT_TRUE(all.success);
+  ASSERT_TRUE(Refit(s, all.plane).applied) << "the test needs the geometry to pass";
+  Render(all.plane, s);
+  EXPECT_FALSE(Refit(s, all.plane).applied);
+}
+
 TEST(Silhouette, DisabledKeepsEverything) {
   const Scene s = MakeScene(SideFace);
   const PlaneFit all = FitDisparityPlane(s.points, FitOptions{}, 1);
