@@ -78,6 +78,9 @@ SilhouetteRefit RefitWithoutPointsPastRightSilhouette(
   auto explained = [&](const DisparityPlane& p, const DisparityPoint& q) {
     return std::abs(q.disparity_px - p.At(q.x_px, q.y_px)) <= fit.inlier_threshold_px;
   };
+  auto behind = [&](const DisparityPlane& p, const DisparityPoint& q) {
+    return q.disparity_px < p.At(q.x_px, q.y_px) - o.behind_px;
+  };
   double total = 0, by_old = 0;
   for (const DisparityPoint& q : others) {
     total += q.weight;
@@ -98,9 +101,8 @@ SilhouetteRefit RefitWithoutPointsPastRightSilhouette(
       return false;
     }
     const DisparityPoint& q = points[k];
-    return q.disparity_px < f.plane.At(q.x_px, q.y_px) - o.behind_px &&
-           plane_of_region[nb]->At(across_x[k], q.y_px) <
-               f.plane.At(across_x[k], q.y_px) - o.farther_px;
+    return behind(f.plane, q) && plane_of_region[nb]->At(across_x[k], q.y_px) <
+                                     f.plane.At(across_x[k], q.y_px) - o.farther_px;
   };
   int n_past = 0;
   for (std::size_t k = 0; k < points.size(); ++k) n_past += past(k);
@@ -119,8 +121,8 @@ SilhouetteRefit RefitWithoutPointsPastRightSilhouette(
     if (!other_is_match[k]) continue;
     const DisparityPoint& q = others[k];
     matched += q.weight;
-    if (q.disparity_px < f.plane.At(q.x_px, q.y_px) - o.behind_px) behind_new += q.weight;
-    if (q.disparity_px < plane.At(q.x_px, q.y_px) - o.behind_px) behind_old += q.weight;
+    if (behind(f.plane, q)) behind_new += q.weight;
+    if (behind(plane, q)) behind_old += q.weight;
   }
   if (!(behind_new - behind_old <= o.max_behind_share * matched)) return out;
   if (!(MeanPixelCost(labels, box, region, left, right, f.plane) <

@@ -563,9 +563,9 @@ TEST(Planes, TwoFacesOfABoxInOneRegionAreSplitAtTheirCrease) {
 
 // The arm scene, layout 5: past box 4's front's right edge the right camera sees its right face,
 // of the front's colour, as a strip the left image barely shows. The front's points along that
-// edge match the right face's far edge, 1-8 px behind the front, confidently: with its bottom edge
-// they outvoted its left and top edges, and its plane, 90 degrees off, cost more than the merge
-// allows (no plane). Without them its plane is the one its other edges give
+// edge match the right face's far edge, 0.6-8 px behind the front, confidently: with its bottom
+// edge they outvoted its left and top edges, and its plane, 90 degrees off, cost more than the
+// merge allows (no plane). Without them its plane is the one its other edges give
 // (PlanesOptions::silhouette).
 TEST(Planes, ABoxFrontWhoseRightEdgeSeesASideFaceKeepsItsPlane) {
   const auto f = Arm(5);
