@@ -19,7 +19,8 @@
 // observations; --photometric-affine 1 sets PhotometricOptions::affine_brightness; --segment-angle
 // sets the stereo frames' BoundaryOptions::min_segment_angle_deg (`planes --segment-angle`);
 // --seen-share sets MapOptions::min_seen_share (0 keeps every map plane); --min-hole-perimeter
-// sets the stereo frames' BoundaryOptions::min_hole_perimeter_px. With
+// sets the stereo frames' BoundaryOptions::min_hole_perimeter_px; --max-free-sigma sets
+// RegisterOptions::max_free_sigma_m (1e9 turns the far-planes test off). With
 // --per-pair 1 the map's steps are printed too: each frame's motion from the last in the map's
 // trajectory against the true one.
 // Per sequence: frame-to-frame registration (3 DOF with the ground the robot knows; 6 DOF
@@ -102,6 +103,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--photometric")) {
       ro.photometric.iterations = std::max(0, std::atoi(argv[i + 1]));
     }
+    if (!std::strcmp(argv[i], "--max-free-sigma")) ro.max_free_sigma_m = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--point-refine")) {
       ro.point_refine_iterations = std::max(0, std::atoi(argv[i + 1]));
     }

@@ -128,6 +128,7 @@ nlohmann::json ToJson(const registration::RegisterResult& r) {
       {"weakest_direction_in_a",
        {r.weakest_direction.x(), r.weakest_direction.y(), r.weakest_direction.z()}},
       {"weakest_share", r.weakest_share},
+      {"weakest_sigma_m", r.weakest_sigma_m},
       {"error_points", r.error_points},
       {"refine_points", r.refine_points},
       {"photometric", r.photometric},
@@ -221,6 +222,13 @@ void AddRegisterCommand(CLI::App& app, std::function<int()>* run) {
   AddPhotometricFlags(*c, o);
   c->add_option("--min-constraint", o.min_constraint,
                 "weakest constraint share under which the motion is not determined")
+      ->capture_default_str();
+  c->add_option("--max-free-sigma", o.max_free_sigma_m,
+                "planes from stereo: translation sigma along the least known direction above "
+                "which the motion is not determined, m")
+      ->capture_default_str();
+  c->add_option("--disparity-sigma", o.stereo_disparity_sigma_px,
+                "planes from stereo: disparity error of a plane at its centroid, px")
       ->capture_default_str();
   c->add_option("--refine-scale", o.pair_refine_scale_m,
                 "robust scale of the plane-pair refinement when a view has depth, m")

@@ -213,6 +213,25 @@ const Patch& FindA(const Context& c, int id) {
   return c.pa.front();
 }
 
+// Planes from stereo (neither view has range data): the standard deviation of a pair's offset
+// difference, 0 with range data or without a baseline. In one view a disparity error sigma_d at
+// the patch centroid c moves it along its ray by sigma_d Z^2 / (fx B), Z = c.z(), and across
+// the plane by that times |n . c| / (|c| Z / |c|): sigma_d Z |offset| / (fx B). A wall seen at a
+// grazing angle is known far better across than its depth is along the ray. The two views' in
+// quadrature.
+double StereoSigma(const Context& c, const PlanePair& pair) {
+  const double fb_a = c.a.scene.calibration.fx * c.a.scene.calibration.baseline_m,
+               fb_b = c.b.scene.calibration.fx * c.b.scene.calibration.baseline_m;
+  if (!c.a.depth_m.empty() || !c.b.depth_m.empty() || !(fb_a > 0) || !(fb_b > 0)) return 0;
+  const Patch& pa = FindA(c, pair.a);
+  const Patch& pb = c.pb[c.b_index.at(pair.b)];
+  const double sa = c.o.stereo_disparity_sigma_px * std::abs(pa.centroid.z() * pa.plane.offset_m) /
+                    fb_a,
+               sb = c.o.stereo_disparity_sigma_px * std::abs(pb.centroid.z() * pb.plane.offset_m) /
+                    fb_b;
+  return std::max(1e-6, std::sqrt(sa * sa + sb * sb));  // a plane through the camera: 0
+}
+
 // Residuals of a motion over pairs, four per pair: the normal difference (1 rad ~ 1 m) and how
 // far apart the planes are where they were seen: the mean of the distance of a's moved patch
 // centroid to b's plane and of b's centroid to a's moved plane. (Not the offsets' difference: a
@@ -318,6 +337,33 @@ void Constraint(const std::vector<Eigen::Vector3d>& normals, bool planar,
     res->weakest_share = tr > 0 ? es.eigenvalues()[0] / tr : 0;
     res->weakest_direction = (to_a * es.eigenvectors().col(0)).normalized();
   }
+}
+
+// How well planes from stereo fix the translation: their offsets' information matrix
+// sum(n n^T / sigma^2) (2D in the ground plane for 3 DOF), each pair's sigma the two views'
+// sigma_offset in quadrature. Returns the standard deviation of the translation along its least
+// known direction, which goes to `direction` (camera a's frame, unit).
+double FreeSigma(const std::vector<Eigen::Vector3d>& normals, const std::vector<double>& sigmas,
+                 bool planar, const Eigen::Matrix3d& to_a, Eigen::Vector3d* direction) {
+  Eigen::Matrix3d info = Eigen::Matrix3d::Zero();
+  for (std::size_t k = 0; k < normals.size(); ++k) {
+    Eigen::Vector3d n = normals[k];
+    if (planar) n.z() = 0;
+    info += n * n.transpose() / (sigmas[k] * sigmas[k]);
+  }
+  double lambda = 0;
+  Eigen::Vector3d d;
+  if (planar) {
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(info.topLeftCorner<2, 2>());
+    lambda = es.eigenvalues()[0];
+    d << es.eigenvectors()(0, 0), es.eigenvectors()(1, 0), 0;
+  } else {
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(info);
+    lambda = es.eigenvalues()[0];
+    d = es.eigenvectors().col(0);
+  }
+  *direction = (to_a * d).normalized();
+  return lambda > 0 ? 1 / std::sqrt(lambda) : std::numeric_limits<double>::infinity();
 }
 
 // View a's depth for the photometric alignment: its measured range where it has one, else the
@@ -467,6 +513,11 @@ void RegisterOptions::Check() const {
   CheckOption(min_agreeing >= 2, "RegisterOptions.min_agreeing", min_agreeing, "must be >= 2");
   CheckOption(min_constraint > 0 && min_constraint < 1, "RegisterOptions.min_constraint",
               min_constraint, "must be in (0, 1)");
+  CheckOption(std::isfinite(stereo_disparity_sigma_px) && stereo_disparity_sigma_px > 0,
+              "RegisterOptions.stereo_disparity_sigma_px", stereo_disparity_sigma_px,
+              "must be > 0");
+  CheckOption(std::isfinite(max_free_sigma_m) && max_free_sigma_m > 0,
+              "RegisterOptions.max_free_sigma_m", max_free_sigma_m, "must be > 0");
   CheckOption(max_hypotheses >= 1, "RegisterOptions.max_hypotheses", max_hypotheses,
               "must be >= 1");
   CheckOption(error_step_px >= 1, "RegisterOptions.error_step_px", error_step_px, "must be >= 1");
@@ -808,12 +859,27 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
   const Eigen::Matrix3d to_a = planar ? (best.Inverse() * cam_b_from_ground_b).RotationMatrix()
                                       : best.Inverse().RotationMatrix();
   Constraint(normals, planar, to_a, &res);
+  bool free = res.weakest_share < o.min_constraint;
+  std::vector<double> sigmas;
+  for (const PlanePair& p : best_pairs) sigmas.push_back(StereoSigma(c, p));
+  if (!free && !sigmas.empty() && sigmas.front() > 0) {
+    // Planes from stereo: a plane's offset is known to sigma_d Z |offset| / (f B), decimetres
+    // at 10 m where it is millimetres at 1 m, and a direction only far planes fix is not fixed (a
+    // corridor's end wall 18 m away, its offset 0.4 m apart in two frames, put the motion along
+    // the corridor 0.5 m off).
+    Eigen::Vector3d d;
+    res.weakest_sigma_m = FreeSigma(normals, sigmas, planar, to_a, &d);
+    if (res.weakest_sigma_m > o.max_free_sigma_m) {
+      free = true;
+      res.weakest_direction = d;
+    }
+  }
   res.b_from_a = best;
   res.pairs = best_pairs;
   for (PlanePair& p : res.pairs) {
     Agrees(FindA(c, p.a), c.pb[c.b_index.at(p.b)], best, o, &p);
   }
-  if (res.weakest_share < o.min_constraint) {
+  if (free) {
     const Eigen::Vector3d& d = res.weakest_direction;
     const Eigen::Vector3d free_in_b = (best.RotationMatrix() * d).normalized();
     if (motion_of) {
@@ -822,7 +888,13 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
       // carried that error into the others. Solved again with it held at the predicted motion's
       // (none: no motion along it), the motion is right in every other direction.
       const double held = predicted ? predicted->translation.dot(free_in_b) : 0.0;
-      params = Refine(c, best_pairs, params, motion_of, Hold{free_in_b, held});
+      // Without the far planes that seemed to fix the direction: held elsewhere, their
+      // decimetres of disagreement would turn the motion.
+      std::vector<PlanePair> near;
+      for (std::size_t k = 0; k < best_pairs.size(); ++k) {
+        if (!(sigmas[k] > o.max_free_sigma_m)) near.push_back(best_pairs[k]);
+      }
+      params = Refine(c, near, params, motion_of, Hold{free_in_b, held});
       best = motion_of(params);
       res.b_from_a = best;
       for (PlanePair& p : res.pairs) Agrees(FindA(c, p.a), c.pb[c.b_index.at(p.b)], best, o, &p);
@@ -838,11 +910,17 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
       res.success = true;
       return res;
     }
-    char buf[200];
+    char why[120];
+    if (res.weakest_share < o.min_constraint) {
+      std::snprintf(why, sizeof why, "share %.3f of the constraint", res.weakest_share);
+    } else {
+      std::snprintf(why, sizeof why, "only far planes fix it, to %.2f m", res.weakest_sigma_m);
+    }
+    char buf[300];
     std::snprintf(buf, sizeof buf,
                   "the planes leave the motion along (%.2f, %.2f, %.2f) in camera a "
-                  "unconstrained (share %.3f of the constraint)%s",
-                  d.x(), d.y(), d.z(), res.weakest_share,
+                  "unconstrained (%s)%s",
+                  d.x(), d.y(), d.z(), why,
                   o.photometric.iterations > 0 && !a.image.empty() && !b.image.empty()
                       ? ", and the images do not determine it"
                       : "");

@@ -311,6 +311,7 @@ TEST(Planes, AWallStandingOnTheFloorIsHeldByItsContactLine) {
   o.merge.fragment_max_chroma = 0;
   EXPECT_LT(FoundWithTheFloor(f, o, "wall_east").normal_error_deg, 1.5);
   o.ground_contact_weight = 0;
+  o.line_prior.gravity_snap_deg = 5;  // at 8 (the default since 2026-12-24) the snap holds it too
   EXPECT_GT(FoundWithTheFloor(f, o, "wall_east").normal_error_deg, 4.0)
       << "the test needs the contact";
 }

@@ -461,6 +461,11 @@ TEST(Register, AnUnconstrainedMotionIsRightAcrossItsFreeDirection) {
   // Likewise without the penalty for ground contacts in front of a plane (the default since
   // 2026-12-24): 25 mm across with it, by the same near tie.
   po.fit.contact_front_penalty = 0;
+  // And the gravity snap at 5 degrees (8 since 2026-12-24): at 8 a door plane and the corridor's
+  // end wall 18 m away pair up too, and the walls pair differently. The far planes are the next
+  // test's; with them the motion is 19 mm off across, from the west wall's planes, which are
+  // 6 cm apart in the two frames.
+  po.line_prior.gravity_snap_deg = 5;
   View v[2];  // with their images: the candidate pairs' colours
   std::vector<Pose> world_from_cam;
   for (int k = 16; k <= 18; ++k) {
@@ -490,6 +495,46 @@ TEST(Register, AnUnconstrainedMotionIsRightAcrossItsFreeDirection) {
   }
 }
 
+// The stereo corridor's frames 17 and 18 with today's planes: besides the walls and the floor, a
+// door 10 m away and the end wall 18 m away pair up, and they fix the motion along the corridor
+// (a share of 0.34 of the constraint). But a plane from stereo that far is known only to
+// decimetres (the end wall's offset is 0.37 m apart in the two frames), and from the planes
+// alone the motion came out 0.5 m off, reported as a success. The direction is unconstrained,
+// and the motion is solved across it.
+TEST(Register, ADirectionOnlyFarStereoPlanesFixIsUnconstrained) {
+  const synth::SynthScene scene = StereoCorridor();
+  View v[2];
+  std::vector<Pose> world_from_cam;
+  for (int k = 17; k <= 18; ++k) {
+    const synth::RenderedFrame f = synth::RenderFrame(scene, k);
+    world_from_cam.push_back(f.world_from_cam);
+    v[k - 17] = StereoView(f);
+  }
+  RegisterOptions ro;
+  ro.photometric.iterations = 0;  // the planes alone
+  const Pose truth = world_from_cam[1].Inverse() * world_from_cam[0];
+  auto centre = [](const Pose& p) -> Eigen::Vector3d {
+    return -(p.RotationMatrix().transpose() * p.translation);
+  };
+  const RegisterResult r = RegisterViews(v[0], v[1], ro);
+  ASSERT_FALSE(r.success);
+  ASSERT_TRUE(r.unconstrained) << r.failure;
+  EXPECT_GT(r.weakest_share, ro.min_constraint) << "the test needs a direction the share passes";
+  EXPECT_GT(r.weakest_sigma_m, ro.max_free_sigma_m);
+  EXPECT_NE(r.failure.find("far planes"), std::string::npos) << r.failure;
+  const Eigen::Vector3d u = r.weakest_direction.normalized();
+  EXPECT_GT(std::abs(u.z()), 0.98) << "free along the corridor";
+  const Eigen::Vector3d e = centre(r.b_from_a) - centre(truth);
+  // 18 mm: the west wall's planes are 6 cm apart in the two frames, the east wall's 5 mm.
+  EXPECT_LT((e - e.dot(u) * u).norm(), 0.025) << "across the free direction";
+  EXPECT_LT((truth.Inverse() * r.b_from_a).RotationAngleDeg(), 0.3);
+  // Without the test the same planes give a success a decimetre and more off.
+  ro.max_free_sigma_m = 1e9;
+  const RegisterResult wrong = RegisterViews(v[0], v[1], ro);
+  ASSERT_TRUE(wrong.success) << wrong.failure;
+  EXPECT_GT((centre(wrong.b_from_a) - centre(truth)).norm(), 0.1);
+}
+
 TEST(Register, RefusesViewsWithoutLabelsAndBadOptions) {
   View a, b;
   EXPECT_THROW(RegisterViews(a, b, RegisterOptions{}), Error);
@@ -507,6 +552,12 @@ TEST(Register, RefusesViewsWithoutLabelsAndBadOptions) {
   EXPECT_THROW(o.Check(), Error);
   o = RegisterOptions{};
   o.sample_step_px = 0;
+  EXPECT_THROW(o.Check(), Error);
+  o = RegisterOptions{};
+  o.max_free_sigma_m = 0;
+  EXPECT_THROW(o.Check(), Error);
+  o = RegisterOptions{};
+  o.stereo_disparity_sigma_px = -1;
   EXPECT_THROW(o.Check(), Error);
   o = RegisterOptions{};
   o.pair_refine_scale_m = std::nan("");

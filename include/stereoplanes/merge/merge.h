@@ -191,7 +191,10 @@ struct LinePriorOptions {
   /// the fit) when its points' chi-square (as above, each point capped) rises by at most
   /// gravity_snap_max_chi2 (> 0) and it explains its pixels about as well (max_cost_factor,
   /// cost_slack). Walls, doors, box sides stand vertical; floors, table tops, ceilings lie level.
-  double gravity_snap_deg = 5.0;
+  /// 8 since 2026-12-24 (5 before): a box front leaning back 5-8 degrees from its edges' bias
+  /// snaps (bench 170 -> 171 of 235); the frames' planes that it also makes vertical far away
+  /// no longer pass for a registration's constraint (RegisterOptions::max_free_sigma_m).
+  double gravity_snap_deg = 8.0;
   double gravity_snap_max_chi2 = 9.0;
   /// ... or this many times the group's number of points, whichever is larger (>= 0): edges
   /// matched 0.1 px off along their length (occlusion bands, a crease's blur) raise a level box

@@ -64,6 +64,17 @@ struct RegisterOptions {
   /// A direction is unconstrained when the agreeing normals' scatter matrix has an eigenvalue
   /// below this share of its trace (in the ground plane for 3 DOF), (0, 1).
   double min_constraint = 0.02;
+  /// Planes from stereo (neither view has range data): a plane's offset is known within
+  /// stereo_disparity_sigma_px (> 0) x Z x |offset| / (fx x baseline), Z its patch centroid's
+  /// depth (a disparity error at the centroid, across the plane; the two views' in quadrature),
+  /// and a direction along which the agreeing planes fix the translation only to a standard
+  /// deviation above max_free_sigma_m (> 0) is unconstrained too: a direction fixed by far planes
+  /// alone. (The stereo corridor's end wall 18 m away, 0.37 m apart in two frames, and a door
+  /// 10 m away put the planes' motion along the corridor 0.5 m off, reported as a success. On the
+  /// bench's stereo room and corridor the registered pairs' deviations are 0.5-25 mm, those two
+  /// 140 and 190 mm.) The held refinement of such a motion leaves those planes out.
+  double stereo_disparity_sigma_px = 0.05;
+  double max_free_sigma_m = 0.06;
   /// Motions scored at most (in a deterministic order), >= 1: bounds the time of the 6 DOF
   /// search, whose triples of candidate pairs grow with the cube of their number.
   int max_hypotheses = 200000;
@@ -150,6 +161,10 @@ struct RegisterResult {
   /// when the registration fails for it, the direction the planes leave free.
   Eigen::Vector3d weakest_direction = Eigen::Vector3d::Zero();
   double weakest_share = 0;
+  /// Planes from stereo: the translation's standard deviation along its least known direction,
+  /// metres, from the planes' offsets' uncertainty (RegisterOptions::max_free_sigma_m); 0 when
+  /// not computed (range data, or the share alone left a direction free).
+  double weakest_sigma_m = 0;
   /// The failure is that direction alone: a motion was agreed by `votes` pairs and `b_from_a`
   /// holds it (e.g. a corridor's walls and floor fix all but the motion along it): its
   /// translation along the direction is the predicted motion's (0 without one), and the rest of
