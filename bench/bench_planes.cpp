@@ -2,8 +2,8 @@
 //   build/bench/bench_planes [--runs N] [--data ../shared/data] [--refine ITERATIONS] [--speed-only
 //   1] [--per-plane 1|2] [--seeds N] [--line-prior 0|1] [--ground 0|1] [--estimate-ground 0|1]
 //   [--segment-angle DEG] [--arm-table 0|1] [--merge-disparity PX] [--split 0|1]
-//   [--split-decided-share S] [--split-rest-to-second 0|1] [--level-split 0|1] [--level-unreliable
-//   0|1] [--mask-dilation PX]
+//   [--split-decided-share S] [--split-rest-to-second 0|1] [--hull-isolation PX] [--level-split
+//   0|1] [--level-unreliable 0|1] [--mask-dilation PX]
 //   [--supersample N] [--ransac-seed N] [--boundary-refine PASSES]
 //   [--boundary-refine-difference GREY] [--gravity-snap DEG] [--snap-chi2-per-point C]
 //   [--support-share S] [--ground-check-explained 0|1] [--ownership-margin PX]
@@ -84,6 +84,7 @@ bool g_arm_table = false;       // --arm-table: give the arm scene its table top
 int g_split = -1;               // --split: PlanesOptions::split.enabled (< 0: the default)
 double g_split_share = -1;      // --split-decided-share: split.min_decided_share
 int g_split_rest = -1;          // --split-rest-to-second: split.rest_to_second
+double g_hull_isolation = -1;   // --hull-isolation: split.hull_isolation_px
 int g_level_split = -1;         // --level-split: split.level_split
 int g_level_unreliable = -1;    // --level-unreliable: split.level_from_unreliable
 int g_silhouette = -1;          // --silhouette: silhouette.enabled
@@ -117,6 +118,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_ransac_seed >= 0) o.fit.seed = static_cast<std::uint64_t>(g_ransac_seed);
   if (g_split_share >= 0) o.split.min_decided_share = g_split_share;
   if (g_split_rest >= 0) o.split.rest_to_second = g_split_rest != 0;
+  if (g_hull_isolation >= 0) o.split.hull_isolation_px = g_hull_isolation;
   if (g_level_split >= 0) o.split.level_split = g_level_split != 0;
   if (g_level_unreliable >= 0) o.split.level_from_unreliable = g_level_unreliable != 0;
   if (g_silhouette >= 0) o.silhouette.enabled = g_silhouette != 0;
@@ -356,6 +358,7 @@ int main(int argc, char** argv) {
       g_refine_diff = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-decided-share")) g_split_share = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-rest-to-second")) g_split_rest = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--hull-isolation")) g_hull_isolation = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--level-split")) g_level_split = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--level-unreliable")) g_level_unreliable = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--silhouette")) g_silhouette = std::atoi(argv[i + 1]);

@@ -226,6 +226,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "... and such a pair's pixels the costs leave undecided are cut along the line "
                 "where the two planes meet")
       ->capture_default_str();
+  c->add_option("--split-hull-isolation", o.split.hull_isolation_px,
+                "... leaving out of the first surface's hull a seed with no other within this "
+                "many pixels (0 = none)")
+      ->capture_default_str();
   c->add_option("--level-split", o.split.level_split,
                 "with a ground plane, a region whose points off its upright plane lie along a "
                 "level line is split without the pixels' backing, the rest level through that "

@@ -36,6 +36,8 @@ void SplitOptions::Check() const {
   CheckOption(level_split_max_tilt_deg >= 0 && level_split_max_tilt_deg <= 90,
               "SplitOptions.level_split_max_tilt_deg", level_split_max_tilt_deg,
               "must be in [0, 90]");
+  CheckOption(std::isfinite(hull_isolation_px) && hull_isolation_px >= 0,
+              "SplitOptions.hull_isolation_px", hull_isolation_px, "must be >= 0");
   CheckOption(level_split_min_points >= 3, "SplitOptions.level_split_min_points",
               level_split_min_points, "must be >= 3");
   CheckOption(level_split_front_margin_px >= 0, "SplitOptions.level_split_front_margin_px",
@@ -426,7 +428,20 @@ int SplitRegion(cv::Mat1i& labels, const cv::Rect& box_in, int label, int new_la
   // surround it), where the pixels have not decided otherwise.
   if (!by_side && o.first_hull && first.size() >= 3) {
     std::vector<cv::Point> in_box;
-    for (const cv::Point& p : first) in_box.push_back(p - box.tl());
+    // (A seed with no other within hull_isolation_px is left out of the hull.)
+    const double iso2 = o.hull_isolation_px * o.hull_isolation_px;
+    for (const cv::Point& p : first) {
+      bool near = o.hull_isolation_px <= 0;
+      for (std::size_t k = 0; k < first.size() && !near; ++k) {
+        const cv::Point d = first[k] - p;
+        near = d != cv::Point(0, 0) && d.x * d.x + d.y * d.y <= iso2;
+      }
+      if (near) in_box.push_back(p - box.tl());
+    }
+    if (in_box.size() < 3) {  // no cluster of them: all of them
+      in_box.clear();
+      for (const cv::Point& p : first) in_box.push_back(p - box.tl());
+    }
     std::vector<cv::Point> hull;
     cv::convexHull(in_box, hull);
     cv::Mat1b inside(h, w, uchar{0});

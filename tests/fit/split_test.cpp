@@ -291,19 +291,28 @@ TEST(Split, WithoutTexturePixelsGoToTheNearestPoints) {
 // A textureless leg (columns 90-99, all rows) holding up a textureless underside (rows 0-19),
 // one colour: the pixels cannot tell them apart. The leg's points, along its two edges, surround
 // the leg; what they leave is the underside's.
-TEST(Split, WithoutTextureTheFirstSurfaceIsTheHullOfItsPoints) {
-  TwoSurfacePair p = MakePair(100, 12, 4, false);
-  p.labels.setTo(-1);
-  p.labels(cv::Rect(90, 0, 10, 80)) = 0;   // the leg
-  p.labels(cv::Rect(90, 0, 110, 20)) = 0;  // the underside, right of the leg
-  std::vector<cv::Point> leg, underside;
+struct LegAndUndersideRegion {
+  TwoSurfacePair p;
+  std::vector<cv::Point> leg, underside;  // their seeds
+};
+
+LegAndUndersideRegion MakeLegAndUnderside() {
+  LegAndUndersideRegion r{MakePair(100, 12, 4, false), {}, {}};
+  r.p.labels.setTo(-1);
+  r.p.labels(cv::Rect(90, 0, 10, 80)) = 0;   // the leg
+  r.p.labels(cv::Rect(90, 0, 110, 20)) = 0;  // the underside, right of the leg
   for (int y = 0; y < 80; y += 3) {
-    leg.push_back({90, y});
-    leg.push_back({99, y});
+    r.leg.push_back({90, y});
+    r.leg.push_back({99, y});
   }
-  leg.push_back({90, 79});  // its bottom corners
-  leg.push_back({99, 79});
-  for (int x = 150; x < 200; x += 5) underside.push_back({x, 19});
+  r.leg.push_back({90, 79});  // its bottom corners
+  r.leg.push_back({99, 79});
+  for (int x = 150; x < 200; x += 5) r.underside.push_back({x, 19});
+  return r;
+}
+
+TEST(Split, WithoutTextureTheFirstSurfaceIsTheHullOfItsPoints) {
+  auto [p, leg, underside] = MakeLegAndUnderside();
   const cv::Mat1i before = p.labels.clone();
   SplitOptions o;
   o.min_decided_share = 0;  // (no texture to back it)
@@ -319,6 +328,33 @@ TEST(Split, WithoutTextureTheFirstSurfaceIsTheHullOfItsPoints) {
   EXPECT_LT(SplitRegion(nearest, cv::Rect(90, 0, 110, 80), 0, 1, p.left, p.right,
                         DisparityPlane{0, 0, 12}, {DisparityPlane{0, 0, 4}}, leg, underside, o),
             100 * 20 * 4 / 5);
+}
+
+// The same with one more point of the leg's plane, far out on the underside's edge (the leg's
+// plane extrapolated explains it): alone there, it does not stretch the leg's hull over the
+// underside.
+TEST(Split, ALoneSeedDoesNotStretchTheFirstSurfacesHull) {
+  auto [p, leg, underside] = MakeLegAndUnderside();
+  leg.push_back({190, 19});  // the lone one
+  const cv::Mat1i before = p.labels.clone();
+  SplitOptions o;
+  o.min_decided_share = 0;
+  const int moved =
+      SplitRegion(p.labels, cv::Rect(90, 0, 110, 80), 0, 1, p.left, p.right,
+                  DisparityPlane{0, 0, 12}, {DisparityPlane{0, 0, 4}}, leg, underside, o);
+  EXPECT_GE(moved, 100 * 20 - 1);  // all but the lone seed's pixel
+  EXPECT_EQ(cv::countNonZero(p.labels(cv::Rect(90, 0, 10, 80)) != 0), 0);
+  int held = 0;
+  for (const cv::Point& q : underside) held += p.labels(q) == 1;
+  EXPECT_EQ(held, static_cast<int>(underside.size()));
+  // With the lone seed in the hull, the hull covers the underside's points left of it.
+  cv::Mat1i stretched = before.clone();
+  o.hull_isolation_px = 0;
+  SplitRegion(stretched, cv::Rect(90, 0, 110, 80), 0, 1, p.left, p.right, DisparityPlane{0, 0, 12},
+              {DisparityPlane{0, 0, 4}}, leg, underside, o);
+  held = 0;
+  for (const cv::Point& q : underside) held += stretched(q) == 1;
+  EXPECT_LT(held, static_cast<int>(underside.size()) / 2);
 }
 
 // Two textureless faces meeting at a crease along column 100 (the left face d = 7 + 0.05 x, the
@@ -412,6 +448,7 @@ TEST(Split, OptionsAreChecked) {
     EXPECT_THROW(o.Check(), Error);
   };
   bad([](SplitOptions& o) { o.min_gap_px = 0; });
+  bad([](SplitOptions& o) { o.hull_isolation_px = -1; });
   bad([](SplitOptions& o) { o.other_pair_samples = 0; });
   bad([](SplitOptions& o) { o.other_pair_min_triangle_px2 = 0; });
   bad([](SplitOptions& o) { o.crease_cut_min_share = 0.4; });

@@ -378,6 +378,21 @@ TEST(Planes, AFewPointsAlongALevelLinePlaceTheUnderside) {
       << "the test needs the points to be fewer than 10";
 }
 
+// The textureless room, layout 5: the leg's plane, extrapolated 180 px, also explains one point
+// of the underside's back edge. In the hull of the leg's points it took 5 of the underside's 14
+// points, and the level split, which needs the level part to hold 80 % of them, was undone.
+TEST(Planes, ALoneLegPointOnTheUndersideDoesNotUndoTheLevelSplit) {
+  const auto f = RoomLayout(synth::TextureMode::kNone, 5);
+  PlanesOptions o = RangeOf(f);
+  const eval::PlaneMatch split = FoundWithTheFloor(f, o, "table.bottom");
+  ASSERT_TRUE(split.found);
+  EXPECT_LT(split.normal_error_deg, 0.05);
+  EXPECT_LT(split.depth_error_relative, 0.01);
+  o.split.hull_isolation_px = 0;
+  EXPECT_GT(FoundWithTheFloor(f, o, "table.bottom").normal_error_deg, 45.0)
+      << "the test needs the lone point in the hull";
+}
+
 // The textureless room, layout 8: the points the leg's plane leaves out spread over a band, not
 // along one line, so no level plane through a line is offered; their own plane is near level,
 // and the level plane that fits them is the underside (90 degrees off and 28 % deep without the

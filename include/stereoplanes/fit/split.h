@@ -84,6 +84,12 @@ struct SplitOptions {
   /// colour: the hull is the leg, and the underside is what remains (by nearest pixel, 4900 of
   /// its 7000 pixels had stayed with the leg).
   bool first_hull = true;
+  /// ... leaving out of the hull a seed with no other of the first surface's seeds within this
+  /// many pixels (>= 0, 0 = none left out): a lone point the first plane, extrapolated, happens
+  /// to explain is no evidence of its extent. A table leg's plane explained one point on the
+  /// underside's back edge 180 px away, whose hull took 5 of the underside's 14 points and
+  /// undid the split (room/none layout 5: the underside 90 -> 0.00 degrees; 171 -> 172 of 235).
+  double hull_isolation_px = 20;
   /// The two surfaces other_pair finds are split along the image line where their planes meet,
   /// before the hull, when at least crease_cut_min_share (in [0.5, 1]) of each one's seeds lie
   /// on its own side of it: the hull of one box face's edge points stops short of the crease,
