@@ -215,10 +215,10 @@ const Patch& FindA(const Context& c, int id) {
 
 // Planes from stereo (neither view has range data): the standard deviation of a pair's offset
 // difference, 0 with range data or without a baseline. In one view a disparity error sigma_d at
-// the patch centroid c moves it along its ray by sigma_d Z^2 / (fx B), Z = c.z(), and across
-// the plane by that times |n . c| / (|c| Z / |c|): sigma_d Z |offset| / (fx B). A wall seen at a
-// grazing angle is known far better across than its depth is along the ray. The two views' in
-// quadrature.
+// the patch centroid c (depth Z = c.z()) changes its depth by sigma_d Z^2 / (fx B) and moves it
+// across the plane by that times |n . c| / Z = |offset| / Z: sigma_d Z |offset| / (fx B). A wall
+// seen at a grazing angle is known far better across than its depth is along the ray. The two
+// views' in quadrature.
 double StereoSigma(const Context& c, const PlanePair& pair) {
   const double fb_a = c.a.scene.calibration.fx * c.a.scene.calibration.baseline_m,
                fb_b = c.b.scene.calibration.fx * c.b.scene.calibration.baseline_m;
@@ -318,52 +318,41 @@ Eigen::VectorXd RefineAgreeing(const Context& c, std::vector<PlanePair>& pairs, 
   return p;
 }
 
-// Eigen-analysis of the agreeing normals (in `frame`'s coordinates, 2D for 3 DOF).
-void Constraint(const std::vector<Eigen::Vector3d>& normals, bool planar,
-                const Eigen::Matrix3d& to_a, RegisterResult* res) {
-  if (planar) {
-    Eigen::Matrix2d s = Eigen::Matrix2d::Zero();
-    for (const auto& n : normals) s += n.head<2>() * n.head<2>().transpose();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(s);
-    const double tr = s.trace();
-    res->weakest_share = tr > 0 ? es.eigenvalues()[0] / tr : 0;
-    Eigen::Vector3d d(es.eigenvectors()(0, 0), es.eigenvectors()(1, 0), 0);
-    res->weakest_direction = (to_a * d).normalized();
-  } else {
-    Eigen::Matrix3d s = Eigen::Matrix3d::Zero();
-    for (const auto& n : normals) s += n * n.transpose();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(s);
-    const double tr = s.trace();
-    res->weakest_share = tr > 0 ? es.eigenvalues()[0] / tr : 0;
-    res->weakest_direction = (to_a * es.eigenvectors().col(0)).normalized();
-  }
-}
+// The agreeing normals' scatter sum(n n^T / sigma^2) (in b's ground frame, 2D in the ground
+// plane, for 3 DOF; sigma 1 without `sigmas`): its smallest eigenvalue, its trace, and that
+// eigenvalue's eigenvector in camera a's frame (unit).
+struct WeakestConstraint {
+  double lambda = 0, trace = 0;
+  Eigen::Vector3d direction_in_a = Eigen::Vector3d::Zero();
+};
 
-// How well planes from stereo fix the translation: their offsets' information matrix
-// sum(n n^T / sigma^2) (2D in the ground plane for 3 DOF), each pair's sigma the two views'
-// sigma_offset in quadrature. Returns the standard deviation of the translation along its least
-// known direction, which goes to `direction` (camera a's frame, unit).
-double FreeSigma(const std::vector<Eigen::Vector3d>& normals, const std::vector<double>& sigmas,
-                 bool planar, const Eigen::Matrix3d& to_a, Eigen::Vector3d* direction) {
-  Eigen::Matrix3d info = Eigen::Matrix3d::Zero();
-  for (std::size_t k = 0; k < normals.size(); ++k) {
-    Eigen::Vector3d n = normals[k];
-    if (planar) n.z() = 0;
-    info += n * n.transpose() / (sigmas[k] * sigmas[k]);
-  }
-  double lambda = 0;
+WeakestConstraint Weakest(const std::vector<Eigen::Vector3d>& normals,
+                          const std::vector<double>* sigmas, bool planar,
+                          const Eigen::Matrix3d& to_a) {
+  auto sigma2 = [&](std::size_t k) { return sigmas ? (*sigmas)[k] * (*sigmas)[k] : 1.0; };
+  WeakestConstraint w;
   Eigen::Vector3d d;
   if (planar) {
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(info.topLeftCorner<2, 2>());
-    lambda = es.eigenvalues()[0];
+    Eigen::Matrix2d s = Eigen::Matrix2d::Zero();
+    for (std::size_t k = 0; k < normals.size(); ++k) {
+      s += normals[k].head<2>() * normals[k].head<2>().transpose() / sigma2(k);
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(s);
+    w.lambda = es.eigenvalues()[0];
+    w.trace = s.trace();
     d << es.eigenvectors()(0, 0), es.eigenvectors()(1, 0), 0;
   } else {
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(info);
-    lambda = es.eigenvalues()[0];
+    Eigen::Matrix3d s = Eigen::Matrix3d::Zero();
+    for (std::size_t k = 0; k < normals.size(); ++k) {
+      s += normals[k] * normals[k].transpose() / sigma2(k);
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(s);
+    w.lambda = es.eigenvalues()[0];
+    w.trace = s.trace();
     d = es.eigenvectors().col(0);
   }
-  *direction = (to_a * d).normalized();
-  return lambda > 0 ? 1 / std::sqrt(lambda) : std::numeric_limits<double>::infinity();
+  w.direction_in_a = (to_a * d).normalized();
+  return w;
 }
 
 // View a's depth for the photometric alignment: its measured range where it has one, else the
@@ -858,20 +847,21 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
   }
   const Eigen::Matrix3d to_a = planar ? (best.Inverse() * cam_b_from_ground_b).RotationMatrix()
                                       : best.Inverse().RotationMatrix();
-  Constraint(normals, planar, to_a, &res);
+  const WeakestConstraint share = Weakest(normals, nullptr, planar, to_a);
+  res.weakest_share = share.trace > 0 ? share.lambda / share.trace : 0;
+  res.weakest_direction = share.direction_in_a;
   bool free = res.weakest_share < o.min_constraint;
   std::vector<double> sigmas;
   for (const PlanePair& p : best_pairs) sigmas.push_back(StereoSigma(c, p));
   if (!free && !sigmas.empty() && sigmas.front() > 0) {
-    // Planes from stereo: a plane's offset is known to sigma_d Z |offset| / (f B), decimetres
-    // at 10 m where it is millimetres at 1 m, and a direction only far planes fix is not fixed (a
-    // corridor's end wall 18 m away, its offset 0.4 m apart in two frames, put the motion along
-    // the corridor 0.5 m off).
-    Eigen::Vector3d d;
-    res.weakest_sigma_m = FreeSigma(normals, sigmas, planar, to_a, &d);
+    // Planes from stereo: the translation's deviation along its least known direction, from the
+    // planes' offsets' (decimetres at 10 m where millimetres at 1 m).
+    const WeakestConstraint info = Weakest(normals, &sigmas, planar, to_a);
+    res.weakest_sigma_m =
+        info.lambda > 0 ? 1 / std::sqrt(info.lambda) : std::numeric_limits<double>::infinity();
     if (res.weakest_sigma_m > o.max_free_sigma_m) {
       free = true;
-      res.weakest_direction = d;
+      res.weakest_direction = info.direction_in_a;
     }
   }
   res.b_from_a = best;
