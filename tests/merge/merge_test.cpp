@@ -744,28 +744,29 @@ TEST(LinePrior, AVerticalWallNearlyParallelToTheLargestTakesItsAzimuth) {
   EXPECT_GT(AngleDeg(r0.group_plane[g], truth, calib), 1e-3);
 }
 
-// The east wall's points exactly on a plane 1.1 degrees out of vertical: snapped, their chi-square
-// rises by more than gravity_snap_max_chi2 over its 2012 points but by less than a quarter per
-// point (an RMS of about 0.1 px at the 0.2 px noise floor: the bias of an edge's matches along
-// its length, which the statistical test alone reads as a measured tilt).
-TEST(LinePrior, ASnapMayRaiseTheChiSquareByAQuarterPerPoint) {
+// The east wall's points exactly on a plane 1.3 degrees out of vertical: snapped, their chi-square
+// rises by more than gravity_snap_max_chi2 over its 2012 points but by less than one per point
+// (an RMS of about the 0.2 px noise floor: the bias of an edge's matches along its length, which
+// the statistical test alone reads as a measured tilt). A quarter per point (the default before
+// 2026-12-24) and the statistical test alone keep it as measured; 1.5 degrees is kept.
+TEST(LinePrior, ASnapMayRaiseTheChiSquareByOnePerPoint) {
   SnapCase k("wall_east");
   ASSERT_TRUE(k.up && k.target);
   const auto& calib = k.c.frame.scene.calibration;
-  const DisparityPlane leaning = k.Leaning(1.1);
+  const DisparityPlane leaning = k.Leaning(1.3);
   const LinePriorResult r = k.Run(leaning, 0.02, k.up);
   const int g = k.c.merged.group_of_region[k.c.target];
   ASSERT_GE(g, 0);
   ASSERT_EQ(k.c.points[k.c.target].size(), 2012u);
   EXPECT_EQ(r.source[g], OrientationSource::kGravity);
   EXPECT_LT(std::abs(PlaneFromDisparityPlane(r.group_plane[g], calib)->normal.dot(*k.up)), 1e-9);
-  EXPECT_LT(AngleDeg(r.group_plane[g], k.target->disparity, calib), 0.5);  // 0.23: its azimuth
-  LinePriorOptions statistical;
-  statistical.gravity_snap_chi2_per_point = 0;
-  const LinePriorResult kept = k.Run(leaning, 0.02, k.up, statistical);
-  EXPECT_EQ(kept.source[g], OrientationSource::kMeasured);
-  // 1.2 degrees is more than a quarter per point.
-  EXPECT_EQ(k.Run(k.Leaning(1.2), 0.02, k.up).source[g], OrientationSource::kMeasured);
+  EXPECT_LT(AngleDeg(r.group_plane[g], k.target->disparity, calib), 0.5);  // its azimuth
+  for (const double per_point : {0.0, 0.25}) {
+    LinePriorOptions o;
+    o.gravity_snap_chi2_per_point = per_point;
+    EXPECT_EQ(k.Run(leaning, 0.02, k.up, o).source[g], OrientationSource::kMeasured) << per_point;
+  }
+  EXPECT_EQ(k.Run(k.Leaning(1.5), 0.02, k.up).source[g], OrientationSource::kMeasured);
 }
 
 // Without gravity, the largest plane (the corridor's floor, 39 % of the image) stands in for it:

@@ -180,7 +180,7 @@ double LargestArea(const PlanarScene& s) {
 // pixels beyond twice the farthest supporting point get no depth (without the limit: 1624 m,
 // and that plane 156 458 m^2); nothing is reported much beyond the room. (Without the ground
 // contacts, which change the planes there, and with the gravity snap's statistical test alone:
-// with its quarter per point the plane is snapped upright and reaches 37 m without the limit.
+// with its allowance per point the plane is snapped upright and reaches 37 m without the limit.
 // The case is what the test needs.)
 TEST(Planes, NoPixelTakesADepthFarBeyondItsPlanesPoints) {
   synth::SynthOptions so;

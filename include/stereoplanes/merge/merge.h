@@ -197,9 +197,13 @@ struct LinePriorOptions {
   double gravity_snap_deg = 8.0;
   double gravity_snap_max_chi2 = 9.0;
   /// ... or this many times the group's number of points, whichever is larger (>= 0): edges
-  /// matched 0.1 px off along their length (occlusion bands, a crease's blur) raise a level box
-  /// top's chi-square by 24 over its 103 points, which the statistical test alone refuses.
-  double gravity_snap_chi2_per_point = 0.25;
+  /// matched 0.1-0.45 px off along their length (occlusion bands, a crease's blur, the window's
+  /// dilation into a side face) raise a level box top's chi-square by 24 over its 103 points,
+  /// which the statistical test alone refuses. 1 (an RMS rise of about the noise floor,
+  /// min_sigma_px) since 2026-12-24, 0.25 before: box tops 1.4-2.5 degrees off snap level (bench
+  /// 172 -> 175 of 235, the arm with its table given 36 -> 40 of 60); the corridor's exact east
+  /// wall is snapped upright up to a 1.3 degree lean (1.1 at 0.25).
+  double gravity_snap_chi2_per_point = 1.0;
   /// Without a ground plane (up_in_cam nullopt), the largest well-constrained group, when it
   /// covers at least this share of the image (a table seen from above), stands in for gravity
   /// in the snap: groups within gravity_snap_deg of parallel or perpendicular to it are made
