@@ -825,6 +825,15 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
       best = motion_of(params);
     }
   }
+  // The votes and the constraint tests are those of the pairs that agree with the refined
+  // motion: a pair the refinement left outside the gate (a wall turned 3.4 degrees by a far box
+  // face's yaw) no longer fixes anything.
+  if (motion_of) {
+    std::erase_if(best_pairs, [&](const PlanePair& p) {
+      PlanePair q = p;
+      return !Agrees(FindA(c, p.a), c.pb[c.b_index.at(p.b)], best, o, &q);
+    });
+  }
   res.votes = static_cast<int>(best_pairs.size());
   if (res.hypotheses == 0) {
     res.failure = planar ? "no pair of planes seen in both views stands off the ground"

@@ -94,6 +94,25 @@ View StereoView(const synth::RenderedFrame& f, planes::PlanesOptions po = {}) {
   return v;
 }
 
+// Frames k and k + 1 of the bench's stereo corridor as the stereo pipeline sees them, and the
+// true motion between them.
+struct StereoPair {
+  View v[2];
+  Pose truth;
+};
+StereoPair StereoCorridorPair(int k) {
+  const synth::SynthScene scene = StereoCorridor();
+  StereoPair p;
+  Pose world_from_cam[2];
+  for (int i = 0; i < 2; ++i) {
+    const synth::RenderedFrame f = synth::RenderFrame(scene, k + i);
+    world_from_cam[i] = f.world_from_cam;
+    p.v[i] = StereoView(f);
+  }
+  p.truth = world_from_cam[1].Inverse() * world_from_cam[0];
+  return p;
+}
+
 void ExpectNear(const Pose& est, const Pose& truth, double tol_m, double tol_deg) {
   const Pose delta = truth.Inverse() * est;
   EXPECT_LT(delta.translation.norm(), tol_m);
@@ -502,17 +521,11 @@ TEST(Register, AnUnconstrainedMotionIsRightAcrossItsFreeDirection) {
 // alone the motion came out 0.5 m off, reported as a success. The direction is unconstrained,
 // and the motion is solved across it.
 TEST(Register, ADirectionOnlyFarStereoPlanesFixIsUnconstrained) {
-  const synth::SynthScene scene = StereoCorridor();
-  View v[2];
-  std::vector<Pose> world_from_cam;
-  for (int k = 17; k <= 18; ++k) {
-    const synth::RenderedFrame f = synth::RenderFrame(scene, k);
-    world_from_cam.push_back(f.world_from_cam);
-    v[k - 17] = StereoView(f);
-  }
+  const StereoPair pair = StereoCorridorPair(17);
+  const View(&v)[2] = pair.v;
+  const Pose& truth = pair.truth;
   RegisterOptions ro;
   ro.photometric.iterations = 0;  // the planes alone
-  const Pose truth = world_from_cam[1].Inverse() * world_from_cam[0];
   auto centre = [](const Pose& p) -> Eigen::Vector3d {
     return -(p.RotationMatrix().transpose() * p.translation);
   };
@@ -533,6 +546,30 @@ TEST(Register, ADirectionOnlyFarStereoPlanesFixIsUnconstrained) {
   const RegisterResult wrong = RegisterViews(v[0], v[1], ro);
   ASSERT_TRUE(wrong.success) << wrong.failure;
   EXPECT_GT((centre(wrong.b_from_a) - centre(truth)).norm(), 0.1);
+}
+
+// The bench's stereo corridor, frames 27 -> 28, planes alone: the east wall of frame 27 is 12 cm
+// off, and the motion its pair proposes is refined with the west wall, the ceiling, the floor and a
+// box face 3.6 m away whose yaw is 5 degrees apart in the two frames. The refined motion turns
+// the west wall's pair 3.4 degrees apart, outside the 3 degree gate, and that pair was the only
+// one fixing the motion across the corridor. Counted, it made a success 3.4 degrees and 18 cm
+// off; the pairs that agree with the refined motion leave that direction free.
+TEST(Register, APairTheRefinedMotionTurnsOutsideTheGateFixesNothing) {
+  const auto [v, truth] = StereoCorridorPair(27);
+  RegisterOptions ro;
+  ro.photometric.iterations = 0;  // the planes alone
+  const RegisterResult r = RegisterViews(v[0], v[1], ro);
+  EXPECT_FALSE(r.success && (truth.Inverse() * r.b_from_a).RotationAngleDeg() > 1)
+      << "a success 1 degree and more off";
+  ASSERT_FALSE(r.success);
+  EXPECT_TRUE(r.unconstrained) << r.failure;
+  EXPECT_GT(std::abs(r.weakest_direction.x()), 0.98) << "free across the corridor";
+  for (const PlanePair& p : r.pairs) EXPECT_LE(p.angle_deg, ro.agree_angle_deg);
+  // The images determine it, from the motion predicted by the last pair's (the sequence moves at
+  // a constant velocity: the true motion).
+  const RegisterResult aligned = RegisterViews(v[0], v[1], RegisterOptions{}, truth);
+  ASSERT_TRUE(aligned.success) << aligned.failure;
+  ExpectNear(aligned.b_from_a, truth, 0.01, 0.2);
 }
 
 TEST(Register, RefusesViewsWithoutLabelsAndBadOptions) {
