@@ -42,6 +42,20 @@ const char* ToString(OrientationSource s) {
   return "measured";
 }
 
+const char* ToString(MeasuredFrom m) {
+  switch (m) {
+    case MeasuredFrom::kStereo:
+      return "stereo";
+    case MeasuredFrom::kRange:
+      return "range";
+    case MeasuredFrom::kTruth:
+      return "truth";
+    case MeasuredFrom::kUnknown:
+      break;
+  }
+  return "unknown";
+}
+
 const char* ToString(TransitionType t) {
   switch (t) {
     case TransitionType::kConcave:
@@ -87,6 +101,14 @@ OrientationSource OrientationSourceFromString(const std::string& s) {
   }
   ThrowBadInput("plane orientation '" + s +
                 "' is not one of measured, parallel, perpendicular, gravity, contact");
+}
+
+MeasuredFrom MeasuredFromFromString(const std::string& s) {
+  for (MeasuredFrom m : {MeasuredFrom::kUnknown, MeasuredFrom::kStereo, MeasuredFrom::kRange,
+                         MeasuredFrom::kTruth}) {
+    if (s == ToString(m)) return m;
+  }
+  ThrowBadInput("measured_from '" + s + "' is not one of unknown, stereo, range, truth");
 }
 
 }  // namespace stereoplanes

@@ -139,6 +139,7 @@ json SceneToJson(const PlanarScene& scene) {
               {"version", kSceneSchemaVersion},
               {"calibration", CalibrationToJson(scene.calibration)},
               {"up_in_cam", Vec(scene.up_in_cam)},
+              {"measured_from", ToString(scene.measured_from)},
               {"planes", planes},
               {"relations", relations}};
   if (scene.ground_in_cam) {
@@ -154,6 +155,15 @@ static PlanarScene SceneFromJsonUnchecked(const json& j, const std::string& sour
   PlanarScene scene;
   scene.calibration = CalibrationFromJson(Field(j, source, "", "calibration"), source);
   if (j.contains("up_in_cam")) scene.up_in_cam = Vector<3>(j["up_in_cam"], source, "up_in_cam");
+  if (j.contains("measured_from")) {  // optional: files written before 2026-12-24 lack it
+    const json& m = j["measured_from"];
+    if (!m.is_string()) ThrowBadInput(source + ": measured_from must be a string, not " + m.dump());
+    try {
+      scene.measured_from = MeasuredFromFromString(m.get<std::string>());
+    } catch (const Error& e) {
+      ThrowBadInput(source + ": " + e.what());
+    }
+  }
   if (j.contains("ground")) {
     const json& g = j["ground"];
     const auto n =

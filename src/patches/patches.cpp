@@ -331,6 +331,7 @@ void LabelFillDescribe(const PatchesInput& in, const PatchesOptions& o,
   if (res.ground_in_cam) scene.up_in_cam = res.ground_in_cam->normal;
   scene.ground_in_cam = res.ground_in_cam;
   scene.ground_estimated = res.ground_estimated;
+  scene.measured_from = MeasuredFrom::kRange;
   scene.plane_labels = cv::Mat1i(h, w, -1);
   res.filled_depth_m = in.depth_m.clone();
   res.filled_mask = cv::Mat1b(h, w, uchar{0});

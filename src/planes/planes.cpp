@@ -820,6 +820,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   scene.calibration = calib;
   scene.calibration.width = left.cols;
   scene.calibration.height = left.rows;
+  scene.measured_from = MeasuredFrom::kStereo;
   if (ground_cam) {
     scene.up_in_cam = ground_cam->normal;
     scene.ground_in_cam = ground_cam;

@@ -219,10 +219,17 @@ const Patch& FindA(const Context& c, int id) {
 // across the plane by that times |n . c| / Z = |offset| / Z: sigma_d Z |offset| / (fx B). A wall
 // seen at a grazing angle is known far better across than its depth is along the ray. The two
 // views' in quadrature.
+// A view's planes are known as well as range data makes them: it has range data, or its scene says
+// they were measured from range (a `patches` folder read without its depth) or are exact.
+bool RangeMeasured(const View& v) {
+  return !v.depth_m.empty() || v.scene.measured_from == MeasuredFrom::kRange ||
+         v.scene.measured_from == MeasuredFrom::kTruth;
+}
+
 double StereoSigma(const Context& c, const PlanePair& pair) {
   const double fb_a = c.a.scene.calibration.fx * c.a.scene.calibration.baseline_m,
                fb_b = c.b.scene.calibration.fx * c.b.scene.calibration.baseline_m;
-  if (!c.a.depth_m.empty() || !c.b.depth_m.empty() || !(fb_a > 0) || !(fb_b > 0)) return 0;
+  if (RangeMeasured(c.a) || RangeMeasured(c.b) || !(fb_a > 0) || !(fb_b > 0)) return 0;
   const Patch& pa = FindA(c, pair.a);
   const Patch& pb = c.pb[c.b_index.at(pair.b)];
   const double sa = c.o.stereo_disparity_sigma_px * std::abs(pa.centroid.z() * pa.plane.offset_m) /
@@ -269,8 +276,8 @@ Eigen::VectorXd Refine(const Context& c, const std::vector<PlanePair>& pairs, Ei
                        MotionOf motion, const std::optional<Hold>& hold = std::nullopt) {
   const int n = static_cast<int>(p.size());
   // Planes fitted to range data (either view has it) or from stereo (neither has).
-  const double scale = c.a.depth_m.empty() && c.b.depth_m.empty() ? c.o.pair_refine_scale_no_range_m
-                                                                  : c.o.pair_refine_scale_m;
+  const double scale = RangeMeasured(c.a) || RangeMeasured(c.b) ? c.o.pair_refine_scale_m
+                                                                : c.o.pair_refine_scale_no_range_m;
   constexpr double kHoldWeight = 100.0;
   auto residuals = [&](const Pose& m) {
     const Eigen::VectorXd r = Residuals(c, pairs, m);

@@ -224,6 +224,7 @@ RenderedFrame RenderFrame(const SynthScene& scene, int index) {
 
   PlanarScene& gt = f.scene;
   gt.calibration = scene.calibration;
+  gt.measured_from = MeasuredFrom::kTruth;
   gt.plane_labels = left.labels;
   const Pose cam_from_world = f.world_from_cam.Inverse();
   gt.up_in_cam = cam_from_world.rotation * Vector3d::UnitZ();

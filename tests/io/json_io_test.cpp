@@ -145,6 +145,34 @@ TEST(JsonIo, EveryOrientationSourceRoundTrips) {
   EXPECT_STREQ(ToString(OrientationSource::kContact), "contact");
 }
 
+// What the planes were measured from is written and read back; a file without it (written before
+// the field) reads as unknown, and an unknown value is refused naming the field.
+TEST(JsonIo, WhatThePlanesWereMeasuredFromRoundTrips) {
+  for (const MeasuredFrom m : {MeasuredFrom::kUnknown, MeasuredFrom::kStereo, MeasuredFrom::kRange,
+                               MeasuredFrom::kTruth}) {
+    PlanarScene scene = Example();
+    scene.measured_from = m;
+    const nlohmann::json j = SceneToJson(scene);
+    EXPECT_EQ(j["measured_from"], ToString(m));
+    EXPECT_EQ(SceneFromJson(j, "x.json").measured_from, m) << ToString(m);
+  }
+  PlanarScene scene = Example();
+  scene.measured_from = MeasuredFrom::kRange;
+  nlohmann::json j = SceneToJson(scene);
+  j.erase("measured_from");
+  EXPECT_EQ(SceneFromJson(j, "x.json").measured_from, MeasuredFrom::kUnknown);
+  for (const nlohmann::json& bad : {nlohmann::json("lidar"), nlohmann::json(3)}) {
+    j["measured_from"] = bad;
+    try {
+      SceneFromJson(j, "planes.json");
+      FAIL() << "measured_from " << bad.dump() << " was accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("planes.json: measured_from"), std::string::npos)
+          << e.what();
+    }
+  }
+}
+
 TEST(JsonIo, RefusesOtherSchemasVersionsAndMissingFields) {
   nlohmann::json j = SceneToJson(Example());
   j["schema"] = "something.else";

@@ -263,6 +263,7 @@ void WithStereoPlaneErrors(View (&v)[2], std::mt19937& rng) {
   std::normal_distribution<double> turn(0, 1.0), shift(0, 0.02);
   for (View& view : v) {
     view.depth_m.release();
+    view.scene.measured_from = MeasuredFrom::kStereo;
     for (ScenePlane& p : view.scene.planes) {
       if (std::abs(p.plane_in_cam.normal.y()) > 0.5) continue;
       p.plane_in_cam.normal =
@@ -313,6 +314,39 @@ TEST(Register, ViewsWithoutRangeDataTakeTheRefinementScaleOfStereoPlanes) {
 // The same planes' errors (1 degree, 2 cm), now with the images: the photometric alignment
 // starts from the planes' motion and from no motion, and takes the motion to within a few
 // hundredths of a degree and a few millimetres, whatever the planes' error.
+// A scene that says its planes were measured from range data (a `patches` folder read without its
+// depth) is judged as range data: the pairs' refinement scale of range planes and no stereo offset
+// model, exactly as a stereo view with those two options set so; marked stereo, or not marked
+// (a file written before the field), it takes the stereo scale.
+TEST(Register, PlanesMeasuredFromRangeAreJudgedAsRangeDataWithoutTheirDepth) {
+  const Sequence s = Render(synth::SceneFamily::kRoom, 2);
+  std::mt19937 rng(5);
+  View stereo[2] = {s.views[0], s.views[1]};
+  WithStereoPlaneErrors(stereo, rng);
+  RegisterOptions o;
+  o.photometric.iterations = 0;
+  View range[2] = {stereo[0], stereo[1]}, unmarked[2] = {stereo[0], stereo[1]};
+  for (int i = 0; i < 2; ++i) {
+    range[i].scene.measured_from = MeasuredFrom::kRange;
+    unmarked[i].scene.measured_from = MeasuredFrom::kUnknown;
+  }
+  RegisterOptions as_range = o;
+  as_range.pair_refine_scale_no_range_m = o.pair_refine_scale_m;
+  as_range.max_free_sigma_m = 1e9;
+  const RegisterResult r = RegisterViews(range[0], range[1], o);
+  const RegisterResult expected = RegisterViews(stereo[0], stereo[1], as_range);
+  const RegisterResult as_stereo = RegisterViews(stereo[0], stereo[1], o);
+  const RegisterResult old_file = RegisterViews(unmarked[0], unmarked[1], o);
+  ASSERT_TRUE(r.success && expected.success && as_stereo.success && old_file.success);
+  EXPECT_EQ(r.b_from_a.translation, expected.b_from_a.translation);
+  EXPECT_EQ(r.b_from_a.rotation.coeffs(), expected.b_from_a.rotation.coeffs());
+  EXPECT_GT((r.b_from_a.translation - as_stereo.b_from_a.translation).norm(), 1e-6)
+      << "the test needs the two scales to give different motions";
+  EXPECT_EQ(old_file.b_from_a.translation, as_stereo.b_from_a.translation);
+  EXPECT_EQ(r.weakest_sigma_m, 0) << "no stereo offset model for range planes";
+  EXPECT_GT(as_stereo.weakest_sigma_m, 0);
+}
+
 TEST(Register, TheImagesCorrectTheMotionOfPlanesWithErrors) {
   const Sequence s = Render(synth::SceneFamily::kRoom, 2);
   std::mt19937 rng(5);

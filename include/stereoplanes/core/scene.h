@@ -28,13 +28,24 @@ enum class OrientationSource {
   kContact,        ///< through its matched line and its edge on the ground (ground contacts)
 };
 
+/// What a scene's planes were measured from: registration judges how well a plane is known by it
+/// (a stereo plane's offset degrades with the square of its depth, a range sensor's does not).
+enum class MeasuredFrom {
+  kUnknown,  ///< not said (a file written before 2026-12-24)
+  kStereo,   ///< a stereo pair's matches (`planes`)
+  kRange,    ///< range data (`patches`)
+  kTruth,    ///< exact (`synth`'s ground truth)
+};
+
 const char* ToString(PlaneClass c);
 const char* ToString(TransitionType t);
 const char* ToString(OrientationSource s);
+const char* ToString(MeasuredFrom m);
 /// Parses the names ToString gives; throws Error(kBadInput) on anything else.
 PlaneClass PlaneClassFromString(const std::string& s);
 TransitionType TransitionTypeFromString(const std::string& s);
 OrientationSource OrientationSourceFromString(const std::string& s);
+MeasuredFrom MeasuredFromFromString(const std::string& s);
 
 struct ScenePlane {
   int id = -1;               ///< the value of this plane in PlanarScene::plane_labels
@@ -97,6 +108,7 @@ struct PlanarScene {
   /// The ground plane the scene was computed with (given or estimated), when there was one.
   std::optional<Plane> ground_in_cam;
   bool ground_estimated = false;  ///< ground_in_cam was estimated, not given
+  MeasuredFrom measured_from = MeasuredFrom::kUnknown;
 
   /// The plane with this id, or nullptr.
   const ScenePlane* FindPlane(int id) const;

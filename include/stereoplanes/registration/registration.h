@@ -54,7 +54,9 @@ struct RegisterOptions {
   /// planes' separation where they were seen (patch centroids), and radians of normal difference
   /// counted as metres (0.005 ~ 0.3 degrees).
   double pair_refine_scale_m = 0.005;
-  /// The same for two views without range data (planes from stereo, `planes`), > 0: their
+  /// The same for two views without range data (planes from stereo, `planes`; a view whose scene
+  /// says its planes were measured from range, PlanarScene::measured_from, counts as range data
+  /// even when its depth is not given), > 0: their
   /// planes disagree between frames by a degree or centimetres, and at a depth camera's scale
   /// every pair weighs as an outlier, so the motion stays with the pairs of its hypothesis (the
   /// bench's stereo room sequence, same planes: rotation error 0.69 -> 0.43 degrees a frame pair,
@@ -64,7 +66,7 @@ struct RegisterOptions {
   /// A direction is unconstrained when the agreeing normals' scatter matrix has an eigenvalue
   /// below this share of its trace (in the ground plane for 3 DOF), (0, 1).
   double min_constraint = 0.02;
-  /// Planes from stereo (neither view has range data): a plane's offset is known within
+  /// Planes from stereo (neither view has range data, as above): a plane's offset is known within
   /// stereo_disparity_sigma_px (> 0) x Z x |offset| / (fx x baseline), Z its patch centroid's
   /// depth (a disparity error at the centroid, across the plane; the two views' in quadrature),
   /// and a direction along which the agreeing planes fix the translation only to a standard
