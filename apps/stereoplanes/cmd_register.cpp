@@ -231,7 +231,8 @@ void AddRegisterCommand(CLI::App& app, std::function<int()>* run) {
                 "planes from stereo: disparity error of a plane at its centroid, px")
       ->capture_default_str();
   c->add_option("--refine-scale", o.pair_refine_scale_m,
-                "robust scale of the plane-pair refinement when a view has depth, m")
+                "robust scale of the plane-pair refinement when a view has depth or its planes "
+                "came from range (planes.json measured_from), m")
       ->capture_default_str();
   c->add_option("--refine-scale-no-range", o.pair_refine_scale_no_range_m,
                 "... when neither has (planes from stereo), m")
