@@ -6,7 +6,8 @@
 //   0|1] [--level-unreliable 0|1] [--mask-dilation PX]
 //   [--supersample N] [--ransac-seed N] [--boundary-refine PASSES]
 //   [--boundary-refine-difference GREY] [--gravity-snap DEG] [--snap-chi2-per-point C]
-//   [--support-share S] [--ground-check-explained 0|1] [--ownership-margin PX]
+//   [--support-share S] [--ground-check-explained 0|1] [--ground-check-agreeing 0|1]
+//   [--ownership-margin PX]
 //   [--ownership-leave-one-out 0|1] [--silhouette 0|1]
 //   [--ground-tilt DEG] [--ground-check 0|1] [--contact-front PX] [--only SCENE]
 //   [--min-hole-perimeter PX] [--ownership-credit C] [--fragment-chroma C]
@@ -90,6 +91,7 @@ int g_level_unreliable = -1;    // --level-unreliable: split.level_from_unreliab
 int g_silhouette = -1;          // --silhouette: silhouette.enabled
 double g_contact_front_penalty = -1;  // --contact-front-penalty: fit.contact_front_penalty
 int g_check_explained = -1;           // --ground-check-explained: ground_check.fit_with_explained
+int g_check_agreeing = -1;            // --ground-check-agreeing: ground_check.fit_with_agreeing
 int g_mask_dilation = -1;             // --mask-dilation: MatchOptions::mask_dilation_px
 int g_supersample = -1;               // --supersample: SynthOptions::supersample
 long g_ransac_seed = -1;              // --ransac-seed: FitOptions::seed
@@ -124,6 +126,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_silhouette >= 0) o.silhouette.enabled = g_silhouette != 0;
   if (g_contact_front_penalty >= 0) o.fit.contact_front_penalty = g_contact_front_penalty;
   if (g_check_explained >= 0) o.ground_check.fit_with_explained = g_check_explained != 0;
+  if (g_check_agreeing >= 0) o.ground_check.fit_with_agreeing = g_check_agreeing != 0;
   if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
   if (g_refine_passes >= 0) o.segment.boundary_refine_passes = g_refine_passes;
   if (g_gravity_snap >= 0) o.line_prior.gravity_snap_deg = g_gravity_snap;
@@ -368,6 +371,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--ground-check-explained")) {
       g_check_explained = std::atoi(argv[i + 1]);
     }
+    if (!std::strcmp(argv[i], "--ground-check-agreeing")) g_check_agreeing = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--mask-dilation")) g_mask_dilation = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--arm-table")) g_arm_table = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--ground-tilt")) g_ground_tilt = std::atof(argv[i + 1]);

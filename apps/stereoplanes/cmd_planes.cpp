@@ -138,6 +138,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "the check also fits a region's points in front with those its neighbours' "
                 "planes explain, when some are unexplained (a box front meeting its sides)")
       ->capture_default_str();
+  c->add_option("--ground-check-agreeing", o.ground_check.fit_with_agreeing,
+                "... and, when that plane does not stand, with those that agree with the ground "
+                "too (a face's contact line lies on it)")
+      ->capture_default_str();
   c->add_option("--ground-check-texture", o.ground_check.max_texture,
                 "only ground regions with at most this horizontal texture are checked, grey "
                 "levels summed over channels")

@@ -261,6 +261,13 @@ GroundCheck CheckGroundRegions(const std::vector<std::vector<DisparityPoint>>& p
         static_cast<int>(front.size()) >= o.min_points) {
       const PlaneFit f = FitDisparityPlane(front, fit, static_cast<std::uint64_t>(r));
       out.contradicted[r] = f.success && stands(f.plane, front, front.size() + along.size(), true);
+      if (!out.contradicted[r] && o.fit_with_agreeing && !along.empty()) {
+        std::vector<DisparityPoint> with_along = front;
+        with_along.insert(with_along.end(), along.begin(), along.end());
+        const PlaneFit g = FitDisparityPlane(with_along, fit, static_cast<std::uint64_t>(r));
+        out.contradicted[r] =
+            g.success && stands(g.plane, front, front.size() + along.size(), true);
+      }
     }
   }
   return out;

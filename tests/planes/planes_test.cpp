@@ -508,6 +508,32 @@ TEST(Planes, AUniformBoxTopIsNotTakenForTheTableUnderIt) {
   EXPECT_LT(top.depth_error_relative, 0.01);
 }
 
+// A face of a result (by its ground-truth name): the share of its pixels in regions labelled
+// ground, and the median disparity error over them.
+std::pair<double, double> FaceOnGround(const synth::RenderedFrame& f, const PlanesResult& r,
+                                       const std::string& name) {
+  const ScenePlane* gp = nullptr;
+  for (const auto& p : f.scene.planes) {
+    if (p.name == name) gp = &p;
+  }
+  EXPECT_NE(gp, nullptr) << name;
+  if (!gp) return {1.0, 1e9};
+  int px = 0, ground = 0;
+  std::vector<double> err;
+  for (int y = 0; y < f.left.rows; ++y) {
+    for (int x = 0; x < f.left.cols; ++x) {
+      if (f.scene.plane_labels(y, x) != gp->id) continue;
+      ++px;
+      ground += r.ground_regions[r.segmentation.labels(y, x)];
+      const float d = r.disparity_px(y, x);
+      err.push_back(IsValidDisparity(d) ? std::abs(static_cast<double>(d - f.disparity_left(y, x)))
+                                        : 1e9);
+    }
+  }
+  std::nth_element(err.begin(), err.begin() + err.size() / 2, err.end());
+  return {static_cast<double>(ground) / px, err[err.size() / 2]};
+}
+
 // The arm scene, layout 6, given its table top as the ground: two boxes' fronts, uniform, pass
 // the global match's SAD test under the table's plane. Their top and side edges lie on the
 // planes of the box's top and side faces, which explain them as they would an occluder's edge;
@@ -517,29 +543,8 @@ TEST(Planes, ABoxFrontMeetingItsSidesIsNotTakenForTheTableUnderIt) {
   const auto f = Arm(6);
   const PlanesInput in = WithTheTable(f);
   ASSERT_TRUE(in.ground_in_cam);
-  // Per face of a result: the share of its pixels in regions labelled ground, and the median
-  // disparity error over them.
   auto face = [&](const PlanesResult& r, const std::string& name) {
-    const ScenePlane* gp = nullptr;
-    for (const auto& p : f.scene.planes) {
-      if (p.name == name) gp = &p;
-    }
-    EXPECT_NE(gp, nullptr) << name;
-    if (!gp) return std::pair{1.0, 1e9};
-    int px = 0, ground = 0;
-    std::vector<double> err;
-    for (int y = 0; y < f.left.rows; ++y) {
-      for (int x = 0; x < f.left.cols; ++x) {
-        if (f.scene.plane_labels(y, x) != gp->id) continue;
-        ++px;
-        ground += r.ground_regions[r.segmentation.labels(y, x)];
-        const float d = r.disparity_px(y, x);
-        err.push_back(
-            IsValidDisparity(d) ? std::abs(static_cast<double>(d - f.disparity_left(y, x))) : 1e9);
-      }
-    }
-    std::nth_element(err.begin(), err.begin() + err.size() / 2, err.end());
-    return std::pair{static_cast<double>(ground) / px, err[err.size() / 2]};
+    return FaceOnGround(f, r, name);
   };
   const PlanesOptions o = RangeOf(f);
   PlanesOptions neighbours_only = o;
@@ -555,6 +560,28 @@ TEST(Planes, ABoxFrontMeetingItsSidesIsNotTakenForTheTableUnderIt) {
     EXPECT_LT(error, 2.0) << name;
     EXPECT_LT(error, error_before) << name;
   }
+}
+
+// The arm scene, layout 7, given its table: box 5's front, uniform, passes the global match's SAD
+// test under the table. Its top edge lies on its top face's plane, its bottom edge on the table
+// (the contact line), and its right edge, where the right camera sees past it, is matched up to
+// 6 px behind the face. The plane of its points in front alone, tilted by that edge, leaves the
+// contact line and does not stand; with the points that agree with the table it does, and the
+// front is not ground.
+TEST(Planes, ABoxFrontIsNotTheTableWhenItsPlaneHoldsItsContactLine) {
+  const auto f = Arm(7);
+  const PlanesInput in = WithTheTable(f);
+  ASSERT_TRUE(in.ground_in_cam);
+  auto face = [&](const PlanesResult& r) { return FaceOnGround(f, r, "object5.front"); };
+  const PlanesOptions o = RangeOf(f);
+  PlanesOptions in_front_only = o;
+  in_front_only.ground_check.fit_with_agreeing = false;
+  const auto [ground, error] = face(EstimatePlanes(in, o));
+  const auto [ground_before, error_before] = face(EstimatePlanes(in, in_front_only));
+  ASSERT_GT(ground_before, 0.8) << "the test needs the front labelled table";  // 0.90
+  EXPECT_LT(ground, 0.05);
+  EXPECT_LT(error, 0.5);         // 0.14 px
+  EXPECT_GT(error_before, 1.0);  // 5.7 px: the table's
 }
 
 // The arm scene, layout 8: box 5's front and left faces are one colour and one region. The

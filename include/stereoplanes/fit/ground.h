@@ -107,6 +107,13 @@ struct GroundCheckOptions {
   /// 1 with it, docs/BENCHMARKS.md session 27). Background seen past occluders has every point in
   /// front explained; it stays ground.
   bool fit_with_explained = true;
+  /// ... and, when that plane does not stand, the plane of those points with the ones that agree
+  /// with the ground, under the same test: a face's contact line lies on its plane too, and its
+  /// edges in front may be matched off it (a box front's right edge 0.5-6 px behind where the
+  /// right camera sees past it), which tilts the plane of the points in front alone off the
+  /// contact line (the bench's arm scene given its table, layout 7's object5.front: 90 -> 2.1
+  /// degrees, mean bad1 over its eight layouts 4.26 -> 3.92 %; docs/BENCHMARKS.md session 31).
+  bool fit_with_agreeing = true;
   int min_points = 8;  ///< >= 3
   double min_share = 0.67;
   double min_coverage = 0.5;
