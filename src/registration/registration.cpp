@@ -213,12 +213,6 @@ const Patch& FindA(const Context& c, int id) {
   return c.pa.front();
 }
 
-// Planes from stereo (neither view has range data): the standard deviation of a pair's offset
-// difference, 0 with range data or without a baseline. In one view a disparity error sigma_d at
-// the patch centroid c (depth Z = c.z()) changes its depth by sigma_d Z^2 / (fx B) and moves it
-// across the plane by that times |n . c| / Z = |offset| / Z: sigma_d Z |offset| / (fx B). A wall
-// seen at a grazing angle is known far better across than its depth is along the ray. The two
-// views' in quadrature.
 // A view's planes are known as well as range data makes them: it has range data, or its scene says
 // they were measured from range (a `patches` folder read without its depth) or are exact.
 bool RangeMeasured(const View& v) {
@@ -226,6 +220,12 @@ bool RangeMeasured(const View& v) {
          v.scene.measured_from == MeasuredFrom::kTruth;
 }
 
+// Planes from stereo (neither view RangeMeasured): the standard deviation of a pair's offset
+// difference, 0 with range data or without a baseline. In one view a disparity error sigma_d at
+// the patch centroid c (depth Z = c.z()) changes its depth by sigma_d Z^2 / (fx B) and moves it
+// across the plane by that times |n . c| / Z = |offset| / Z: sigma_d Z |offset| / (fx B). A wall
+// seen at a grazing angle is known far better across than its depth is along the ray. The two
+// views' in quadrature.
 double StereoSigma(const Context& c, const PlanePair& pair) {
   const double fb_a = c.a.scene.calibration.fx * c.a.scene.calibration.baseline_m,
                fb_b = c.b.scene.calibration.fx * c.b.scene.calibration.baseline_m;
