@@ -314,6 +314,33 @@ TEST(Register, ViewsWithoutRangeDataTakeTheRefinementScaleOfStereoPlanes) {
 // The same planes' errors (1 degree, 2 cm), now with the images: the photometric alignment
 // starts from the planes' motion and from no motion, and takes the motion to within a few
 // hundredths of a degree and a few millimetres, whatever the planes' error.
+TEST(Register, TheImagesCorrectTheMotionOfPlanesWithErrors) {
+  const Sequence s = Render(synth::SceneFamily::kRoom, 2);
+  std::mt19937 rng(5);
+  constexpr int kDraws = 8;
+  double rot[2] = {0, 0}, trans[2] = {0, 0};
+  for (int draw = 0; draw < kDraws; ++draw) {
+    View v[2] = {s.views[0], s.views[1]};
+    WithStereoPlaneErrors(v, rng);  // the planes' depth is wrong too
+    for (const bool photometric : {false, true}) {
+      RegisterOptions o;
+      if (!photometric) o.photometric.iterations = 0;
+      const RegisterResult r = RegisterViews(v[0], v[1], o);
+      ASSERT_TRUE(r.success) << r.failure;
+      EXPECT_EQ(r.photometric, photometric);
+      const Pose delta = TruthBFromA(s, 0, 1).Inverse() * r.b_from_a;
+      rot[photometric] += delta.RotationAngleDeg() / kDraws;
+      trans[photometric] += delta.translation.norm() / kDraws;
+    }
+  }
+  std::printf("mean errors over %d draws: rotation %.3f -> %.3f deg, translation %.1f -> %.1f mm\n",
+              kDraws, rot[0], rot[1], 1000 * trans[0], 1000 * trans[1]);
+  EXPECT_GT(rot[0], 0.3);
+  EXPECT_LT(rot[1], 0.05);
+  EXPECT_GT(trans[0], 0.01);
+  EXPECT_LT(trans[1], 0.003);
+}
+
 // A scene that says its planes were measured from range data (a `patches` folder read without its
 // depth) is judged as range data: the pairs' refinement scale of range planes and no stereo offset
 // model, exactly as a stereo view with those two options set so; marked stereo, or not marked
@@ -345,33 +372,6 @@ TEST(Register, PlanesMeasuredFromRangeAreJudgedAsRangeDataWithoutTheirDepth) {
   EXPECT_EQ(old_file.b_from_a.translation, as_stereo.b_from_a.translation);
   EXPECT_EQ(r.weakest_sigma_m, 0) << "no stereo offset model for range planes";
   EXPECT_GT(as_stereo.weakest_sigma_m, 0);
-}
-
-TEST(Register, TheImagesCorrectTheMotionOfPlanesWithErrors) {
-  const Sequence s = Render(synth::SceneFamily::kRoom, 2);
-  std::mt19937 rng(5);
-  constexpr int kDraws = 8;
-  double rot[2] = {0, 0}, trans[2] = {0, 0};
-  for (int draw = 0; draw < kDraws; ++draw) {
-    View v[2] = {s.views[0], s.views[1]};
-    WithStereoPlaneErrors(v, rng);  // the planes' depth is wrong too
-    for (const bool photometric : {false, true}) {
-      RegisterOptions o;
-      if (!photometric) o.photometric.iterations = 0;
-      const RegisterResult r = RegisterViews(v[0], v[1], o);
-      ASSERT_TRUE(r.success) << r.failure;
-      EXPECT_EQ(r.photometric, photometric);
-      const Pose delta = TruthBFromA(s, 0, 1).Inverse() * r.b_from_a;
-      rot[photometric] += delta.RotationAngleDeg() / kDraws;
-      trans[photometric] += delta.translation.norm() / kDraws;
-    }
-  }
-  std::printf("mean errors over %d draws: rotation %.3f -> %.3f deg, translation %.1f -> %.1f mm\n",
-              kDraws, rot[0], rot[1], 1000 * trans[0], 1000 * trans[1]);
-  EXPECT_GT(rot[0], 0.3);
-  EXPECT_LT(rot[1], 0.05);
-  EXPECT_GT(trans[0], 0.01);
-  EXPECT_LT(trans[1], 0.003);
 }
 
 // Frames 1 and 2 of the bench's room with a simulated structured-light sensor's range (the
