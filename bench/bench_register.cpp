@@ -18,7 +18,8 @@
 // --map-detail 1 prints, per plane seen in every frame, the map planes it ended in and their
 // observations; --photometric-affine 1 sets PhotometricOptions::affine_brightness; --segment-angle
 // sets the stereo frames' BoundaryOptions::min_segment_angle_deg (`planes --segment-angle`);
-// --seen-share sets MapOptions::min_seen_share (0 keeps every map plane); --min-hole-perimeter
+// --seen-share sets MapOptions::min_seen_share (0 keeps every map plane); --distinct-offset
+// MapOptions::distinct_offset_m (< 0: off); --min-hole-perimeter
 // sets the stereo frames' BoundaryOptions::min_hole_perimeter_px; --max-free-sigma sets
 // RegisterOptions::max_free_sigma_m (1e9 turns the far-planes test off). With
 // --per-pair 1 the map's steps are printed too: each frame's motion from the last in the map's
@@ -77,14 +78,15 @@ int main(int argc, char** argv) {
   int frames = 30, runs = 3;
   bool stereo_only = false;
   bool velocity_prior = true;
-  bool per_pair = false;             // one line per frame pair
-  bool map_detail = false;           // the map planes of each plane seen in every frame
-  bool predict = true;               // the last motion as the photometric alignment's extra start
-  std::string only;                  // run the sequences whose "name range" label contains this
-  double segment_angle = -1;         // the stereo frames' steep-segment limit; < 0: the default
-  int min_hole = -1;                 // the stereo frames' min_hole_perimeter_px; < 0: the default
-  double seen_share = -1;            // MapOptions::min_seen_share; < 0: the default
-  registration::RegisterOptions ro;  // the library's defaults unless --point-refine
+  bool per_pair = false;      // one line per frame pair
+  bool map_detail = false;    // the map planes of each plane seen in every frame
+  bool predict = true;        // the last motion as the photometric alignment's extra start
+  std::string only;           // run the sequences whose "name range" label contains this
+  double segment_angle = -1;  // the stereo frames' steep-segment limit; < 0: the default
+  int min_hole = -1;          // the stereo frames' min_hole_perimeter_px; < 0: the default
+  double seen_share = -1;     // MapOptions::min_seen_share; < 0: the default
+  std::optional<double> distinct_offset;  // MapOptions::distinct_offset_m; < 0: off
+  registration::RegisterOptions ro;       // the library's defaults unless --point-refine
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--frames")) frames = std::max(2, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--runs")) runs = std::max(1, std::atoi(argv[i + 1]));
@@ -98,6 +100,7 @@ int main(int argc, char** argv) {
     }
     if (!std::strcmp(argv[i], "--only")) only = argv[i + 1];
     if (!std::strcmp(argv[i], "--seen-share")) seen_share = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--distinct-offset")) distinct_offset = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--segment-angle")) segment_angle = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--min-hole-perimeter")) min_hole = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--photometric")) {
@@ -267,6 +270,7 @@ int main(int argc, char** argv) {
     map_options.registration = ro;
     map_options.free_motion_from_velocity = velocity_prior;
     if (seen_share >= 0) map_options.min_seen_share = seen_share;
+    if (distinct_offset) map_options.distinct_offset_m = *distinct_offset;
     const mapping::MapResult m = mapping::BuildMap(views, map_options);
     std::map<std::string, int> map_planes_of, fragments_of, origin_copies_of;
     std::map<std::string, std::string> detail_of;  // --map-detail: per GT plane, its map planes

@@ -331,6 +331,13 @@ void AddMapCommand(CLI::App& app, std::function<int()>* run) {
                 "map planes up to this angle apart merge when they stay within the offset "
                 "tolerance of each other across their extents, deg")
       ->capture_default_str();
+  c->add_option("--distinct-offset", o.distinct_offset_m,
+                "two planes one frame sees this far apart, m (and --distinct-sigmas deviations "
+                "of their fits), never become one map plane: a door proud of its wall (< 0 = off)")
+      ->capture_default_str();
+  c->add_option("--distinct-sigmas", o.distinct_sigmas,
+                "... and this many standard deviations of that distance")
+      ->capture_default_str();
   c->add_flag("!--no-velocity-prior", o.free_motion_from_velocity,
               "a frame whose planes leave one direction free (a corridor) does not register, "
               "instead of taking the motion along it from the last step's velocity");

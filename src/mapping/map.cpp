@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <optional>
+#include <set>
+#include <utility>
 
 #include <Eigen/Dense>
 
@@ -179,9 +182,81 @@ void Absorb(MapPlane& m, const Plane& w, const Eigen::Vector3d& centroid, double
   SetHull(m, all);
 }
 
+// Per frame, the pairs of its planes (smaller id first) that are two surfaces
+// (MapOptions::distinct_offset_m): never one map plane.
+using DistinctPairs = std::vector<std::set<std::pair<int, int>>>;
+
+// The standard deviation of a plane's offset where it was seen (MapOptions::distinct_offset_m).
+double OffsetSigma(const ScenePlane& p, bool from_stereo, double fb, const MapOptions& o) {
+  if (from_stereo) {
+    return o.registration.stereo_disparity_sigma_px *
+           std::abs(p.centroid_in_cam.z() * p.plane_in_cam.offset_m) / fb;
+  }
+  return p.fit_inliers > 0 ? p.fit_rms_m / std::sqrt(static_cast<double>(p.fit_inliers)) : 0.0;
+}
+
+DistinctPairs FindDistinctPairs(const std::vector<registration::View>& views, const MapOptions& o) {
+  DistinctPairs out(views.size());
+  if (o.distinct_offset_m < 0) return out;
+  for (std::size_t k = 0; k < views.size(); ++k) {
+    const PlanarScene& s = views[k].scene;
+    const double fb = s.calibration.fx * s.calibration.baseline_m;
+    const bool from_stereo = views[k].depth_m.empty() && s.measured_from != MeasuredFrom::kRange &&
+                             s.measured_from != MeasuredFrom::kTruth && fb > 0;
+    for (std::size_t i = 0; i < s.planes.size(); ++i) {
+      const ScenePlane& a = s.planes[i];
+      if (a.area_px < o.min_plane_px) continue;
+      for (std::size_t j = i + 1; j < s.planes.size(); ++j) {
+        const ScenePlane& b = s.planes[j];
+        if (b.area_px < o.min_plane_px ||
+            a.plane_in_cam.AngleToDeg(b.plane_in_cam) > o.merge_angle_deg) {
+          continue;
+        }
+        // Each plane's distance from the other's patch centroid against its deviation there:
+        // both offsets', the larger of the fits' RMS (the per-point scatter bounds what no fit's
+        // statistics show: a sensor's range cut biasing a far wall near, a stereo fit's bias) and
+        // the orientation's over the lever between the centroids, at least the angle between
+        // the two planes (a tilt cannot be told from a step there).
+        const Eigen::Vector3d ca = CentroidOnPlane(a), cb = CentroidOnPlane(b);
+        const double sa = OffsetSigma(a, from_stereo, fb, o),
+                     sb = OffsetSigma(b, from_stereo, fb, o);
+        const double to_rad = std::numbers::pi / 180;
+        const double tilt = to_rad *
+                            std::max({a.fit_normal_sigma_deg, b.fit_normal_sigma_deg,
+                                      a.plane_in_cam.AngleToDeg(b.plane_in_cam)}) *
+                            (ca - cb).norm();
+        const double rms = std::max(a.fit_rms_m, b.fit_rms_m);
+        const double sigma = std::sqrt(sa * sa + sb * sb + rms * rms + tilt * tilt);
+        const double apart = std::min(std::abs(b.plane_in_cam.SignedDistance(ca)),
+                                      std::abs(a.plane_in_cam.SignedDistance(cb)));
+        if (apart > o.distinct_offset_m && apart > o.distinct_sigmas * sigma) {
+          out[k].emplace(std::min(a.id, b.id), std::max(a.id, b.id));
+        }
+      }
+    }
+  }
+  return out;
+}
+
+// Whether some frame saw an observation of `a` and one of `b` as two surfaces.
+bool Distinct(const std::vector<Observation>& a, const std::vector<Observation>& b,
+              const DistinctPairs& distinct) {
+  for (const Observation& x : a) {
+    const auto& pairs = distinct[static_cast<std::size_t>(x.frame)];
+    if (pairs.empty()) continue;
+    for (const Observation& y : b) {
+      if (y.frame == x.frame &&
+          pairs.count({std::min(x.plane_id, y.plane_id), std::max(x.plane_id, y.plane_id)})) {
+        return true;
+      }
+    }
+  }
+  return false;
+}
+
 // Adds one observed plane to the map: merged with the best-fitting map plane, or new.
 void Add(std::vector<MapPlane>& map, const ScenePlane& sp, int frame, const Pose& world_from_cam,
-         bool is_ground, const MapOptions& o) {
+         bool is_ground, const DistinctPairs& distinct, const MapOptions& o) {
   const Plane w = sp.plane_in_cam.Transformed(world_from_cam);
   const Eigen::Vector3d centroid = world_from_cam * CentroidOnPlane(sp);
   const std::vector<Eigen::Vector3d> boundary = BoundaryInWorld(sp, world_from_cam);
@@ -189,7 +264,9 @@ void Add(std::vector<MapPlane>& map, const ScenePlane& sp, int frame, const Pose
   const double weight = std::max(1, sp.area_px);
   int best = -1;
   double best_score = std::numeric_limits<double>::infinity();
+  const std::vector<Observation> self = {{frame, sp.id}};
   for (std::size_t k = 0; k < map.size(); ++k) {
+    if (Distinct(map[k].observations, self, distinct)) continue;
     const std::optional<double> score =
         MergeScore(map[k], w, centroid, weight, nearest_m, boundary, o, is_ground && map[k].ground);
     if (score && *score < best_score) {
@@ -218,14 +295,16 @@ void Add(std::vector<MapPlane>& map, const ScenePlane& sp, int frame, const Pose
 
 // Merges map planes that have become the same plane (two patches of one wall first seen apart,
 // joined by later views), repeatedly; ids stay dense in order of creation.
-void MergeMapPlanes(std::vector<MapPlane>& map, const MapOptions& o) {
+void MergeMapPlanes(std::vector<MapPlane>& map, const DistinctPairs& distinct,
+                    const MapOptions& o) {
   for (bool merged = true; merged;) {
     merged = false;
     for (std::size_t i = 0; i < map.size() && !merged; ++i) {
       for (std::size_t j = i + 1; j < map.size() && !merged; ++j) {
         MapPlane& a = map[i];
         const MapPlane& b = map[j];
-        if (!MergeScore(a, b.plane_in_world, b.centroid_in_world, b.weight, b.nearest_m,
+        if (Distinct(a.observations, b.observations, distinct) ||
+            !MergeScore(a, b.plane_in_world, b.centroid_in_world, b.weight, b.nearest_m,
                         b.hull_in_world, o, a.ground && b.ground)) {
           continue;
         }
@@ -280,6 +359,9 @@ void MapOptions::Check() const {
               "MapOptions.merge_angle_max_deg", merge_angle_max_deg,
               "must be >= merge_angle_deg and < 90");
   CheckOption(merge_gap_m >= 0, "MapOptions.merge_gap_m", merge_gap_m, "must be >= 0");
+  CheckOption(!std::isnan(distinct_offset_m), "MapOptions.distinct_offset_m", distinct_offset_m,
+              "must be a number (< 0 turns the test off)");
+  CheckOption(distinct_sigmas > 0, "MapOptions.distinct_sigmas", distinct_sigmas, "must be > 0");
   CheckOption(std::isfinite(ground_tolerance_deg) && ground_tolerance_deg > 0,
               "MapOptions.ground_tolerance_deg", ground_tolerance_deg, "must be > 0");
   CheckOption(std::isfinite(ground_tolerance_m) && ground_tolerance_m > 0,
@@ -290,6 +372,7 @@ MapResult BuildMap(const std::vector<registration::View>& views, const MapOption
   o.Check();
   MapResult res;
   if (views.empty()) return res;
+  const DistinctPairs distinct = FindDistinctPairs(views, o);
   int last = 0;  // the last frame that registered
   // The camera's displacement per frame over the last registered step, in the frame of the
   // step's first camera; at rest before the first.
@@ -347,14 +430,23 @@ MapResult BuildMap(const std::vector<registration::View>& views, const MapOption
       if (!res.registered.back() || res.from_velocity.back()) continue;
     }
     const std::optional<Plane>& ground = views[k].ground_in_cam;
+    // Largest first: a frame's best-measured planes claim their map planes before its small
+    // ones, which a distinct larger neighbour (MapOptions::distinct_offset_m) then keeps out.
+    std::vector<const ScenePlane*> order;
     for (const ScenePlane& sp : views[k].scene.planes) {
-      if (sp.area_px < o.min_plane_px) continue;
+      if (sp.area_px >= o.min_plane_px) order.push_back(&sp);
+    }
+    std::stable_sort(order.begin(), order.end(), [](const ScenePlane* a, const ScenePlane* b) {
+      return a->area_px > b->area_px;
+    });
+    for (const ScenePlane* p : order) {
+      const ScenePlane& sp = *p;
       const bool is_ground =
           ground && sp.plane_in_cam.AngleToDeg(*ground) <= o.ground_tolerance_deg &&
           std::abs(sp.plane_in_cam.offset_m - ground->offset_m) <= o.ground_tolerance_m;
-      Add(res.planes, sp, static_cast<int>(k), res.world_from_cam[k], is_ground, o);
+      Add(res.planes, sp, static_cast<int>(k), res.world_from_cam[k], is_ground, distinct, o);
     }
-    MergeMapPlanes(res.planes, o);
+    MergeMapPlanes(res.planes, distinct, o);
     clock.Lap("map");
   }
   // Which mapped frames, from the plane's first observation on, had its centroid in view: in the

@@ -249,9 +249,10 @@ int CountFacing(const MapResult& m, const Eigen::Vector3d& n) {
   return count;
 }
 
-// Two patches of one wall 5 cm apart in depth: from 6 m that is within the 1 % of depth a far
-// wall's estimate may be off (one map plane), from 1.5 m it is not (two); with
-// merge_offset_share 0 the far ones stay two as well.
+// Two patches of one wall 5 cm apart in depth, each fitted on range points as scattered as a
+// structured-light sensor's at that depth (RMS 1.2 mm + 1.9 mm (z - 0.4 m)^2, 6 cm at 6 m): from
+// 6 m that is within the 1 % of depth a far wall's estimate may be off (one map plane), from
+// 1.5 m it is not (two); with merge_offset_share 0 the far ones stay two as well.
 TEST(Map, TheOffsetToleranceGrowsWithTheDistanceThePlanesWereSeenFrom) {
   cv::Mat1i labels(240, 320, -1);
   labels(cv::Rect(0, 0, 160, 240)).setTo(0);
@@ -262,12 +263,62 @@ TEST(Map, TheOffsetToleranceGrowsWithTheDistanceThePlanesWereSeenFrom) {
         stereoplanes::testing::BlockView(labels, {Plane{n, z}, Plane{n, z + 0.05}});
     DescribeScene(SceneGeometryOptions{}, v.scene);
     ASSERT_EQ(v.scene.planes.size(), 2u);
+    for (ScenePlane& p : v.scene.planes) {
+      p.fit_points = p.fit_inliers = p.area_px;
+      p.fit_rms_m = 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4);
+    }
     const MapResult m = BuildMap({v}, MapOptions{});
     EXPECT_EQ(CountFacing(m, n), z > 5 ? 1 : 2) << z;
     MapOptions fixed;
     fixed.merge_offset_share = 0;
     EXPECT_EQ(CountFacing(BuildMap({v}, fixed), n), 2) << z;
   }
+}
+
+// Three frames of a corridor (at rest) whose right wall has a door 3 cm proud of it, planes
+// from a perfect range sensor: the door is within the merge tolerances of the wall (4 cm), but
+// every frame sees both, 3 cm apart, as two surfaces, so the door is its own map plane with its
+// three observations. With distinct_offset_m < 0 it becomes part of the wall's map plane. With
+// fits of 3 mm RMS (a structured-light sensor's scatter 1.3 m away) it is two as well, with
+// 2 cm RMS (fits whose offsets the frame does not know to 3 cm) one.
+TEST(Map, ADoorProudOfItsWallIsItsOwnMapPlane) {
+  using stereoplanes::testing::BlockView;
+  using stereoplanes::testing::CorridorBlocks;
+  using stereoplanes::testing::CorridorPlanes;
+  const Eigen::Vector3d n(-1, 0, 0);
+  const auto views = [](double rms) {
+    std::vector<registration::View> out;
+    for (int k = 0; k < 3; ++k) {
+      registration::View v = BlockView(CorridorBlocks(true), CorridorPlanes(0.97));
+      DescribeScene(SceneGeometryOptions{}, v.scene);
+      for (ScenePlane& p : v.scene.planes) {
+        p.fit_points = p.fit_inliers = p.area_px;
+        p.fit_rms_m = rms;
+      }
+      out.push_back(std::move(v));
+    }
+    return out;
+  };
+  const MapResult m = BuildMap(views(0), MapOptions{});
+  for (int k = 0; k < 3; ++k) ASSERT_TRUE(m.registered[k]) << k << ": " << m.failures[k];
+  ASSERT_EQ(CountFacing(m, n), 2);
+  int doors = 0;
+  for (const MapPlane& p : m.planes) {
+    if (p.plane_in_world.normal.dot(n) < 0.99 || std::abs(p.plane_in_world.offset_m - 0.97) > 1e-6)
+      continue;
+    ++doors;
+    ASSERT_EQ(p.observations.size(), 3u);
+    for (const Observation& ob : p.observations) EXPECT_EQ(ob.plane_id, 3);
+  }
+  EXPECT_EQ(doors, 1);
+  MapOptions off;
+  off.distinct_offset_m = -1;
+  EXPECT_EQ(CountFacing(BuildMap(views(0), off), n), 1);
+  EXPECT_EQ(CountFacing(BuildMap(views(0.003), MapOptions{}), n), 2);
+  EXPECT_EQ(CountFacing(BuildMap(views(0.02), MapOptions{}), n), 1);
+  MapOptions bad;
+  bad.distinct_sigmas = 0;
+  EXPECT_THROW(bad.Check(), Error);
 }
 
 // Two estimates of one surface 4 degrees apart (more than merge_angle_deg), crossing at the

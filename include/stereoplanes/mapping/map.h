@@ -41,6 +41,24 @@ struct MapOptions {
   /// decimetres.
   double merge_angle_max_deg = 6;
   double merge_gap_m = 0.3;
+  /// Two planes of one frame, within merge_angle_deg of parallel, each more than
+  /// distinct_offset_m from the other where the other was seen (its patch centroid) and more
+  /// than distinct_sigmas standard deviations of that distance, are two surfaces — a door proud
+  /// of its wall, a panel on a cabinet — and never become one map plane, however close the
+  /// tolerances above (which also absorb the registration's error) let them come: within a
+  /// frame their relative offset is measured directly. The deviation: the offsets' (with range
+  /// data each fit's RMS over the root of its inliers, from stereo the registration's model,
+  /// RegisterOptions::stereo_disparity_sigma_px), the larger fit RMS (a per-point scatter bounds
+  /// the biases no fit statistic shows: a sensor's range cut pulling a far wall near, a stereo
+  /// fit's), and the orientation's over the lever between the two centroids, at least the angle
+  /// between the planes (a tilt cannot be told from a step there). From stereo the deviation
+  /// grows with the square of the distance: the bench room's door, 3 cm proud 6 m away (0.05 px
+  /// of disparity at a 12 cm baseline and fx 500), stays with its wall. Planes without fit
+  /// statistics (ground truth) are taken as exact. Each frame's planes go into the map largest
+  /// first. distinct_offset_m < 0 turns it off: a door 3 cm proud then becomes part of its
+  /// wall's map plane (docs/BENCHMARKS.md, session 32).
+  double distinct_offset_m = 0.02;
+  double distinct_sigmas = 3;  ///< > 0
   /// A frame's plane within ground_tolerance_deg (degrees, > 0) and ground_tolerance_m
   /// (offsets, metres, > 0) of its view's ground (View::ground_in_cam, given or estimated) is
   /// that frame's ground. The ground is one plane: its observations merge whatever the gap
