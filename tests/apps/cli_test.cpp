@@ -651,7 +651,9 @@ TEST(Cli, MapOfAnRgbdSequence) {
        {"min frames 0", "map --rgbd " + s + " --min-frames 0 --out " + (dir / "x"),
         "MapOptions.min_frames = 0", 2},
        {"seen share 2", "map --rgbd " + s + " --min-seen-share 2 --out " + (dir / "x"),
-        "MapOptions.min_seen_share = 2", 2}},
+        "MapOptions.min_seen_share = 2", 2},
+       {"distinct sigmas 0", "map --rgbd " + s + " --distinct-sigmas 0 --out " + (dir / "x"),
+        "MapOptions.distinct_sigmas = 0", 2}},
       json);
 }
 
