@@ -266,10 +266,9 @@ void Add(std::vector<MapPlane>& map, const ScenePlane& sp, int frame, const Pose
   double best_score = std::numeric_limits<double>::infinity();
   const std::vector<Observation> self = {{frame, sp.id}};
   for (std::size_t k = 0; k < map.size(); ++k) {
-    if (Distinct(map[k].observations, self, distinct)) continue;
     const std::optional<double> score =
         MergeScore(map[k], w, centroid, weight, nearest_m, boundary, o, is_ground && map[k].ground);
-    if (score && *score < best_score) {
+    if (score && *score < best_score && !Distinct(map[k].observations, self, distinct)) {
       best_score = *score;
       best = static_cast<int>(k);
     }
@@ -303,9 +302,9 @@ void MergeMapPlanes(std::vector<MapPlane>& map, const DistinctPairs& distinct,
       for (std::size_t j = i + 1; j < map.size() && !merged; ++j) {
         MapPlane& a = map[i];
         const MapPlane& b = map[j];
-        if (Distinct(a.observations, b.observations, distinct) ||
-            !MergeScore(a, b.plane_in_world, b.centroid_in_world, b.weight, b.nearest_m,
-                        b.hull_in_world, o, a.ground && b.ground)) {
+        if (!MergeScore(a, b.plane_in_world, b.centroid_in_world, b.weight, b.nearest_m,
+                        b.hull_in_world, o, a.ground && b.ground) ||
+            Distinct(a.observations, b.observations, distinct)) {
           continue;
         }
         Absorb(a, b.plane_in_world, b.centroid_in_world, b.weight, b.nearest_m, b.hull_in_world);
