@@ -187,10 +187,10 @@ void Absorb(MapPlane& m, const Plane& w, const Eigen::Vector3d& centroid, double
 using DistinctPairs = std::vector<std::set<std::pair<int, int>>>;
 
 // The standard deviation of a plane's offset where it was seen (MapOptions::distinct_offset_m).
-double OffsetSigma(const ScenePlane& p, bool from_stereo, double fb, const MapOptions& o) {
-  if (from_stereo) {
-    return o.registration.stereo_disparity_sigma_px *
-           std::abs(p.centroid_in_cam.z() * p.plane_in_cam.offset_m) / fb;
+double OffsetSigma(const ScenePlane& p, const registration::View& v, const MapOptions& o) {
+  if (!registration::RangeMeasured(v)) {
+    return registration::StereoOffsetSigmaM(v.scene.calibration, p.plane_in_cam, p.centroid_in_cam,
+                                            o.registration.stereo_disparity_sigma_px);
   }
   return p.fit_inliers > 0 ? p.fit_rms_m / std::sqrt(static_cast<double>(p.fit_inliers)) : 0.0;
 }
@@ -200,30 +200,23 @@ DistinctPairs FindDistinctPairs(const std::vector<registration::View>& views, co
   if (o.distinct_offset_m < 0) return out;
   for (std::size_t k = 0; k < views.size(); ++k) {
     const PlanarScene& s = views[k].scene;
-    const double fb = s.calibration.fx * s.calibration.baseline_m;
-    const bool from_stereo = views[k].depth_m.empty() && s.measured_from != MeasuredFrom::kRange &&
-                             s.measured_from != MeasuredFrom::kTruth && fb > 0;
     for (std::size_t i = 0; i < s.planes.size(); ++i) {
       const ScenePlane& a = s.planes[i];
       if (a.area_px < o.min_plane_px) continue;
       for (std::size_t j = i + 1; j < s.planes.size(); ++j) {
         const ScenePlane& b = s.planes[j];
-        if (b.area_px < o.min_plane_px ||
-            a.plane_in_cam.AngleToDeg(b.plane_in_cam) > o.merge_angle_deg) {
-          continue;
-        }
+        const double angle_deg = a.plane_in_cam.AngleToDeg(b.plane_in_cam);
+        if (b.area_px < o.min_plane_px || angle_deg > o.merge_angle_deg) continue;
         // Each plane's distance from the other's patch centroid against its deviation there:
         // both offsets', the larger of the fits' RMS (the per-point scatter bounds what no fit's
         // statistics show: a sensor's range cut biasing a far wall near, a stereo fit's bias) and
         // the orientation's over the lever between the centroids, at least the angle between
         // the two planes (a tilt cannot be told from a step there).
         const Eigen::Vector3d ca = CentroidOnPlane(a), cb = CentroidOnPlane(b);
-        const double sa = OffsetSigma(a, from_stereo, fb, o),
-                     sb = OffsetSigma(b, from_stereo, fb, o);
+        const double sa = OffsetSigma(a, views[k], o), sb = OffsetSigma(b, views[k], o);
         const double to_rad = std::numbers::pi / 180;
         const double tilt = to_rad *
-                            std::max({a.fit_normal_sigma_deg, b.fit_normal_sigma_deg,
-                                      a.plane_in_cam.AngleToDeg(b.plane_in_cam)}) *
+                            std::max({a.fit_normal_sigma_deg, b.fit_normal_sigma_deg, angle_deg}) *
                             (ca - cb).norm();
         const double rms = std::max(a.fit_rms_m, b.fit_rms_m);
         const double sigma = std::sqrt(sa * sa + sb * sb + rms * rms + tilt * tilt);

@@ -213,13 +213,6 @@ const Patch& FindA(const Context& c, int id) {
   return c.pa.front();
 }
 
-// A view's planes are known as well as range data makes them: it has range data, or its scene says
-// they were measured from range (a `patches` folder read without its depth) or are exact.
-bool RangeMeasured(const View& v) {
-  return !v.depth_m.empty() || v.scene.measured_from == MeasuredFrom::kRange ||
-         v.scene.measured_from == MeasuredFrom::kTruth;
-}
-
 // Planes from stereo (neither view RangeMeasured): the standard deviation of a pair's offset
 // difference, 0 with range data or without a baseline. In one view a disparity error sigma_d at
 // the patch centroid c (depth Z = c.z()) changes its depth by sigma_d Z^2 / (fx B) and moves it
@@ -232,10 +225,10 @@ double StereoSigma(const Context& c, const PlanePair& pair) {
   if (RangeMeasured(c.a) || RangeMeasured(c.b) || !(fb_a > 0) || !(fb_b > 0)) return 0;
   const Patch& pa = FindA(c, pair.a);
   const Patch& pb = c.pb[c.b_index.at(pair.b)];
-  const double sa = c.o.stereo_disparity_sigma_px * std::abs(pa.centroid.z() * pa.plane.offset_m) /
-                    fb_a,
-               sb = c.o.stereo_disparity_sigma_px * std::abs(pb.centroid.z() * pb.plane.offset_m) /
-                    fb_b;
+  const double sa = StereoOffsetSigmaM(c.a.scene.calibration, pa.plane, pa.centroid,
+                                       c.o.stereo_disparity_sigma_px),
+               sb = StereoOffsetSigmaM(c.b.scene.calibration, pb.plane, pb.centroid,
+                                       c.o.stereo_disparity_sigma_px);
   return std::max(1e-6, std::sqrt(sa * sa + sb * sb));  // a plane through the camera: 0
 }
 
@@ -973,6 +966,18 @@ RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions
   }
   res.success = true;
   return res;
+}
+
+bool RangeMeasured(const View& v) {
+  return !v.depth_m.empty() || v.scene.measured_from == MeasuredFrom::kRange ||
+         v.scene.measured_from == MeasuredFrom::kTruth;
+}
+
+double StereoOffsetSigmaM(const StereoCalibration& calibration, const Plane& plane,
+                          const Eigen::Vector3d& centroid, double sigma_px) {
+  const double fb = calibration.fx * calibration.baseline_m;
+  if (!(fb > 0)) return 0;
+  return sigma_px * std::abs(centroid.z() * plane.offset_m) / fb;
 }
 
 }  // namespace stereoplanes::registration

@@ -204,6 +204,18 @@ struct RegisterResult {
 RegisterResult RegisterViews(const View& a, const View& b, const RegisterOptions& options,
                              const std::optional<Pose>& predicted = std::nullopt);
 
+/// Whether a view's planes are known as well as range data makes them: it has range data, or its
+/// scene says they were measured from range (a `patches` folder read without its depth) or are
+/// exact (PlanarScene::measured_from). Otherwise they are planes from stereo.
+bool RangeMeasured(const View& view);
+
+/// Planes from stereo: the standard deviation, metres, of a plane's offset where it was seen
+/// (`centroid`, camera frame) from a disparity error of `sigma_px` there: sigma_px Z |offset| /
+/// (fx B), Z the centroid's depth (RegisterOptions::stereo_disparity_sigma_px). 0 without a
+/// positive fx B.
+double StereoOffsetSigmaM(const StereoCalibration& calibration, const Plane& plane,
+                          const Eigen::Vector3d& centroid, double sigma_px);
+
 /// The paper's registration error of a motion over given pairs (a-id, b-id): mean distance of
 /// b's measured points inside plane b-id to plane a-id moved into b. Points of b's patch farther
 /// than max(2 cm, 2 % of their depth) from b's own plane are not on the patch (its region took
