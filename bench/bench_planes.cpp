@@ -7,7 +7,7 @@
 //   [--supersample N] [--ransac-seed N] [--boundary-refine PASSES]
 //   [--boundary-refine-difference GREY] [--gravity-snap DEG] [--snap-chi2-per-point C]
 //   [--support-share S] [--ground-check-explained 0|1] [--ground-check-agreeing 0|1]
-//   [--ground-check-texture T] [--ownership-margin PX]
+//   [--ground-check-texture T] [--ground-check-colour CHROMA] [--ownership-margin PX]
 //   [--ownership-leave-one-out 0|1] [--silhouette 0|1]
 //   [--ground-tilt DEG] [--ground-check 0|1] [--contact-front PX] [--only SCENE]
 //   [--min-hole-perimeter PX] [--ownership-credit C] [--fragment-chroma C]
@@ -92,6 +92,7 @@ int g_silhouette = -1;          // --silhouette: silhouette.enabled
 double g_contact_front_penalty = -1;  // --contact-front-penalty: fit.contact_front_penalty
 int g_check_explained = -1;           // --ground-check-explained: ground_check.fit_with_explained
 int g_check_agreeing = -1;            // --ground-check-agreeing: ground_check.fit_with_agreeing
+double g_check_colour = -1;           // --ground-check-colour: ground_check.explainer_max_chroma
 double g_check_texture = -1;          // --ground-check-texture: ground_check.max_texture
 int g_mask_dilation = -1;             // --mask-dilation: MatchOptions::mask_dilation_px
 int g_supersample = -1;               // --supersample: SynthOptions::supersample
@@ -129,6 +130,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_check_explained >= 0) o.ground_check.fit_with_explained = g_check_explained != 0;
   if (g_check_agreeing >= 0) o.ground_check.fit_with_agreeing = g_check_agreeing != 0;
   if (g_check_texture >= 0) o.ground_check.max_texture = g_check_texture;
+  if (g_check_colour >= 0) o.ground_check.explainer_max_chroma = g_check_colour;
   if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
   if (g_refine_passes >= 0) o.segment.boundary_refine_passes = g_refine_passes;
   if (g_gravity_snap >= 0) o.line_prior.gravity_snap_deg = g_gravity_snap;
@@ -375,6 +377,7 @@ int main(int argc, char** argv) {
     }
     if (!std::strcmp(argv[i], "--ground-check-agreeing")) g_check_agreeing = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--ground-check-texture")) g_check_texture = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--ground-check-colour")) g_check_colour = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--mask-dilation")) g_mask_dilation = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--arm-table")) g_arm_table = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--ground-tilt")) g_ground_tilt = std::atof(argv[i + 1]);

@@ -146,6 +146,14 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "only ground regions with at most this horizontal texture are checked, grey "
                 "levels summed over channels")
       ->capture_default_str();
+  c->add_option("--ground-check-colour", o.ground_check.explainer_max_chroma,
+                "... or when a neighbour's plane explains its points in front and it has that "
+                "neighbour's colour (chromaticity within this, L1; 0 = off), not the ground's "
+                "(--ground-check-colour-gap from it)")
+      ->capture_default_str();
+  c->add_option("--ground-check-colour-gap", o.ground_check.ground_min_chroma,
+                "the least chromaticity difference (L1) from the largest ground region")
+      ->capture_default_str();
   c->add_option("--inlier-px", o.fit.inlier_threshold_px, "RANSAC inlier threshold, px")
       ->capture_default_str();
   c->add_option("--ransac-iterations", o.fit.iterations, "RANSAC samples per region")

@@ -108,6 +108,11 @@ void GroundCheckOptions::Check() const {
   CheckOption(radius_px >= 1, "GroundCheckOptions.radius_px", radius_px, "must be >= 1");
   CheckOption(std::isfinite(explain_px) && explain_px > 0, "GroundCheckOptions.explain_px",
               explain_px, "must be > 0");
+  CheckOption(std::isfinite(explainer_max_chroma) && explainer_max_chroma >= 0,
+              "GroundCheckOptions.explainer_max_chroma", explainer_max_chroma,
+              "must be finite and >= 0");
+  CheckOption(std::isfinite(ground_min_chroma) && ground_min_chroma >= 0,
+              "GroundCheckOptions.ground_min_chroma", ground_min_chroma, "must be finite and >= 0");
   CheckOption(min_points >= 3, "GroundCheckOptions.min_points", min_points, "must be >= 3");
   CheckOption(min_share > 0 && min_share <= 1, "GroundCheckOptions.min_share", min_share,
               "must be in (0, 1]");
@@ -193,6 +198,21 @@ GroundCheck CheckGroundRegions(const std::vector<std::vector<DisparityPoint>>& p
     }
     return -1;
   };
+  // Mean chromaticities, and the largest ground region (the ground's colour).
+  auto chroma = [&](std::size_t l) -> Eigen::Vector3d {
+    const Eigen::Vector3d& c = seg.regions[l].mean_color;
+    return c.sum() > 0 ? Eigen::Vector3d(c / c.sum()) : Eigen::Vector3d::Zero();
+  };
+  auto chroma_l1 = [&](std::size_t a, std::size_t b) {
+    return (chroma(a) - chroma(b)).lpNorm<1>();
+  };
+  std::size_t largest_ground = n;
+  for (std::size_t r = 0; r < n; ++r) {
+    if (ground_regions[r] &&
+        (largest_ground == n || seg.regions[r].area_px > seg.regions[largest_ground].area_px)) {
+      largest_ground = r;
+    }
+  }
   for (std::size_t r = 0; r < n; ++r) {
     if (!ground_regions[r]) continue;
     std::vector<DisparityPoint> against, along, excused;
@@ -267,6 +287,17 @@ GroundCheck CheckGroundRegions(const std::vector<std::vector<DisparityPoint>>& p
         const PlaneFit g = FitDisparityPlane(with_along, fit, static_cast<std::uint64_t>(r));
         out.contradicted[r] =
             g.success && stands(g.plane, front, front.size() + along.size(), true);
+      }
+    }
+    // ... or the colour of a neighbour that explains its points in front, not the ground's.
+    if (!out.contradicted[r] && o.explainer_max_chroma > 0 && largest_ground < n &&
+        largest_ground != r && static_cast<int>(excused.size()) >= o.min_points &&
+        chroma_l1(r, largest_ground) >= o.ground_min_chroma) {
+      for (const int l : by) {
+        if (chroma_l1(r, static_cast<std::size_t>(l)) <= o.explainer_max_chroma) {
+          out.contradicted[r] = true;
+          break;
+        }
       }
     }
   }

@@ -159,10 +159,19 @@ struct CheckScene {
   std::vector<bool> is_ground;
   std::vector<std::optional<DisparityPlane>> plane;
   std::vector<std::vector<DisparityPoint>> points;
-  explicit CheckScene(const std::vector<cv::Rect>& boxes) {
+  // `colours` (B, G, R), when given, paints the ground (the first) and then each box.
+  explicit CheckScene(const std::vector<cv::Rect>& boxes,
+                      const std::vector<cv::Vec3b>& colours = {}) {
     cv::Mat1i labels(120, 200, 0);
     for (std::size_t k = 0; k < boxes.size(); ++k) labels(boxes[k]).setTo(static_cast<int>(k + 1));
-    seg = BuildSegmentation(labels, cv::Mat());
+    cv::Mat3b image;
+    if (!colours.empty()) {
+      image.create(labels.size());
+      for (int y = 0; y < labels.rows; ++y) {
+        for (int x = 0; x < labels.cols; ++x) image(y, x) = colours.at(labels(y, x));
+      }
+    }
+    seg = BuildSegmentation(labels, image);
     const std::size_t n = seg.regions.size();
     is_ground.assign(n, true);
     plane.assign(n, std::nullopt);
@@ -282,6 +291,40 @@ TEST(GroundCheck, AFrontWhoseConvexEdgesItsNeighboursExplainIsNotGround) {
   EXPECT_FALSE(p.contradicted[1]);
 }
 
+TEST(GroundCheck, AFaceOfTheColourOfTheNeighboursThatExplainItsEdgesIsNotGround) {
+  // The box of the previous test, its front (region 1) labelled ground, with no point of its own
+  // that nothing explains: its left edge is cut by the image border. Every point in front lies
+  // on its side's or its top's plane, as for background seen past them, but it has their
+  // colour (one red under three lights), not the table's (orange).
+  const std::vector<cv::Rect> boxes = {cv::Rect(40, 40, 40, 30), cv::Rect(80, 40, 10, 30),
+                                       cv::Rect(40, 30, 50, 10)};
+  const cv::Vec3b table(60, 120, 200), front(18, 18, 89), side(21, 21, 104), top(48, 48, 238);
+  const DisparityPlane front_plane{0, -0.1, 36};
+  auto scene = [&](const cv::Vec3b& front_colour, const cv::Vec3b& side_colour) {
+    CheckScene s(boxes, {table, front_colour, side_colour, top});
+    s.is_ground[2] = s.is_ground[3] = false;
+    s.plane[2] = DisparityPlane{0.5, -0.1, 36 - 0.5 * 79};
+    s.plane[3] = DisparityPlane{0, -0.3, 36 - 0.1 * 40 + 0.3 * 40};
+    s.Edge(1, 79, 40, 79, 69, front_plane);
+    s.Edge(1, 41, 40, 78, 40, front_plane);
+    s.Edge(0, 5, 100, 195, 110, s.ground);
+    return s;
+  };
+  const CheckScene red = scene(front, side);
+  const GroundCheck c = red.Run();
+  EXPECT_EQ(c.contradicting[1], 0);
+  EXPECT_TRUE(c.contradicted[1]);
+  EXPECT_FALSE(c.contradicted[0]);
+  GroundCheckOptions off;
+  off.explainer_max_chroma = 0;
+  EXPECT_FALSE(red.Run(off).contradicted[1]);
+  // Of the table's colour, a shade darker: the table seen past the box. It stays ground.
+  EXPECT_FALSE(scene(cv::Vec3b(30, 60, 100), side).Run().contradicted[1]);
+  // A box of the table's colour says nothing: the front stays ground, as before.
+  const cv::Vec3b dark_table(30, 60, 100);
+  EXPECT_FALSE(scene(dark_table, dark_table).Run().contradicted[1]);
+}
+
 TEST(GroundCheck, EdgesInACornerOfAFloorSeenOnItsOwnEdgesLeaveItGround) {
   // A textureless floor: 6 points of its own on the ground (its crease with a wall), and 14
   // along one edge of an object whose plane is off, which nothing explains. The contradicting
@@ -321,6 +364,12 @@ TEST(GroundCheck, OptionsAreChecked) {
   EXPECT_THROW(o.Check(), Error);
   o = {};
   o.max_texture = -1;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.explainer_max_chroma = -0.1;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.ground_min_chroma = std::nan("");
   EXPECT_THROW(o.Check(), Error);
 }
 

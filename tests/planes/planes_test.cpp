@@ -549,6 +549,7 @@ TEST(Planes, ABoxFrontMeetingItsSidesIsNotTakenForTheTableUnderIt) {
   const PlanesOptions o = RangeOf(f);
   PlanesOptions neighbours_only = o;
   neighbours_only.ground_check.fit_with_explained = false;
+  neighbours_only.ground_check.explainer_max_chroma = 0;  // (each front has its sides' colour)
   const PlanesResult with = EstimatePlanes(in, o), without = EstimatePlanes(in, neighbours_only);
   for (const char* name : {"object3.front", "object5.front"}) {
     const auto [ground, error] = face(with, name);
@@ -576,12 +577,34 @@ TEST(Planes, ABoxFrontIsNotTheTableWhenItsPlaneHoldsItsContactLine) {
   const PlanesOptions o = RangeOf(f);
   PlanesOptions in_front_only = o;
   in_front_only.ground_check.fit_with_agreeing = false;
+  in_front_only.ground_check.explainer_max_chroma = 0;  // (the front has its top's colour too)
   const auto [ground, error] = face(EstimatePlanes(in, o));
   const auto [ground_before, error_before] = face(EstimatePlanes(in, in_front_only));
   ASSERT_GT(ground_before, 0.8) << "the test needs the front labelled table";  // 0.90
   EXPECT_LT(ground, 0.05);
   EXPECT_LT(error, 0.5);         // 0.14 px
   EXPECT_GT(error_before, 1.0);  // 5.7 px: the table's
+}
+
+// The arm scene, layout 5, given its table: box 1's front, uniform and dark red, passes the
+// global match's SAD test under the table. Its left edge is cut by the image border and its top
+// edge is horizontal (no points); its points in front are those along its crease with its right
+// face, which that face's plane explains, as it would the table's edge seen past the box. But
+// the front has its right face's colour, not the table's, and is not ground.
+TEST(Planes, ABoxFrontOfItsSidesColourWhoseCreaseTheyExplainIsNotTheTable) {
+  const auto f = Arm(5);
+  const PlanesInput in = WithTheTable(f);
+  ASSERT_TRUE(in.ground_in_cam);
+  const PlanesOptions o = RangeOf(f);
+  PlanesOptions by_geometry_only = o;
+  by_geometry_only.ground_check.explainer_max_chroma = 0;
+  const auto [ground, error] = FaceOnGround(f, EstimatePlanes(in, o), "object1.front");
+  const auto [ground_before, error_before] =
+      FaceOnGround(f, EstimatePlanes(in, by_geometry_only), "object1.front");
+  ASSERT_GT(ground_before, 0.8) << "the test needs the front labelled table";
+  EXPECT_LT(ground, 0.05);
+  EXPECT_LT(error, 0.5);
+  EXPECT_GT(error_before, 2.0);  // the table's
 }
 
 // The arm scene, layout 8: box 5's front and left faces are one colour and one region. The

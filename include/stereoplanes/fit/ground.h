@@ -114,6 +114,19 @@ struct GroundCheckOptions {
   /// contact line (the bench's arm scene given its table, layout 7's object5.front: 90 -> 2.1
   /// degrees, mean bad1 over its eight layouts 4.26 -> 3.92 %; docs/BENCHMARKS.md session 31).
   bool fit_with_agreeing = true;
+  /// Or when at least min_points of its points stand in front of the ground and a neighbour's
+  /// plane explains them, while the region has that neighbour's colour and not the ground's:
+  /// its mean chromaticity (B, G, R over their sum) within explainer_max_chroma (L1, >= 0; 0 =
+  /// off) of the explaining neighbour's and at least ground_min_chroma (L1, >= 0) from the
+  /// largest ground region's. Shading scales a surface's channels alike, so the faces of one
+  /// box share their chromaticity under any light: a box front whose only edges in view are its
+  /// convex creases with its own sides (the rest cut by the image border or horizontal) has
+  /// every point in front explained, as the background seen past an occluder has, but the
+  /// background keeps the ground's colour (the bench's arm scene given its table, layout 5's
+  /// object1.front, docs/BENCHMARKS.md session 33). An occluder of the ground's own colour
+  /// leaves the region ground, as before.
+  double explainer_max_chroma = 0.03;
+  double ground_min_chroma = 0.1;
   int min_points = 8;  ///< >= 3
   double min_share = 0.67;
   double min_coverage = 0.5;
