@@ -7,7 +7,8 @@
 //   [--supersample N] [--ransac-seed N] [--boundary-refine PASSES]
 //   [--boundary-refine-difference GREY] [--gravity-snap DEG] [--snap-chi2-per-point C]
 //   [--support-share S] [--ground-check-explained 0|1] [--ground-check-agreeing 0|1]
-//   [--ground-check-texture T] [--ground-check-colour CHROMA] [--ownership-margin PX]
+//   [--ground-check-texture T] [--ground-check-texture-off-colour T] [--ground-check-colour CHROMA]
+//   [--ownership-margin PX]
 //   [--ownership-leave-one-out 0|1] [--silhouette 0|1]
 //   [--ground-tilt DEG] [--ground-check 0|1] [--contact-front PX] [--only SCENE]
 //   [--min-hole-perimeter PX] [--ownership-credit C] [--fragment-chroma C]
@@ -93,24 +94,25 @@ double g_contact_front_penalty = -1;  // --contact-front-penalty: fit.contact_fr
 int g_check_explained = -1;           // --ground-check-explained: ground_check.fit_with_explained
 int g_check_agreeing = -1;            // --ground-check-agreeing: ground_check.fit_with_agreeing
 double g_check_colour = -1;           // --ground-check-colour: ground_check.explainer_max_chroma
-double g_check_texture = -1;          // --ground-check-texture: ground_check.max_texture
-int g_mask_dilation = -1;             // --mask-dilation: MatchOptions::mask_dilation_px
-int g_supersample = -1;               // --supersample: SynthOptions::supersample
-long g_ransac_seed = -1;              // --ransac-seed: FitOptions::seed
-int g_refine_passes = -1;             // --boundary-refine: SegmentOptions::boundary_refine_passes
-double g_gravity_snap = -1;           // --gravity-snap: LinePriorOptions::gravity_snap_deg
-double g_snap_per_point = -1;         // --snap-chi2-per-point: ...gravity_snap_chi2_per_point
-double g_support_share = -1;          // --support-share: LinePriorOptions::support_min_share
-double g_refine_diff = -1;     // --boundary-refine-difference: ...boundary_refine_min_difference
-double g_contact_front = -1;   // --contact-front: ground_contact_max_front_px (< 0: default)
-int g_ground_check = -1;       // --ground-check: ground_check.enabled (< 0: the default)
-double g_ground_tilt = -1;     // --ground-tilt: ground_estimate.max_tilt_deg (< 0: the default)
-int g_min_hole = -1;           // --min-hole-perimeter: BoundaryOptions::min_hole_perimeter_px
-double g_own_credit = -1;      // --ownership-credit: OwnershipOptions::occluded_credit
-double g_own_margin = -1;      // --ownership-margin: OwnershipOptions::front_margin_px
-int g_own_leave_one_out = -1;  // --ownership-leave-one-out: OwnershipOptions::leave_one_out
-double g_fragment = -1;        // --fragment-chroma: MergeOptions::fragment_max_chroma
-std::string g_only;            // --only NAME: the multi-layout summary of that scene case only
+double g_check_texture_off = -1;  // --ground-check-texture-off-colour: ...max_texture_off_colour
+double g_check_texture = -1;      // --ground-check-texture: ground_check.max_texture
+int g_mask_dilation = -1;         // --mask-dilation: MatchOptions::mask_dilation_px
+int g_supersample = -1;           // --supersample: SynthOptions::supersample
+long g_ransac_seed = -1;          // --ransac-seed: FitOptions::seed
+int g_refine_passes = -1;         // --boundary-refine: SegmentOptions::boundary_refine_passes
+double g_gravity_snap = -1;       // --gravity-snap: LinePriorOptions::gravity_snap_deg
+double g_snap_per_point = -1;     // --snap-chi2-per-point: ...gravity_snap_chi2_per_point
+double g_support_share = -1;      // --support-share: LinePriorOptions::support_min_share
+double g_refine_diff = -1;        // --boundary-refine-difference: ...boundary_refine_min_difference
+double g_contact_front = -1;      // --contact-front: ground_contact_max_front_px (< 0: default)
+int g_ground_check = -1;          // --ground-check: ground_check.enabled (< 0: the default)
+double g_ground_tilt = -1;        // --ground-tilt: ground_estimate.max_tilt_deg (< 0: the default)
+int g_min_hole = -1;              // --min-hole-perimeter: BoundaryOptions::min_hole_perimeter_px
+double g_own_credit = -1;         // --ownership-credit: OwnershipOptions::occluded_credit
+double g_own_margin = -1;         // --ownership-margin: OwnershipOptions::front_margin_px
+int g_own_leave_one_out = -1;     // --ownership-leave-one-out: OwnershipOptions::leave_one_out
+double g_fragment = -1;           // --fragment-chroma: MergeOptions::fragment_max_chroma
+std::string g_only;               // --only NAME: the multi-layout summary of that scene case only
 
 // The options the flags change, on the synthetic scenes and the Middlebury pairs alike.
 void ApplyFlags(planes::PlanesOptions& o) {
@@ -130,6 +132,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_check_explained >= 0) o.ground_check.fit_with_explained = g_check_explained != 0;
   if (g_check_agreeing >= 0) o.ground_check.fit_with_agreeing = g_check_agreeing != 0;
   if (g_check_texture >= 0) o.ground_check.max_texture = g_check_texture;
+  if (g_check_texture_off >= 0) o.ground_check.max_texture_off_colour = g_check_texture_off;
   if (g_check_colour >= 0) o.ground_check.explainer_max_chroma = g_check_colour;
   if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
   if (g_refine_passes >= 0) o.segment.boundary_refine_passes = g_refine_passes;
@@ -378,6 +381,9 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--ground-check-agreeing")) g_check_agreeing = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--ground-check-texture")) g_check_texture = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--ground-check-colour")) g_check_colour = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--ground-check-texture-off-colour")) {
+      g_check_texture_off = std::atof(argv[i + 1]);
+    }
     if (!std::strcmp(argv[i], "--mask-dilation")) g_mask_dilation = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--arm-table")) g_arm_table = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--ground-tilt")) g_ground_tilt = std::atof(argv[i + 1]);

@@ -146,6 +146,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "only ground regions with at most this horizontal texture are checked, grey "
                 "levels summed over channels")
       ->capture_default_str();
+  c->add_option("--ground-check-texture-off-colour", o.ground_check.max_texture_off_colour,
+                "... and those not of the largest ground region's colour (--ground-check-colour-"
+                "gap from it) up to this texture")
+      ->capture_default_str();
   c->add_option("--ground-check-colour", o.ground_check.explainer_max_chroma,
                 "... or when a neighbour's plane explains its points in front and it has that "
                 "neighbour's colour (chromaticity within this, L1; 0 = off), not the ground's "

@@ -19,6 +19,11 @@ std::vector<int> Segmentation::Neighbours(int label) const {
   return out;
 }
 
+Eigen::Vector3d Chromaticity(const Eigen::Vector3d& bgr) {
+  const double s = bgr.sum();
+  return s > 1e-9 ? Eigen::Vector3d(bgr / s) : Eigen::Vector3d::Constant(1.0 / 3);
+}
+
 Segmentation BuildSegmentation(const cv::Mat1i& labels, const cv::Mat& image) {
   if (!image.empty() && (image.size() != labels.size() || image.depth() != CV_8U ||
                          (image.channels() != 1 && image.channels() != 3))) {

@@ -101,6 +101,9 @@ std::optional<GroundEstimate> EstimateGround(
 void GroundCheckOptions::Check() const {
   CheckOption(std::isfinite(max_texture) && max_texture >= 0, "GroundCheckOptions.max_texture",
               max_texture, "must be >= 0");
+  CheckOption(std::isfinite(max_texture_off_colour) && max_texture_off_colour >= 0,
+              "GroundCheckOptions.max_texture_off_colour", max_texture_off_colour,
+              "must be finite and >= 0");
   CheckOption(std::isfinite(agree_px) && agree_px > 0, "GroundCheckOptions.agree_px", agree_px,
               "must be > 0");
   CheckOption(std::isfinite(front_px) && front_px >= agree_px, "GroundCheckOptions.front_px",
@@ -162,6 +165,29 @@ std::vector<bool> GroundRegionsInDoubt(const std::vector<std::vector<DisparityPo
   return doubt;
 }
 
+double ChromaticityL1(const Segmentation& seg, int a, int b) {
+  return (Chromaticity(seg.regions[a].mean_color) - Chromaticity(seg.regions[b].mean_color))
+      .lpNorm<1>();
+}
+
+int LargestGroundRegion(const Segmentation& seg, const std::vector<bool>& ground_regions) {
+  SP_CHECK(ground_regions.size() == seg.regions.size());
+  int largest = -1;
+  for (std::size_t r = 0; r < ground_regions.size(); ++r) {
+    if (ground_regions[r] &&
+        (largest < 0 || seg.regions[r].area_px > seg.regions[largest].area_px)) {
+      largest = static_cast<int>(r);
+    }
+  }
+  return largest;
+}
+
+bool OffGroundColour(const Segmentation& seg, int region, int largest_ground,
+                     const GroundCheckOptions& o) {
+  return largest_ground >= 0 && largest_ground != region &&
+         ChromaticityL1(seg, region, largest_ground) >= o.ground_min_chroma;
+}
+
 GroundCheck CheckGroundRegions(const std::vector<std::vector<DisparityPoint>>& points,
                                const Segmentation& seg, const std::vector<bool>& ground_regions,
                                const DisparityPlane& ground,
@@ -198,21 +224,7 @@ GroundCheck CheckGroundRegions(const std::vector<std::vector<DisparityPoint>>& p
     }
     return -1;
   };
-  // Mean chromaticities, and the largest ground region (the ground's colour).
-  auto chroma = [&](std::size_t l) -> Eigen::Vector3d {
-    const Eigen::Vector3d& c = seg.regions[l].mean_color;
-    return c.sum() > 0 ? Eigen::Vector3d(c / c.sum()) : Eigen::Vector3d::Zero();
-  };
-  auto chroma_l1 = [&](std::size_t a, std::size_t b) {
-    return (chroma(a) - chroma(b)).lpNorm<1>();
-  };
-  std::size_t largest_ground = n;
-  for (std::size_t r = 0; r < n; ++r) {
-    if (ground_regions[r] &&
-        (largest_ground == n || seg.regions[r].area_px > seg.regions[largest_ground].area_px)) {
-      largest_ground = r;
-    }
-  }
+  const int largest_ground = LargestGroundRegion(seg, ground_regions);
   for (std::size_t r = 0; r < n; ++r) {
     if (!ground_regions[r]) continue;
     std::vector<DisparityPoint> against, along, excused;
@@ -290,11 +302,11 @@ GroundCheck CheckGroundRegions(const std::vector<std::vector<DisparityPoint>>& p
       }
     }
     // ... or the colour of a neighbour that explains its points in front, not the ground's.
-    if (!out.contradicted[r] && o.explainer_max_chroma > 0 && largest_ground < n &&
-        largest_ground != r && static_cast<int>(excused.size()) >= o.min_points &&
-        chroma_l1(r, largest_ground) >= o.ground_min_chroma) {
+    if (!out.contradicted[r] && o.explainer_max_chroma > 0 &&
+        static_cast<int>(excused.size()) >= o.min_points &&
+        OffGroundColour(seg, static_cast<int>(r), largest_ground, o)) {
       for (const int l : by) {
-        if (chroma_l1(r, static_cast<std::size_t>(l)) <= o.explainer_max_chroma) {
+        if (ChromaticityL1(seg, static_cast<int>(r), l) <= o.explainer_max_chroma) {
           out.contradicted[r] = true;
           break;
         }

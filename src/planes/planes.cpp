@@ -634,8 +634,13 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     std::vector<bool> skip = res.ground_regions;
     if (ground && o.ground_check.enabled) {
       const std::vector<double> texture = match::HorizontalTexture(left, seg);
+      const int largest_ground = fit::LargestGroundRegion(seg, res.ground_regions);
       for (int r = 0; r < n; ++r) {
-        if (skip[r] && texture[r] <= o.ground_check.max_texture) skip[r] = false;
+        if (skip[r] && (texture[r] <= o.ground_check.max_texture ||
+                        (texture[r] <= o.ground_check.max_texture_off_colour &&
+                         fit::OffGroundColour(seg, r, largest_ground, o.ground_check)))) {
+          skip[r] = false;
+        }
       }
     }
     res.matches = match::MatchPoints(left, right, seg, res.boundaries, skip, o.match);

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/core/segmentation.h"
 
 namespace stereoplanes::range {
 
@@ -41,11 +42,6 @@ double LogHu(double h) {
   const double a = std::abs(h);
   if (a < 1e-30) return 0;
   return (h > 0 ? 1.0 : -1.0) * std::log10(a);
-}
-
-Eigen::Vector3d Chromaticity(const Eigen::Vector3d& bgr) {
-  const double s = bgr.sum();
-  return s > 1e-9 ? Eigen::Vector3d(bgr / s) : Eigen::Vector3d::Constant(1.0 / 3);
 }
 
 // Minimum-cost assignment of rows to columns (rows <= columns), Kuhn-Munkres with potentials.

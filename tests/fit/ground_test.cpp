@@ -325,6 +325,28 @@ TEST(GroundCheck, AFaceOfTheColourOfTheNeighboursThatExplainItsEdgesIsNotGround)
   EXPECT_FALSE(scene(dark_table, dark_table).Run().contradicted[1]);
 }
 
+TEST(GroundCheck, TheGroundsColourIsTheLargestGroundRegions) {
+  // The table (region 0, orange, the largest), a dark shade of it (region 1), a red face
+  // (region 2), and a red face not labelled ground (region 3).
+  const CheckScene s(
+      {cv::Rect(10, 10, 30, 30), cv::Rect(50, 10, 40, 40), cv::Rect(100, 10, 50, 50)},
+      {cv::Vec3b(60, 120, 200), cv::Vec3b(30, 60, 100), cv::Vec3b(18, 18, 89),
+       cv::Vec3b(21, 21, 104)});
+  std::vector<bool> ground = {true, true, true, false};
+  const int largest = LargestGroundRegion(s.seg, ground);
+  EXPECT_EQ(largest, 0);
+  const GroundCheckOptions o;
+  EXPECT_FALSE(OffGroundColour(s.seg, 0, largest, o));  // the ground itself
+  EXPECT_FALSE(OffGroundColour(s.seg, 1, largest, o));  // in shadow
+  EXPECT_TRUE(OffGroundColour(s.seg, 2, largest, o));
+  EXPECT_NEAR(ChromaticityL1(s.seg, 2, 3), 0.0, 0.01);
+  EXPECT_GT(ChromaticityL1(s.seg, 0, 2), 0.3);
+  // Without ground regions there is no ground colour to differ from.
+  ground.assign(4, false);
+  EXPECT_EQ(LargestGroundRegion(s.seg, ground), -1);
+  EXPECT_FALSE(OffGroundColour(s.seg, 2, -1, o));
+}
+
 TEST(GroundCheck, EdgesInACornerOfAFloorSeenOnItsOwnEdgesLeaveItGround) {
   // A textureless floor: 6 points of its own on the ground (its crease with a wall), and 14
   // along one edge of an object whose plane is off, which nothing explains. The contradicting
@@ -370,6 +392,9 @@ TEST(GroundCheck, OptionsAreChecked) {
   EXPECT_THROW(o.Check(), Error);
   o = {};
   o.ground_min_chroma = std::nan("");
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.max_texture_off_colour = -1;
   EXPECT_THROW(o.Check(), Error);
 }
 

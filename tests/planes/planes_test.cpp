@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <functional>
 
 #include <gtest/gtest.h>
 
@@ -586,25 +587,42 @@ TEST(Planes, ABoxFrontIsNotTheTableWhenItsPlaneHoldsItsContactLine) {
   EXPECT_GT(error_before, 1.0);  // 5.7 px: the table's
 }
 
+// The arm scene given its table: `face` is labelled table with `off` applied to the default
+// options, and is not ground, its plane its own (median disparity error under 0.5 px, against
+// over 2 px as the table's), with the defaults.
+void ExpectNotTheTableOnlyWith(int layout, const std::string& face,
+                               const std::function<void(PlanesOptions&)>& off) {
+  const auto f = Arm(layout);
+  const PlanesInput in = WithTheTable(f);
+  ASSERT_TRUE(in.ground_in_cam);
+  const PlanesOptions o = RangeOf(f);
+  PlanesOptions without = o;
+  off(without);
+  const auto [ground, error] = FaceOnGround(f, EstimatePlanes(in, o), face);
+  const auto [ground_before, error_before] = FaceOnGround(f, EstimatePlanes(in, without), face);
+  ASSERT_GT(ground_before, 0.8) << face << ": the test needs it labelled table";
+  EXPECT_LT(ground, 0.05) << face;
+  EXPECT_LT(error, 0.5) << face;
+  EXPECT_GT(error_before, 2.0) << face;
+}
+
 // The arm scene, layout 5, given its table: box 1's front, uniform and dark red, passes the
 // global match's SAD test under the table. Its left edge is cut by the image border and its top
 // edge is horizontal (no points); its points in front are those along its crease with its right
 // face, which that face's plane explains, as it would the table's edge seen past the box. But
 // the front has its right face's colour, not the table's, and is not ground.
 TEST(Planes, ABoxFrontOfItsSidesColourWhoseCreaseTheyExplainIsNotTheTable) {
-  const auto f = Arm(5);
-  const PlanesInput in = WithTheTable(f);
-  ASSERT_TRUE(in.ground_in_cam);
-  const PlanesOptions o = RangeOf(f);
-  PlanesOptions by_geometry_only = o;
-  by_geometry_only.ground_check.explainer_max_chroma = 0;
-  const auto [ground, error] = FaceOnGround(f, EstimatePlanes(in, o), "object1.front");
-  const auto [ground_before, error_before] =
-      FaceOnGround(f, EstimatePlanes(in, by_geometry_only), "object1.front");
-  ASSERT_GT(ground_before, 0.8) << "the test needs the front labelled table";
-  EXPECT_LT(ground, 0.05);
-  EXPECT_LT(error, 0.5);
-  EXPECT_GT(error_before, 2.0);  // the table's
+  ExpectNotTheTableOnlyWith(5, "object1.front",
+                            [](PlanesOptions& o) { o.ground_check.explainer_max_chroma = 0; });
+}
+
+// The arm scene, layout 8, given its table: box 2's front, dark blue, has a little texture of
+// its own (3.25, over GroundCheckOptions::max_texture) and still passes the global match's SAD
+// test under the table. Not of the table's colour, it is matched for the ground check as a
+// uniform region would be, and its edges stand it in front of the table.
+TEST(Planes, ABoxFrontOfAnotherColourThanTheTableIsCheckedThoughSlightlyTextured) {
+  ExpectNotTheTableOnlyWith(8, "object2.front",
+                            [](PlanesOptions& o) { o.ground_check.max_texture_off_colour = 0; });
 }
 
 // The arm scene, layout 8: box 5's front and left faces are one colour and one region. The

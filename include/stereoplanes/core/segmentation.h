@@ -34,6 +34,10 @@ struct Segmentation {
   std::vector<int> Neighbours(int label) const;
 };
 
+/// A colour's chromaticity: B, G, R over their sum (a third each for black). Shading scales a
+/// surface's channels alike and leaves it as it is.
+Eigen::Vector3d Chromaticity(const Eigen::Vector3d& bgr);
+
 /// Builds the statistics and the RAG of a label image whose labels are -1 or in [0, n). `image`
 /// (8-bit, 1 or 3 channels, same size) gives the mean colours; pass an empty Mat to skip them.
 /// Labels that do not occur get area 0. Throws Error(kBadInput) on a size mismatch.

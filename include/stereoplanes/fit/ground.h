@@ -79,6 +79,13 @@ struct GroundCheckOptions {
   /// under an image noise of 1 grey level measure mostly 1.4-2.6 (a shading band of one 3.6),
   /// the fragments of a textured floor 2-11 (6 of 129 below 3).
   double max_texture = 3.0;
+  /// ... and those not of the ground's colour (OffGroundColour) up to this one (>= 0; below
+  /// max_texture, max_texture holds for them too):
+  /// the largest ground region's colour is the floor's or the table's, and a face of another
+  /// colour with some texture of its own may still pass the SAD test under the ground (the
+  /// bench's arm scene given its table, layout 8's object2.front: 3.25; docs/BENCHMARKS.md
+  /// session 33). Regions of the ground's colour, the floor's fragments, are not matched for it.
+  double max_texture_off_colour = 6.0;
   /// A point of a ground region within this of the ground agrees with it, pixels, > 0.
   double agree_px = 1.0;
   /// A point at least this far in front of the ground (a larger disparity), pixels, >= agree_px,
@@ -132,6 +139,18 @@ struct GroundCheckOptions {
   double min_coverage = 0.5;
   void Check() const;
 };
+
+/// The L1 distance between two regions' mean chromaticities (Chromaticity).
+double ChromaticityL1(const Segmentation& seg, int a, int b);
+
+/// The largest region labelled ground, whose colour is the ground's; -1 when none is.
+int LargestGroundRegion(const Segmentation& seg, const std::vector<bool>& ground_regions);
+
+/// Whether `region` is not of the ground's colour: its chromaticity at least
+/// options.ground_min_chroma from the largest ground region's (false when that is `region` or
+/// there is none).
+bool OffGroundColour(const Segmentation& seg, int region, int largest_ground,
+                     const GroundCheckOptions& options);
 
 /// The ground regions' points in front of the ground by front_px (reliable matches, `points` per
 /// region): at least min_points of them in a region is needed before CheckGroundRegions can
