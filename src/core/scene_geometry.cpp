@@ -115,35 +115,51 @@ void DescribeScene(const SceneGeometryOptions& options, PlanarScene& scene) {
     const int* row = labels.ptr<int>(y);
     const int* below = y + 1 < labels.rows ? labels.ptr<int>(y + 1) : nullptr;
     const double ray_y = (y - calib.cy) / calib.fy;
-    for (int x = 0; x < labels.cols; ++x) {
-      const int i = index_at(row[x]);
-      if (i < 0) continue;
+    // Runs of one label: its plane, box and count once a run; the sums in local accumulators.
+    for (int x = 0; x < labels.cols;) {
+      const int label = row[x];
+      int end = x + 1;
+      while (end < labels.cols && row[end] == label) ++end;
+      const int i = index_at(label);
+      if (i < 0) {
+        x = end;
+        continue;
+      }
       const Plane& plane = scene.planes[i].plane_in_cam;
       // The depth where the pixel's ray r = (rx, ry, 1) meets the plane (Plane::DepthAtPixel),
       // and the pixel's footprint on the plane: solid angle 1 / (fx fy |r|^3) times the squared
       // range Z^2 |r|^2, over the cosine |n . r| / |r| of the angle between ray and normal.
-      const double rx = ray_x[x];
-      const double denom = plane.normal.x() * rx + plane.normal.y() * ray_y + plane.normal.z();
-      if (std::abs(denom) >= 1e-12) {
+      const double across = plane.normal.y() * ray_y + plane.normal.z();
+      const double ry2 = ray_y * ray_y + 1;
+      double sum_xz = 0, sum_z = 0, area = 0;
+      for (int u = x; u < end; ++u) {
+        const double rx = ray_x[u];
+        const double denom = plane.normal.x() * rx + across;
+        if (!(std::abs(denom) >= 1e-12)) continue;
         const double z = -plane.offset_m / denom;
-        if (z > 0) {
-          sum_point[i] += Eigen::Vector3d(rx * z, ray_y * z, z);
-          const double r2 = rx * rx + ray_y * ray_y + 1;
-          if (denom * denom > 1e-12 * r2) sum_area[i] += z * z / (fxfy * std::abs(denom));
+        if (!(z > 0)) continue;
+        sum_xz += rx * z;
+        sum_z += z;
+        if (denom * denom > 1e-12 * (rx * rx + ry2)) area += z * z / (fxfy * std::abs(denom));
+      }
+      sum_point[i] += Eigen::Vector3d(sum_xz, ray_y * sum_z, sum_z);
+      sum_area[i] += area;
+      count[i] += end - x;
+      Box& bx = box[i];
+      bx.x0 = std::min(bx.x0, x), bx.x1 = std::max(bx.x1, end - 1);
+      bx.y0 = std::min(bx.y0, y), bx.y1 = std::max(bx.y1, y);
+      if (end < labels.cols) {
+        const int j = index_at(row[end]);
+        if (j >= 0 && j != i) boundary(i, j, end - 1, y, 1, 0);
+      }
+      if (below) {
+        for (int u = x; u < end; ++u) {
+          if (below[u] == label) continue;
+          const int j = index_at(below[u]);
+          if (j >= 0 && j != i) boundary(i, j, u, y, 0, 1);
         }
       }
-      ++count[i];
-      Box& bx = box[i];
-      bx.x0 = std::min(bx.x0, x), bx.x1 = std::max(bx.x1, x);
-      bx.y0 = std::min(bx.y0, y), bx.y1 = std::max(bx.y1, y);
-      if (x + 1 < labels.cols && row[x + 1] != row[x]) {
-        const int j = index_at(row[x + 1]);
-        if (j >= 0 && j != i) boundary(i, j, x, y, 1, 0);
-      }
-      if (below && below[x] != row[x]) {
-        const int j = index_at(below[x]);
-        if (j >= 0 && j != i) boundary(i, j, x, y, 0, 1);
-      }
+      x = end;
     }
   }
 
