@@ -155,7 +155,9 @@ int main(int argc, char** argv) {
     std::vector<cv::Mat1i> gt_labels;
     std::vector<std::map<int, std::string>> gt_names;
     std::map<std::string, Plane> gt_world;
-    std::map<std::string, int> frames_seen;  // GT planes > 1 % of the image: in how many frames
+    // GT planes > 1 % of the image (of the pixels in a sensor's reach): in how many frames.
+    std::map<std::string, int> frames_seen;
+    std::map<std::string, int> frames_in_view;  // the same by the image alone
     for (int k = 0; k < frames; ++k) {
       const synth::RenderedFrame f = synth::RenderFrame(scene, k);
       std::optional<Plane> ground;
@@ -164,6 +166,10 @@ int main(int argc, char** argv) {
       }
       registration::View v;
       v.image = f.left;
+      // Per true plane, its pixels the frame's data sees: all of them, but for a sensor only
+      // those within its reach (a corridor's ceiling is beyond it from a robot's height).
+      std::map<int, long> seen_px;
+      for (const auto& p : f.scene.planes) seen_px[p.id] = p.area_px;
       if (c.range == Range::kStereo) {
         planes::PlanesInput in{f.left, f.right, f.scene.calibration, ground};
         planes::PlanesOptions po;
@@ -187,6 +193,13 @@ int main(int argc, char** argv) {
         if (c.range_planes) po.planes_from = patches::PlaneSource::kRange;
         v.scene = patches::EstimatePatches(in, po).scene;
         v.depth_m = in.depth_m;  // the measured range, as a user has it
+        if (c.range == Range::kSensor) {
+          for (auto& [id, px] : seen_px) px = 0;
+          for (int i = 0; i < static_cast<int>(f.scene.plane_labels.total()); ++i) {
+            const float z = in.depth_m(i);
+            if (std::isfinite(z) && z > 0) ++seen_px[f.scene.plane_labels(i)];
+          }
+        }
       }
       if (c.ground) v.ground_in_cam = ground;
       views.push_back(std::move(v));
@@ -200,7 +213,8 @@ int main(int argc, char** argv) {
       gt_names.emplace_back();
       for (const auto& p : f.scene.planes) {
         gt_names.back()[p.id] = p.name;
-        if (p.area_px > 0.01 * static_cast<double>(f.left.total())) ++frames_seen[p.name];
+        if (seen_px[p.id] > 0.01 * static_cast<double>(f.left.total())) ++frames_seen[p.name];
+        if (p.area_px > 0.01 * static_cast<double>(f.left.total())) ++frames_in_view[p.name];
       }
     }
     std::vector<double> reg_err, rot_err, trans_err, ms;
@@ -349,6 +363,12 @@ int main(int argc, char** argv) {
       }
     }
     int always = 0, single = 0, fragments = 0, single_at_origin = 0;
+    int always_in_view = 0, single_in_view = 0;  // (differ from always, single for a sensor)
+    for (const auto& [name, seen] : frames_in_view) {
+      if (seen < frames) continue;
+      ++always_in_view;
+      single_in_view += map_planes_of[name] == 1;
+    }
     std::string other;
     for (const auto& [name, seen] : frames_seen) {
       if (seen < frames) continue;
@@ -379,9 +399,14 @@ int main(int argc, char** argv) {
     std::printf(
         "    map: %zu planes from %d frames; of the %d planes seen in every frame %d are "
         "one map plane%s%s; %d misfit fragments (other orientation or offset) on them; %d one "
-        "map plane by the offsets at the first camera\n",
+        "map plane by the offsets at the first camera%s\n",
         m.planes.size(), frames, always, single, other.empty() ? "" : ", not:", other.c_str(),
-        fragments, single_at_origin);
+        fragments, single_at_origin,
+        c.range == Range::kSensor
+            ? (" (in view of the image in every frame: " + std::to_string(always_in_view) +
+               ", of them one map plane " + std::to_string(single_in_view) + ")")
+                  .c_str()
+            : "");
     // The map's own trajectory: frames that do not register are registered to the last that
     // did, and a motion free along one direction takes it from the velocity.
     std::vector<Pose> map_est;
