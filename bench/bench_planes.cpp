@@ -9,7 +9,7 @@
 //   [--support-share S] [--ground-check-explained 0|1] [--ground-check-agreeing 0|1]
 //   [--ground-check-texture T] [--ground-check-texture-off-colour T] [--ground-check-colour CHROMA]
 //   [--ownership-margin PX]
-//   [--ownership-leave-one-out 0|1] [--silhouette 0|1]
+//   [--ownership-leave-one-out 0|1] [--ownership-behind PX] [--silhouette 0|1]
 //   [--ground-tilt DEG] [--ground-check 0|1] [--contact-front PX] [--only SCENE]
 //   [--min-hole-perimeter PX] [--ownership-credit C] [--fragment-chroma C]
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
@@ -95,6 +95,7 @@ int g_check_explained = -1;           // --ground-check-explained: ground_check.
 int g_check_agreeing = -1;            // --ground-check-agreeing: ground_check.fit_with_agreeing
 double g_check_colour = -1;           // --ground-check-colour: ground_check.explainer_max_chroma
 double g_check_texture_off = -1;  // --ground-check-texture-off-colour: ...max_texture_off_colour
+double g_own_behind = -1;         // --ownership-behind: ownership.behind_margin_px
 double g_check_texture = -1;      // --ground-check-texture: ground_check.max_texture
 int g_mask_dilation = -1;         // --mask-dilation: MatchOptions::mask_dilation_px
 int g_supersample = -1;           // --supersample: SynthOptions::supersample
@@ -132,6 +133,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_check_explained >= 0) o.ground_check.fit_with_explained = g_check_explained != 0;
   if (g_check_agreeing >= 0) o.ground_check.fit_with_agreeing = g_check_agreeing != 0;
   if (g_check_texture >= 0) o.ground_check.max_texture = g_check_texture;
+  if (g_own_behind >= 0) o.ownership.behind_margin_px = g_own_behind;
   if (g_check_texture_off >= 0) o.ground_check.max_texture_off_colour = g_check_texture_off;
   if (g_check_colour >= 0) o.ground_check.explainer_max_chroma = g_check_colour;
   if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
@@ -381,6 +383,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--ground-check-agreeing")) g_check_agreeing = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--ground-check-texture")) g_check_texture = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--ground-check-colour")) g_check_colour = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--ownership-behind")) g_own_behind = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--ground-check-texture-off-colour")) {
       g_check_texture_off = std::atof(argv[i + 1]);
     }

@@ -333,6 +333,11 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--ownership-margin", o.ownership.front_margin_px,
                 "... in front by more than this, px")
       ->capture_default_str();
+  c->add_option("--ownership-behind", o.ownership.behind_margin_px,
+                "... or where every neighbour explaining it lies more than this behind that "
+                "plane, px: a surface seen past the region, whose texture its window caught "
+                "(0 = off)")
+      ->capture_default_str();
   c->add_option("--ownership-credit", o.ownership.occluded_credit,
                 "... the region's first plane judges instead when it accounts for more points: "
                 "on it, or a suspect whose neighbour is in front of it, counted this share "

@@ -539,6 +539,8 @@ void OwnershipOptions::Check() const {
               tolerance_px, "must be > 0");
   CheckOption(std::isfinite(front_margin_px) && front_margin_px > 0,
               "OwnershipOptions.front_margin_px", front_margin_px, "must be > 0");
+  CheckOption(std::isfinite(behind_margin_px) && behind_margin_px >= 0,
+              "OwnershipOptions.behind_margin_px", behind_margin_px, "must be >= 0");
   CheckOption(std::isfinite(min_spread_px) && min_spread_px >= 0, "OwnershipOptions.min_spread_px",
               min_spread_px, "must be >= 0");
   CheckOption(min_matches >= 3, "OwnershipOptions.min_matches", min_matches, "must be >= 3");
@@ -586,6 +588,10 @@ std::vector<bool> KeepPointsNotOwnedByOccluders(
   // suspects; when they are few (a table whose edges are mostly where objects stand on it: their
   // contacts are explained by the objects' faces too, and so are suspects), it is the plane of a
   // few edges, and the first plane, through the contacts, is the region's.
+  // Whether suspect i's neighbours all lie clearly behind a plane at disparity `at` there.
+  auto owned_behind = [&](std::size_t i, double at) {
+    return o.behind_margin_px > 0 && front[i] < at - o.behind_margin_px;
+  };
   auto accounted = [&](const DisparityPlane& pl) {
     double score = 0;
     for (std::size_t i = 0; i < points.size(); ++i) {
@@ -593,7 +599,8 @@ std::vector<bool> KeepPointsNotOwnedByOccluders(
       const double at = pl.At(p.x_px, p.y_px), res = p.disparity_px - at;
       if (std::abs(res) <= fit.inlier_threshold_px) {
         score += p.weight;
-      } else if (i < n_matches && front[i] != kNone && front[i] > at + o.front_margin_px) {
+      } else if (i < n_matches && front[i] != kNone &&
+                 (front[i] > at + o.front_margin_px || owned_behind(i, at))) {
         score += o.occluded_credit * p.weight;
       } else if (res < -fit.behind_margin_px) {
         score -= fit.behind_penalty * p.weight;
@@ -620,11 +627,13 @@ std::vector<bool> KeepPointsNotOwnedByOccluders(
     }
     return f.plane;
   };
-  // A suspect is dropped where its neighbour stands clearly in front of the judge.
+  // A suspect is dropped where its neighbour stands clearly in front of the judge, or where all
+  // that explain it lie clearly behind it.
   auto judge_suspects = [&](const DisparityPlane& judge, auto selected) {
     for (std::size_t i = 0; i < n_matches; ++i) {
       if (front[i] == kNone || !selected(i)) continue;
-      keep[i] = front[i] <= judge.At(points[i].x_px, points[i].y_px) + o.front_margin_px;
+      const double at = judge.At(points[i].x_px, points[i].y_px);
+      keep[i] = front[i] <= at + o.front_margin_px && !owned_behind(i, at);
     }
   };
   const auto every = [](std::size_t) { return true; };

@@ -89,30 +89,68 @@ cv::Mat1i TwoRegions() {
   return labels;
 }
 
+// The ownership rule on BoxEdges(box, right_edge), region 0 with its first fit as its plane,
+// region 1 (TwoRegions) with `neighbour`: the first fit's disparity at the right edge and, per
+// point, whether it is kept.
+struct BoxVerdict {
+  double first_at_right_edge = 0;
+  std::vector<DisparityPoint> points;
+  std::vector<bool> keep;
+  int dropped() const { return static_cast<int>(std::count(keep.begin(), keep.end(), false)); }
+  bool only_the_right_edge_dropped() const {
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      if (keep[i] != (points[i].x_px != 39)) return false;
+    }
+    return true;
+  }
+};
+BoxVerdict OwnershipOfBoxEdges(const DisparityPlane& box, double right_edge,
+                               const DisparityPlane& neighbour, const OwnershipOptions& o = {}) {
+  BoxVerdict v;
+  v.points = BoxEdges(box, right_edge);
+  const PlaneFit first = FitDisparityPlane(v.points, FitOptions{});
+  EXPECT_TRUE(first.success);
+  v.first_at_right_edge = first.plane.At(39, 20);
+  const std::vector<std::optional<DisparityPlane>> planes = {first.plane, neighbour};
+  v.keep = KeepPointsNotOwnedByOccluders(v.points, v.points.size(), 0, TwoRegions(), planes,
+                                         FitOptions{}, 0, o);
+  return v;
+}
+
 // The right edge of a box behind an occluder (a table leg at disparity 20) carries the leg's
 // disparity. Those points outweigh the box's own: its first fit goes through them, so a rule that
 // trusts the first fit keeps them. Refitted without them, the box lies 10 px behind the leg there:
 // they are the leg's and are dropped; the rest are kept.
 TEST(Fit, BoundaryPointsOwnedByAnOccluderAreDropped) {
   const DisparityPlane box{0, 0, 10}, leg{0, 0, 20};
-  const std::vector<DisparityPoint> pts = BoxEdges(box, 20.0);
-  const cv::Mat1i labels = TwoRegions();
-  const PlaneFit first = FitDisparityPlane(pts, FitOptions{});
-  ASSERT_TRUE(first.success);
-  EXPECT_GT(first.plane.At(39, 20), 15.0);  // the first fit goes through the leg's disparity
-  const std::vector<std::optional<DisparityPlane>> planes = {first.plane, leg};
-  const std::vector<bool> keep =
-      KeepPointsNotOwnedByOccluders(pts, pts.size(), 0, labels, planes, FitOptions{}, 0, {});
-  for (std::size_t i = 0; i < pts.size(); ++i) {
-    EXPECT_EQ(keep[i], pts[i].x_px != 39) << i;
-  }
-  EXPECT_EQ(std::count(keep.begin(), keep.end(), false), 10);
+  const BoxVerdict v = OwnershipOfBoxEdges(box, 20.0, leg);
+  EXPECT_GT(v.first_at_right_edge, 15.0);  // the first fit goes through the leg's disparity
+  EXPECT_TRUE(v.only_the_right_edge_dropped());
+  EXPECT_EQ(v.dropped(), 10);
   // Off: everything kept.
   OwnershipOptions off;
   off.radius_px = 0;
-  const std::vector<bool> all =
-      KeepPointsNotOwnedByOccluders(pts, pts.size(), 0, labels, planes, FitOptions{}, 0, off);
-  EXPECT_EQ(std::count(all.begin(), all.end(), false), 0);
+  EXPECT_EQ(OwnershipOfBoxEdges(box, 20.0, leg, off).dropped(), 0);
+}
+
+// A textureless box (region 0) before a textured wall (region 1, 10 px behind it): the windows
+// on the box's right edge see only the wall's texture, and those points carry the wall's
+// disparity. Heavier than the box's own, they draw its first fit through them. The plane of the
+// box's other edges has them 10 px behind it, where the wall that explains them lies: they are
+// the wall's and are dropped. With the rule off (behind_margin_px 0) the first fit, through
+// them, accounts for the points better (they count against a plane they lie behind) and keeps
+// them.
+TEST(Fit, BoundaryPointsOfTheSurfaceBehindAreDropped) {
+  const DisparityPlane box{0, 0, 20}, wall{0, 0, 10};
+  const BoxVerdict v = OwnershipOfBoxEdges(box, 10.0, wall);
+  EXPECT_LT(v.first_at_right_edge, 15.0);  // the first fit goes through the wall's disparity
+  EXPECT_TRUE(v.only_the_right_edge_dropped());
+  EXPECT_EQ(v.dropped(), 10);
+  OwnershipOptions off;
+  off.behind_margin_px = 0;
+  EXPECT_EQ(OwnershipOfBoxEdges(box, 10.0, wall, off).dropped(), 0);
+  // A wall only 3 px behind, within the margin: kept.
+  EXPECT_EQ(OwnershipOfBoxEdges(box, 17.0, DisparityPlane{0, 0, 17}).dropped(), 0);
 }
 
 // Where the box meets its neighbour at a crease, both planes pass through the shared edge: its
@@ -224,7 +262,8 @@ TEST(Fit, AWallBetweenAnOccludersEdgeAndItsCreasesDropsOnlyTheOccludersPoints) {
 // The few points left (a short edge far off, mismatched 2 px and more in front) give a refit that
 // puts the contacts behind it; the first plane, through the contacts, accounts for the points
 // better and judges: the top's edge is dropped, the contacts kept. With occluded_credit 0 the
-// refit judges and keeps everything, the top's edge included.
+// refit judges and keeps the top's edge (and, with behind_margin_px 0, everything: the refit
+// has the contacts behind it, where the side that explains them lies, and would drop them).
 TEST(Fit, TheFirstPlaneJudgesWhenTheSuspectsAreTheRegionsContacts) {
   const DisparityPlane table{0, 0.1, 30}, side{0, -0.2, 51.15}, top{0, 0.1, 35};
   const DisparityPlane wrong{-0.1, 0.1, 41};
@@ -243,6 +282,10 @@ TEST(Fit, TheFirstPlaneJudgesWhenTheSuspectsAreTheRegionsContacts) {
   for (std::size_t i = 0; i < pts.size(); ++i) EXPECT_EQ(keep[i], pts[i].y_px != 39) << i;
   OwnershipOptions refit_judges;
   refit_judges.occluded_credit = 0;
+  const std::vector<bool> kept = KeepPointsNotOwnedByOccluders(pts, pts.size(), 0, labels, planes,
+                                                               FitOptions{}, 0, refit_judges);
+  for (std::size_t i = 0; i < pts.size(); ++i) EXPECT_EQ(kept[i], pts[i].y_px != 70) << i;
+  refit_judges.behind_margin_px = 0;
   const std::vector<bool> all = KeepPointsNotOwnedByOccluders(pts, pts.size(), 0, labels, planes,
                                                               FitOptions{}, 0, refit_judges);
   EXPECT_EQ(std::count(all.begin(), all.end(), false), 0);

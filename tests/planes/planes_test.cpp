@@ -98,6 +98,20 @@ eval::PlaneMatch FoundWithTheFloor(const synth::RenderedFrame& f, const PlanesOp
   return m && m->found ? *m : eval::PlaneMatch{};
 }
 
+// `face` of `f`, given its floor, within 1 degree and 1 % of its depth with the default options
+// (the bench's search range), and more than `off_deg` off with `off` applied to them.
+void ExpectWithinOnlyWith(const synth::RenderedFrame& f, const std::string& face, double off_deg,
+                          const std::function<void(PlanesOptions&)>& off) {
+  PlanesOptions o = RangeOf(f);
+  const eval::PlaneMatch m = FoundWithTheFloor(f, o, face);
+  ASSERT_TRUE(m.found) << face;
+  EXPECT_LT(m.normal_error_deg, 1.0) << face;
+  EXPECT_LT(m.depth_error_relative, 0.01) << face;
+  off(o);
+  EXPECT_GT(FoundWithTheFloor(f, o, face).normal_error_deg, off_deg)
+      << face << ": the test needs the option";
+}
+
 TEST(Planes, RecoversTheFloorAndTheNearBoxOfARoom) {
   const auto f = Room();
   PlanesInput in;
@@ -585,6 +599,17 @@ TEST(Planes, ABoxFrontIsNotTheTableWhenItsPlaneHoldsItsContactLine) {
   EXPECT_LT(ground, 0.05);
   EXPECT_LT(error, 0.5);         // 0.14 px
   EXPECT_GT(error_before, 1.0);  // 5.7 px: the table's
+}
+
+// The textureless room, layout 3: box 1's front is one region with a strip of its left face,
+// which recedes from it. The strip's outer edge gives 33 of the region's 66 points, 6-7 px
+// behind the front; with the front's right edge they outweighed its bottom edge, and the plane
+// through both edges was 38 degrees off. The left face's plane explains those points, and the
+// plane of the front's other points has them far behind it: they are dropped
+// (OwnershipOptions::behind_margin_px).
+TEST(Planes, PointsOfASurfaceBehindAFaceDoNotTurnIt) {
+  ExpectWithinOnlyWith(RoomLayout(synth::TextureMode::kNone, 3), "box1.front", 10.0,
+                       [](PlanesOptions& o) { o.ownership.behind_margin_px = 0; });
 }
 
 // The arm scene given its table: `face` is labelled table with `off` applied to the default

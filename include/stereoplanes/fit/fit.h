@@ -150,6 +150,13 @@ struct OwnershipOptions {
   /// Pixels, > 0. 3 until session 27: the default room's cabinet stands 3.6 px in front of the
   /// west wall behind it, 3.1 px in front of the plane of the wall's creases.
   double front_margin_px = 2.0;
+  /// A suspect is dropped too where every neighbour that explains it lies more than this behind
+  /// the judge (pixels, >= 0; 0 = off): a point behind its region's plane is no point of it
+  /// (occlusion ordering), and one that a surface seen past the region explains is that
+  /// surface's texture, caught by a window straddling a textureless region's edge (the wall
+  /// scene's cabinet front, its top edge matched at the textured door's disparity behind it).
+  /// Such a suspect counts occluded_credit for the judge, as one an occluder explains does.
+  double behind_margin_px = 4.0;
   double min_spread_px = 5.0;  ///< pixels, >= 0
   int min_matches = 6;         ///< >= 3
   /// The region's first plane judges instead of the refit when it accounts for more of the
