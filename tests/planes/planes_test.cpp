@@ -604,8 +604,9 @@ TEST(Planes, ABoxFrontIsNotTheTableWhenItsPlaneHoldsItsContactLine) {
 // The textureless room, layout 3: box 1's front is one region with a strip of its left face,
 // which recedes from it. The strip's outer edge gives 33 of the region's 66 points, 6-7 px
 // behind the front; with the front's right edge they outweighed its bottom edge, and the plane
-// through both edges was 38 degrees off. The left face's plane explains those points, and the
-// plane of the front's other points has them far behind it: they are dropped
+// through both edges was 38 degrees off. The plane of the region beside it (the rest of the
+// strip, and floor in the box's shadow) passes through those points, and the plane of the
+// front's other points has them far behind it: they are dropped
 // (OwnershipOptions::behind_margin_px).
 TEST(Planes, PointsOfASurfaceBehindAFaceDoNotTurnIt) {
   ExpectWithinOnlyWith(RoomLayout(synth::TextureMode::kNone, 3), "box1.front", 10.0,
