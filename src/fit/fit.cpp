@@ -579,6 +579,10 @@ std::vector<bool> KeepPointsNotOwnedByOccluders(
     }
   }
   if (!any) return keep;
+  // Whether suspect i's neighbours all lie clearly behind a plane at disparity `at` there.
+  auto owned_behind = [&](std::size_t i, double at) {
+    return o.behind_margin_px > 0 && front[i] < at - o.behind_margin_px;
+  };
   // The judge: the plane without the suspects, or the region's first plane when that one
   // accounts for the region's points better. A point on the plane counts its weight; a suspect
   // whose neighbour stands more than front_margin_px in front of the plane (an occluder's edge)
@@ -587,11 +591,9 @@ std::vector<bool> KeepPointsNotOwnedByOccluders(
   // (occlusion ordering, FitOptions::behind_penalty). The refit stands on the points that are no
   // suspects; when they are few (a table whose edges are mostly where objects stand on it: their
   // contacts are explained by the objects' faces too, and so are suspects), it is the plane of a
-  // few edges, and the first plane, through the contacts, is the region's.
-  // Whether suspect i's neighbours all lie clearly behind a plane at disparity `at` there.
-  auto owned_behind = [&](std::size_t i, double at) {
-    return o.behind_margin_px > 0 && front[i] < at - o.behind_margin_px;
-  };
+  // few edges, and the first plane, through the contacts, is the region's. A suspect whose
+  // neighbours all lie clearly behind the plane (a surface seen past the region, whose texture
+  // its window caught) counts as an occluder's does.
   auto accounted = [&](const DisparityPlane& pl) {
     double score = 0;
     for (std::size_t i = 0; i < points.size(); ++i) {

@@ -79,12 +79,12 @@ struct GroundCheckOptions {
   /// under an image noise of 1 grey level measure mostly 1.4-2.6 (a shading band of one 3.6),
   /// the fragments of a textured floor 2-11 (6 of 129 below 3).
   double max_texture = 3.0;
-  /// ... and those not of the ground's colour (OffGroundColour) up to this one (>= 0; below
-  /// max_texture, max_texture holds for them too):
-  /// the largest ground region's colour is the floor's or the table's, and a face of another
-  /// colour with some texture of its own may still pass the SAD test under the ground (the
-  /// bench's arm scene given its table, layout 8's object2.front: 3.25; docs/BENCHMARKS.md
-  /// session 33). Regions of the ground's colour, the floor's fragments, are not matched for it.
+  /// ... and those not of the ground's colour (OffGroundColour) up to this one (>= 0; when
+  /// below max_texture, max_texture holds for them too). The largest ground region's colour is
+  /// the floor's or the table's, and a face of another colour with some texture of its own may
+  /// still pass the SAD test under the ground (the bench's arm scene given its table, layout 8's
+  /// object2.front: 3.25; docs/BENCHMARKS.md session 33). Regions of the ground's colour, the
+  /// floor's fragments, are not matched for it.
   double max_texture_off_colour = 6.0;
   /// A point of a ground region within this of the ground agrees with it, pixels, > 0.
   double agree_px = 1.0;
