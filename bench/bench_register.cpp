@@ -31,6 +31,7 @@
 // (mapping::BuildMap): how many of the ground-truth planes seen in every frame end as one map
 // plane, and the map's own trajectory (frames that do not register are registered to the last
 // that did; a motion free along one direction takes that component from the velocity).
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -168,7 +169,9 @@ int main(int argc, char** argv) {
       v.image = f.left;
       // Per true plane, its pixels the frame's data sees: all of them, but for a sensor only
       // those within its reach (a corridor's ceiling is beyond it from a robot's height).
-      std::map<int, long> seen_px;
+      int max_id = -1;
+      for (const auto& p : f.scene.planes) max_id = std::max(max_id, p.id);
+      std::vector<long> seen_px(static_cast<std::size_t>(max_id + 1), 0);
       for (const auto& p : f.scene.planes) seen_px[p.id] = p.area_px;
       if (c.range == Range::kStereo) {
         planes::PlanesInput in{f.left, f.right, f.scene.calibration, ground};
@@ -194,10 +197,11 @@ int main(int argc, char** argv) {
         v.scene = patches::EstimatePatches(in, po).scene;
         v.depth_m = in.depth_m;  // the measured range, as a user has it
         if (c.range == Range::kSensor) {
-          for (auto& [id, px] : seen_px) px = 0;
+          std::fill(seen_px.begin(), seen_px.end(), 0);
           for (int i = 0; i < static_cast<int>(f.scene.plane_labels.total()); ++i) {
             const float z = in.depth_m(i);
-            if (std::isfinite(z) && z > 0) ++seen_px[f.scene.plane_labels(i)];
+            const int id = f.scene.plane_labels(i);
+            if (id >= 0 && id <= max_id && std::isfinite(z) && z > 0) ++seen_px[id];
           }
         }
       }
