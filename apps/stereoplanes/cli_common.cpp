@@ -123,12 +123,27 @@ io::CalibrationFile CalibFlags::Load(cv::Size image_size) const {
   return out;
 }
 
+namespace {
+// A number > 0, with a message that says so (CLI::PositiveNumber prints its range up to the
+// largest double).
+const CLI::Validator kPositive(
+    [](std::string& text) {
+      double v = 0;
+      std::istringstream in(text);
+      in >> v;
+      return !in.fail() && in.eof() && v > 0 && std::isfinite(v)
+                 ? std::string()
+                 : "must be a finite number > 0, not " + text;
+    },
+    "> 0");
+}  // namespace
+
 void GroundFlags::Add(CLI::App& app) {
   app.add_option("--ground-plane", plane, "ground plane in the camera frame: nx,ny,nz,d")
       ->delimiter(',')
       ->expected(4);
   app.add_option("--ground-height", height_m, "camera height above the ground, m")
-      ->check(CLI::PositiveNumber);
+      ->check(kPositive);
   app.add_option("--ground-pitch", pitch_deg, "camera pitch, degrees, + looks down");
   app.add_option("--ground-roll", roll_deg, "camera roll, degrees");
 }
@@ -138,7 +153,8 @@ std::optional<Plane> GroundFlags::Get() const {
     if (plane.size() != 4) ThrowInvalidArgument("--ground-plane needs nx,ny,nz,d");
     const auto g = Plane::FromNormalOffset({plane[0], plane[1], plane[2]}, plane[3]);
     if (!g || !(g->offset_m > 0)) {
-      ThrowInvalidArgument("--ground-plane: the normal must be non-zero and d non-zero");
+      ThrowInvalidArgument(
+          "--ground-plane: needs a finite, non-zero normal and a finite, non-zero d");
     }
     return g;
   }

@@ -196,10 +196,18 @@ TEST(Cli, PlanesWritesItsOutputsAndRefusesAnAllBlackImage) {
             std::string::npos)
       << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir / "q"));
-  // A bad ground height is a usage error.
+  // A bad ground height is a usage error, and says what the value must be.
   r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
                       "/calib.txt --ground-height -1 --out " + (dir / "q"));
   EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("--ground-height: must be a finite number > 0, not -1"), std::string::npos)
+      << r.err;
+  // So is a ground plane with an undefined offset.
+  r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
+                      "/calib.txt --ground-plane 0,1,0,nan --out " + (dir / "q"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("--ground-plane: needs a finite, non-zero normal"), std::string::npos)
+      << r.err;
   // So is a segment angle out of range: the option's name and rule, no output folder.
   r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
                       "/calib.txt --segment-angle 95 --out " + (dir / "q"));
