@@ -3,7 +3,7 @@
 //   1] [--per-plane 1|2] [--seeds N] [--line-prior 0|1] [--ground 0|1] [--estimate-ground 0|1]
 //   [--segment-angle DEG] [--arm-table 0|1] [--merge-disparity PX] [--split 0|1]
 //   [--split-decided-share S] [--split-rest-to-second 0|1] [--hull-isolation PX] [--level-split
-//   0|1] [--level-unreliable 0|1] [--mask-dilation PX]
+//   0|1] [--level-unreliable 0|1] [--mask-dilation PX] [--contact-peak PX] [--contacts 0|1]
 //   [--supersample N] [--ransac-seed N] [--boundary-refine PASSES]
 //   [--boundary-refine-difference GREY] [--gravity-snap DEG] [--snap-chi2-per-point C]
 //   [--support-share S] [--ground-check-explained 0|1] [--ground-check-agreeing 0|1]
@@ -45,10 +45,12 @@
 #include "stereoplanes/eval/disparity_eval.h"
 #include "stereoplanes/eval/plane_eval.h"
 #include "stereoplanes/eval/plane_metric_eval.h"
+#include "stereoplanes/fit/fit.h"
 #include "stereoplanes/io/calib_io.h"
 #include "stereoplanes/io/disparity_io.h"
 #include "stereoplanes/io/image_io.h"
 #include "stereoplanes/planes/planes.h"
+#include "stereoplanes/segment/segment.h"
 #include "stereoplanes/synth/synth.h"
 
 namespace {
@@ -97,6 +99,7 @@ double g_check_colour = -1;           // --ground-check-colour: ground_check.exp
 double g_check_texture_off = -1;  // --ground-check-texture-off-colour: ...max_texture_off_colour
 double g_own_behind = -1;         // --ownership-behind: ownership.behind_margin_px
 double g_check_texture = -1;      // --ground-check-texture: ground_check.max_texture
+double g_contact_peak = -1;       // --contact-peak: PlanesOptions::ground_contact_peak_agreement_px
 int g_mask_dilation = -1;         // --mask-dilation: MatchOptions::mask_dilation_px
 int g_supersample = -1;           // --supersample: SynthOptions::supersample
 long g_ransac_seed = -1;          // --ransac-seed: FitOptions::seed
@@ -137,6 +140,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_check_texture_off >= 0) o.ground_check.max_texture_off_colour = g_check_texture_off;
   if (g_check_colour >= 0) o.ground_check.explainer_max_chroma = g_check_colour;
   if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
+  if (g_contact_peak >= 0) o.ground_contact_peak_agreement_px = g_contact_peak;
   if (g_refine_passes >= 0) o.segment.boundary_refine_passes = g_refine_passes;
   if (g_gravity_snap >= 0) o.line_prior.gravity_snap_deg = g_gravity_snap;
   if (g_snap_per_point >= 0) o.line_prior.gravity_snap_chi2_per_point = g_snap_per_point;
@@ -331,11 +335,93 @@ Summary Summarise(const SceneCase& c, int seeds, int refine, int per_plane) {
   return m;
 }
 
+// How far the ground contacts of the rooms' box, cabinet and table faces sit from the true
+// bottom edge (the row where the face's plane meets the floor's, both in disparity space), with
+// the colour edge alone and with the colour steps' peak (PlanesOptions::
+// ground_contact_peak_agreement_px): the image's segmentation, the true floor as the ground
+// regions (the label most of a region's pixels have).
+void ContactRows(int seeds) {
+  std::printf("Ground contacts of the rooms' faces (seeds 1..%d): row off the true edge, px\n",
+              seeds);
+  std::printf("%-12s %-12s %6s %8s %8s %8s\n", "scene", "edge", "n", "mean", "median", "p90");
+  const planes::PlanesOptions po;
+  for (const synth::TextureMode t :
+       {synth::TextureMode::kMixed, synth::TextureMode::kNone, synth::TextureMode::kStrong}) {
+    std::vector<double> err[2];
+    for (int seed = 1; seed <= seeds; ++seed) {
+      synth::SynthOptions so;
+      so.texture = t;
+      so.seed = static_cast<std::uint64_t>(seed);
+      const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);
+      const Segmentation seg = segment::SegmentImage(f.left, po.segment);
+      const int n = static_cast<int>(seg.regions.size());
+      const ScenePlane* floor = nullptr;
+      std::map<int, const ScenePlane*> by_id;
+      for (const ScenePlane& p : f.scene.planes) {
+        by_id[p.id] = &p;
+        if (p.name == "floor") floor = &p;
+      }
+      if (!floor) continue;
+      std::vector<std::map<int, int>> votes(n);
+      for (int y = 0; y < f.left.rows; ++y) {
+        for (int x = 0; x < f.left.cols; ++x) ++votes[seg.labels(y, x)][f.scene.plane_labels(y, x)];
+      }
+      std::vector<int> major(n, -1);
+      std::vector<bool> ground(n);
+      std::vector<cv::Rect> boxes(n);
+      for (int r = 0; r < n; ++r) {
+        int most = 0;
+        for (const auto& [id, count] : votes[r]) {
+          if (count > most) most = count, major[r] = id;
+        }
+        ground[r] = major[r] == floor->id;
+        boxes[r] = seg.regions[r].bbox;
+      }
+      for (int k = 0; k < 2; ++k) {
+        const auto contacts = fit::GroundContactPoints(
+            seg.labels, boxes, ground, floor->disparity, po.ground_contact_weight,
+            po.ground_contact_step_px, f.left, po.ground_contact_edge_contrast,
+            po.ground_contact_max_edge_shift_px, nullptr,
+            k == 0 ? 0.0 : po.ground_contact_peak_agreement_px);
+        for (int r = 0; r < n; ++r) {
+          const auto it = by_id.find(major[r]);
+          if (it == by_id.end()) continue;
+          const std::string& name = it->second->name;
+          if (name.find(".front") == std::string::npos && name.find(".left") == std::string::npos &&
+              name.find(".right") == std::string::npos) {
+            continue;
+          }
+          const DisparityPlane &a = it->second->disparity, &g = floor->disparity;
+          for (const fit::DisparityPoint& c : contacts[r]) {
+            const double truth = ((g.a - a.a) * c.x_px + (g.c - a.c)) / (a.b - g.b);
+            // Contacts more than 3 px off are not on this face's edge (a sliver of another).
+            if (std::abs(c.y_px - truth) <= 3) err[k].push_back(c.y_px - truth);
+          }
+        }
+      }
+    }
+    for (int k = 0; k < 2; ++k) {
+      std::vector<double> a;
+      double mean = 0;
+      for (const double e : err[k]) {
+        a.push_back(std::abs(e));
+        mean += e;
+      }
+      if (a.empty()) continue;
+      std::sort(a.begin(), a.end());
+      std::printf("room/%-7s %-12s %6zu %+8.3f %8.3f %8.3f\n", synth::ToString(t),
+                  k == 0 ? "colour edge" : "+ peak", a.size(), mean / a.size(), a[a.size() / 2],
+                  a[a.size() * 9 / 10]);
+    }
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int runs = 5, refine = 0;
   bool speed_only = false;  // only the speed section (for profiling)
+  bool contacts = false;    // only the ground contacts' rows (ContactRows)
   int per_plane = 0;  // one line per ground-truth plane within 4 m: 1 the table's, 2 every layout
   int seeds = 4;      // layouts of the multi-seed summary
   bool line_prior = true;  // merge::LinePriorOptions::enabled
@@ -388,14 +474,20 @@ int main(int argc, char** argv) {
       g_check_texture_off = std::atof(argv[i + 1]);
     }
     if (!std::strcmp(argv[i], "--mask-dilation")) g_mask_dilation = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--contact-peak")) g_contact_peak = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--arm-table")) g_arm_table = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--ground-tilt")) g_ground_tilt = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--contact-front")) g_contact_front = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--ground-check")) g_ground_check = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--only")) g_only = argv[i + 1];
+    if (!std::strcmp(argv[i], "--contacts")) contacts = std::atoi(argv[i + 1]) != 0;
   }
   bench::SetUpProcess();  // one thread, large buffers kept in the heap (as the CLI does)
   g_line_prior = line_prior;
+  if (contacts) {
+    ContactRows(std::max(seeds, 1));
+    return 0;
+  }
   const SceneCase cases[] = {
       {"room/mixed", synth::SceneFamily::kRoom, synth::TextureMode::kMixed, true},
       {"room/none", synth::SceneFamily::kRoom, synth::TextureMode::kNone, true},

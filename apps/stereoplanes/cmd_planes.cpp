@@ -325,6 +325,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--contact-edge-shift", o.ground_contact_max_edge_shift_px,
                 "... when that edge is within this many px of the region's pixel edge")
       ->capture_default_str();
+  c->add_option("--contact-edge-peak", o.ground_contact_peak_agreement_px,
+                "... or at the peak of the column's colour steps (a textured ground) when the "
+                "colour edge is not within this many px of it (0 = the colour edge alone)")
+      ->capture_default_str();
   c->add_option("--ownership-radius", o.ownership.radius_px,
                 "a region's boundary point that a neighbour within this many px explains is "
                 "left out of its second fit when that neighbour lies in front of the region's "

@@ -475,10 +475,44 @@ std::vector<DisparityPoint> ContactsNotContradicted(const std::vector<DisparityP
   return kept;
 }
 
+namespace {
+
+// The sub-pixel position of the strongest colour step along a 1 x 15 column sample (index 7 the
+// region's lowest pixel): the largest sum over channels of |c(k + 1) - c(k)| for k in 5..9
+// (steps between the pixels 2 above and 3 below), refined by the parabola through it and its
+// neighbours. NaN when that step is under `min_contrast`. A textured ground next to the edge
+// spoils the anti-aliasing model of SubPixelStep (each side one colour, or a line), not the
+// position of the step's peak.
+double GradientPeak(const cv::Mat& column, int centre, double min_contrast) {
+  const int ch = column.channels();
+  const uchar* c = column.ptr<uchar>(0);
+  auto step = [&](int k) {
+    int s = 0;
+    for (int j = 0; j < ch; ++j) s += std::abs(c[(k + 1) * ch + j] - c[k * ch + j]);
+    return static_cast<double>(s);
+  };
+  double g[5];
+  int best = 0;
+  for (int j = 0; j < 5; ++j) {
+    g[j] = step(centre - 2 + j);
+    if (g[j] > g[best]) best = j;
+  }
+  if (g[best] < min_contrast) return std::numeric_limits<double>::quiet_NaN();
+  double offset = 0;
+  if (best > 0 && best < 4) {
+    const double den = g[best - 1] - 2 * g[best] + g[best + 1];
+    if (den < 0) offset = 0.5 * (g[best - 1] - g[best + 1]) / den;
+  }
+  return centre - 2 + best + 0.5 + offset;
+}
+
+}  // namespace
+
 std::vector<std::vector<DisparityPoint>> GroundContactPoints(
     const cv::Mat1i& labels, const std::vector<cv::Rect>& boxes, const std::vector<bool>& is_ground,
     const DisparityPlane& ground, double weight, int step_px, const cv::Mat& image,
-    double min_edge_contrast, double max_edge_shift_px, std::vector<std::vector<bool>>* located) {
+    double min_edge_contrast, double max_edge_shift_px, std::vector<std::vector<bool>>* located,
+    double peak_agreement_px) {
   SP_CHECK(boxes.size() == is_ground.size() && step_px >= 1 && max_edge_shift_px >= 0);
   SP_CHECK(image.empty() || (image.size() == labels.size() && image.depth() == CV_8U &&
                              (image.channels() == 1 || image.channels() == 3)));
@@ -499,9 +533,16 @@ std::vector<std::vector<DisparityPoint>> GroundContactPoints(
     }
     // Index 7 is the region's pixel, the inside runs upwards (towards lower indices).
     const double e = SubPixelStep(column, 0, 7, -1, min_edge_contrast, StepSides::kShaded);
-    if (!std::isfinite(e)) return pixel_edge;
-    const double ye = y - 7 + e;
-    found = std::abs(ye - pixel_edge) <= max_edge_shift_px;
+    const double ye = std::isfinite(e) ? y - 7 + e : e;
+    const bool step_ok = std::isfinite(ye) && std::abs(ye - pixel_edge) <= max_edge_shift_px;
+    if (peak_agreement_px > 0) {
+      const double yp = y - 7 + GradientPeak(column, 7, min_edge_contrast);
+      if (std::isfinite(yp) && std::abs(yp - pixel_edge) <= max_edge_shift_px) {
+        found = true;
+        return step_ok && std::abs(ye - yp) <= peak_agreement_px ? ye : yp;
+      }
+    }
+    found = step_ok;
     return found ? ye : pixel_edge;
   };
   for (int r = 0; r < n; ++r) {

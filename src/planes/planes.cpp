@@ -61,6 +61,10 @@ void PlanesOptions::Check() const {
       std::isfinite(ground_contact_max_edge_shift_px) && ground_contact_max_edge_shift_px >= 0,
       "PlanesOptions.ground_contact_max_edge_shift_px", ground_contact_max_edge_shift_px,
       "must be >= 0");
+  CheckOption(
+      std::isfinite(ground_contact_peak_agreement_px) && ground_contact_peak_agreement_px >= 0,
+      "PlanesOptions.ground_contact_peak_agreement_px", ground_contact_peak_agreement_px,
+      "must be finite and >= 0");
   CheckOption(rematch_passes >= 0 && rematch_passes <= 5, "PlanesOptions.rematch_passes",
               rematch_passes, "must be in [0, 5]");
   CheckOption(fit_range_margin_px >= 0, "PlanesOptions.fit_range_margin_px", fit_range_margin_px,
@@ -235,7 +239,8 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     out = fit::GroundContactPoints(
         seg.labels, boxes, res.ground_regions, *ground, o.ground_contact_weight,
         o.ground_contact_step_px, o.ground_contact_edge_contrast > 0 ? cv::Mat(left) : cv::Mat(),
-        o.ground_contact_edge_contrast, o.ground_contact_max_edge_shift_px, &found);
+        o.ground_contact_edge_contrast, o.ground_contact_max_edge_shift_px, &found,
+        o.ground_contact_peak_agreement_px);
     if (o.ground_contact_max_front_px > 0) {
       for (int r = 0; r < n; ++r) {
         if (out[r].empty()) continue;

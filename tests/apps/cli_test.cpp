@@ -237,6 +237,12 @@ TEST(Cli, PlanesWritesItsOutputsAndRefusesAnAllBlackImage) {
   EXPECT_NE(r.err.find("GroundCheckOptions.explainer_max_chroma = -0.5"), std::string::npos)
       << r.err;
   r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
+                      "/calib.txt --ground-height 0.25 --contact-edge-peak -0.5 --out " +
+                      (dir / "q"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("PlanesOptions.ground_contact_peak_agreement_px = -0.5"), std::string::npos)
+      << r.err;
+  r = RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " + s +
                       "/calib.txt --ground-height 0.25 --contact-front -1 --out " + (dir / "q"));
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("PlanesOptions.ground_contact_max_front_px = -1"), std::string::npos)

@@ -579,20 +579,36 @@ TEST(Fit, GroundContactsFindTheEdgeAcrossAStripOfMixedPixels) {
   EXPECT_TRUE(found_at_edge[1].empty());  // the ground has none
 }
 
-TEST(Fit, GroundContactPointsAtTheSubPixelEdgeLieCloserToTheirPlanes) {
+// The default room of `texture`, its ground-truth planes as the regions, the floor the ground.
+struct RoomRegions {
+  synth::RenderedFrame f;
+  std::vector<cv::Rect> boxes;
+  std::vector<bool> is_ground;
+  int floor = -1;  // index into f.scene.planes
+};
+RoomRegions RoomWithTheFloorAsGround(synth::TextureMode texture) {
   synth::SynthOptions so;
-  so.texture = synth::TextureMode::kNone;
-  const synth::RenderedFrame f = synth::RenderFrame(synth::MakeScene(so), 0);
-  const cv::Mat1i& labels = f.scene.plane_labels;
-  const std::vector<cv::Rect> boxes = GroundTruthRegionBoxes(f);
-  const int n = static_cast<int>(boxes.size());
-  std::vector<bool> is_ground(n, false);
-  const ScenePlane* floor = nullptr;
-  for (const ScenePlane& p : f.scene.planes) {
-    if (p.name == "floor") floor = &p;
+  so.texture = texture;
+  RoomRegions room{synth::RenderFrame(synth::MakeScene(so), 0), {}, {}, -1};
+  room.boxes = GroundTruthRegionBoxes(room.f);
+  room.is_ground.assign(room.boxes.size(), false);
+  for (std::size_t i = 0; i < room.f.scene.planes.size(); ++i) {
+    if (room.f.scene.planes[i].name == "floor") {
+      room.floor = static_cast<int>(i);
+      room.is_ground[room.f.scene.planes[i].id] = true;
+    }
   }
-  ASSERT_NE(floor, nullptr);
-  is_ground[floor->id] = true;
+  return room;
+}
+
+TEST(Fit, GroundContactPointsAtTheSubPixelEdgeLieCloserToTheirPlanes) {
+  const RoomRegions room = RoomWithTheFloorAsGround(synth::TextureMode::kNone);
+  ASSERT_GE(room.floor, 0);
+  const synth::RenderedFrame& f = room.f;
+  const cv::Mat1i& labels = f.scene.plane_labels;
+  const std::vector<cv::Rect>& boxes = room.boxes;
+  const std::vector<bool>& is_ground = room.is_ground;
+  const ScenePlane* floor = &f.scene.planes[room.floor];
   const auto pixel = GroundContactPoints(labels, boxes, is_ground, floor->disparity, 4.0, 3);
   const auto edge =
       GroundContactPoints(labels, boxes, is_ground, floor->disparity, 4.0, 3, f.left, 12.0);
@@ -613,9 +629,53 @@ TEST(Fit, GroundContactPointsAtTheSubPixelEdgeLieCloserToTheirPlanes) {
     const double rms_pixel = std::sqrt(ss_pixel / m), rms_edge = std::sqrt(ss_edge / m);
     std::printf("%s: contact RMS to the plane %.3f px at the pixel edge, %.3f at the colour edge\n",
                 p.name.c_str(), rms_pixel, rms_edge);
-    // box1.front 0.136 -> 0.018 px; wall_north, whose floor darkens towards it, 0.186 -> 0.119.
+    // box1.front 0.136 -> 0.019 px; wall_north, whose floor darkens towards it, 0.186 -> 0.041.
     EXPECT_LT(rms_edge, 0.7 * rms_pixel) << p.name;
   }
+}
+
+// On a textured floor the anti-aliasing model of the colour edge (two uniform or shaded sides)
+// fails or strays; the peak of the column's colour steps still marks the edge. The textured room's
+// faces standing on the floor, with and without the peak: its contacts lie closer to their planes.
+TEST(Fit, GroundContactsOnATexturedFloorSitAtThePeakOfTheColourSteps) {
+  const RoomRegions room = RoomWithTheFloorAsGround(synth::TextureMode::kMixed);
+  ASSERT_GE(room.floor, 0);
+  const ScenePlane* floor = &room.f.scene.planes[room.floor];
+  auto contacts = [&](double peak_agreement_px, std::vector<std::vector<bool>>* found) {
+    return GroundContactPoints(room.f.scene.plane_labels, room.boxes, room.is_ground,
+                               floor->disparity, 4.0, 3, room.f.left, 12.0, 1.5, found,
+                               peak_agreement_px);
+  };
+  std::vector<std::vector<bool>> found_edge, found_peak;
+  const auto edge = contacts(0.0, &found_edge);
+  const auto peak = contacts(0.5, &found_peak);
+  double ss_edge = 0, ss_peak = 0;
+  int m = 0, located_edge = 0, located_peak = 0;
+  for (const ScenePlane& p : room.f.scene.planes) {
+    if (p.name.find(".front") == std::string::npos && p.name.find(".right") == std::string::npos &&
+        p.name.find(".left") == std::string::npos) {
+      continue;
+    }
+    ASSERT_EQ(edge[p.id].size(), peak[p.id].size()) << p.name;  // the same columns
+    for (std::size_t i = 0; i < edge[p.id].size(); ++i) {
+      const DisparityPoint &a = edge[p.id][i], &b = peak[p.id][i];
+      EXPECT_EQ(a.x_px, b.x_px);
+      EXPECT_DOUBLE_EQ(b.disparity_px, floor->disparity.At(b.x_px, b.y_px));
+      ss_edge += std::pow(a.disparity_px - p.disparity.At(a.x_px, a.y_px), 2);
+      ss_peak += std::pow(b.disparity_px - p.disparity.At(b.x_px, b.y_px), 2);
+      located_edge += found_edge[p.id][i];
+      located_peak += found_peak[p.id][i];
+      ++m;
+    }
+  }
+  ASSERT_GE(m, 60);
+  const double rms_edge = std::sqrt(ss_edge / m), rms_peak = std::sqrt(ss_peak / m);
+  std::printf(
+      "%d contacts: RMS to their planes %.3f px at the colour edge, %.3f with the peak; "
+      "located %d and %d\n",
+      m, rms_edge, rms_peak, located_edge, located_peak);
+  EXPECT_LT(rms_peak, 0.7 * rms_edge);
+  EXPECT_GT(located_peak, located_edge);  // the peak finds edges the model refused
 }
 
 // A box front and a sliver of its left face in one region (room layout 3's box1): the front's

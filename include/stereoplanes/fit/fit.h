@@ -213,7 +213,13 @@ std::vector<bool> KeepPointsVisibleInRightView(
 /// both sides are uniform and differ by at least `min_edge_contrast`, and within
 /// `max_edge_shift_px` of the pixel edge: a blurred edge can leave a strip of mixed pixels
 /// between the region and the ground, labelled ground, with the edge in its middle): on the ground
-/// a row is about half a pixel of disparity. A region with fewer than 3
+/// a row is about half a pixel of disparity. With `peak_agreement_px` > 0 the edge may also be
+/// the peak of the column's colour steps (the sum over channels of the differences between
+/// consecutive pixels, from two pixels above the lowest pixel to three below; at least
+/// `min_edge_contrast`, refined by a parabola) within `max_edge_shift_px` of the pixel edge: the
+/// anti-aliased edge is kept when it lies within `peak_agreement_px` of that peak, else the peak
+/// is taken (a textured ground spoils the anti-aliasing model, not the peak). A region with
+/// fewer than 3
 /// such points gets none. The points are a cue, not a measurement: an object in front of the
 /// ground but not on it (a shelf, a box against a step) has such an edge too, and the fit's
 /// RANSAC must weigh them against the matches. Given `located`, it receives per point whether
@@ -222,7 +228,7 @@ std::vector<std::vector<DisparityPoint>> GroundContactPoints(
     const cv::Mat1i& labels, const std::vector<cv::Rect>& boxes, const std::vector<bool>& is_ground,
     const DisparityPlane& ground, double weight, int step_px, const cv::Mat& image = cv::Mat(),
     double min_edge_contrast = 12, double max_edge_shift_px = 1.5,
-    std::vector<std::vector<bool>>* located = nullptr);
+    std::vector<std::vector<bool>>* located = nullptr, double peak_agreement_px = 0);
 
 /// The contacts of `region` (GroundContactPoints) that its own matches (`matches`) do not
 /// contradict: a contact goes when a match within `radius_px` of it lies at least `front_px` in

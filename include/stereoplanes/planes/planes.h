@@ -96,6 +96,15 @@ struct PlanesOptions {
   /// pixels, often labelled ground, with the edge in its middle (over eight layouts within
   /// 129 -> 132 of 235 with 1.5 against 1: a door's contacts on a 3 px strip were a row high).
   double ground_contact_max_edge_shift_px = 1.5;
+  /// ... or, on a textured ground, where the colour edge's model of two uniform (or shaded) sides
+  /// fails or strays, at the peak of the column's colour steps (sub-pixel, the parabola through
+  /// it), when that peak is within ground_contact_max_edge_shift_px of the pixel edge: the colour
+  /// edge is kept where it lies within this many pixels of the peak, else the peak; > 0, 0 = off
+  /// (the colour edge alone). Over eight layouts of the bench rooms the faces' contacts are off
+  /// the true edge by a median 0.41 -> 0.20 px (90th percentile 1.47 -> 0.95) on the textured
+  /// floors, as before (0.046 px) on the textureless one; planes within 177 -> 179 of 235
+  /// (`bench_planes --contacts 1`, docs/BENCHMARKS.md, session 34).
+  double ground_contact_peak_agreement_px = 0.5;
   /// Passes of slanted re-matching of each region's points along its plane and refitting
   /// (match::RematchAlongPlanes), [0, 5]; 0 = off.
   int rematch_passes = 1;
