@@ -219,11 +219,10 @@ std::vector<bool> KeepPointsVisibleInRightView(
 /// `min_edge_contrast`, refined by a parabola) within `max_edge_shift_px` of the pixel edge: the
 /// anti-aliased edge is kept when it lies within `peak_agreement_px` of that peak, else the peak
 /// is taken (a textured ground spoils the anti-aliasing model, not the peak). A region with
-/// fewer than 3
-/// such points gets none. The points are a cue, not a measurement: an object in front of the
-/// ground but not on it (a shelf, a box against a step) has such an edge too, and the fit's
-/// RANSAC must weigh them against the matches. Given `located`, it receives per point whether
-/// its edge was found in the image (else it sits at the pixel edge).
+/// fewer than 3 such points gets none. The points are a cue, not a measurement: an object in
+/// front of the ground but not on it (a shelf, a box against a step) has such an edge too, and
+/// the fit's RANSAC must weigh them against the matches. Given `located`, it receives per point
+/// whether its edge was found in the image (else it sits at the pixel edge).
 std::vector<std::vector<DisparityPoint>> GroundContactPoints(
     const cv::Mat1i& labels, const std::vector<cv::Rect>& boxes, const std::vector<bool>& is_ground,
     const DisparityPlane& ground, double weight, int step_px, const cv::Mat& image = cv::Mat(),

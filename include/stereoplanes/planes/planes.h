@@ -99,7 +99,7 @@ struct PlanesOptions {
   /// ... or, on a textured ground, where the colour edge's model of two uniform (or shaded) sides
   /// fails or strays, at the peak of the column's colour steps (sub-pixel, the parabola through
   /// it), when that peak is within ground_contact_max_edge_shift_px of the pixel edge: the colour
-  /// edge is kept where it lies within this many pixels of the peak, else the peak; > 0, 0 = off
+  /// edge is kept where it lies within this many pixels of the peak, else the peak; >= 0, 0 = off
   /// (the colour edge alone). Over eight layouts of the bench rooms the faces' contacts are off
   /// the true edge by a median 0.41 -> 0.20 px (90th percentile 1.47 -> 0.95) on the textured
   /// floors, as before (0.046 px) on the textureless one; planes within 177 -> 179 of 235
