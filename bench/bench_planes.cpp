@@ -4,7 +4,7 @@
 //   [--segment-angle DEG] [--arm-table 0|1] [--merge-disparity PX] [--split 0|1]
 //   [--split-decided-share S] [--split-rest-to-second 0|1] [--hull-isolation PX] [--level-split
 //   0|1] [--level-unreliable 0|1] [--mask-dilation PX] [--contact-peak PX] [--contact-weight W]
-//   [--contacts 0|1]
+//   [--contact-step PX] [--contacts 0|1]
 //   [--supersample N] [--ransac-seed N] [--boundary-refine PASSES]
 //   [--boundary-refine-difference GREY] [--gravity-snap DEG] [--snap-chi2-per-point C]
 //   [--support-share S] [--ground-check-explained 0|1] [--ground-check-agreeing 0|1]
@@ -100,7 +100,8 @@ double g_check_colour = -1;           // --ground-check-colour: ground_check.exp
 double g_check_texture_off = -1;  // --ground-check-texture-off-colour: ...max_texture_off_colour
 double g_own_behind = -1;         // --ownership-behind: ownership.behind_margin_px
 double g_check_texture = -1;      // --ground-check-texture: ground_check.max_texture
-double g_contact_weight = -1;    // --contact-weight: PlanesOptions::ground_contact_weight
+double g_contact_weight = -1;     // --contact-weight: PlanesOptions::ground_contact_weight
+int g_contact_step = -1;          // --contact-step: PlanesOptions::ground_contact_step_px
 double g_contact_peak = -1;       // --contact-peak: PlanesOptions::ground_contact_peak_agreement_px
 int g_mask_dilation = -1;         // --mask-dilation: MatchOptions::mask_dilation_px
 int g_supersample = -1;           // --supersample: SynthOptions::supersample
@@ -144,6 +145,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_mask_dilation >= 0) o.match.mask_dilation_px = g_mask_dilation;
   if (g_contact_peak >= 0) o.ground_contact_peak_agreement_px = g_contact_peak;
   if (g_contact_weight >= 0) o.ground_contact_weight = g_contact_weight;
+  if (g_contact_step >= 1) o.ground_contact_step_px = g_contact_step;
   if (g_refine_passes >= 0) o.segment.boundary_refine_passes = g_refine_passes;
   if (g_gravity_snap >= 0) o.line_prior.gravity_snap_deg = g_gravity_snap;
   if (g_snap_per_point >= 0) o.line_prior.gravity_snap_chi2_per_point = g_snap_per_point;
@@ -479,6 +481,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--mask-dilation")) g_mask_dilation = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--contact-peak")) g_contact_peak = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--contact-weight")) g_contact_weight = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--contact-step")) g_contact_step = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--arm-table")) g_arm_table = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--ground-tilt")) g_ground_tilt = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--contact-front")) g_contact_front = std::atof(argv[i + 1]);
