@@ -6,7 +6,7 @@ JOBS ?= 2
 DEMO_OUT ?= out/demo
 CLI = $(BUILD)/apps/stereoplanes
 
-.PHONY: all deps build demo test test-asan bench peers format clean
+.PHONY: all deps build demo test test-asan bench peers real format clean
 
 all: build
 
@@ -51,6 +51,13 @@ bench: build
 peers: build
 	@scripts/install-deps.sh --peers
 	/usr/bin/python3 bench/peer_open3d.py --cli $(CLI) --frames 30
+
+# A real stereo scene with ground truth (Middlebury 2014 Motorcycle at a quarter size, from
+# Debian's python3-skimage package) and the planar pipeline against StereoSGBM on it.
+real: build
+	@scripts/install-deps.sh --real
+	scripts/real-data.sh $(BUILD)/realdata
+	$(BUILD)/bench/bench_planes --real-only 1 --runs 5 --data $(BUILD)/realdata
 
 format:
 	clang-format -i $$(git ls-files '*.h' '*.cpp')

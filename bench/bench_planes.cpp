@@ -4,7 +4,7 @@
 //   [--segment-angle DEG] [--arm-table 0|1] [--merge-disparity PX] [--split 0|1]
 //   [--split-decided-share S] [--split-rest-to-second 0|1] [--hull-isolation PX] [--level-split
 //   0|1] [--level-unreliable 0|1] [--mask-dilation PX] [--contact-peak PX] [--contact-weight W]
-//   [--contact-step PX] [--contacts 0|1]
+//   [--contact-step PX] [--contacts 0|1] [--real-only 1]
 //   [--supersample N] [--ransac-seed N] [--boundary-refine PASSES]
 //   [--boundary-refine-difference GREY] [--gravity-snap DEG] [--snap-chi2-per-point C]
 //   [--support-share S] [--ground-check-explained 0|1] [--ground-check-agreeing 0|1]
@@ -16,7 +16,8 @@
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
 //   --estimate-ground 0: nor is it estimated; --arm-table 1: the arm scene, which has no
 //   ground, is given its table top as one; --only arm/mixed: the multi-layout summary of that
-//   scene case alone, without the single-layout table and the speed runs)
+//   scene case alone, without the single-layout table and the speed runs; --real-only 1: the
+//   Middlebury tables alone, e.g. with `--data build/realdata` after scripts/real-data.sh)
 // 1. Synthetic scenes (640x480, fx 500, 12 cm baseline): per scene the ground-truth planes larger
 //    than 1% of the image, how many were found (IoU >= 0.5), how many within 1 degree and 1% of
 //    their depth, the worst errors, and bad-1px (nonocc) of the dense disparity.
@@ -246,7 +247,7 @@ std::string FirstExisting(const std::filesystem::path& dir,
 // Middlebury 2014 scenes (any folder under `root` holding im0.png, im1.png, calib.txt and
 // disp0.pfm or disp0GT.pfm): bad1 nonocc as above (mask0nocc.png when present, else from the two
 // ground truths), and the planes' metric accuracy against the true 3D points of their pixels.
-void Middlebury2014(const std::string& root) {
+void Middlebury2014(const std::string& root, int runs) {
   std::printf("\nMiddlebury 2014 (%s): bad1%% nonocc, and the planes' metric accuracy\n",
               root.c_str());
   std::vector<std::filesystem::path> dirs;
@@ -267,7 +268,7 @@ void Middlebury2014(const std::string& root) {
   }
   std::printf("  %-24s %9s %9s  %s\n", "scene", "ours", "SGBM",
               "planes within 1 deg / 1 % of the truth's fit, median normal error, pixels within "
-              "1 % depth, RMS to the truth");
+              "1 % depth, RMS to the truth; time ours / SGBM (medians, one thread)");
   for (const auto& dir : dirs) {
     const std::string name = dir.filename().string();
     try {
@@ -296,19 +297,33 @@ void Middlebury2014(const std::string& root) {
       planes::PlanesOptions po;
       ApplyFlags(po);
       po.match.max_disparity_px = ndisp - 1;
-      const planes::PlanesResult pr = planes::EstimatePlanes({l, r, calib, std::nullopt}, po);
+      const int sgbm_ndisp = ((ndisp + 15) / 16) * 16;
+      planes::PlanesResult pr;
+      cv::Mat1f sgbm;
+      std::vector<double> ours_ms, sgbm_ms;
+      for (int k = 0; k < runs; ++k) {
+        auto t = std::chrono::steady_clock::now();
+        pr = planes::EstimatePlanes({l, r, calib, std::nullopt}, po);
+        ours_ms.push_back(Ms(t));
+        t = std::chrono::steady_clock::now();
+        sgbm = Sgbm(l, r, sgbm_ndisp);
+        sgbm_ms.push_back(Ms(t));
+      }
       // Named reports: Find points into them.
       const eval::DisparityReport ours_r = eval::EvaluateDisparity(gl, pr.disparity_px, masks, eo);
-      const eval::DisparityReport peer_r =
-          eval::EvaluateDisparity(gl, Sgbm(l, r, ((ndisp + 15) / 16) * 16), masks, eo);
-      const eval::MaskScore* ours = ours_r.Find("nonocc");
-      const eval::MaskScore* peer = peer_r.Find("nonocc");
+      const eval::DisparityReport peer_r = eval::EvaluateDisparity(gl, sgbm, masks, eo);
+      // Without a right ground truth or mask0nocc.png there is no occlusion mask: every pixel
+      // with ground truth counts, as mbeval.py does without --gt-right (marked "all").
+      const char* mask_name = masks.nonocc.empty() ? "all" : "nonocc";
+      const eval::MaskScore* ours = ours_r.Find(mask_name);
+      const eval::MaskScore* peer = peer_r.Find(mask_name);
       const eval::PlaneMetricReport pm =
           eval::EvaluatePlanesMetric(pr.scene, gl, calib, nonocc_img, {});
-      std::printf("  %-24s %9.2f %9.2f  %d of %d, %.2f deg, %.1f %%, %.1f mm\n", name.c_str(),
+      std::printf("  %-24s %9.2f %9.2f  %d of %d, %.2f deg, %.1f %%, %.1f mm; %.2f\n",
+                  (name + (masks.nonocc.empty() ? " (all)" : "")).c_str(),
                   ours ? ours->bad_percent[1] : -1.0, peer ? peer->bad_percent[1] : -1.0, pm.within,
                   pm.summarised, pm.median_normal_error_deg, pm.within_depth_percent,
-                  pm.mean_rms_to_estimate_mm);
+                  pm.mean_rms_to_estimate_mm, Median(ours_ms) / Median(sgbm_ms));
     } catch (const std::exception& e) {
       std::printf("  %-24s failed: %s\n", name.c_str(), e.what());
     }
@@ -421,12 +436,87 @@ void ContactRows(int seeds) {
   }
 }
 
+// The speed section: the pipeline and StereoSGBM on the same pair, medians, per-stage medians.
+void PrintSpeed(int runs, const std::vector<double>& ours_ms, const std::vector<double>& sgbm_ms,
+                std::map<std::string, std::vector<double>>& stage_ms) {
+  std::printf("\nSpeed on room/mixed 640x480, single thread, median of %d runs:\n", runs);
+  std::printf("  planes %.1f ms, StereoSGBM %.1f ms, ratio planes/SGBM = %.2f\n", Median(ours_ms),
+              Median(sgbm_ms), Median(ours_ms) / Median(sgbm_ms));
+  std::printf("  stages:");
+  for (const char* s : {"segment", "boundary", "ground", "match", "ground check", "fit", "split",
+                        "rematch", "estimate", "refit", "merge", "prior", "refine", "scene"}) {
+    std::printf(" %s %.1f", s, Median(stage_ms[s]));
+  }
+  std::printf(" (ms)\n");
+}
+
+// The real scenes under `data`: Middlebury 2001-2006, then 2014.
+void RealScenes(const std::string& data, int runs) {
+  // Middlebury, mbeval.py protocol (bad > 1 px, nonocc, invalid = bad, 10 px border).
+  struct Mb {
+    const char *name, *l, *r, *gl, *gr;
+    double scale;
+    int ndisp;
+  };
+  const Mb mb[] = {
+      {"Venus", "middlebury2001/venus/im2.ppm", "middlebury2001/venus/im6.ppm",
+       "middlebury2001/venus/disp2.pgm", "middlebury2001/venus/disp6.pgm", 8, 32},
+      {"Sawtooth", "middlebury2001/sawtooth/im2.ppm", "middlebury2001/sawtooth/im6.ppm",
+       "middlebury2001/sawtooth/disp2.pgm", "middlebury2001/sawtooth/disp6.pgm", 8, 32},
+      {"Teddy", "middlebury2003/teddy/im2.png", "middlebury2003/teddy/im6.png",
+       "middlebury2003/teddy/disp2.png", "middlebury2003/teddy/disp6.png", 4, 64},
+      {"Lampshade1", "middlebury2006/Lampshade1/view1.png", "middlebury2006/Lampshade1/view5.png",
+       "middlebury2006/Lampshade1/disp1.png", "middlebury2006/Lampshade1/disp5.png", 3, 80},
+      {"Plastic", "middlebury2006/Plastic/view1.png", "middlebury2006/Plastic/view5.png",
+       "middlebury2006/Plastic/disp1.png", "middlebury2006/Plastic/disp5.png", 3, 80},
+      {"Midd1", "middlebury2006/Midd1/view1.png", "middlebury2006/Midd1/view5.png",
+       "middlebury2006/Midd1/disp1.png", "middlebury2006/Midd1/disp5.png", 3, 80},
+  };
+  std::printf("\nMiddlebury (%s), bad1%% nonocc, invalid = bad:\n", data.c_str());
+  bool any = false;
+  for (const Mb& m : mb) {
+    const std::string base = data + "/";
+    if (!std::filesystem::exists(base + m.l)) continue;
+    any = true;
+    const cv::Mat l = io::ReadImage(base + m.l), r = io::ReadImage(base + m.r);
+    const cv::Mat1f gl = io::ReadScaledDisparity(base + m.gl, m.scale);
+    const cv::Mat1f gr = io::ReadScaledDisparity(base + m.gr, m.scale);
+    // Middlebury 2001-2006 have no metric calibration: a nominal one (the planes' disparity
+    // form, and so the dense disparity, does not depend on it).
+    StereoCalibration calib;
+    calib.fx = calib.fy = 1000;
+    calib.cx = 0.5 * (l.cols - 1);
+    calib.cy = 0.5 * (l.rows - 1);
+    calib.baseline_m = 0.1;
+    planes::PlanesOptions po;
+    ApplyFlags(po);
+    po.match.max_disparity_px = m.ndisp;
+    const eval::DisparityEvalOptions eo;
+    const auto masks = eval::DeriveDisparityMasks(gl, gr, eo);
+    double ours = -1;
+    try {
+      ours =
+          eval::EvaluateDisparity(
+              gl, planes::EstimatePlanes({l, r, calib, std::nullopt}, po).disparity_px, masks, eo)
+              .Find("nonocc")
+              ->bad_percent[1];
+    } catch (const std::exception& e) {
+      std::printf("  %s failed: %s\n", m.name, e.what());
+    }
+    const double peer =
+        eval::EvaluateDisparity(gl, Sgbm(l, r, m.ndisp), masks, eo).Find("nonocc")->bad_percent[1];
+    std::printf("  %-11s stereoplanes %6.2f   StereoSGBM %6.2f\n", m.name, ours, peer);
+  }
+  if (!any) std::printf("  (no Middlebury scenes under %s: skipped)\n", data.c_str());
+  Middlebury2014(data + "/middlebury2014", runs);
+}
 }  // namespace
 
 int main(int argc, char** argv) {
   int runs = 5, refine = 0;
   bool speed_only = false;  // only the speed section (for profiling)
   bool contacts = false;    // only the ground contacts' rows (ContactRows)
+  bool real_only = false;   // only the Middlebury sections
   int per_plane = 0;  // one line per ground-truth plane within 4 m: 1 the table's, 2 every layout
   int seeds = 4;      // layouts of the multi-seed summary
   bool line_prior = true;  // merge::LinePriorOptions::enabled
@@ -436,6 +526,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--data")) data = argv[i + 1];
     if (!std::strcmp(argv[i], "--refine")) refine = std::max(0, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--speed-only")) speed_only = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--real-only")) real_only = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--per-plane")) per_plane = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--seeds")) seeds = std::max(0, std::atoi(argv[i + 1]));
     if (!std::strcmp(argv[i], "--line-prior")) line_prior = std::atoi(argv[i + 1]) != 0;
@@ -503,13 +594,15 @@ int main(int argc, char** argv) {
       {"wall/mixed", synth::SceneFamily::kWall, synth::TextureMode::kMixed, true},
       {"arm/mixed", synth::SceneFamily::kArm, synth::TextureMode::kMixed, false},
   };
-  std::printf("Synthetic scenes, 640x480, planes > 1%% of the image within 4 m\n");
-  std::printf("%-14s %5s %5s %6s %9s %10s %8s %8s\n", "scene", "gt", "found", "within", "max_deg",
-              "max_depth%", "bad1%", "cov%");
+  if (!real_only) {
+    std::printf("Synthetic scenes, 640x480, planes > 1%% of the image within 4 m\n");
+    std::printf("%-14s %5s %5s %6s %9s %10s %8s %8s\n", "scene", "gt", "found", "within", "max_deg",
+                "max_depth%", "bad1%", "cov%");
+  }
   std::map<std::string, std::vector<double>> stage_ms;
   std::vector<double> ours_ms, sgbm_ms;
   for (const SceneCase& c : cases) {
-    if (!g_only.empty()) break;  // the summary of one scene case only
+    if (!g_only.empty() || real_only) break;  // the summary of one scene case, or real data only
     if (speed_only &&
         (c.family != synth::SceneFamily::kRoom || c.texture != synth::TextureMode::kMixed)) {
       continue;
@@ -553,7 +646,7 @@ int main(int argc, char** argv) {
       }
     }
   }
-  if (!speed_only && seeds > 0) {
+  if (!speed_only && !real_only && seeds > 0) {
     std::printf(
         "\nThe same over %d layouts per scene (seeds 1..%d): GT planes, within 1 deg / 1 %%, "
         "mean bad1 %%\n",
@@ -578,72 +671,7 @@ int main(int argc, char** argv) {
     }
   }
   if (!g_only.empty()) return 0;
-  std::printf("\nSpeed on room/mixed 640x480, single thread, median of %d runs:\n", runs);
-  std::printf("  planes %.1f ms, StereoSGBM %.1f ms, ratio planes/SGBM = %.2f\n", Median(ours_ms),
-              Median(sgbm_ms), Median(ours_ms) / Median(sgbm_ms));
-  std::printf("  stages:");
-  for (const char* s : {"segment", "boundary", "ground", "match", "ground check", "fit", "split",
-                        "rematch", "estimate", "refit", "merge", "prior", "refine", "scene"}) {
-    std::printf(" %s %.1f", s, Median(stage_ms[s]));
-  }
-  std::printf(" (ms)\n");
-
-  // Middlebury, mbeval.py protocol (bad > 1 px, nonocc, invalid = bad, 10 px border).
-  struct Mb {
-    const char *name, *l, *r, *gl, *gr;
-    double scale;
-    int ndisp;
-  };
-  const Mb mb[] = {
-      {"Venus", "middlebury2001/venus/im2.ppm", "middlebury2001/venus/im6.ppm",
-       "middlebury2001/venus/disp2.pgm", "middlebury2001/venus/disp6.pgm", 8, 32},
-      {"Sawtooth", "middlebury2001/sawtooth/im2.ppm", "middlebury2001/sawtooth/im6.ppm",
-       "middlebury2001/sawtooth/disp2.pgm", "middlebury2001/sawtooth/disp6.pgm", 8, 32},
-      {"Teddy", "middlebury2003/teddy/im2.png", "middlebury2003/teddy/im6.png",
-       "middlebury2003/teddy/disp2.png", "middlebury2003/teddy/disp6.png", 4, 64},
-      {"Lampshade1", "middlebury2006/Lampshade1/view1.png", "middlebury2006/Lampshade1/view5.png",
-       "middlebury2006/Lampshade1/disp1.png", "middlebury2006/Lampshade1/disp5.png", 3, 80},
-      {"Plastic", "middlebury2006/Plastic/view1.png", "middlebury2006/Plastic/view5.png",
-       "middlebury2006/Plastic/disp1.png", "middlebury2006/Plastic/disp5.png", 3, 80},
-      {"Midd1", "middlebury2006/Midd1/view1.png", "middlebury2006/Midd1/view5.png",
-       "middlebury2006/Midd1/disp1.png", "middlebury2006/Midd1/disp5.png", 3, 80},
-  };
-  std::printf("\nMiddlebury (%s), bad1%% nonocc, invalid = bad:\n", data.c_str());
-  bool any = false;
-  for (const Mb& m : mb) {
-    const std::string base = data + "/";
-    if (!std::filesystem::exists(base + m.l)) continue;
-    any = true;
-    const cv::Mat l = io::ReadImage(base + m.l), r = io::ReadImage(base + m.r);
-    const cv::Mat1f gl = io::ReadScaledDisparity(base + m.gl, m.scale);
-    const cv::Mat1f gr = io::ReadScaledDisparity(base + m.gr, m.scale);
-    // Middlebury 2001-2006 have no metric calibration: a nominal one (the planes' disparity
-    // form, and so the dense disparity, does not depend on it).
-    StereoCalibration calib;
-    calib.fx = calib.fy = 1000;
-    calib.cx = 0.5 * (l.cols - 1);
-    calib.cy = 0.5 * (l.rows - 1);
-    calib.baseline_m = 0.1;
-    planes::PlanesOptions po;
-    ApplyFlags(po);
-    po.match.max_disparity_px = m.ndisp;
-    const eval::DisparityEvalOptions eo;
-    const auto masks = eval::DeriveDisparityMasks(gl, gr, eo);
-    double ours = -1;
-    try {
-      ours =
-          eval::EvaluateDisparity(
-              gl, planes::EstimatePlanes({l, r, calib, std::nullopt}, po).disparity_px, masks, eo)
-              .Find("nonocc")
-              ->bad_percent[1];
-    } catch (const std::exception& e) {
-      std::printf("  %s failed: %s\n", m.name, e.what());
-    }
-    const double peer =
-        eval::EvaluateDisparity(gl, Sgbm(l, r, m.ndisp), masks, eo).Find("nonocc")->bad_percent[1];
-    std::printf("  %-11s stereoplanes %6.2f   StereoSGBM %6.2f\n", m.name, ours, peer);
-  }
-  if (!any) std::printf("  (no Middlebury scenes under %s: skipped)\n", data.c_str());
-  Middlebury2014(data + "/middlebury2014");
+  if (!real_only) PrintSpeed(runs, ours_ms, sgbm_ms, stage_ms);
+  RealScenes(data, runs);
   return 0;
 }

@@ -4,6 +4,7 @@
 #   scripts/install-deps.sh           build, tests, C++ benchmarks
 #   scripts/install-deps.sh --peers   also the Python peers the benchmarks compare against
 #                                     (Open3D's ICP, OpenCV's Python SGBM/BM): make peers
+#   scripts/install-deps.sh --real    also python3, for scripts/real-data.sh: make real
 set -euo pipefail
 
 packages=(
@@ -14,6 +15,9 @@ packages=(
 )
 if [ "${1:-}" = "--peers" ]; then
   packages+=(python3-open3d python3-opencv python3-numpy)
+fi
+if [ "${1:-}" = "--real" ]; then
+  packages+=(python3)  # scripts/real-data.sh unpacks a real scene from a Debian package: make real
 fi
 
 missing=()

@@ -1,0 +1,84 @@
+#!/usr/bin/env bash
+# Puts one real stereo scene with ground truth where bench_planes finds it, from a Debian package:
+# Middlebury 2014's Motorcycle at a quarter of its size (741x500), as scikit-image ships it
+# (python3-skimage: the two images and the ground-truth disparity, downsampled 4x by averaging,
+# with the calibration its documentation gives). Only the package's three data files are used:
+# the package is downloaded and unpacked here, not installed (it would pull in ~50 packages).
+#   scripts/real-data.sh [OUT]    writes OUT/middlebury2014/Motorcycle-quarter/ (default
+#                                 build/realdata): im0.png, im1.png, disp0.pfm, calib.txt
+# Then: build/bench/bench_planes --data OUT (the "Middlebury 2014" table).
+# Needs apt-get (package lists updated) and python3 (scripts/install-deps.sh --real).
+set -euo pipefail
+
+out="${1:-build/realdata}"
+scene="$out/middlebury2014/Motorcycle-quarter"
+if [ -f "$scene/disp0.pfm" ] && [ -f "$scene/calib.txt" ]; then
+  echo "real-data: $scene already there"
+  exit 0
+fi
+
+data=/usr/lib/python3/dist-packages/skimage/data
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
+chmod 755 "$tmp"  # apt-get download runs as _apt where it can
+if [ ! -f "$data/motorcycle_disp.npz" ]; then
+  mkdir "$tmp/dl" && chmod 777 "$tmp/dl"
+  if ! (cd "$tmp/dl" && apt-get download -qq python3-skimage 2>/dev/null); then
+    # Fresh machines have no package lists yet.
+    if [ "$(id -u)" -eq 0 ]; then apt-get update -qq; elif command -v sudo >/dev/null 2>&1; then
+      sudo apt-get update -qq; fi
+    (cd "$tmp/dl" && apt-get download -qq python3-skimage) || {
+      echo "real-data: 'apt-get download python3-skimage' failed" >&2
+      exit 1
+    }
+  fi
+  dpkg-deb -x "$tmp"/dl/python3-skimage_*.deb "$tmp/root"
+  data="$tmp/root$data"
+fi
+
+mkdir -p "$tmp/scene"
+cp "$data/motorcycle_left.png" "$tmp/scene/im0.png"
+cp "$data/motorcycle_right.png" "$tmp/scene/im1.png"
+python3 - "$data/motorcycle_disp.npz" "$tmp/scene" <<'EOF'
+# The npz holds one little-endian float32 array (500, 741), inf or NaN where there is no ground
+# truth.
+# It is written as a Middlebury PFM (little-endian, rows bottom to top, +inf = no ground truth),
+# with the calibration scikit-image documents for the downsampled images (Middlebury's own
+# cam0/cam1/doffs/baseline divided by 4; ndisp is the full scene's 280 / 4).
+import ast, math, struct, sys, zipfile
+
+npz, dst = sys.argv[1], sys.argv[2]
+raw = zipfile.ZipFile(npz).read("arr_0.npy")
+if raw[:6] != b"\x93NUMPY":
+    sys.exit("real-data: motorcycle_disp.npz does not hold a .npy array")
+major = raw[6]
+hlen_size = 2 if major == 1 else 4
+hlen = int.from_bytes(raw[8:8 + hlen_size], "little")
+header = ast.literal_eval(raw[8 + hlen_size:8 + hlen_size + hlen].decode("latin1"))
+if header["descr"] != "<f4" or header["fortran_order"] or len(header["shape"]) != 2:
+    sys.exit(f"real-data: unexpected array {header}")
+h, w = header["shape"]
+body = raw[8 + hlen_size + hlen:]
+vals = struct.unpack(f"<{h * w}f", body[:4 * h * w])
+inf = float("inf")
+rows = []
+for y in range(h - 1, -1, -1):
+    row = vals[y * w:(y + 1) * w]
+    rows.append(struct.pack(f"<{w}f", *[v if math.isfinite(v) and v > 0 else inf for v in row]))
+with open(f"{dst}/disp0.pfm", "wb") as f:
+    f.write(f"Pf\n{w} {h}\n-1\n".encode())
+    f.write(b"".join(rows))
+fx, cx, cy, dx, baseline = 994.978, 311.193, 254.877, 31.086, 193.001
+with open(f"{dst}/calib.txt", "w") as f:
+    f.write(f"cam0=[{fx} 0 {cx}; 0 {fx} {cy}; 0 0 1]\n")
+    f.write(f"cam1=[{fx} 0 {cx + dx:.3f}; 0 {fx} {cy}; 0 0 1]\n")
+    f.write(f"doffs={dx}\nbaseline={baseline}\nwidth={w}\nheight={h}\nndisp=70\n")
+    f.write("isint=0\nvmin=6\nvmax=62\ndyavg=0\ndymax=0\n")
+valid = [v for v in vals if math.isfinite(v) and v > 0]
+print(f"real-data: ground truth {w}x{h}, {len(valid)} valid pixels, "
+      f"disparity {min(valid):.2f}..{max(valid):.2f} px")
+EOF
+mkdir -p "$(dirname "$scene")"
+rm -rf "$scene"
+mv "$tmp/scene" "$scene"
+echo "real-data: wrote $scene"
