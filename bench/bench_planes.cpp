@@ -12,7 +12,8 @@
 //   [--ground-check-colour CHROMA] [--ownership-margin PX]
 //   [--ownership-leave-one-out 0|1] [--ownership-behind PX] [--silhouette 0|1]
 //   [--ground-tilt DEG] [--ground-check 0|1] [--contact-front PX] [--only SCENE]
-//   [--min-hole-perimeter PX] [--ownership-credit C] [--fragment-chroma C]
+//   [--min-hole-perimeter PX] [--ownership-credit C] [--fragment-chroma C] [--region-cost C]
+//   [--own-region-cost C] [--own-cost-rise R] [--own-shift PX]
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
 //   --estimate-ground 0: nor is it estimated; --arm-table 1: the arm scene, which has no
 //   ground, is given its table top as one; --only arm/mixed: the multi-layout summary of that
@@ -120,6 +121,10 @@ double g_own_credit = -1;         // --ownership-credit: OwnershipOptions::occlu
 double g_own_margin = -1;         // --ownership-margin: OwnershipOptions::front_margin_px
 int g_own_leave_one_out = -1;     // --ownership-leave-one-out: OwnershipOptions::leave_one_out
 double g_fragment = -1;           // --fragment-chroma: MergeOptions::fragment_max_chroma
+double g_region_cost = -1;        // --region-cost: MergeOptions::max_region_cost
+double g_own_cost = -1;           // --own-region-cost: MergeOptions::max_own_region_cost
+double g_own_rise = -1;           // --own-cost-rise: MergeOptions::own_plane_min_cost_rise
+double g_own_shift = -1;          // --own-shift: MergeOptions::own_plane_shift_px
 std::string g_only;               // --only NAME: the multi-layout summary of that scene case only
 
 // The options the flags change, on the synthetic scenes and the Middlebury pairs alike.
@@ -156,6 +161,10 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_own_margin >= 0) o.ownership.front_margin_px = g_own_margin;
   if (g_own_leave_one_out >= 0) o.ownership.leave_one_out = g_own_leave_one_out != 0;
   if (g_fragment >= 0) o.merge.fragment_max_chroma = g_fragment;
+  if (g_region_cost > 0) o.merge.max_region_cost = g_region_cost;
+  if (g_own_cost > 0) o.merge.max_own_region_cost = g_own_cost;
+  if (g_own_rise > 0) o.merge.own_plane_min_cost_rise = g_own_rise;
+  if (g_own_shift > 0) o.merge.own_plane_shift_px = g_own_shift;
   if (g_refine_diff >= 0) o.segment.boundary_refine_min_difference = g_refine_diff;
   if (g_contact_front >= 0) o.ground_contact_max_front_px = g_contact_front;
   if (g_ground_check >= 0) o.ground_check.enabled = g_ground_check != 0;
@@ -548,6 +557,10 @@ int main(int argc, char** argv) {
       g_own_leave_one_out = std::atoi(argv[i + 1]);
     }
     if (!std::strcmp(argv[i], "--fragment-chroma")) g_fragment = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--region-cost")) g_region_cost = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--own-region-cost")) g_own_cost = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--own-cost-rise")) g_own_rise = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--own-shift")) g_own_shift = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--boundary-refine-difference"))
       g_refine_diff = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-decided-share")) g_split_share = std::atof(argv[i + 1]);

@@ -190,7 +190,17 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "regions thinner than this are edge strips, dissolved (0 = off), px")
       ->capture_default_str();
   c->add_option("--region-cost", o.merge.max_region_cost,
-                "largest mean SAD of a region under its plane, grey levels")
+                "largest mean SAD of a region under a neighbour's plane it adopts, grey levels")
+      ->capture_default_str();
+  c->add_option("--own-region-cost", o.merge.max_own_region_cost,
+                "largest mean SAD of a region under its own plane when no neighbour's plane "
+                "explains it better, grey levels (at most --region-cost: no fallback)")
+      ->capture_default_str();
+  c->add_option("--own-cost-rise", o.merge.own_plane_min_cost_rise,
+                "... when shifting that plane by --own-shift either way raises the cost by this "
+                "factor at least")
+      ->capture_default_str();
+  c->add_option("--own-shift", o.merge.own_plane_shift_px, "the disparity shift of that test, px")
       ->capture_default_str();
   c->add_option("--merge-disparity", o.merge.max_disparity_difference_px,
                 "largest disparity difference of merged planes, px")

@@ -35,6 +35,12 @@ double NormalAngleDeg(const DisparityPlane& p, const DisparityPlane& q,
 
 void MergeOptions::Check() const {
   CheckOption(max_region_cost > 0, "MergeOptions.max_region_cost", max_region_cost, "must be > 0");
+  CheckOption(max_own_region_cost > 0, "MergeOptions.max_own_region_cost", max_own_region_cost,
+              "must be > 0");
+  CheckOption(own_plane_shift_px > 0, "MergeOptions.own_plane_shift_px", own_plane_shift_px,
+              "must be > 0");
+  CheckOption(own_plane_min_cost_rise >= 1, "MergeOptions.own_plane_min_cost_rise",
+              own_plane_min_cost_rise, "must be >= 1");
   CheckOption(max_disparity_difference_px > 0, "MergeOptions.max_disparity_difference_px",
               max_disparity_difference_px, "must be > 0");
   CheckOption(max_angle_deg > 0, "MergeOptions.max_angle_deg", max_angle_deg, "must be > 0");
@@ -86,32 +92,58 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
   // 1. Reliable regions: their own plane explains their pixels.
   std::vector<std::optional<DisparityPlane>> plane(n);
   std::vector<bool> fixed(n, false);
+  // Own planes above max_region_cost but within max_own_region_cost: the fallback of step 2.
+  std::vector<bool> own_fallback(n, false);
+  const double own_limit = std::max(o.max_own_region_cost, o.max_region_cost);
   for (int r = 0; r < n; ++r) {
     if (!hyp[r].plane || seg.regions[r].area_px == 0) continue;
     fixed[r] = hyp[r].fixed;
-    if (fixed[r] || cost(r, *hyp[r].plane) <= o.max_region_cost) plane[r] = hyp[r].plane;
+    const double c = fixed[r] ? 0.0 : cost(r, *hyp[r].plane);
+    if (c <= o.max_region_cost) {
+      plane[r] = hyp[r].plane;
+    } else if (c <= own_limit) {
+      // ... and only when it is a clear minimum of the cost: the plane shifted by
+      // own_plane_shift_px either way costs more by own_plane_min_cost_rise.
+      const DisparityPlane& p = *hyp[r].plane;
+      const double s = o.own_plane_shift_px;
+      const double shifted = std::min(cost(r, DisparityPlane{p.a, p.b, p.c + s}),
+                                      cost(r, DisparityPlane{p.a, p.b, p.c - s}));
+      own_fallback[r] = shifted >= o.own_plane_min_cost_rise * c;
+    }
   }
   // 2. Regions without a plane adopt the best of their neighbours' planes, when it explains them;
-  //    adopted planes propagate in later passes.
-  for (int pass = 0; pass < o.max_passes; ++pass) {
-    bool changed = false;
-    std::vector<std::optional<DisparityPlane>> next = plane;
-    for (int r = 0; r < n; ++r) {
-      if (plane[r] || seg.regions[r].area_px == 0) continue;
-      double best = o.max_region_cost;
-      for (int nb : seg.Neighbours(r)) {
-        if (!plane[nb]) continue;
-        const double c = cost(r, *plane[nb]);
-        if (c <= best) {
-          best = c;
-          next[r] = plane[nb];
+  //    adopted planes propagate in later passes. Then those whose own plane was only within
+  //    max_own_region_cost and that nothing adopted take it, and adoption runs again from them.
+  auto adopt = [&] {
+    for (int pass = 0; pass < o.max_passes; ++pass) {
+      bool changed = false;
+      std::vector<std::optional<DisparityPlane>> next = plane;
+      for (int r = 0; r < n; ++r) {
+        if (plane[r] || seg.regions[r].area_px == 0) continue;
+        double best = o.max_region_cost;
+        for (int nb : seg.Neighbours(r)) {
+          if (!plane[nb]) continue;
+          const double c = cost(r, *plane[nb]);
+          if (c <= best) {
+            best = c;
+            next[r] = plane[nb];
+          }
         }
+        changed |= next[r].has_value();
       }
-      changed |= next[r].has_value();
+      plane = std::move(next);
+      if (!changed) break;
     }
-    plane = std::move(next);
-    if (!changed) break;
+  };
+  adopt();
+  bool fell_back = false;
+  for (int r = 0; r < n; ++r) {
+    if (own_fallback[r] && !plane[r]) {
+      plane[r] = hyp[r].plane;
+      fell_back = true;
+    }
   }
+  if (fell_back) adopt();
   // 3. Merge adjacent regions with the same plane, refit, repeat until nothing merges.
   std::vector<int> group(n);
   std::iota(group.begin(), group.end(), 0);

@@ -853,7 +853,8 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     sp.id = static_cast<int>(scene.planes.size());
     sp.plane_in_cam = *plane;
     sp.regions = merged.group_regions[g];
-    // Confidence: how well the plane explains its pixels, 1 at zero cost, 0 at the threshold.
+    // Confidence: how well the plane explains its pixels, 1 at zero cost, 0 at the threshold
+    // (and beyond it, a plane kept on its own matches: merge::MergeOptions::max_own_region_cost).
     sp.confidence = std::clamp(1.0 - prior.group_cost[g] / o.merge.max_region_cost, 0.0, 1.0);
     sp.orientation = source[g];
     // The fit behind it: its regions' matched points, those within the fit's inlier band of the

@@ -356,12 +356,15 @@ WeakestConstraint Weakest(const std::vector<Eigen::Vector3d>& normals,
 }
 
 // View a's depth for the photometric alignment: its measured range where it has one, else the
-// depth of its planes (those taking part in the registration) along each pixel's ray.
+// depth of its planes (those taking part in the registration) along each pixel's ray; of stereo
+// planes only those that explain their pixels' colours (confidence > 0; a plane `planes` kept on
+// its region's matches alone has 0 and a less sure depth).
 cv::Mat1f AlignmentDepth(const View& v, const RegisterOptions& o) {
   if (!v.depth_m.empty()) return v.depth_m;
   const PlanarScene& s = v.scene;
   std::map<int, const Plane*> plane_of;
   for (const ScenePlane& p : s.planes) {
+    if (s.measured_from == MeasuredFrom::kStereo && !(p.confidence > 0)) continue;
     if (p.area_px >= o.min_plane_px) plane_of[p.id] = &p.plane_in_cam;
   }
   cv::Mat1f depth(s.plane_labels.size(), 0.f);

@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/match/match.h"
 
 #include "stereoplanes/synth/synth.h"
 
@@ -72,6 +73,82 @@ TEST(Merge, RejoinsAPlaneSplitInTwoAndFillsAPlanelessRegion) {
   const DisparityPlane& p = r.group_plane[r.group_of_region[0]];
   EXPECT_NEAR(p.At(100, 140), gt.At(100, 140), 0.05);
   EXPECT_EQ(r.group_of_region[3], -1) << "the floor plane does not explain the walls";
+}
+
+// A region whose own plane explains its pixels only within max_own_region_cost (a textured or
+// slightly curved surface of a real image) keeps it when no neighbour's plane explains them
+// better, and takes a neighbour's plane that does; a plane that is not a clear minimum of the
+// cost (shifted by a pixel it costs less) is no fallback. The floor of the room in two halves:
+// the left one with the true plane; the right one with a plane that turns about the half's
+// centre column, 1.2 px off at its sides, whose cost lies between max_region_cost and
+// max_own_region_cost.
+TEST(Merge, AnOwnPlaneAboveTheCostLimitIsAFallbackANeighboursBetterPlaneOverrides) {
+  const auto f = SmallRoom();
+  const int floor = FloorId(f);
+  cv::Mat1i labels(f.left.size(), 2);  // everything else
+  for (int y = 0; y < labels.rows; ++y) {
+    for (int x = 0; x < labels.cols; ++x) {
+      if (f.scene.plane_labels(y, x) == floor) labels(y, x) = x < 100 ? 0 : 1;
+    }
+  }
+  const Segmentation seg = BuildSegmentation(labels, f.left);
+  const DisparityPlane gt = f.scene.FindPlane(floor)->disparity;
+  const double turn = 1.2 / 50;
+  const DisparityPlane turned{gt.a + turn, gt.b, gt.c - 150 * turn};
+  const DisparityPlane shifted{gt.a, gt.b, gt.c + 1.5};
+  const cv::Mat3b left = f.left, right = f.right;
+  auto cost = [&](int r, const DisparityPlane& p) {
+    return match::RegionPlaneCost(left, right, seg, r, p, 2);
+  };
+  const double own_cost = cost(1, turned);
+  MergeOptions o;
+  o.max_region_cost = 0.5 * (cost(1, gt) + own_cost);
+  o.max_own_region_cost = 2 * own_cost;
+  // The case: the turned plane costs clearly more than the true one, and shifted by a pixel
+  // either way more again; the left half's true plane is within max_region_cost.
+  ASSERT_LT(cost(1, gt), 0.8 * own_cost);
+  ASSERT_LT(cost(0, gt), o.max_region_cost);
+  for (double s : {-1.0, 1.0}) {
+    ASSERT_GT(cost(1, DisparityPlane{turned.a, turned.b, turned.c + s}),
+              o.own_plane_min_cost_rise * own_cost);
+  }
+  ASSERT_GT(cost(1, shifted), o.max_region_cost);
+  ASSERT_LT(cost(1, shifted), o.max_own_region_cost);
+  auto points = [&](int x0, int x1, const DisparityPlane& p) {
+    std::vector<fit::DisparityPoint> pts;
+    for (int x = x0; x < x1; x += 5) {
+      for (int y = 110; y < 150; y += 5) pts.push_back({double(x), double(y), p.At(x, y), 1});
+    }
+    return pts;
+  };
+  auto merge = [&](const std::vector<RegionHypothesis>& hyp, const MergeOptions& mo) {
+    return MergePlanes(left, right, seg, hyp, f.scene.calibration, mo, fit::FitOptions{});
+  };
+  std::vector<RegionHypothesis> hyp(3);
+  hyp[1].plane = turned;  // no points: a merged group's refit is not what this test is about
+  {                       // No neighbour with a plane: the right half keeps its own.
+    const MergeResult r = merge(hyp, o);
+    ASSERT_GE(r.group_of_region[1], 0);
+    EXPECT_NEAR(r.group_plane[r.group_of_region[1]].At(150, 140), turned.At(150, 140), 1e-6);
+    EXPECT_EQ(r.group_of_region[2], -1);
+  }
+  {  // The same with the fallback off (max_own_region_cost no larger than max_region_cost).
+    MergeOptions no_fallback = o;
+    no_fallback.max_own_region_cost = o.max_region_cost;
+    EXPECT_EQ(merge(hyp, no_fallback).group_of_region[1], -1);
+  }
+  {  // A plane a pixel's shift makes cheaper is no fallback, within the cost limit or not.
+    std::vector<RegionHypothesis> off = hyp;
+    off[1].plane = shifted;
+    EXPECT_EQ(merge(off, o).group_of_region[1], -1);
+  }
+  // The left half with the true plane, which explains the right half better: it takes that.
+  hyp[0].plane = gt;
+  hyp[0].inliers = points(0, 100, gt);
+  const MergeResult r = merge(hyp, o);
+  ASSERT_GE(r.group_of_region[0], 0);
+  EXPECT_EQ(r.group_of_region[1], r.group_of_region[0]);
+  EXPECT_NEAR(r.group_plane[r.group_of_region[1]].At(150, 140), gt.At(150, 140), 0.05);
 }
 
 // A given (fixed) ground plane survives a merge with a near-identical neighbour, even when the

@@ -19,8 +19,26 @@ namespace stereoplanes::merge {
 
 struct MergeOptions {
   /// A plane explains a region when the region's mean colour SAD per pixel and channel under it
-  /// is at most this, grey levels, > 0.
+  /// is at most this, grey levels, > 0: a region keeps its own plane, or adopts the neighbour's
+  /// plane that explains it best.
   double max_region_cost = 9.0;
+  /// A region whose own plane costs more than max_region_cost, but at most this (or
+  /// max_region_cost, the larger), grey levels, > 0, keeps that plane when no neighbour's plane
+  /// explains it: its own matches vouch for the plane, where a neighbour's plane has only the
+  /// cost. On real images texture, noise and the interpolation of a sub-pixel shift raise the
+  /// cost of a right plane: on Middlebury 2014's Motorcycle (quarter size, scripts/real-data.sh)
+  /// 95.6 % of the pixels of planes costing up to 5 are within 1 px, 85 % at 5-9, 70 % at 9-15,
+  /// 59 % at 20-30 and 49 % at 30-50, and 9 alone left 30 % of the image without disparity.
+  double max_own_region_cost = 30.0;
+  /// ... when the plane is a clear minimum of the region's cost: shifted by own_plane_shift_px
+  /// (> 0) towards and away from the camera, it costs at least own_plane_min_cost_rise (>= 1)
+  /// times as much either way. A plane through an occluder's edge and the surface behind it,
+  /// turned far from both, is kept out (it reached 10 m in a 6 m room). With both, bad1 on the
+  /// Motorcycle 35.2 -> 25.6 % (StereoSGBM 21.6 %; without the shift test 20.6 %), the same
+  /// planes within over the bench's eight layouts and the rooms' bad1 5.3-5.9 -> 4.4-5.5 %
+  /// (docs/BENCHMARKS.md, session 35).
+  double own_plane_shift_px = 1.0;
+  double own_plane_min_cost_rise = 1.1;
   /// Two planes are "the same" when their disparities differ by at most this at the corners of
   /// both regions' boxes, pixels, > 0 ...
   double max_disparity_difference_px = 0.6;
