@@ -6,7 +6,7 @@ JOBS ?= 2
 DEMO_OUT ?= out/demo
 CLI = $(BUILD)/apps/stereoplanes
 
-.PHONY: all deps build demo test test-asan bench peers real format clean
+.PHONY: all deps build demo test test-asan bench peers real real-data format clean
 
 all: build
 
@@ -29,11 +29,19 @@ demo: build
 	  --est-labels $(DEMO_OUT)/planes/plane_id.png --json $(DEMO_OUT)/eval_planes.json
 	@echo "demo outputs in $(DEMO_OUT)/ (planes/overlay.png shows the planes found)"
 
-test: build
+# The tests read a real scene with ground truth when scripts/real-data.sh could fetch it (they
+# skip it, saying so, when it could not: no network, no package lists).
+REAL_DATA = .cache/realdata
+
+real-data:
+	@scripts/install-deps.sh --real || echo "real-data: python3 not installed"
+	@scripts/real-data.sh $(REAL_DATA) || echo "real-data: not fetched; the tests that need it skip"
+
+test: build real-data
 	ctest --test-dir $(BUILD) --output-on-failure -j$(JOBS)
 
 # The tests again under AddressSanitizer + UndefinedBehaviorSanitizer.
-test-asan: deps
+test-asan: deps real-data
 	cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSTEREOPLANES_SANITIZE=ON \
 	  -DSTEREOPLANES_BUILD_BENCH=OFF
 	cmake --build $(ASAN_BUILD) -j$(JOBS)
@@ -54,10 +62,8 @@ peers: build
 
 # A real stereo scene with ground truth (Middlebury 2014 Motorcycle at a quarter size, from
 # Debian's python3-skimage package) and the planar pipeline against StereoSGBM on it.
-real: build
-	@scripts/install-deps.sh --real
-	scripts/real-data.sh $(BUILD)/realdata
-	$(BUILD)/bench/bench_planes --real-only 1 --runs 5 --data $(BUILD)/realdata
+real: build real-data
+	$(BUILD)/bench/bench_planes --real-only 1 --runs 5 --data $(REAL_DATA)
 
 format:
 	clang-format -i $$(git ls-files '*.h' '*.cpp')

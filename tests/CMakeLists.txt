@@ -11,7 +11,8 @@ function(sp_add_test folder name)
                                           stereoplanes_warnings ${ARGN})
   target_compile_definitions(${target} PRIVATE
     SP_CLI_PATH="$<TARGET_FILE:stereoplanes_cli>"
-    SP_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+    SP_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+    SP_REAL_DATA_DIR="${PROJECT_SOURCE_DIR}/.cache/realdata")
   gtest_discover_tests(${target} TEST_PREFIX "${folder}/${name}." DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=1")
 endfunction()

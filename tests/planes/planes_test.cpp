@@ -2,13 +2,17 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 
 #include <gtest/gtest.h>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/eval/disparity_eval.h"
 #include "stereoplanes/eval/plane_eval.h"
+#include "stereoplanes/io/calib_io.h"
 #include "stereoplanes/io/disparity_io.h"
+#include "stereoplanes/io/image_io.h"
 #include "stereoplanes/synth/synth.h"
 
 namespace stereoplanes::planes {
@@ -877,6 +881,42 @@ TEST(Planes, WithoutAGroundTheRightCamerasResponseComesFromThePlanes) {
   const eval::PlaneMatch without = cabinet(n);
   ASSERT_TRUE(without.found);
   EXPECT_GT(without.normal_error_deg, 1.0);
+}
+
+// A real scene: Middlebury 2014's Motorcycle at a quarter of its size, as Debian's
+// python3-skimage ships it (`make real-data` puts it in .cache/realdata), without a ground.
+// Scored as mbeval.py scores it without a right ground truth (every pixel with ground truth,
+// invalid counted as bad, 10 px border): bad1 25.6 % with 84 % of the pixels given a
+// disparity (StereoSGBM on the same pair 21.6 %, docs/BENCHMARKS.md); with the planes of
+// regions whose own plane explains them less well than max_region_cost dropped, as before
+// session 35, 35.2 % and 70 %.
+TEST(Planes, RealMotorcycleMostPixelsWithinAPixelWhenPresent) {
+  const std::string base = std::string(SP_REAL_DATA_DIR) + "/middlebury2014/Motorcycle-quarter/";
+  if (!std::filesystem::exists(base + "disp0.pfm")) {
+    GTEST_SKIP() << base << " not present (make real-data fetches it)";
+  }
+  const cv::Mat l = io::ReadImage(base + "im0.png"), r = io::ReadImage(base + "im1.png");
+  const io::CalibrationFile cf = io::ReadCalibrationFile(base + "calib.txt");
+  ASSERT_TRUE(cf.rectified);
+  StereoCalibration calib = *cf.rectified;
+  calib.width = l.cols;
+  calib.height = l.rows;
+  const cv::Mat1f gt = io::ReadDisparity(base + "disp0.pfm");
+  PlanesOptions o;
+  o.match.max_disparity_px = calib.ndisp - 1;
+  const eval::DisparityEvalOptions eo;
+  const eval::DisparityMasks masks = eval::DeriveDisparityMasks(gt, cv::Mat1f(), eo);
+  auto score = [&](const PlanesOptions& po) {
+    return *eval::EvaluateDisparity(
+                gt, EstimatePlanes({l, r, calib, std::nullopt}, po).disparity_px, masks, eo)
+                .Find("all");
+  };
+  const eval::MaskScore s = score(o);
+  EXPECT_LT(s.bad_percent[1], 27.0);
+  EXPECT_GT(s.coverage_percent, 80.0);
+  PlanesOptions no_fallback = o;
+  no_fallback.merge.max_own_region_cost = o.merge.max_region_cost;
+  EXPECT_GT(score(no_fallback).bad_percent[1], s.bad_percent[1] + 5);
 }
 
 TEST(Planes, GroundFromAttitude) {
