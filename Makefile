@@ -61,9 +61,11 @@ peers: build
 	/usr/bin/python3 bench/peer_open3d.py --cli $(CLI) --frames 30
 
 # A real stereo scene with ground truth (Middlebury 2014 Motorcycle at a quarter size, from
-# Debian's python3-skimage package) and the planar pipeline against StereoSGBM on it.
+# Debian's python3-skimage package): the planar pipeline against StereoSGBM on it, and `patches`
+# on its image with the ground truth as (sparse) range.
 real: build real-data
 	$(BUILD)/bench/bench_planes --real-only 1 --runs 5 --data $(REAL_DATA)
+	$(BUILD)/bench/bench_patches --real-only 1 --runs 5 --data $(REAL_DATA)
 
 format:
 	clang-format -i $$(git ls-files '*.h' '*.cpp')

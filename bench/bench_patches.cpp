@@ -1,5 +1,5 @@
 // Planar patches from an image and sparse range (`stereoplanes patches`, issue 4 part 1).
-//   build/bench/bench_patches [--runs N]
+//   build/bench/bench_patches [--runs N] [--data DIR] [--real-only 1]
 // Synthetic frames of `stereoplanes synth` (640x480, fx 500): the exact depth, then the issue's
 // sparse case — 90 % of the range pixels removed and 5 % of the rest replaced by outliers
 // (uniform in 0.3-10 m), seeded — and the dense case. Per scene: ground-truth planes larger than
@@ -22,7 +22,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <limits>
 #include <map>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -30,12 +33,17 @@
 
 #include "bench_util.h"
 #include "stereoplanes/eval/plane_eval.h"
+#include "stereoplanes/eval/plane_metric_eval.h"
+#include "stereoplanes/io/calib_io.h"
+#include "stereoplanes/io/disparity_io.h"
+#include "stereoplanes/io/image_io.h"
 #include "stereoplanes/patches/patches.h"
 #include "stereoplanes/synth/synth.h"
 
 namespace {
 
 using namespace stereoplanes;
+using bench::FirstExisting;
 using bench::Median;
 using bench::Ms;
 
@@ -110,14 +118,102 @@ double StageMs(const std::vector<StageTime>& timings, const char* stage) {
   return 0;
 }
 
+// Real scenes: the Middlebury 2014 folders under `root` as image + range, the ground-truth
+// disparity turned into depth (dense), then the issue's sparse case of it (10 % kept, 5 % of
+// those outliers), the ground estimated from the range. No ground-truth planes exist: each
+// plane is judged by the metric protocol (eval::EvaluatePlanesMetric: the plane fitted to the
+// true points of its own pixels), and the filled depth on the pixels of the planes that are
+// planar in truth (the protocol's test) against the true depth.
+void RealScenes(const std::string& root, int runs) {
+  std::printf("\nReal scenes (%s), image + the ground truth as range, ground estimated\n",
+              root.c_str());
+  const std::vector<std::filesystem::path> dirs = bench::Middlebury2014Scenes(root);
+  if (dirs.empty()) {
+    std::printf("  (no Middlebury 2014 scenes: skipped; scripts/real-data.sh fetches one)\n");
+    return;
+  }
+  std::printf("  %-24s %-20s %6s %9s %9s %9s %9s %9s\n", "scene", "range", "planes", "planar",
+              "within2deg", "max_deg", "fill<=2%", "ms");
+  for (const auto& dir : dirs) {
+    const std::string name = dir.filename().string();
+    try {
+      const cv::Mat l = io::ReadImage((dir / "im0.png").string());
+      const io::CalibrationFile cf = io::ReadCalibrationFile((dir / "calib.txt").string());
+      if (!cf.rectified) throw std::runtime_error("calib.txt is not a rectified calibration");
+      StereoCalibration calib = *cf.rectified;
+      calib.width = l.cols;
+      calib.height = l.rows;
+      const cv::Mat1f gt = io::ReadDisparity(FirstExisting(dir, {"disp0.pfm", "disp0GT.pfm"}));
+      cv::Mat1f depth(gt.size(), std::numeric_limits<float>::quiet_NaN());
+      for (int y = 0; y < gt.rows; ++y) {
+        for (int x = 0; x < gt.cols; ++x) {
+          const double d = gt(y, x);
+          if (std::isfinite(d) && d + calib.doffs_px > 0) {
+            depth(y, x) = static_cast<float>(calib.DepthFromDisparity(d));
+          }
+        }
+      }
+      for (int sparse = 1; sparse >= 0; --sparse) {
+        patches::PatchesInput in;
+        in.image = l;
+        in.depth_m = sparse ? synth::SparsifyDepth(depth, 0.1, 0.05, 7) : depth.clone();
+        in.calibration = calib;
+        patches::PatchesResult r;
+        std::vector<double> ms;
+        for (int k = 0; k < runs; ++k) {
+          const auto t0 = std::chrono::steady_clock::now();
+          r = patches::EstimatePatches(in, {});
+          ms.push_back(Ms(t0));
+        }
+        const eval::PlaneMetricReport pm = eval::EvaluatePlanesMetric(r.scene, gt, calib, {}, {});
+        int planar = 0, within2 = 0;
+        double max_deg = 0;
+        std::vector<bool> planar_id(r.scene.planes.size(), false);
+        for (const eval::PlaneMetricMatch& m : pm.matches) {
+          if (!m.summarised) continue;
+          ++planar;
+          within2 += m.normal_error_deg < 2.0;
+          max_deg = std::max(max_deg, m.normal_error_deg);
+          if (m.est_id >= 0 && m.est_id < static_cast<int>(planar_id.size())) {
+            planar_id[m.est_id] = true;
+          }
+        }
+        long pixels = 0, within = 0;
+        for (int y = 0; y < gt.rows; ++y) {
+          for (int x = 0; x < gt.cols; ++x) {
+            const int id = r.scene.plane_labels(y, x);
+            const float z = depth(y, x), est = r.filled_depth_m(y, x);
+            if (id < 0 || !planar_id[id] || !std::isfinite(z)) continue;
+            ++pixels;
+            within += std::isfinite(est) && est > 0 && std::abs(est - z) <= 0.02f * z;
+          }
+        }
+        std::printf("  %-24s %-20s %6zu %9d %9d %9.2f %9.1f %9.1f\n", name.c_str(),
+                    sparse ? "10 %, 5 % outliers" : "dense", r.scene.planes.size(), planar, within2,
+                    max_deg, pixels ? 100.0 * within / pixels : 0.0, Median(ms));
+      }
+    } catch (const std::exception& e) {
+      std::printf("  %-24s failed: %s\n", name.c_str(), e.what());
+    }
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int runs = 5;
+  std::string data = "../shared/data";
+  bool real_only = false;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--runs") && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
+    if (!std::strcmp(argv[i], "--data") && i + 1 < argc) data = argv[++i];
+    if (!std::strcmp(argv[i], "--real-only") && i + 1 < argc) real_only = std::atoi(argv[++i]);
   }
   bench::SetUpProcess();
+  if (real_only) {
+    RealScenes(data + "/middlebury2014", runs);
+    return 0;
+  }
   struct Case {
     const char* name;
     synth::SceneFamily family;
@@ -236,5 +332,6 @@ int main(int argc, char** argv) {
       }
     }
   }
+  RealScenes(data + "/middlebury2014", runs);
   return 0;
 }

@@ -59,6 +59,7 @@
 namespace {
 
 using namespace stereoplanes;
+using bench::FirstExisting;
 using bench::Median;
 using bench::Ms;
 
@@ -244,33 +245,13 @@ SceneScore ScoreScene(const synth::RenderedFrame& f, const SceneCase& c, int ref
   return sc;
 }
 
-// The first of `names` that exists in `dir`, or "".
-std::string FirstExisting(const std::filesystem::path& dir,
-                          std::initializer_list<const char*> names) {
-  for (const char* n : names) {
-    if (std::filesystem::exists(dir / n)) return (dir / n).string();
-  }
-  return "";
-}
-
 // Middlebury 2014 scenes (any folder under `root` holding im0.png, im1.png, calib.txt and
 // disp0.pfm or disp0GT.pfm): bad1 nonocc as above (mask0nocc.png when present, else from the two
 // ground truths), and the planes' metric accuracy against the true 3D points of their pixels.
 void Middlebury2014(const std::string& root, int runs) {
   std::printf("\nMiddlebury 2014 (%s): bad1%% nonocc, and the planes' metric accuracy\n",
               root.c_str());
-  std::vector<std::filesystem::path> dirs;
-  if (std::filesystem::is_directory(root)) {
-    for (const auto& e : std::filesystem::recursive_directory_iterator(root)) {
-      if (e.is_directory() && std::filesystem::exists(e.path() / "im0.png") &&
-          std::filesystem::exists(e.path() / "im1.png") &&
-          std::filesystem::exists(e.path() / "calib.txt") &&
-          !FirstExisting(e.path(), {"disp0.pfm", "disp0GT.pfm"}).empty()) {
-        dirs.push_back(e.path());
-      }
-    }
-  }
-  std::sort(dirs.begin(), dirs.end());
+  const std::vector<std::filesystem::path> dirs = bench::Middlebury2014Scenes(root);
   if (dirs.empty()) {
     std::printf("  (no Middlebury 2014 scenes: skipped)\n");
     return;

@@ -5,6 +5,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <filesystem>
+#include <initializer_list>
+#include <string>
 #include <vector>
 
 #include <opencv2/core/utility.hpp>
@@ -30,6 +33,32 @@ inline void SetUpProcess() {
   cv::setNumThreads(1);
   mallopt(M_MMAP_THRESHOLD, 256 << 20);
   mallopt(M_TRIM_THRESHOLD, 512 << 20);
+}
+
+/// The first of `names` that exists in `dir`, or "".
+inline std::string FirstExisting(const std::filesystem::path& dir,
+                                 std::initializer_list<const char*> names) {
+  for (const char* n : names) {
+    if (std::filesystem::exists(dir / n)) return (dir / n).string();
+  }
+  return "";
+}
+
+/// The Middlebury 2014 scenes under `root`, sorted: every folder holding im0.png, im1.png,
+/// calib.txt and disp0.pfm (or disp0GT.pfm).
+inline std::vector<std::filesystem::path> Middlebury2014Scenes(const std::string& root) {
+  std::vector<std::filesystem::path> dirs;
+  if (!std::filesystem::is_directory(root)) return dirs;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(root)) {
+    if (e.is_directory() && std::filesystem::exists(e.path() / "im0.png") &&
+        std::filesystem::exists(e.path() / "im1.png") &&
+        std::filesystem::exists(e.path() / "calib.txt") &&
+        !FirstExisting(e.path(), {"disp0.pfm", "disp0GT.pfm"}).empty()) {
+      dirs.push_back(e.path());
+    }
+  }
+  std::sort(dirs.begin(), dirs.end());
+  return dirs;
 }
 
 }  // namespace stereoplanes::bench
