@@ -190,11 +190,13 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "regions thinner than this are edge strips, dissolved (0 = off), px")
       ->capture_default_str();
   c->add_option("--region-cost", o.merge.max_region_cost,
-                "largest mean SAD of a region under a neighbour's plane it adopts, grey levels")
+                "largest mean SAD of a region under a plane that explains it (its own, or a "
+                "neighbour's it adopts), grey levels")
       ->capture_default_str();
-  c->add_option("--own-region-cost", o.merge.max_own_region_cost,
-                "largest mean SAD of a region under its own plane when no neighbour's plane "
-                "explains it better, grey levels (at most --region-cost: no fallback)")
+  c->add_option(
+       "--own-region-cost", o.merge.max_own_region_cost,
+       "largest mean SAD of a region under its own plane when no neighbour's plane "
+       "explains it within --region-cost, grey levels (at most --region-cost: no fallback)")
       ->capture_default_str();
   c->add_option("--own-cost-rise", o.merge.own_plane_min_cost_rise,
                 "... when shifting that plane by --own-shift either way raises the cost by this "
