@@ -58,8 +58,8 @@ struct ScenePlane {
   double area_m2 = 0;     ///< visible area, square metres
   int area_px = 0;        ///< visible area, pixels
   /// in [0, 1]; `planes`: 1 - the mean colour SAD of its pixels under it over the largest that
-  /// explains them (merge::MergeOptions::max_region_cost), 0 for a plane kept on its own
-  /// matches beyond that (MergeOptions::max_own_region_cost)
+  /// explains them (merge::MergeOptions::max_region_cost); 0 when they cost more (a plane its
+  /// regions kept on their own matches: MergeOptions::max_own_region_cost)
   double confidence = 0;
   OrientationSource orientation = OrientationSource::kMeasured;
   int orientation_reference = -1;  ///< the plane id behind kParallel / kPerpendicular, else -1
