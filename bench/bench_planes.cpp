@@ -245,6 +245,16 @@ SceneScore ScoreScene(const synth::RenderedFrame& f, const SceneCase& c, int ref
   return sc;
 }
 
+// The pipeline's per-stage medians, one line.
+void PrintStages(std::map<std::string, std::vector<double>>& stage_ms) {
+  std::printf("  stages:");
+  for (const char* s : {"segment", "boundary", "ground", "match", "ground check", "fit", "split",
+                        "rematch", "estimate", "refit", "merge", "prior", "refine", "scene"}) {
+    std::printf(" %s %.1f", s, Median(stage_ms[s]));
+  }
+  std::printf(" (ms)\n");
+}
+
 // Middlebury 2014 scenes (any folder under `root` holding im0.png, im1.png, calib.txt and
 // disp0.pfm or disp0GT.pfm): bad1 nonocc as above (mask0nocc.png when present, else from the two
 // ground truths), and the planes' metric accuracy against the true 3D points of their pixels.
@@ -291,10 +301,12 @@ void Middlebury2014(const std::string& root, int runs) {
       planes::PlanesResult pr;
       cv::Mat1f sgbm;
       std::vector<double> ours_ms, sgbm_ms;
+      std::map<std::string, std::vector<double>> stage_ms;
       for (int k = 0; k < runs; ++k) {
         auto t = std::chrono::steady_clock::now();
         pr = planes::EstimatePlanes({l, r, calib, std::nullopt}, po);
         ours_ms.push_back(Ms(t));
+        for (const auto& st : pr.timings) stage_ms[st.stage].push_back(st.ms);
         t = std::chrono::steady_clock::now();
         sgbm = Sgbm(l, r, sgbm_ndisp);
         sgbm_ms.push_back(Ms(t));
@@ -314,6 +326,9 @@ void Middlebury2014(const std::string& root, int runs) {
                   ours ? ours->bad_percent[1] : -1.0, peer ? peer->bad_percent[1] : -1.0, pm.within,
                   pm.summarised, pm.median_normal_error_deg, pm.within_depth_percent,
                   pm.mean_rms_to_estimate_mm, Median(ours_ms) / Median(sgbm_ms));
+      std::printf("  %-24s planes %.1f ms, StereoSGBM %.1f ms;", "", Median(ours_ms),
+                  Median(sgbm_ms));
+      PrintStages(stage_ms);
     } catch (const std::exception& e) {
       std::printf("  %-24s failed: %s\n", name.c_str(), e.what());
     }
@@ -432,12 +447,7 @@ void PrintSpeed(int runs, const std::vector<double>& ours_ms, const std::vector<
   std::printf("\nSpeed on room/mixed 640x480, single thread, median of %d runs:\n", runs);
   std::printf("  planes %.1f ms, StereoSGBM %.1f ms, ratio planes/SGBM = %.2f\n", Median(ours_ms),
               Median(sgbm_ms), Median(ours_ms) / Median(sgbm_ms));
-  std::printf("  stages:");
-  for (const char* s : {"segment", "boundary", "ground", "match", "ground check", "fit", "split",
-                        "rematch", "estimate", "refit", "merge", "prior", "refine", "scene"}) {
-    std::printf(" %s %.1f", s, Median(stage_ms[s]));
-  }
-  std::printf(" (ms)\n");
+  PrintStages(stage_ms);
 }
 
 // The real scenes under `data`: Middlebury 2001-2006, then 2014.
