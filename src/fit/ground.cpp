@@ -85,13 +85,50 @@ std::optional<GroundEstimate> EstimateGround(
   const PlaneFit f = FitDisparityPlane(all, fit, 0x47524F554E44ull);  // "GROUND"
   if (!f.success || f.inliers < o.min_points || !near_up(f.plane)) return std::nullopt;
   std::vector<DisparityPoint> inliers;
-  for (std::size_t k = 0; k < all.size(); ++k) {
-    if (f.is_inlier[k]) inliers.push_back(all[k]);
+  std::vector<int> region_of;  // per inlier, its index in g.regions
+  {
+    std::size_t k = 0;
+    for (std::size_t j = 0; j < g.regions.size(); ++j) {
+      for (std::size_t e = 0; e < points[g.regions[j]].size(); ++e, ++k) {
+        if (!f.is_inlier[k]) continue;
+        inliers.push_back(all[k]);
+        region_of.push_back(static_cast<int>(j));
+      }
+    }
   }
-  g.normal_sigma_deg = NormalSigmaDeg(inliers, f.plane, calib);
-  if (!(g.normal_sigma_deg <= o.max_normal_sigma_deg)) return std::nullopt;
+  g.statistical_normal_sigma_deg = NormalSigmaDeg(inliers, f.plane, calib);
+  if (!(g.statistical_normal_sigma_deg <= o.max_normal_sigma_deg)) return std::nullopt;
   const auto plane = PlaneFromDisparityPlane(f.plane, calib);
   if (!plane) return std::nullopt;
+  // The jackknife over the regions with inliers: sigma^2 = (m - 1) / m * sum |n_j - n|^2, n_j
+  // the least-squares normal without region j, n the mean of those (small angles).
+  std::vector<Eigen::Vector3d> without;
+  for (std::size_t j = 0; j < g.regions.size(); ++j) {
+    std::vector<DisparityPoint> rest;
+    bool had = false;
+    for (std::size_t k = 0; k < inliers.size(); ++k) {
+      if (region_of[k] == static_cast<int>(j)) {
+        had = true;
+      } else {
+        rest.push_back(inliers[k]);
+      }
+    }
+    if (!had) continue;
+    const auto dp = LeastSquaresPlane(rest);
+    const auto p = dp ? PlaneFromDisparityPlane(*dp, calib) : std::nullopt;
+    if (p) without.push_back(p->normal.dot(plane->normal) < 0 ? -p->normal : p->normal);
+  }
+  double jackknife_deg = 0;
+  if (without.size() >= 3) {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& v : without) mean += v;
+    mean /= static_cast<double>(without.size());
+    double sq = 0;
+    for (const Eigen::Vector3d& v : without) sq += (v - mean).squaredNorm();
+    const double m = static_cast<double>(without.size());
+    jackknife_deg = std::sqrt((m - 1) / m * sq) * 180.0 / std::numbers::pi;
+  }
+  g.normal_sigma_deg = std::max(g.statistical_normal_sigma_deg, jackknife_deg);
   g.plane = f.plane;
   g.plane_in_cam = *plane;
   g.points = f.inliers;

@@ -73,6 +73,39 @@ Regions Room() {
   return g;
 }
 
+// A floor of six regions, each of many points with 0.1 px noise: the statistical uncertainty of
+// its normal is small, and the regions agree, so the jackknife over them adds nothing much. The
+// same floor with each region's points tilted by up to 0.1 degrees (a floor not quite flat, a
+// bias of some regions' matches): the refit's residuals stay within its band and its statistical
+// uncertainty barely moves, but the jackknife over the regions sees their disagreement.
+TEST(Ground, TheNormalsUncertaintyIncludesTheRegionsDisagreement) {
+  auto floor_of = [](double tilt_deg) {
+    Regions g;
+    for (int j = 0; j < 6; ++j) {
+      const double t = (j % 3 - 1) * tilt_deg * kDeg;  // -tilt, 0, +tilt about the camera's x
+      const Eigen::Vector3d n(0, kUp.y() * std::cos(t) - kUp.z() * std::sin(t),
+                              kUp.y() * std::sin(t) + kUp.z() * std::cos(t));
+      const double x0 = 100.0 * j + 20;
+      g.Add(Points(Disp(n, 0.3), 200, x0, x0 + 90, 300, 480, 0.0, 10 + j), 20000);
+    }
+    return g;
+  };
+  const GroundEstimateOptions o;
+  const Regions flat = floor_of(0), tilted = floor_of(0.1);
+  const auto a =
+      EstimateGround(flat.plane, flat.points, flat.area, 640 * 480, Calib(), FitOptions{}, o);
+  const auto b =
+      EstimateGround(tilted.plane, tilted.points, tilted.area, 640 * 480, Calib(), FitOptions{}, o);
+  ASSERT_TRUE(a && b);
+  EXPECT_EQ(a->regions.size(), 6u);
+  EXPECT_EQ(b->regions.size(), 6u);
+  EXPECT_LT(a->normal_sigma_deg, 0.05);
+  EXPECT_LT(a->normal_sigma_deg, 2 * a->statistical_normal_sigma_deg);
+  EXPECT_LT(b->statistical_normal_sigma_deg, 0.05);
+  EXPECT_GT(b->normal_sigma_deg, 3 * b->statistical_normal_sigma_deg);
+  EXPECT_GT(b->normal_sigma_deg, 0.05);
+}
+
 TEST(Ground, TheLargestLevelSurfaceBelowTheCameraIsTheGround) {
   const Regions g = Room();
   const auto est = EstimateGround(g.plane, g.points, g.area, 640 * 480, Calib(), FitOptions{},

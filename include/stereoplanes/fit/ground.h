@@ -45,7 +45,14 @@ struct GroundEstimate {
   DisparityPlane plane;
   std::vector<int> regions;  ///< the regions that agree with it, ascending
   int points = 0;            ///< the refit's inliers
+  /// The normal's standard uncertainty, degrees: the larger of the refit's statistical one
+  /// (its residuals, as if independent) and the jackknife over its regions (the refit's inliers
+  /// refitted by least squares without each region in turn), which sees what the regions
+  /// disagree on: a floor that is not quite flat, a bias of some regions' matches. On the real
+  /// Motorcycle the statistical one is 0.02 degrees where the estimate is 0.42 degrees off the
+  /// plane fitted to the true points of its pixels. max_normal_sigma_deg gates the statistical one.
   double normal_sigma_deg = 90;
+  double statistical_normal_sigma_deg = 90;  ///< the refit's alone
 };
 
 /// Whether a disparity plane's camera-frame normal is within `max_tilt_deg` of the camera's

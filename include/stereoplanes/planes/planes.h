@@ -146,7 +146,8 @@ struct PlanesResult {
   std::vector<bool> ground_regions;    ///< per region: labelled ground by the global match
   std::optional<Plane> ground_in_cam;  ///< the ground used: given, estimated, or none
   bool ground_estimated = false;       ///< ground_in_cam was estimated
-  /// The estimated ground's regions and the standard uncertainty of its normal, degrees.
+  /// The estimated ground's regions and the standard uncertainty of its normal, degrees
+  /// (fit::GroundEstimate::normal_sigma_deg: its refit's, or the jackknife over its regions').
   std::vector<int> ground_estimate_regions;
   double ground_normal_sigma_deg = 0;
   /// The right camera's response, compensated: estimated on the ground before the local match,
