@@ -42,10 +42,10 @@ cp "$data/motorcycle_left.png" "$tmp/scene/im0.png"
 cp "$data/motorcycle_right.png" "$tmp/scene/im1.png"
 python3 - "$data/motorcycle_disp.npz" "$tmp/scene" <<'EOF'
 # The npz holds one little-endian float32 array (500, 741), inf or NaN where there is no ground
-# truth.
-# It is written as a Middlebury PFM (little-endian, rows bottom to top, +inf = no ground truth),
-# with the calibration scikit-image documents for the downsampled images (Middlebury's own
-# cam0/cam1/doffs/baseline divided by 4; ndisp is the full scene's 280 / 4).
+# truth. It is written as a Middlebury PFM (little-endian, rows bottom to top, +inf = no ground
+# truth), with the calibration scikit-image documents for the downsampled images (Middlebury's
+# own cam0/cam1/doffs/baseline divided by 4); ndisp 70 covers the ground truth's 7.2-59.9 px with
+# a margin, and vmin/vmax bound it.
 import ast, math, struct, sys, zipfile
 
 npz, dst = sys.argv[1], sys.argv[2]
