@@ -103,18 +103,15 @@ std::optional<GroundEstimate> EstimateGround(
   // The jackknife over the regions with inliers: sigma^2 = (m - 1) / m * sum |n_j - n|^2, n_j
   // the least-squares normal without region j, n the mean of those (small angles).
   std::vector<Eigen::Vector3d> without;
+  std::vector<bool> use(inliers.size());
   for (std::size_t j = 0; j < g.regions.size(); ++j) {
-    std::vector<DisparityPoint> rest;
     bool had = false;
     for (std::size_t k = 0; k < inliers.size(); ++k) {
-      if (region_of[k] == static_cast<int>(j)) {
-        had = true;
-      } else {
-        rest.push_back(inliers[k]);
-      }
+      use[k] = region_of[k] != static_cast<int>(j);
+      had |= !use[k];
     }
     if (!had) continue;
-    const auto dp = LeastSquaresPlane(rest);
+    const auto dp = LeastSquaresPlane(inliers, &use);
     const auto p = dp ? PlaneFromDisparityPlane(*dp, calib) : std::nullopt;
     if (p) without.push_back(p->normal.dot(plane->normal) < 0 ? -p->normal : p->normal);
   }
