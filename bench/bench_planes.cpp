@@ -13,7 +13,7 @@
 //   [--ownership-leave-one-out 0|1] [--ownership-behind PX] [--silhouette 0|1]
 //   [--ground-tilt DEG] [--ground-check 0|1] [--contact-front PX] [--only SCENE]
 //   [--min-hole-perimeter PX] [--ownership-credit C] [--fragment-chroma C] [--region-cost C]
-//   [--own-region-cost C] [--own-cost-rise R] [--own-shift PX]
+//   [--own-region-cost C] [--own-cost-rise R] [--own-shift PX] [--own-depth-ratio R]
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
 //   --estimate-ground 0: nor is it estimated; --arm-table 1: the arm scene, which has no
 //   ground, is given its table top as one; --only arm/mixed: the multi-layout summary of that
@@ -46,6 +46,7 @@
 
 #include "bench_util.h"
 #include "stereoplanes/eval/disparity_eval.h"
+#include "stereoplanes/eval/peer.h"
 #include "stereoplanes/eval/plane_eval.h"
 #include "stereoplanes/eval/plane_metric_eval.h"
 #include "stereoplanes/fit/fit.h"
@@ -62,19 +63,6 @@ using namespace stereoplanes;
 using bench::FirstExisting;
 using bench::Median;
 using bench::Ms;
-
-cv::Mat1f Sgbm(const cv::Mat& l, const cv::Mat& r, int ndisp) {
-  auto sg = cv::StereoSGBM::create(0, ndisp, 5, 8 * 3 * 25, 32 * 3 * 25, 1, 0, 10, 100, 2,
-                                   cv::StereoSGBM::MODE_SGBM);
-  cv::Mat d16;
-  sg->compute(l, r, d16);
-  cv::Mat1f d;
-  d16.convertTo(d, CV_32F, 1.0 / 16);
-  for (float& v : d) {
-    if (v <= 0) v = std::numeric_limits<float>::infinity();
-  }
-  return d;
-}
 
 struct SceneCase {
   const char* name;
@@ -126,6 +114,7 @@ double g_region_cost = -1;        // --region-cost: MergeOptions::max_region_cos
 double g_own_cost = -1;           // --own-region-cost: MergeOptions::max_own_region_cost
 double g_own_rise = -1;           // --own-cost-rise: MergeOptions::own_plane_min_cost_rise
 double g_own_shift = -1;          // --own-shift: MergeOptions::own_plane_shift_px
+double g_own_ratio = -1;          // --own-depth-ratio: MergeOptions::own_plane_exempt_depth_ratio
 std::string g_only;               // --only NAME: the multi-layout summary of that scene case only
 
 // The options the flags change, on the synthetic scenes and the Middlebury pairs alike.
@@ -166,6 +155,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_own_cost > 0) o.merge.max_own_region_cost = g_own_cost;
   if (g_own_rise > 0) o.merge.own_plane_min_cost_rise = g_own_rise;
   if (g_own_shift > 0) o.merge.own_plane_shift_px = g_own_shift;
+  if (g_own_ratio > 0) o.merge.own_plane_exempt_depth_ratio = g_own_ratio;
   if (g_refine_diff >= 0) o.segment.boundary_refine_min_difference = g_refine_diff;
   if (g_contact_front >= 0) o.ground_contact_max_front_px = g_contact_front;
   if (g_ground_check >= 0) o.ground_check.enabled = g_ground_check != 0;
@@ -308,7 +298,7 @@ void Middlebury2014(const std::string& root, int runs) {
         ours_ms.push_back(Ms(t));
         for (const auto& st : pr.timings) stage_ms[st.stage].push_back(st.ms);
         t = std::chrono::steady_clock::now();
-        sgbm = Sgbm(l, r, sgbm_ndisp);
+        sgbm = eval::PeerSgbmDisparity(l, r, sgbm_ndisp);
         sgbm_ms.push_back(Ms(t));
       }
       // Named reports: Find points into them.
@@ -504,7 +494,9 @@ void RealScenes(const std::string& data, int runs) {
       std::printf("  %s failed: %s\n", m.name, e.what());
     }
     const double peer =
-        eval::EvaluateDisparity(gl, Sgbm(l, r, m.ndisp), masks, eo).Find("nonocc")->bad_percent[1];
+        eval::EvaluateDisparity(gl, eval::PeerSgbmDisparity(l, r, m.ndisp), masks, eo)
+            .Find("nonocc")
+            ->bad_percent[1];
     std::printf("  %-11s stereoplanes %6.2f   StereoSGBM %6.2f\n", m.name, ours, peer);
   }
   if (!any) std::printf("  (no Middlebury scenes under %s: skipped)\n", data.c_str());
@@ -552,6 +544,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--own-region-cost")) g_own_cost = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--own-cost-rise")) g_own_rise = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--own-shift")) g_own_shift = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--own-depth-ratio")) g_own_ratio = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--boundary-refine-difference"))
       g_refine_diff = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-decided-share")) g_split_share = std::atof(argv[i + 1]);
@@ -627,7 +620,7 @@ int main(int argc, char** argv) {
     const auto masks = eval::DeriveDisparityMasks(f.disparity_left, f.disparity_right, eo);
     if (c.family == synth::SceneFamily::kRoom && c.texture == synth::TextureMode::kMixed) {
       const int ndisp = ((po.match.max_disparity_px + 16) / 16) * 16;
-      const cv::Mat1f sg = Sgbm(f.left, f.right, ndisp);
+      const cv::Mat1f sg = eval::PeerSgbmDisparity(f.left, f.right, ndisp);
       const auto se = eval::EvaluateDisparity(f.disparity_left, sg, masks, eo);
       std::printf("%-14s %5s %5s %6s %9s %10s %8.2f %8.1f  (StereoSGBM, same pair)\n", "", "", "",
                   "", "", "", se.Find("nonocc")->bad_percent[1],
@@ -645,7 +638,7 @@ int main(int argc, char** argv) {
         ours_ms.push_back(Ms(t));
         for (const auto& s : rr.timings) stage_ms[s.stage].push_back(s.ms);
         t = std::chrono::steady_clock::now();
-        Sgbm(f.left, f.right, ndisp);
+        eval::PeerSgbmDisparity(f.left, f.right, ndisp);
         sgbm_ms.push_back(Ms(t));
       }
     }

@@ -61,9 +61,9 @@ sp_add_stage(fit
 # Scores against ground truth; after fit, whose robust plane fit judges the truth's own points.
 sp_add_stage(eval
   SOURCES eval/disparity_eval.cpp eval/plane_eval.cpp eval/plane_metric_eval.cpp
-          eval/trajectory_eval.cpp
+          eval/trajectory_eval.cpp eval/peer.cpp
   PUBLIC_DEPS stereoplanes_core
-  PRIVATE_DEPS stereoplanes_fit opencv_imgproc)
+  PRIVATE_DEPS stereoplanes_fit opencv_imgproc opencv_calib3d)
 
 sp_add_stage(merge
   SOURCES merge/merge.cpp merge/line_prior.cpp

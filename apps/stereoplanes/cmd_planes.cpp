@@ -204,6 +204,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
       ->capture_default_str();
   c->add_option("--own-shift", o.merge.own_plane_shift_px, "the disparity shift of that test, px")
       ->capture_default_str();
+  c->add_option("--own-depth-ratio", o.merge.own_plane_exempt_depth_ratio,
+                "... or, without that test, when the plane's depth over the region's box varies "
+                "by at most this factor (1: the test for every fallback)")
+      ->capture_default_str();
   c->add_option("--merge-disparity", o.merge.max_disparity_difference_px,
                 "largest disparity difference of merged planes, px")
       ->capture_default_str();

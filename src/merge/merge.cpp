@@ -41,6 +41,9 @@ void MergeOptions::Check() const {
               "must be > 0");
   CheckOption(own_plane_min_cost_rise >= 1, "MergeOptions.own_plane_min_cost_rise",
               own_plane_min_cost_rise, "must be >= 1");
+  CheckOption(std::isfinite(own_plane_exempt_depth_ratio) && own_plane_exempt_depth_ratio >= 1,
+              "MergeOptions.own_plane_exempt_depth_ratio", own_plane_exempt_depth_ratio,
+              "must be finite and >= 1");
   CheckOption(max_disparity_difference_px > 0, "MergeOptions.max_disparity_difference_px",
               max_disparity_difference_px, "must be > 0");
   CheckOption(max_angle_deg > 0, "MergeOptions.max_angle_deg", max_angle_deg, "must be > 0");
@@ -102,9 +105,19 @@ MergeResult MergePlanes(const cv::Mat3b& left, const cv::Mat3b& right, const Seg
     if (c <= o.max_region_cost) {
       plane[r] = hyp[r].plane;
     } else if (c <= own_limit) {
-      // ... and only when it is a clear minimum of the cost: the plane shifted by
-      // own_plane_shift_px either way costs more by own_plane_min_cost_rise.
+      // ... when its depth varies little over the region's box (its disparities at the box's
+      // corners within a factor own_plane_exempt_depth_ratio, all positive) ...
       const DisparityPlane& p = *hyp[r].plane;
+      const cv::Rect& box = seg.regions[r].bbox;
+      const double x1 = box.x + box.width - 1, y1 = box.y + box.height - 1;
+      const double d[4] = {p.At(box.x, box.y), p.At(x1, box.y), p.At(box.x, y1), p.At(x1, y1)};
+      const auto [dmin, dmax] = std::minmax_element(d, d + 4);
+      if (*dmin > 0 && *dmax <= o.own_plane_exempt_depth_ratio * *dmin) {
+        own_fallback[r] = true;
+        continue;
+      }
+      // ... or else when it is a clear minimum of the cost: the plane shifted by
+      // own_plane_shift_px either way costs more by own_plane_min_cost_rise.
       const double s = o.own_plane_shift_px;
       const double shifted = std::min(cost(r, DisparityPlane{p.a, p.b, p.c + s}),
                                       cost(r, DisparityPlane{p.a, p.b, p.c - s}));

@@ -1,5 +1,6 @@
 #include "stereoplanes/eval/disparity_eval.h"
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "stereoplanes/core/error.h"
+#include "stereoplanes/eval/peer.h"
 #include "stereoplanes/io/disparity_io.h"
 #include "stereoplanes/synth/synth.h"
 #include "test_util.h"
@@ -171,6 +173,42 @@ TEST(DisparityEval, RealMiddleburyVenusWhenPresent) {
   EXPECT_DOUBLE_EQ(s.bad_percent[1],
                    100.0 * static_cast<double>(shifted) / static_cast<double>(s.pixels));
   EXPECT_DOUBLE_EQ(s.bad_percent[2], 0.0);
+}
+
+// The StereoSGBM peer on a strongly textured synthetic wall: a disparity within 1 px of the
+// truth on most pixels, +inf (never 0 or negative) where it gives none, and some of those (its
+// uniqueness and speckle filters, the left border it cannot match). Bad input is refused.
+TEST(PeerSgbm, MatchesATexturedSceneAndMarksWhatItLeavesInvalid) {
+  synth::SynthOptions so;
+  so.family = synth::SceneFamily::kWall;
+  so.texture = synth::TextureMode::kStrong;
+  so.width = 320;
+  so.height = 240;
+  so.fx = 250;
+  const auto f = synth::RenderFrame(synth::MakeScene(so), 0);
+  double max_gt = 0;
+  cv::minMaxLoc(f.disparity_left, nullptr, &max_gt);
+  const cv::Mat1f d = PeerSgbmDisparity(f.left, f.right, static_cast<int>(max_gt) + 8);
+  ASSERT_EQ(d.size(), f.left.size());
+  int invalid = 0, valid = 0, within = 0;
+  for (int y = 0; y < d.rows; ++y) {
+    for (int x = 0; x < d.cols; ++x) {
+      const float v = d(y, x);
+      if (std::isinf(v)) {
+        ++invalid;
+        continue;
+      }
+      ASSERT_GT(v, 0);
+      ++valid;
+      within += std::abs(v - f.disparity_left(y, x)) <= 1;
+    }
+  }
+  EXPECT_GT(invalid, 0);
+  EXPECT_GT(valid, d.rows * d.cols / 2);
+  EXPECT_GT(within, 0.75 * valid);  // 82 % (the wall is seen at a grazing angle)
+  const cv::Mat half = f.right(cv::Rect(0, 0, 160, 240));
+  EXPECT_THROW(PeerSgbmDisparity(f.left, half, 64), Error);
+  EXPECT_THROW(PeerSgbmDisparity(f.left, f.right, 0), Error);
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include "stereoplanes/merge/merge.h"
 
+#include <algorithm>
 #include <limits>
 #include <map>
 #include <numbers>
@@ -78,7 +79,8 @@ TEST(Merge, RejoinsAPlaneSplitInTwoAndFillsAPlanelessRegion) {
 // A region whose own plane explains its pixels only within max_own_region_cost (a textured or
 // slightly curved surface of a real image) keeps it when no neighbour's plane explains them
 // better, and takes a neighbour's plane that does; a plane that is not a clear minimum of the
-// cost (shifted by a pixel it costs less) is no fallback. The floor of the room in two halves:
+// cost (shifted by a pixel it costs less) is no fallback, unless its depth varies little over
+// the region. The floor of the room in two halves:
 // the left one with the true plane; the right one with a plane that turns about the half's
 // centre column, 1.2 px off at its sides, whose cost lies between max_region_cost and
 // max_own_region_cost.
@@ -137,10 +139,25 @@ TEST(Merge, AnOwnPlaneAboveTheCostLimitIsAFallbackANeighboursBetterPlaneOverride
     no_fallback.max_own_region_cost = o.max_region_cost;
     EXPECT_EQ(merge(hyp, no_fallback).group_of_region[1], -1);
   }
-  {  // A plane a pixel's shift makes cheaper is no fallback, within the cost limit or not.
+  // The shifted plane's depth over the right half's box (its corners) varies by this factor.
+  const cv::Rect box = seg.regions[1].bbox;
+  const double x1 = box.x + box.width - 1, y1 = box.y + box.height - 1;
+  const double d[4] = {shifted.At(box.x, box.y), shifted.At(x1, box.y), shifted.At(box.x, y1),
+                       shifted.At(x1, y1)};
+  const auto [far, near] = std::minmax_element(d, d + 4);
+  ASSERT_GT(*far, 0);
+  const double depth_ratio = *near / *far;
+  {  // A plane a pixel's shift makes cheaper is no fallback, within the cost limit or not ...
     std::vector<RegionHypothesis> off = hyp;
     off[1].plane = shifted;
+    ASSERT_GT(depth_ratio, o.own_plane_exempt_depth_ratio);  // the default tests it
     EXPECT_EQ(merge(off, o).group_of_region[1], -1);
+    // ... unless its depth varies little over its region's box: then it is not tested.
+    MergeOptions exempt = o;
+    exempt.own_plane_exempt_depth_ratio = 1.01 * depth_ratio;
+    EXPECT_GE(merge(off, exempt).group_of_region[1], 0);
+    exempt.own_plane_exempt_depth_ratio = 0.99 * depth_ratio;
+    EXPECT_EQ(merge(off, exempt).group_of_region[1], -1);
   }
   // The left half with the true plane, which explains the right half better: it takes that.
   hyp[0].plane = gt;

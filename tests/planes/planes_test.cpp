@@ -9,6 +9,7 @@
 
 #include "stereoplanes/core/error.h"
 #include "stereoplanes/eval/disparity_eval.h"
+#include "stereoplanes/eval/peer.h"
 #include "stereoplanes/eval/plane_eval.h"
 #include "stereoplanes/io/calib_io.h"
 #include "stereoplanes/io/disparity_io.h"
@@ -886,10 +887,11 @@ TEST(Planes, WithoutAGroundTheRightCamerasResponseComesFromThePlanes) {
 // A real scene: Middlebury 2014's Motorcycle at a quarter of its size, as Debian's
 // python3-skimage ships it (`make real-data` puts it in .cache/realdata), without a ground.
 // Scored as mbeval.py scores it without a right ground truth (every pixel with ground truth,
-// invalid counted as bad, 10 px border): bad1 25.6 % with 84 % of the pixels given a
-// disparity (StereoSGBM on the same pair 21.6 %, docs/BENCHMARKS.md); with the planes of
+// invalid counted as bad, 10 px border): bad1 20.7 % with 92 % of the pixels given a
+// disparity, better than StereoSGBM on the same pair (21.6 %, peer_sgbm.py's settings; the
+// first version of this test, session 35: 25.6 %, docs/BENCHMARKS.md). With the planes of
 // regions whose own plane explains them less well than max_region_cost dropped, as before
-// session 35, 35.2 % and 70 %.
+// session 35, 35.2 % and 70 %; with the shift test for every fallback plane 25.6 %.
 TEST(Planes, RealMotorcycleMostPixelsWithinAPixelWhenPresent) {
   const std::string base = std::string(SP_REAL_DATA_DIR) + "/middlebury2014/Motorcycle-quarter/";
   if (!std::filesystem::exists(base + "disp0.pfm")) {
@@ -912,11 +914,18 @@ TEST(Planes, RealMotorcycleMostPixelsWithinAPixelWhenPresent) {
                 .Find("all");
   };
   const eval::MaskScore s = score(o);
-  EXPECT_LT(s.bad_percent[1], 27.0);
-  EXPECT_GT(s.coverage_percent, 80.0);
+  // StereoSGBM as ../shared/tools/peer_sgbm.py (and bench_planes) runs it.
+  const cv::Mat1f peer = eval::PeerSgbmDisparity(l, r, calib.ndisp);
+  const double peer_bad1 = eval::EvaluateDisparity(gt, peer, masks, eo).Find("all")->bad_percent[1];
+  EXPECT_GT(peer_bad1, 21.0);  // the peer as measured: 21.63 %
+  EXPECT_LT(s.bad_percent[1], peer_bad1);
+  EXPECT_GT(s.coverage_percent, 90.0);
   PlanesOptions no_fallback = o;
   no_fallback.merge.max_own_region_cost = o.merge.max_region_cost;
-  EXPECT_GT(score(no_fallback).bad_percent[1], s.bad_percent[1] + 5);
+  EXPECT_GT(score(no_fallback).bad_percent[1], s.bad_percent[1] + 10);
+  PlanesOptions all_shift_tested = o;
+  all_shift_tested.merge.own_plane_exempt_depth_ratio = 1;
+  EXPECT_GT(score(all_shift_tested).bad_percent[1], s.bad_percent[1] + 3);
 }
 
 TEST(Planes, GroundFromAttitude) {

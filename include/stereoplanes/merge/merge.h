@@ -39,6 +39,15 @@ struct MergeOptions {
   /// (docs/BENCHMARKS.md, session 35).
   double own_plane_shift_px = 1.0;
   double own_plane_min_cost_rise = 1.1;
+  /// ... or, without the shift test, when the plane's depth over the region's box varies by at
+  /// most this factor (deepest corner over nearest, all in front of the camera), >= 1. A uniform
+  /// region costs about the same under nearby shifts, so the test refuses the right planes of
+  /// textureless surfaces too; the plane it is there for leans far from its points (through an
+  /// occluder's edge at 22 px and the wall behind at 12-15 px, its box spanning 0-23 px) and
+  /// varies far more. 2: the Motorcycle 25.6 -> 20.7 % (StereoSGBM 21.6 %), the rooms' bad1
+  /// 4.4-5.5 -> 3.2-5.2 %, the same planes within (docs/BENCHMARKS.md, session 36); 1 = the test
+  /// for every fallback but fronto-parallel ones.
+  double own_plane_exempt_depth_ratio = 2.0;
   /// Two planes are "the same" when their disparities differ by at most this at the corners of
   /// both regions' boxes, pixels, > 0 ...
   double max_disparity_difference_px = 0.6;
