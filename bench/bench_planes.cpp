@@ -217,9 +217,14 @@ SceneScore ScoreScene(const synth::RenderedFrame& f, const SceneCase& c, int ref
     if (!m.summarised || !gp || gp->centroid_in_cam.z() > 4.0) continue;
     ++sc.gt;
     if (per_plane) {
-      std::printf("    %-20s %7d px  est %3d  iou %.2f  normal %6.2f deg  depth %6.2f %%\n",
-                  m.gt_name.c_str(), m.gt_area_px, m.est_id, m.iou, m.normal_error_deg,
-                  100 * m.depth_error_relative);
+      // The estimate's stated normal uncertainty (fit::NormalSigmaDeg) beside its error.
+      const ScenePlane* ep = r.scene.FindPlane(m.est_id);
+      std::printf(
+          "    %-20s %7d px  est %3d  iou %.2f  normal %6.2f deg  depth %6.2f %%  sigma %6.2f deg "
+          "%s\n",
+          m.gt_name.c_str(), m.gt_area_px, m.est_id, m.iou, m.normal_error_deg,
+          100 * m.depth_error_relative, ep ? ep->fit_normal_sigma_deg : -1.0,
+          ep ? ToString(ep->orientation) : "-");
     }
     if (!m.found) continue;
     ++sc.found;

@@ -182,6 +182,12 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--fit-range-margin", o.fit_range_margin_px,
                 "planes stay within the search range widened by this, px")
       ->capture_default_str();
+  c->add_option("--sigma-min-match", o.normal_sigma_min_match_px,
+                "the reported normal uncertainty takes the matches' noise as at least this, px")
+      ->capture_default_str();
+  c->add_option("--sigma-min-contact", o.normal_sigma_min_contact_px,
+                "... and the ground contacts' as at least this, px")
+      ->capture_default_str();
   c->add_option("--max-extrapolation", o.max_extrapolation_depth_ratio,
                 "a pixel takes its plane's depth only up to this times the plane's farthest "
                 "supporting point (0 = no limit)")

@@ -181,31 +181,61 @@ ImageSpread SpreadOfCovariance(double cxx, double cyy, double cxy) {
 }
 
 double NormalSigmaDeg(const std::vector<DisparityPoint>& pts, const DisparityPlane& plane,
-                      const StereoCalibration& calib) {
+                      const StereoCalibration& calib, double min_match_sigma_px,
+                      double min_contact_sigma_px) {
   const int n = static_cast<int>(pts.size());
   if (n < 4) return 90.0;
-  double mx = 0, my = 0, sq = 0;
+  // Matches and ground contacts are measured differently (a sub-pixel match against an edge
+  // found on the ground's texture): each kind has its own residual variance, over its share of
+  // the n - 3 degrees of freedom, and the points are weighted by its inverse.
+  double mx = 0, my = 0;
+  double sq[2] = {0, 0};
+  int count[2] = {0, 0};
   for (const DisparityPoint& q : pts) {
     mx += q.x_px;
     my += q.y_px;
     const double e = q.disparity_px - plane.At(q.x_px, q.y_px);
-    sq += e * e;
+    sq[q.contact] += e * e;
+    ++count[q.contact];
   }
   mx /= n;
   my /= n;
+  // Points along one image line make the normal matrix singular, and LDLT's solve then quietly
+  // drops the free direction (a pseudo-inverse): its pivots, not rcond, tell (a zero pivot, to
+  // rounding).
+  auto singular = [](const Eigen::LDLT<Eigen::Matrix3d>& ldlt) {
+    const Eigen::Vector3d pivots = ldlt.vectorD();
+    return ldlt.info() != Eigen::Success || ldlt.rcond() < 1e-12 ||
+           !(pivots.minCoeff() > 1e-12 * pivots.maxCoeff());
+  };
   Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
   for (const DisparityPoint& q : pts) {
     const Eigen::Vector3d v(q.x_px - mx, q.y_px - my, 1.0);
     ata += v * v.transpose();
   }
-  const Eigen::LDLT<Eigen::Matrix3d> ldlt(ata);
-  if (ldlt.info() != Eigen::Success || ldlt.rcond() < 1e-12) return 90.0;
+  if (singular(Eigen::LDLT<Eigen::Matrix3d>(ata))) return 90.0;
+  double variance[2] = {0, 0};
+  for (int k = 0; k < 2; ++k) {
+    const double dof = count[k] * (n - 3.0) / n;
+    variance[k] = dof > 0 ? sq[k] / dof : 0.0;
+  }
+  variance[0] = std::max(variance[0], min_match_sigma_px * min_match_sigma_px);
+  variance[1] = std::max(variance[1], min_contact_sigma_px * min_contact_sigma_px);
+  const double largest = std::max(variance[0], variance[1]);
+  if (!(largest > 0)) return 0.0;  // an exact fit
+  // (A kind whose points fit exactly counts as far more precise than the other.)
+  Eigen::Matrix3d weighted = Eigen::Matrix3d::Zero();
+  for (const DisparityPoint& q : pts) {
+    const Eigen::Vector3d v(q.x_px - mx, q.y_px - my, 1.0);
+    weighted += v * v.transpose() / std::max(variance[q.contact], 1e-12 * largest);
+  }
+  const Eigen::LDLT<Eigen::Matrix3d> ldlt(weighted);
+  if (singular(ldlt)) return 90.0;
   // Centred parameters (a, b, c') with c = c' - a mx - b my.
   Eigen::Matrix3d t = Eigen::Matrix3d::Identity();
   t(2, 0) = -mx;
   t(2, 1) = -my;
-  const Eigen::Matrix3d cov =
-      sq / (n - 3) * t * ldlt.solve(Eigen::Matrix3d::Identity()) * t.transpose();
+  const Eigen::Matrix3d cov = t * ldlt.solve(Eigen::Matrix3d::Identity()) * t.transpose();
   const auto normal = [&](const Eigen::Vector3d& p) -> std::optional<Eigen::Vector3d> {
     const auto pl = PlaneFromDisparityPlane(DisparityPlane{p[0], p[1], p[2]}, calib);
     if (!pl) return std::nullopt;

@@ -44,6 +44,12 @@ void PlanesOptions::Check() const {
   CheckOption(std::isfinite(ground_contact_radius_px) && ground_contact_radius_px >= 0,
               "PlanesOptions.ground_contact_radius_px", ground_contact_radius_px, "must be >= 0");
   CheckOption(min_plane_px >= 1, "PlanesOptions.min_plane_px", min_plane_px, "must be >= 1");
+  CheckOption(std::isfinite(normal_sigma_min_match_px) && normal_sigma_min_match_px >= 0,
+              "PlanesOptions.normal_sigma_min_match_px", normal_sigma_min_match_px,
+              "must be finite and >= 0");
+  CheckOption(std::isfinite(normal_sigma_min_contact_px) && normal_sigma_min_contact_px >= 0,
+              "PlanesOptions.normal_sigma_min_contact_px", normal_sigma_min_contact_px,
+              "must be finite and >= 0");
   CheckOption(std::isfinite(min_plane_disparity_px) && min_plane_disparity_px >= 0,
               "PlanesOptions.min_plane_disparity_px", min_plane_disparity_px, "must be >= 0");
   ownership.Check();
@@ -878,7 +884,20 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       }
       sp.fit_inliers = static_cast<int>(inliers.size());
       sp.fit_rms_m = sp.fit_inliers ? std::sqrt(sq / sp.fit_inliers) : 0;
-      sp.fit_normal_sigma_deg = fit::NormalSigmaDeg(inliers, group_plane[g], calib);
+      // The normal's uncertainty from all the points its fits used: the inliers, and the ground
+      // contacts within the band (a box whose matches are its one vertical edge has its turn
+      // about that edge from its contacts only, and their scatter says how well).
+      for (int r : merged.group_regions[g]) {
+        for (const fit::DisparityPoint& q : contact[r]) {
+          if (std::abs(q.disparity_px - group_plane[g].At(q.x_px, q.y_px)) <=
+              o.fit.inlier_threshold_px) {
+            inliers.push_back(q);
+          }
+        }
+      }
+      sp.fit_normal_sigma_deg =
+          fit::NormalSigmaDeg(inliers, group_plane[g], calib, o.normal_sigma_min_match_px,
+                              o.normal_sigma_min_contact_px);
     }
     plane_of_group[g] = sp.id;
     scene.planes.push_back(sp);

@@ -786,10 +786,65 @@ TEST(Fit, NormalSigmaMatchesTheScatterOfNoisyFits) {
     EXPECT_NEAR(stated / draws, rms_of[shape], 0.15 * rms_of[shape]) << "width " << width;
   }
   EXPECT_GT(rms_of[1], 4 * rms_of[0]);
-  // Points along one line: free to turn.
+  // Points along one line: free to turn, with or without noise on their disparities (a box's
+  // edge: 26 points on one column, within 0.05 px of the plane; the covariance's solve once
+  // dropped the free direction there and said 0.19 degrees).
   std::vector<DisparityPoint> line;
   for (int i = 0; i < 20; ++i) line.push_back({300.0, 200.0 + i, 14.0, 1.0});
   EXPECT_EQ(NormalSigmaDeg(line, truth, calib), 90.0);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0, 0.01);
+  const DisparityPlane edge_plane{0.0173, 0, 9.707};
+  std::vector<DisparityPoint> edge;
+  for (int i = 0; i < 26; ++i) {
+    const double y = 195 + 3 * i;
+    edge.push_back({304.0, y, edge_plane.At(304, y) + noise(rng), 1.0});
+  }
+  EXPECT_EQ(NormalSigmaDeg(edge, edge_plane, calib), 90.0);
+  // One point off the line: constrained, and the figure is finite again.
+  edge.push_back({330.0, 230.0, edge_plane.At(330, 230), 1.0});
+  EXPECT_LT(NormalSigmaDeg(edge, edge_plane, calib), 90.0);
+}
+
+// Matches and ground contacts each have their own noise: contacts 10 times noisier than the
+// matches weigh less than pooled residuals would make them, and the floors of the noise set the
+// figure of an exact fit (proportionally).
+TEST(Fit, NormalSigmaWeighsMatchesAndContactsByTheirOwnNoise) {
+  const StereoCalibration calib = testing::VgaCalibration();
+  const DisparityPlane truth{0.01, 0.0, 15.0};
+  std::mt19937 rng(11);
+  std::normal_distribution<double> fine(0, 0.02), coarse(0, 0.2);
+  std::vector<DisparityPoint> pts;
+  // Matches along the left and right edges of a box, contacts along its bottom.
+  for (int i = 0; i < 20; ++i) {
+    for (double x : {300.0, 350.0}) {
+      const double y = 200 + 3 * i;
+      pts.push_back({x, y, truth.At(x, y) + fine(rng), 1.0});
+    }
+  }
+  std::vector<DisparityPoint> with_contacts = pts;
+  for (int i = 0; i < 17; ++i) {
+    const double x = 302 + 3 * i, y = 262;
+    DisparityPoint c{x, y, truth.At(x, y) + coarse(rng), 4.0};
+    c.contact = true;
+    with_contacts.push_back(c);
+  }
+  const double matches_only = NormalSigmaDeg(pts, truth, calib);
+  const double both = NormalSigmaDeg(with_contacts, truth, calib);
+  // The contacts add a little information; pooled with the matches their scatter would have
+  // raised the matches' noise tenfold and the figure with it.
+  EXPECT_LE(both, matches_only * 1.001);
+  EXPECT_GT(both, 0.8 * matches_only);
+  std::vector<DisparityPoint> pooled = with_contacts;
+  for (DisparityPoint& q : pooled) q.contact = false;
+  EXPECT_GT(NormalSigmaDeg(pooled, truth, calib), 2 * both);
+  // An exact fit: 0 without floors, and proportional to the floor with one.
+  std::vector<DisparityPoint> exact = pts;
+  for (DisparityPoint& q : exact) q.disparity_px = truth.At(q.x_px, q.y_px);
+  EXPECT_EQ(NormalSigmaDeg(exact, truth, calib), 0.0);
+  const double s1 = NormalSigmaDeg(exact, truth, calib, 0.1, 0.5);
+  EXPECT_GT(s1, 0.0);
+  EXPECT_NEAR(NormalSigmaDeg(exact, truth, calib, 0.2, 0.5), 2 * s1, 1e-6 * s1);
 }
 
 }  // namespace

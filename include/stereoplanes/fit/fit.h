@@ -118,12 +118,18 @@ std::optional<DisparityPlane> LeastSquaresPlane(const std::vector<DisparityPoint
                                                 const std::vector<bool>* use = nullptr);
 
 /// The standard uncertainty (1 sigma) of the 3D normal of `plane`, fitted by least squares on
-/// `inliers` (unweighted), degrees: the covariance of (a, b, c), with the residual variance over
-/// n - 3 degrees of freedom, carried to the unit camera-frame normal by a numeric Jacobian. 90
-/// when the points leave the plane free to turn (fewer than 4, or along one line). Statistical
-/// only: points that belong to another surface are an error it does not see.
+/// `inliers`, degrees: the covariance of (a, b, c), carried to the unit camera-frame normal by a
+/// numeric Jacobian. Matches and ground contacts (DisparityPoint::contact) each have their own
+/// residual variance, over their share of the n - 3 degrees of freedom, and weigh by its inverse
+/// (one kind alone: the unweighted least squares' covariance). 90 when the points leave the
+/// plane free to turn (fewer than 4, or along one image line); 0 for an exact fit with no floor
+/// (below). Each kind's
+/// residual standard deviation is taken as at least min_match_sigma_px / min_contact_sigma_px
+/// (>= 0). Statistical only: points that belong to another surface are an error it does not
+/// see.
 double NormalSigmaDeg(const std::vector<DisparityPoint>& inliers, const DisparityPlane& plane,
-                      const StereoCalibration& calib);
+                      const StereoCalibration& calib, double min_match_sigma_px = 0,
+                      double min_contact_sigma_px = 0);
 
 }  // namespace stereoplanes::fit
 

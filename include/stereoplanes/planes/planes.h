@@ -120,6 +120,18 @@ struct PlanesOptions {
   /// A left image whose grey-level standard deviation (summed over channels) is below this is
   /// refused as uniform, grey levels, >= 0.
   double min_image_stddev = 0.5;
+  /// The reported normal uncertainty (ScenePlane::fit_normal_sigma_deg, fit::NormalSigmaDeg)
+  /// takes the residual noise of the matches as at least this, and that of the ground contacts
+  /// as at least normal_sigma_min_contact_px, pixels, >= 0: a few points that happen to agree
+  /// to 0.01 px do not make a plane more certain than the matcher's sub-pixel precision and
+  /// the edge localisation of a contact allow. Over the bench's eight layouts the share of
+  /// estimated planes whose normal error is within twice the stated sigma goes 61 -> 70 %
+  /// (within 3 sigma 71 -> 79 %; docs/BENCHMARKS.md, session 36): it stays overconfident, the
+  /// rest being systematic errors (points of another surface, biased contacts) that no statistic
+  /// of the fit sees. Of the pipeline's decisions only the map's test of whether two planes of a
+  /// frame are distinct reads it (the bench's stereo sequences: the same maps).
+  double normal_sigma_min_match_px = 0.1;
+  double normal_sigma_min_contact_px = 0.5;
   void Check() const;
 };
 
