@@ -14,6 +14,7 @@
 //   [--ground-tilt DEG] [--ground-check 0|1] [--contact-front PX] [--only SCENE]
 //   [--min-hole-perimeter PX] [--ownership-credit C] [--fragment-chroma C] [--region-cost C]
 //   [--own-region-cost C] [--own-cost-rise R] [--own-shift PX] [--own-depth-ratio R]
+//   [--max-strip PX]
 //   (--per-plane 2: every layout too; --ground 0: no scene is given its ground plane;
 //   --estimate-ground 0: nor is it estimated; --arm-table 1: the arm scene, which has no
 //   ground, is given its table top as one; --only arm/mixed: the multi-layout summary of that
@@ -115,6 +116,7 @@ double g_own_cost = -1;           // --own-region-cost: MergeOptions::max_own_re
 double g_own_rise = -1;           // --own-cost-rise: MergeOptions::own_plane_min_cost_rise
 double g_own_shift = -1;          // --own-shift: MergeOptions::own_plane_shift_px
 double g_own_ratio = -1;          // --own-depth-ratio: MergeOptions::own_plane_exempt_depth_ratio
+double g_max_strip = -1;          // --max-strip: SegmentOptions::max_strip_thickness_px
 std::string g_only;               // --only NAME: the multi-layout summary of that scene case only
 
 // The options the flags change, on the synthetic scenes and the Middlebury pairs alike.
@@ -156,6 +158,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_own_rise > 0) o.merge.own_plane_min_cost_rise = g_own_rise;
   if (g_own_shift > 0) o.merge.own_plane_shift_px = g_own_shift;
   if (g_own_ratio > 0) o.merge.own_plane_exempt_depth_ratio = g_own_ratio;
+  if (g_max_strip >= 0) o.segment.max_strip_thickness_px = g_max_strip;
   if (g_refine_diff >= 0) o.segment.boundary_refine_min_difference = g_refine_diff;
   if (g_contact_front >= 0) o.ground_contact_max_front_px = g_contact_front;
   if (g_ground_check >= 0) o.ground_check.enabled = g_ground_check != 0;
@@ -550,6 +553,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--own-cost-rise")) g_own_rise = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--own-shift")) g_own_shift = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--own-depth-ratio")) g_own_ratio = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--max-strip")) g_max_strip = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--boundary-refine-difference"))
       g_refine_diff = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-decided-share")) g_split_share = std::atof(argv[i + 1]);
