@@ -222,8 +222,12 @@ void PrintPlaneTable(const PlanarScene& scene, long image_px) {
   std::printf("  %-4s %-8s %-24s %8s %8s %8s %5s %11s %7s %7s  %s\n", "id", "class",
               "normal (a, b, c)", "dist_m", "area_m2", "area_px", "conf", "inliers/pts", "rms_mm",
               "sig_deg", "orientation");
+  int smaller = 0;
   for (const ScenePlane& p : scene.planes) {
-    if (p.area_px * 200 < image_px) continue;  // the table: planes of >= 0.5 %
+    if (p.area_px * 200 < image_px) {  // the table: planes of >= 0.5 %
+      ++smaller;
+      continue;
+    }
     std::string orientation = ToString(p.orientation);
     if (p.orientation_reference >= 0)
       orientation += " to " + std::to_string(p.orientation_reference);
@@ -240,6 +244,11 @@ void PrintPlaneTable(const PlanarScene& scene, long image_px) {
                 ToString(p.plane_class), p.plane_in_cam.normal.x(), p.plane_in_cam.normal.y(),
                 p.plane_in_cam.normal.z(), p.distance_m, p.area_m2, p.area_px, p.confidence,
                 fit.c_str(), rms.c_str(), sig.c_str(), orientation.c_str());
+  }
+  if (smaller > 0) {
+    std::printf(
+        "  (%d smaller plane%s, under 0.5 %% of the image, not listed: planes.json has all)\n",
+        smaller, smaller == 1 ? "" : "s");
   }
 }
 
