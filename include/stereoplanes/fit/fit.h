@@ -122,11 +122,10 @@ std::optional<DisparityPlane> LeastSquaresPlane(const std::vector<DisparityPoint
 /// numeric Jacobian. Matches and ground contacts (DisparityPoint::contact) each have their own
 /// residual variance, over their share of the n - 3 degrees of freedom, and weigh by its inverse
 /// (one kind alone: the unweighted least squares' covariance). 90 when the points leave the
-/// plane free to turn (fewer than 4, or along one image line); 0 for an exact fit with no floor
-/// (below). Each kind's
-/// residual standard deviation is taken as at least min_match_sigma_px / min_contact_sigma_px
-/// (>= 0). Statistical only: points that belong to another surface are an error it does not
-/// see.
+/// plane free to turn (fewer than 4, or along one image line); 0 for an exact fit with no floor.
+/// The floors: each kind's residual standard deviation is taken as at least min_match_sigma_px /
+/// min_contact_sigma_px (>= 0). Statistical only: points that belong to another surface are an
+/// error it does not see.
 double NormalSigmaDeg(const std::vector<DisparityPoint>& inliers, const DisparityPlane& plane,
                       const StereoCalibration& calib, double min_match_sigma_px = 0,
                       double min_contact_sigma_px = 0);
