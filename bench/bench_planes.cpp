@@ -42,7 +42,6 @@
 #include <string>
 #include <vector>
 
-#include <opencv2/calib3d.hpp>
 #include <opencv2/core/utility.hpp>
 
 #include "bench_util.h"
@@ -295,7 +294,6 @@ void Middlebury2014(const std::string& root, int runs) {
       planes::PlanesOptions po;
       ApplyFlags(po);
       po.match.max_disparity_px = ndisp - 1;
-      const int sgbm_ndisp = ((ndisp + 15) / 16) * 16;
       planes::PlanesResult pr;
       cv::Mat1f sgbm;
       std::vector<double> ours_ms, sgbm_ms;
@@ -306,7 +304,7 @@ void Middlebury2014(const std::string& root, int runs) {
         ours_ms.push_back(Ms(t));
         for (const auto& st : pr.timings) stage_ms[st.stage].push_back(st.ms);
         t = std::chrono::steady_clock::now();
-        sgbm = eval::PeerSgbmDisparity(l, r, sgbm_ndisp);
+        sgbm = eval::PeerSgbmDisparity(l, r, ndisp);  // (rounded up to 16 there)
         sgbm_ms.push_back(Ms(t));
       }
       // Named reports: Find points into them.

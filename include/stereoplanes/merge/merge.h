@@ -33,10 +33,10 @@ struct MergeOptions {
   /// ... when the plane is a clear minimum of the region's cost: shifted by own_plane_shift_px
   /// (> 0) towards and away from the camera, it costs at least own_plane_min_cost_rise (>= 1)
   /// times as much either way. A plane through an occluder's edge and the surface behind it,
-  /// turned far from both, is kept out (it reached 10 m in a 6 m room). With both, bad1 on the
-  /// Motorcycle 35.2 -> 25.6 % (StereoSGBM 21.6 %; without the shift test 20.6 %), the same
-  /// planes within over the bench's eight layouts and the rooms' bad1 5.3-5.9 -> 4.4-5.5 %
-  /// (docs/BENCHMARKS.md, session 35).
+  /// turned far from both, is kept out (it reached 10 m in a 6 m room). With both and the test
+  /// for every fallback (session 35), bad1 on the Motorcycle 35.2 -> 25.6 % (without the shift
+  /// test 20.6 %), the same planes within over the bench's eight layouts and the rooms' bad1
+  /// 5.3-5.9 -> 4.4-5.5 % (docs/BENCHMARKS.md, session 35); the exemption below since.
   double own_plane_shift_px = 1.0;
   double own_plane_min_cost_rise = 1.1;
   /// ... or, without the shift test, when the plane's depth over the region's box varies by at
