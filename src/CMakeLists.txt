@@ -49,7 +49,7 @@ sp_add_stage(boundary
   PRIVATE_DEPS opencv_imgproc)
 
 sp_add_stage(match
-  SOURCES match/match.cpp
+  SOURCES match/match.cpp match/detail.cpp
   PUBLIC_DEPS stereoplanes_boundary
   PRIVATE_DEPS opencv_imgproc)
 

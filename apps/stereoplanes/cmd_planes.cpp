@@ -471,6 +471,30 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "a smaller plane's regions take the adjacent kept plane that explains their pixels "
                 "best within --region-cost (else they keep no depth)")
       ->capture_default_str();
+  c->add_option("--detail", o.detail.enabled,
+                "per-pixel detail along the planes for disparity.pfm and depth.png: each pixel "
+                "searches --detail-radius px either side of its plane (the planes do not change)")
+      ->capture_default_str();
+  c->add_option("--detail-radius", o.detail.radius_px,
+                "offsets searched either side of a pixel's plane, px, [1, 7]")
+      ->capture_default_str();
+  c->add_option("--detail-window", o.detail.window_px,
+                "side of the window over which a pixel's costs are averaged (within its plane), "
+                "odd, px")
+      ->capture_default_str();
+  c->add_option("--detail-p1", o.detail.p1, "semi-global penalty for a one-pixel change")
+      ->capture_default_str();
+  c->add_option("--detail-p2", o.detail.p2, "semi-global penalty for a larger change")
+      ->capture_default_str();
+  c->add_option("--detail-prior", o.detail.offset_penalty,
+                "cost added per pixel of offset from the plane")
+      ->capture_default_str();
+  c->add_option("--detail-min-gain", o.detail.min_improvement,
+                "a pixel moves only where its window's cost falls by at least this")
+      ->capture_default_str();
+  c->add_option("--detail-max-relative", o.detail_max_relative_offset,
+                "a move is kept within this fraction of the plane's disparity from infinity")
+      ->capture_default_str();
   c->add_option("--min-plane-disparity", o.min_plane_disparity_px,
                 "smallest disparity from infinity of a plane kept (at its pixels' centroid), px")
       ->capture_default_str();

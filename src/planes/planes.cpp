@@ -84,6 +84,10 @@ void PlanesOptions::Check() const {
   merge.Check();
   refine.Check();
   line_prior.Check();
+  detail.Check();
+  CheckOption(detail_max_relative_offset > 0 && detail_max_relative_offset <= 1,
+              "PlanesOptions.detail_max_relative_offset", detail_max_relative_offset,
+              "must be in (0, 1]");
   scene.Check();
   ground_estimate.Check();
   ground_check.Check();
@@ -1020,13 +1024,40 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
       x = e;
     }
   }
+  clock.Lap("scene");
+  // Stage 8: per-pixel detail along the planes, for the dense maps only.
+  res.plane_disparity_px = res.disparity_px.clone();
+  res.detail_moved = cv::Mat1b(left.size(), 0);
+  if (o.detail.enabled && !scene.planes.empty()) {
+    match::DetailResult det =
+        match::RefineAlongPlanes(left, right, res.plane_disparity_px, scene.plane_labels, o.detail);
+    for (int y = 0; y < left.rows; ++y) {
+      for (int x = 0; x < left.cols; ++x) {
+        if (!det.moved(y, x)) continue;
+        const double d = det.disparity_px(y, x);
+        const double denom = d + calib.doffs_px;
+        if (!(denom > 0)) continue;  // moved to or beyond infinity: the plane's stays
+        // ... and so it does beyond the depth its plane's pixels may take (the extrapolation
+        // limit above): a few pixels of disparity are far in depth on a distant plane.
+        if (d < min_group_disparity[merged.group_of_region[seg.labels(y, x)]]) continue;
+        const double plane_d = res.plane_disparity_px(y, x);
+        if (std::abs(d - plane_d) > o.detail_max_relative_offset * (plane_d + calib.doffs_px)) {
+          continue;
+        }
+        res.disparity_px(y, x) = det.disparity_px(y, x);
+        res.depth_m(y, x) = static_cast<float>(fb / denom);
+        res.detail_moved(y, x) = 255;
+      }
+    }
+  }
+  clock.Lap("detail");
   if (scene.planes.empty()) {
     ThrowRuntime("no plane found: " + std::to_string(res.reliable_matches) +
                  " reliable matches in " + std::to_string(n) +
                  " regions (do the images overlap, and is the disparity range right?)");
   }
   DescribeScene(o.scene, scene);
-  clock.Lap("scene");
+  clock.Lap("describe");
   return res;
 }
 

@@ -946,11 +946,12 @@ TEST(Planes, SmallSpotsTakeThePlaneOfTheWallTheyAreOn) {
 // A real scene: Middlebury 2014's Motorcycle at a quarter of its size, as Debian's
 // python3-skimage ships it (`make real-data` puts it in .cache/realdata), without a ground.
 // Scored as mbeval.py scores it without a right ground truth (every pixel with ground truth,
-// invalid counted as bad, 10 px border): bad1 19.5 % with 93 % of the pixels given a
+// invalid counted as bad, 10 px border): bad1 17.1 % with 93 % of the pixels given a
 // disparity, better than StereoSGBM on the same pair (21.6 %, peer_sgbm.py's settings; the
-// first version of this test, session 35: 25.6 %; session 36 20.7 %, docs/BENCHMARKS.md). With the
-// planes of regions whose own plane explains them less well than max_region_cost dropped, as before
-// session 35, 33.9 % and 72 %; with the shift test for every fallback plane 24.5 %.
+// first version of this test, session 35: 25.6 %; session 36 20.7 %, docs/BENCHMARKS.md); 19.5 %
+// with the planes' own disparity (no per-pixel detail). With the planes of regions whose own
+// plane explains them less well than max_region_cost dropped, as before session 35, 33.9 % and
+// 72 %; with the shift test for every fallback plane 24.5 % (both before the detail).
 TEST(Planes, RealMotorcycleMostPixelsWithinAPixelWhenPresent) {
   const std::string base = std::string(SP_REAL_DATA_DIR) + "/middlebury2014/Motorcycle-quarter/";
   if (!std::filesystem::exists(base + "disp0.pfm")) {
@@ -977,8 +978,11 @@ TEST(Planes, RealMotorcycleMostPixelsWithinAPixelWhenPresent) {
   const cv::Mat1f peer = eval::PeerSgbmDisparity(l, r, calib.ndisp);
   const double peer_bad1 = eval::EvaluateDisparity(gt, peer, masks, eo).Find("all")->bad_percent[1];
   EXPECT_GT(peer_bad1, 21.0);  // the peer as measured: 21.63 %
-  EXPECT_LT(s.bad_percent[1], peer_bad1);
+  EXPECT_LT(s.bad_percent[1], peer_bad1 - 3);
   EXPECT_GT(s.coverage_percent, 90.0);
+  PlanesOptions planes_only = o;
+  planes_only.detail.enabled = false;
+  EXPECT_GT(score(planes_only).bad_percent[1], s.bad_percent[1] + 1.5);
   PlanesOptions no_fallback = o;
   no_fallback.merge.max_own_region_cost = o.merge.max_region_cost;
   EXPECT_GT(score(no_fallback).bad_percent[1], s.bad_percent[1] + 10);
@@ -991,9 +995,10 @@ TEST(Planes, RealMotorcycleMostPixelsWithinAPixelWhenPresent) {
 // JPEG pair and left ground truth; `make real-data` puts them in .cache/realdata), brought to the
 // third size of the 2006 scenes, its occlusions from the left ground truth
 // (eval::DownsamplePair), with a nominal calibration and no ground, as bench_planes scores it:
-// bad1 nonocc 16.8 % with 95 % covered, StereoSGBM 24.9 % with 80 %; 19.9 % without the small
-// planes joining their neighbours (the backdrop's spots). A plant's curved leaves before a
-// patterned backdrop: a scene for a matcher of pixels more than of planes.
+// bad1 nonocc 13.9 % with 95 % covered, StereoSGBM 24.9 % with 80 %; 16.8 % with the planes' own
+// disparity (no per-pixel detail: the leaves are curved), 19.9 % without the detail and without
+// the small planes joining their neighbours (the backdrop's spots). A plant's curved leaves
+// before a patterned backdrop: a scene for a matcher of pixels more than of planes.
 TEST(Planes, RealAloeBetterThanStereoSgbmWhenPresent) {
   const std::string base = std::string(SP_REAL_DATA_DIR) + "/opencv-samples/";
   if (!std::filesystem::exists(base + "aloeGT.png")) {
@@ -1028,10 +1033,13 @@ TEST(Planes, RealAloeBetterThanStereoSgbmWhenPresent) {
       *eval::EvaluateDisparity(p.gt_left, eval::PeerSgbmDisparity(p.left, p.right, 80), masks, eo)
            .Find("nonocc");
   EXPECT_GT(peer.bad_percent[1], 24.0);  // the peer as measured: 24.88 %
-  EXPECT_LT(s.bad_percent[1], peer.bad_percent[1] - 6);
+  EXPECT_LT(s.bad_percent[1], peer.bad_percent[1] - 9);
   EXPECT_GT(s.coverage_percent, 94.0);
+  o.detail.enabled = false;
+  const double planes_only = score(o).bad_percent[1];
+  EXPECT_GT(planes_only, s.bad_percent[1] + 2);
   o.join_small_planes = false;
-  EXPECT_GT(score(o).bad_percent[1], s.bad_percent[1] + 2);
+  EXPECT_GT(score(o).bad_percent[1], planes_only + 2);
 }
 
 TEST(Planes, GroundFromAttitude) {

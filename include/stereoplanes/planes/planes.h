@@ -16,6 +16,7 @@
 #include "stereoplanes/fit/refine.h"
 #include "stereoplanes/fit/silhouette.h"
 #include "stereoplanes/fit/split.h"
+#include "stereoplanes/match/detail.h"
 #include "stereoplanes/match/match.h"
 #include "stereoplanes/merge/merge.h"
 #include "stereoplanes/segment/segment.h"
@@ -140,6 +141,13 @@ struct PlanesOptions {
   /// frame are distinct reads it (the bench's stereo sequences: the same maps).
   double normal_sigma_min_match_px = 0.1;
   double normal_sigma_min_contact_px = 0.5;
+  /// Stage 8: per-pixel detail along the planes (match::RefineAlongPlanes) for the dense
+  /// disparity and depth; the planes themselves are not changed by it.
+  match::DetailOptions detail;
+  /// ... and a pixel keeps a move only within this fraction of its plane's disparity from
+  /// infinity (d + doffs), (0, 1]: within about that share of its plane's depth. A few pixels
+  /// of disparity are metres on a distant plane.
+  double detail_max_relative_offset = 0.2;
   void Check() const;
 };
 
@@ -176,8 +184,12 @@ struct PlanesResult {
   match::GainBias gain_bias;
   /// gain_bias came from the regions' first planes, not from the ground.
   bool gain_bias_from_planes = false;
-  cv::Mat1f disparity_px;  ///< from the planes; +inf where no plane
-  cv::Mat1f depth_m;       ///< from the planes; +inf where no plane
+  /// Dense disparity and depth: the planes', with the per-pixel detail (options.detail) where
+  /// it was found; +inf where no plane.
+  cv::Mat1f disparity_px;
+  cv::Mat1f depth_m;
+  cv::Mat1f plane_disparity_px;  ///< the planes' own disparity, +inf where no plane
+  cv::Mat1b detail_moved;        ///< 255 where the detail moved a pixel off its plane
   std::vector<StageTime> timings;
   int reliable_matches = 0;
 };

@@ -1,0 +1,59 @@
+// Stage 8 (beyond seed 000): per-pixel detail along the planes. A planar model gives every pixel
+// of a plane the plane's disparity; a curved leaf, a rounded pot or a surface whose plane is a
+// pixel off keeps that error. Here each pixel searches a narrow band of offsets from its own
+// plane's disparity, with a matching cost aggregated over the pixels of its own plane and
+// semi-global smoothing (Hirschmüller 2008) in offset space along four scan directions, reset
+// where the plane changes. The search is relative to the plane, so a slanted plane's pixels
+// compare like slanted windows. A pixel moves only where the move lowers its aggregated cost
+// clearly (textureless pixels, whose costs are flat, keep their plane's disparity).
+#pragma once
+
+#include <opencv2/core.hpp>
+
+namespace stereoplanes::match {
+
+struct DetailOptions {
+  /// Off: every pixel keeps its plane's disparity.
+  bool enabled = true;
+  /// Offsets searched either side of the plane's disparity, whole pixels, [1, 7].
+  int radius_px = 5;
+  /// Side of the square window over which a pixel's costs are averaged (only over pixels of its
+  /// own plane), odd, [1, 15].
+  int window_px = 5;
+  /// Per-pixel cost: (1 - w) min(sum over channels of |left - right|, color_truncation) +
+  /// w min(|horizontal gradient difference|, gradient_truncation); w in [0, 1], truncations in
+  /// grey levels, > 0. The gradient term is insensitive to a gain or offset between the cameras.
+  double gradient_weight = 0.9;
+  double color_truncation = 30;
+  double gradient_truncation = 10;
+  /// Semi-global smoothing penalties, for a change of one offset and of more, >= 0, p2 >= p1.
+  double p1 = 8;
+  double p2 = 32;
+  /// Added to a pixel's smoothed cost per pixel of offset from its plane, >= 0: the plane is
+  /// the prior.
+  double offset_penalty = 2;
+  /// A pixel moves only when its aggregated cost at the chosen offset is at least this below
+  /// its cost at its plane's disparity, > 0, and the offset is not at the band's end.
+  double min_improvement = 1.5;
+
+  void Check() const;
+};
+
+struct DetailResult {
+  cv::Mat1f disparity_px;  ///< the input disparity, moved where the detail was found
+  cv::Mat1b moved;         ///< 255 where a pixel moved off its plane
+  long moved_pixels = 0;
+};
+
+/// `left`, `right`: the rectified pair, 8-bit BGR, same size (the right compensated for the
+/// cameras' response, when known). `plane_disparity_px`: each pixel's plane disparity, non-finite
+/// where none; `plane_labels`: each pixel's plane, < 0 where none (same size). Pixels without a
+/// plane stay as they are, and so do those whose band reaches past the right image's ends.
+/// Memory: two volumes of 64 bytes a pixel, kept between calls (39 MB at 640x480). Throws
+/// Error(kInvalidArgument) for bad options and Error(kBadInput) for inputs of different sizes or
+/// types.
+DetailResult RefineAlongPlanes(const cv::Mat3b& left, const cv::Mat3b& right,
+                               const cv::Mat1f& plane_disparity_px, const cv::Mat1i& plane_labels,
+                               const DetailOptions& options);
+
+}  // namespace stereoplanes::match
