@@ -6,6 +6,7 @@
 //   0|1] [--hull-isolation PX] [--level-split 0|1] [--level-unreliable 0|1] [--mask-dilation PX]
 //   [--contact-peak PX] [--contact-weight W]
 //   [--contact-step PX] [--contacts 0|1] [--real-only 1] [--detail 0|1]
+//   [--detail-min-texture T]
 //   [--supersample N] [--ransac-seed N] [--ransac-confidence P] [--boundary-refine PASSES]
 //   [--boundary-refine-difference GREY] [--gravity-snap DEG] [--snap-chi2-per-point C]
 //   [--support-share S] [--ground-check-explained 0|1] [--ground-check-agreeing 0|1]
@@ -83,6 +84,7 @@ double g_split_share = -1;      // --split-decided-share: split.min_decided_shar
 int g_split_points = -1;        // --split-min-points: split.min_points
 int g_split_part = -1;          // --split-min-part: split.min_part_px
 int g_detail = -1;              // --detail: detail.enabled (0 = the planes' own disparity)
+double g_detail_texture = -1;   // --detail-min-texture: detail.min_texture
 int g_split_rest = -1;          // --split-rest-to-second: split.rest_to_second
 double g_hull_isolation = -1;   // --hull-isolation: split.hull_isolation_px
 int g_level_split = -1;         // --level-split: split.level_split
@@ -136,6 +138,7 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_split_points >= 0) o.split.min_points = g_split_points;
   if (g_split_part >= 0) o.split.min_part_px = g_split_part;
   if (g_detail >= 0) o.detail.enabled = g_detail != 0;
+  if (g_detail_texture >= 0) o.detail.min_texture = g_detail_texture;
   if (g_split_rest >= 0) o.split.rest_to_second = g_split_rest != 0;
   if (g_hull_isolation >= 0) o.split.hull_isolation_px = g_hull_isolation;
   if (g_level_split >= 0) o.split.level_split = g_level_split != 0;
@@ -611,6 +614,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--split-min-points")) g_split_points = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-min-part")) g_split_part = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--detail")) g_detail = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--detail-min-texture")) g_detail_texture = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-rest-to-second")) g_split_rest = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--hull-isolation")) g_hull_isolation = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--level-split")) g_level_split = std::atoi(argv[i + 1]);

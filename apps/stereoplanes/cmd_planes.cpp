@@ -492,6 +492,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--detail-min-gain", o.detail.min_improvement,
                 "a pixel moves only where its window's cost falls by at least this")
       ->capture_default_str();
+  c->add_option("--detail-min-texture", o.detail.min_texture,
+                "pixels whose window's mean |horizontal gradient| is below this take no part "
+                "(0 = all)")
+      ->capture_default_str();
   c->add_option("--detail-max-relative", o.detail_max_relative_offset,
                 "a move is kept within this fraction of the plane's disparity from infinity")
       ->capture_default_str();

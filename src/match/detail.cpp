@@ -27,6 +27,7 @@ void DetailOptions::Check() const {
   CheckOption(p1 >= 0, "DetailOptions.p1", p1, "must be >= 0");
   CheckOption(p2 >= p1, "DetailOptions.p2", p2, "must be >= p1");
   CheckOption(offset_penalty >= 0, "DetailOptions.offset_penalty", offset_penalty, "must be >= 0");
+  CheckOption(min_texture >= 0, "DetailOptions.min_texture", min_texture, "must be >= 0");
   CheckOption(min_improvement > 0, "DetailOptions.min_improvement", min_improvement, "must be > 0");
 }
 
@@ -268,6 +269,8 @@ struct DetailScratch {
   std::vector<float> cost_row, path_a, path_b, path_row, path_row2;
   std::vector<float> right_planes;  // B, G, R, gradient of one padded right row
   std::vector<float> left_grad;
+  cv::Mat1i lab;
+  cv::Mat1f texture;
 };
 
 }  // namespace
@@ -290,7 +293,9 @@ DetailResult RefineAlongPlanes(const cv::Mat3b& left, const cv::Mat3b& right,
   // A pixel takes part where it has a plane and its whole band lies inside the right image (at
   // the left border the plane's own match may be outside it, and every offset that comes back
   // inside looks better).
-  cv::Mat1i lab(left.size());
+  thread_local DetailScratch sc;
+  cv::Mat1i& lab = sc.lab;
+  lab.create(left.size());
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       const float d = plane_disparity_px(y, x);
@@ -299,6 +304,20 @@ DetailResult RefineAlongPlanes(const cv::Mat3b& left, const cv::Mat3b& right,
       lab(y, x) = plane_labels(y, x) >= 0 && lo >= 0 && hi <= static_cast<float>(w - 1)
                       ? plane_labels(y, x)
                       : -1;
+    }
+  }
+  const cv::Mat1f grey_l = Grey(left), grey_r = Grey(right);
+  if (o.min_texture > 0) {
+    cv::Mat1f& texture = sc.texture;
+    texture.create(left.size());
+    for (int y = 0; y < h; ++y) GradientRow(grey_l[y], w, texture[y]);
+    texture = cv::abs(texture);
+    cv::boxFilter(texture, texture, -1, cv::Size(win, win), cv::Point(-1, -1), true,
+                  cv::BORDER_REPLICATE);
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        if (static_cast<double>(texture(y, x)) < o.min_texture) lab(y, x) = -1;
+      }
     }
   }
   CostParams q;
@@ -312,7 +331,6 @@ DetailResult RefineAlongPlanes(const cv::Mat3b& left, const cv::Mat3b& right,
   q.cmax = q.wc * q.tc + q.wg * q.tg;
   const float p1 = static_cast<float>(o.p1), p2 = static_cast<float>(o.p2);
   const std::size_t row_lanes = static_cast<std::size_t>(w) * kLanes;
-  thread_local DetailScratch sc;
   sc.agg.resize(row_lanes * h);
   sc.total.resize(row_lanes * h);
   sc.ring.resize(row_lanes * win);
@@ -326,7 +344,6 @@ DetailResult RefineAlongPlanes(const cv::Mat3b& left, const cv::Mat3b& right,
   const int padded = w + 2 * kPad;
   sc.right_planes.resize(static_cast<std::size_t>(4) * padded);
   sc.left_grad.resize(w);
-  const cv::Mat1f grey_l = Grey(left), grey_r = Grey(right);
   std::vector<float> grad_r(w);
   // Sweep 1, down the image: each row's costs and their sums along the row (into the ring of the
   // window's rows); then, once the window below a row is in, that row's window average, its two

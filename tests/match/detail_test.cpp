@@ -95,6 +95,10 @@ TEST(Detail, FollowsABumpOnATexturedPlane) {
   EXPECT_GT(WithinShare(r.disparity_px, p.truth, 0.5, 30, 50, 10, 110), 0.99);
   EXPECT_GT(r.moved_pixels, 0);
   EXPECT_EQ(r.moved_pixels, cv::countNonZero(r.moved));
+  // The texture gate: where no window is that textured, nothing takes part.
+  DetailOptions gated;
+  gated.min_texture = 1000;
+  EXPECT_EQ(RefineAlongPlanes(p.left, p.right, plane, labels, gated).moved_pixels, 0);
 }
 
 TEST(Detail, LeavesATexturelessPlaneAlone) {
@@ -112,10 +116,15 @@ TEST(Detail, LeavesATexturelessPlaneAlone) {
   cv::Mat3s(l + noise_l).convertTo(p.left, CV_8UC3);
   cv::Mat3s(rr + noise_r).convertTo(p.right, CV_8UC3);
   const cv::Mat1f plane = PlaneField(w, h, 0.03f, 0, 15);
-  const DetailResult r =
-      RefineAlongPlanes(p.left, p.right, plane, cv::Mat1i(h, w, 0), DetailOptions{});
-  EXPECT_EQ(r.moved_pixels, 0);
-  EXPECT_EQ(cv::norm(r.disparity_px, plane, cv::NORM_INF), 0);
+  // With every pixel taking part (the costs decide), and with the texture gate (the default:
+  // no pixel of noise alone takes part).
+  for (double min_texture : {0.0, DetailOptions{}.min_texture}) {
+    DetailOptions o;
+    o.min_texture = min_texture;
+    const DetailResult r = RefineAlongPlanes(p.left, p.right, plane, cv::Mat1i(h, w, 0), o);
+    EXPECT_EQ(r.moved_pixels, 0) << min_texture;
+    EXPECT_EQ(cv::norm(r.disparity_px, plane, cv::NORM_INF), 0) << min_texture;
+  }
 }
 
 TEST(Detail, KeepsTwoExactPlanesApartAtTheirStep) {
@@ -204,6 +213,9 @@ TEST(Detail, OptionsAndInputsAreChecked) {
   EXPECT_THROW(o.Check(), Error);
   o = {};
   o.gradient_weight = 1.5;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.min_texture = -1;
   EXPECT_THROW(o.Check(), Error);
   const cv::Mat3b img(10, 10, cv::Vec3b(1, 2, 3));
   EXPECT_THROW(RefineAlongPlanes(img, img, cv::Mat1f(9, 10, 0.0f), cv::Mat1i(10, 10, 0), {}),

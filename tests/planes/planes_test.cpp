@@ -120,6 +120,49 @@ void ExpectWithinOnlyWith(const synth::RenderedFrame& f, const std::string& face
       << face << ": the test needs the option";
 }
 
+// The per-pixel detail (stage 8) changes the dense maps only: the planes are those without it,
+// the planes' own disparity is kept beside, and the disparity leaves it only at the pixels marked
+// moved, within the band and the relative limit, where the depth follows the moved disparity.
+// (Whether the moves help is the real scenes' tests' question: on the synthetic rooms, whose
+// planes are exact where they are right, they do about as much harm as good, docs/BENCHMARKS.md.)
+TEST(Planes, DetailMovesMarkedPixelsOnlyAndLeavesThePlanesAlone) {
+  const auto f = Room();
+  const PlanesInput in = WithTheFloor(f);
+  PlanesOptions o = Options();
+  const PlanesResult with = EstimatePlanes(in, o);
+  o.detail.enabled = false;
+  const PlanesResult without = EstimatePlanes(in, o);
+  ASSERT_EQ(with.scene.planes.size(), without.scene.planes.size());
+  for (std::size_t i = 0; i < with.scene.planes.size(); ++i) {
+    EXPECT_EQ(with.scene.planes[i].plane_in_cam.normal,
+              without.scene.planes[i].plane_in_cam.normal);
+    EXPECT_EQ(with.scene.planes[i].plane_in_cam.offset_m,
+              without.scene.planes[i].plane_in_cam.offset_m);
+  }
+  EXPECT_EQ(cv::countNonZero(without.detail_moved), 0);
+  const StereoCalibration& c = f.scene.calibration;
+  long moved = 0;
+  for (int y = 0; y < f.left.rows; ++y) {
+    for (int x = 0; x < f.left.cols; ++x) {
+      const double own = with.plane_disparity_px(y, x), got = with.disparity_px(y, x);
+      // Without the detail: the same map (inf where no plane).
+      const double before = without.disparity_px(y, x);
+      ASSERT_TRUE(own == before || (std::isnan(own) && std::isnan(before)));
+      if (!with.detail_moved(y, x)) {
+        ASSERT_TRUE(got == own || (std::isnan(got) && std::isnan(own))) << x << "," << y;
+        continue;
+      }
+      ++moved;
+      const double step = std::abs(got - own);
+      ASSERT_GT(step, 0);
+      ASSERT_LE(step, o.detail.radius_px);
+      ASSERT_LE(step, o.detail_max_relative_offset * (own + c.doffs_px));
+      ASSERT_NEAR(with.depth_m(y, x), c.fx * c.baseline_m / (got + c.doffs_px), 1e-4);
+    }
+  }
+  EXPECT_GT(moved, 100);
+}
+
 TEST(Planes, RecoversTheFloorAndTheNearBoxOfARoom) {
   const auto f = Room();
   PlanesInput in;

@@ -35,6 +35,12 @@ struct DetailOptions {
   /// A pixel moves only when its aggregated cost at the chosen offset is at least this below
   /// its cost at its plane's disparity, > 0, and the offset is not at the band's end.
   double min_improvement = 1.5;
+  /// Pixels whose window's mean absolute horizontal gradient (left image, central differences,
+  /// grey levels) is below this take no part, >= 0 (0 = all): their costs are flat, and they
+  /// break the smoothing paths. Image noise of 1 grey level gives about 1.1. At 2 the real
+  /// scenes score as with every pixel and the stage takes 12 instead of 17 ms on the bench's
+  /// room (docs/BENCHMARKS.md, session 38).
+  double min_texture = 2;
 
   void Check() const;
 };
