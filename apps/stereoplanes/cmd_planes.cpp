@@ -61,11 +61,18 @@ int Run(PlanesFlags& f) {
   EnsureDirectory(f.out);
   io::WritePfm(Join(f.out, "disparity.pfm"), r.disparity_px);
   io::WriteDepthPngMm(Join(f.out, "depth.png"), r.depth_m);
+  io::WriteImage(Join(f.out, "filled.png"), r.filled);
   WritePlanarOutputs(f.out, in.left, r.segmentation, r.scene, r.depth_m, in.calibration);
 
   std::printf("%zu regions, %zu interest points (%d reliable matches), %zu planes, %zu relations\n",
               r.segmentation.regions.size(), r.boundaries.points.size(), r.reliable_matches,
               r.scene.planes.size(), r.scene.relations.size());
+  std::printf(
+      "dense maps: %.1f %% of the pixels on a plane, %.1f %% moved off it by the detail, "
+      "%.1f %% filled (filled.png)\n",
+      100.0 * cv::countNonZero(r.scene.plane_labels >= 0) / r.filled.total(),
+      100.0 * cv::countNonZero(r.detail_moved) / r.filled.total(),
+      100.0 * cv::countNonZero(r.filled) / r.filled.total());
   if (r.ground_estimated && r.ground_in_cam) {
     const Plane& g = *r.ground_in_cam;
     std::printf(
@@ -470,6 +477,10 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
   c->add_option("--join-small", o.join_small_planes,
                 "a smaller plane's regions take the adjacent kept plane that explains their pixels "
                 "best within --region-cost (else they keep no depth)")
+      ->capture_default_str();
+  c->add_option("--fill-holes", o.fill_holes,
+                "pixels of no plane take the farther of the nearest plane pixels along their row "
+                "(marked in filled.png; the detail then searches around it)")
       ->capture_default_str();
   c->add_option("--detail", o.detail.enabled,
                 "per-pixel detail along the planes for disparity.pfm and depth.png: each pixel "

@@ -1028,9 +1028,46 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   // Stage 8: per-pixel detail along the planes, for the dense maps only.
   res.plane_disparity_px = res.disparity_px.clone();
   res.detail_moved = cv::Mat1b(left.size(), 0);
+  res.filled = cv::Mat1b(left.size(), 0);
+  // Holes (pixels of no plane) filled from the nearest plane pixels along the row, each hole
+  // region a label of its own for the detail.
+  cv::Mat1i detail_labels = scene.plane_labels.clone();
+  cv::Mat1f detail_input = res.plane_disparity_px.clone();
+  if (o.fill_holes && !scene.planes.empty()) {
+    const int first_hole_label = static_cast<int>(scene.planes.size());
+    std::vector<int> before(left.cols), after(left.cols);
+    for (int y = 0; y < left.rows; ++y) {
+      const int* pl = scene.plane_labels[y];
+      const float* d = res.plane_disparity_px[y];
+      int last = -1;
+      for (int x = 0; x < left.cols; ++x) {
+        if (pl[x] >= 0 && std::isfinite(d[x])) last = x;
+        before[x] = last;
+      }
+      last = -1;
+      for (int x = left.cols - 1; x >= 0; --x) {
+        if (pl[x] >= 0 && std::isfinite(d[x])) last = x;
+        after[x] = last;
+      }
+      for (int x = 0; x < left.cols; ++x) {
+        if (pl[x] >= 0 && std::isfinite(d[x])) continue;
+        const int a = before[x], b = after[x];
+        if (a < 0 && b < 0) continue;
+        // The farther of the two: most holes are the background a nearer surface hides from
+        // the right camera, or a surface no plane explains beside one.
+        const double v = a < 0 ? d[b] : b < 0 ? d[a] : std::min(d[a], d[b]);
+        if (!(v + calib.doffs_px > 0)) continue;
+        detail_input(y, x) = static_cast<float>(v);
+        detail_labels(y, x) = first_hole_label + seg.labels(y, x);
+        res.disparity_px(y, x) = static_cast<float>(v);
+        res.depth_m(y, x) = static_cast<float>(fb / (v + calib.doffs_px));
+        res.filled(y, x) = 255;
+      }
+    }
+  }
   if (o.detail.enabled && !scene.planes.empty()) {
     match::DetailResult det =
-        match::RefineAlongPlanes(left, right, res.plane_disparity_px, scene.plane_labels, o.detail);
+        match::RefineAlongPlanes(left, right, detail_input, detail_labels, o.detail);
     for (int y = 0; y < left.rows; ++y) {
       for (int x = 0; x < left.cols; ++x) {
         if (!det.moved(y, x)) continue;
@@ -1039,8 +1076,11 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
         if (!(denom > 0)) continue;  // moved to or beyond infinity: the plane's stays
         // ... and so it does beyond the depth its plane's pixels may take (the extrapolation
         // limit above): a few pixels of disparity are far in depth on a distant plane.
-        if (d < min_group_disparity[merged.group_of_region[seg.labels(y, x)]]) continue;
-        const double plane_d = res.plane_disparity_px(y, x);
+        if (!res.filled(y, x) &&
+            d < min_group_disparity[merged.group_of_region[seg.labels(y, x)]]) {
+          continue;
+        }
+        const double plane_d = detail_input(y, x);
         if (std::abs(d - plane_d) > o.detail_max_relative_offset * (plane_d + calib.doffs_px)) {
           continue;
         }

@@ -149,15 +149,17 @@ TEST(Cli, PlanesWritesItsOutputsAndRefusesAnAllBlackImage) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("floor"), std::string::npos) << r.out;
   for (const char* f : {"planes.json", "plane_id.png", "disparity.pfm", "depth.png",
-                        "depth_color.png", "cloud.ply", "overlay.png"}) {
+                        "depth_color.png", "cloud.ply", "overlay.png", "filled.png"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / ("p/" + std::string(f)))) << f;
   }
+  EXPECT_NE(r.out.find("filled (filled.png)"), std::string::npos) << r.out;
   // Same input and options: byte-identical outputs, whatever the number of threads.
   ASSERT_EQ(RunCli(dir, "planes --left " + s + "/left.png --right " + s + "/right.png --calib " +
                             s + "/calib.txt --ground-height 0.25 --threads 1 --out " + (dir / "p2"))
                 .code,
             0);
-  for (const char* f : {"planes.json", "plane_id.png", "disparity.pfm", "cloud.ply"}) {
+  for (const char* f :
+       {"planes.json", "plane_id.png", "disparity.pfm", "cloud.ply", "depth.png", "filled.png"}) {
     EXPECT_EQ(Slurp(dir / ("p/" + std::string(f))), Slurp(dir / ("p2/" + std::string(f)))) << f;
   }
   // The estimate is scored by eval against the synthetic ground truth.

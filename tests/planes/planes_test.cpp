@@ -129,6 +129,7 @@ TEST(Planes, DetailMovesMarkedPixelsOnlyAndLeavesThePlanesAlone) {
   const auto f = Room();
   const PlanesInput in = WithTheFloor(f);
   PlanesOptions o = Options();
+  o.fill_holes = false;  // the planes' pixels alone (the holes' test is below)
   const PlanesResult with = EstimatePlanes(in, o);
   o.detail.enabled = false;
   const PlanesResult without = EstimatePlanes(in, o);
@@ -161,6 +162,43 @@ TEST(Planes, DetailMovesMarkedPixelsOnlyAndLeavesThePlanesAlone) {
     }
   }
   EXPECT_GT(moved, 100);
+}
+
+// Holes (pixels of no plane) take the farther of the nearest plane pixels along their row, and
+// are marked: on the room most are the background beside a nearer object, hidden from the right
+// camera, and the fill gives most of them their true disparity (5408 of the 7566 filled pixels
+// within 1 px after the detail).
+TEST(Planes, HolesTakeTheFartherSurfaceBesideThemAndAreMarked) {
+  const auto f = Room();
+  const PlanesInput in = WithTheFloor(f);
+  PlanesOptions o = Options();
+  const PlanesResult r = EstimatePlanes(in, o);
+  o.fill_holes = false;
+  const PlanesResult unfilled = EstimatePlanes(in, o);
+  EXPECT_EQ(cv::countNonZero(unfilled.filled), 0);
+  long filled = 0, within = 0;
+  for (int y = 0; y < f.left.rows; ++y) {
+    bool row_has_plane = false;
+    for (int x = 0; x < f.left.cols; ++x) row_has_plane |= r.scene.plane_labels(y, x) >= 0;
+    for (int x = 0; x < f.left.cols; ++x) {
+      const bool on_plane = r.scene.plane_labels(y, x) >= 0;
+      ASSERT_EQ(unfilled.scene.plane_labels(y, x), r.scene.plane_labels(y, x));
+      if (!on_plane || !std::isfinite(unfilled.disparity_px(y, x))) {
+        ASSERT_FALSE(std::isfinite(unfilled.disparity_px(y, x)) && !on_plane);
+        // Filled wherever the row has a plane pixel, and marked.
+        ASSERT_EQ(r.filled(y, x) != 0, row_has_plane) << x << "," << y;
+      } else {
+        ASSERT_EQ(r.filled(y, x), 0);
+      }
+      if (!r.filled(y, x)) continue;
+      ++filled;
+      ASSERT_TRUE(std::isfinite(r.disparity_px(y, x)) && std::isfinite(r.depth_m(y, x)));
+      const float truth = f.disparity_left(y, x);
+      within += std::isfinite(truth) && std::abs(r.disparity_px(y, x) - truth) <= 1;
+    }
+  }
+  EXPECT_GT(filled, 1000);
+  EXPECT_GT(within, 0.6 * static_cast<double>(filled)) << within << " of " << filled;
 }
 
 TEST(Planes, RecoversTheFloorAndTheNearBoxOfARoom) {
@@ -962,6 +1000,7 @@ TEST(Planes, SmallSpotsTakeThePlaneOfTheWallTheyAreOn) {
   const synth::RenderedFrame f = synth::RenderFrame(sc, 0);
   PlanesOptions o;
   o.match.max_disparity_px = 60;
+  o.fill_holes = false;  // the planes' own depth: whether the spots keep theirs
   // Per option: the spots' pixels, those with a disparity, and those within 0.5 px.
   auto spots = [&](const PlanesOptions& po) {
     const PlanesResult r = EstimatePlanes({f.left, f.right, f.scene.calibration, std::nullopt}, po);
@@ -989,12 +1028,13 @@ TEST(Planes, SmallSpotsTakeThePlaneOfTheWallTheyAreOn) {
 // A real scene: Middlebury 2014's Motorcycle at a quarter of its size, as Debian's
 // python3-skimage ships it (`make real-data` puts it in .cache/realdata), without a ground.
 // Scored as mbeval.py scores it without a right ground truth (every pixel with ground truth,
-// invalid counted as bad, 10 px border): bad1 17.1 % with 93 % of the pixels given a
-// disparity, better than StereoSGBM on the same pair (21.6 %, peer_sgbm.py's settings; the
-// first version of this test, session 35: 25.6 %; session 36 20.7 %, docs/BENCHMARKS.md); 19.5 %
-// with the planes' own disparity (no per-pixel detail). With the planes of regions whose own
-// plane explains them less well than max_region_cost dropped, as before session 35, 33.9 % and
-// 72 %; with the shift test for every fallback plane 24.5 % (both before the detail).
+// invalid counted as bad, 10 px border): bad1 13.4 % with every pixel given a disparity, better
+// than StereoSGBM on the same pair (21.6 %, peer_sgbm.py's settings; the first version of this
+// test, session 35: 25.6 %; session 36 20.7 %, docs/BENCHMARKS.md); 16.1 % without the per-pixel
+// detail, 17.1 % without the holes filled (93 % covered), 19.5 % with neither. With the planes
+// of regions whose own plane explains them less well than max_region_cost dropped, as before
+// session 35, 19.8 % (33.9 % before the detail and the fill); with the shift test for every
+// fallback plane 14.4 % (24.5 % then).
 TEST(Planes, RealMotorcycleMostPixelsWithinAPixelWhenPresent) {
   const std::string base = std::string(SP_REAL_DATA_DIR) + "/middlebury2014/Motorcycle-quarter/";
   if (!std::filesystem::exists(base + "disp0.pfm")) {
@@ -1021,27 +1061,31 @@ TEST(Planes, RealMotorcycleMostPixelsWithinAPixelWhenPresent) {
   const cv::Mat1f peer = eval::PeerSgbmDisparity(l, r, calib.ndisp);
   const double peer_bad1 = eval::EvaluateDisparity(gt, peer, masks, eo).Find("all")->bad_percent[1];
   EXPECT_GT(peer_bad1, 21.0);  // the peer as measured: 21.63 %
-  EXPECT_LT(s.bad_percent[1], peer_bad1 - 3);
-  EXPECT_GT(s.coverage_percent, 90.0);
-  PlanesOptions planes_only = o;
-  planes_only.detail.enabled = false;
-  EXPECT_GT(score(planes_only).bad_percent[1], s.bad_percent[1] + 1.5);
+  EXPECT_LT(s.bad_percent[1], peer_bad1 - 6);
+  EXPECT_GT(s.coverage_percent, 99.0);
+  PlanesOptions no_detail = o;
+  no_detail.detail.enabled = false;
+  EXPECT_GT(score(no_detail).bad_percent[1], s.bad_percent[1] + 1.5);
+  PlanesOptions no_fill = o;
+  no_fill.fill_holes = false;
+  EXPECT_GT(score(no_fill).bad_percent[1], s.bad_percent[1] + 2);
   PlanesOptions no_fallback = o;
   no_fallback.merge.max_own_region_cost = o.merge.max_region_cost;
-  EXPECT_GT(score(no_fallback).bad_percent[1], s.bad_percent[1] + 10);
+  EXPECT_GT(score(no_fallback).bad_percent[1], s.bad_percent[1] + 5);
   PlanesOptions all_shift_tested = o;
   all_shift_tested.merge.own_plane_exempt_depth_ratio = 1;
-  EXPECT_GT(score(all_shift_tested).bad_percent[1], s.bad_percent[1] + 3);
+  EXPECT_GT(score(all_shift_tested).bad_percent[1], s.bad_percent[1] + 0.5);
 }
 
 // A second real scene: Middlebury 2006's Aloe as OpenCV's samples ship it (opencv-doc's full-size
 // JPEG pair and left ground truth; `make real-data` puts them in .cache/realdata), brought to the
 // third size of the 2006 scenes, its occlusions from the left ground truth
 // (eval::DownsamplePair), with a nominal calibration and no ground, as bench_planes scores it:
-// bad1 nonocc 13.9 % with 95 % covered, StereoSGBM 24.9 % with 80 %; 16.8 % with the planes' own
-// disparity (no per-pixel detail: the leaves are curved), 19.9 % without the detail and without
-// the small planes joining their neighbours (the backdrop's spots). A plant's curved leaves
-// before a patterned backdrop: a scene for a matcher of pixels more than of planes.
+// bad1 nonocc 11.6 % with every pixel given a disparity, StereoSGBM 24.9 % with 80 %; 14.9 %
+// without the per-pixel detail (the leaves are curved), 13.9 % without the holes filled (95 %
+// covered); with neither, the planes' own disparity, 16.8 %, and 19.9 % without the small planes
+// joining their neighbours (the backdrop's spots). A plant's curved leaves before a patterned
+// backdrop: a scene for a matcher of pixels more than of planes.
 TEST(Planes, RealAloeBetterThanStereoSgbmWhenPresent) {
   const std::string base = std::string(SP_REAL_DATA_DIR) + "/opencv-samples/";
   if (!std::filesystem::exists(base + "aloeGT.png")) {
@@ -1076,13 +1120,19 @@ TEST(Planes, RealAloeBetterThanStereoSgbmWhenPresent) {
       *eval::EvaluateDisparity(p.gt_left, eval::PeerSgbmDisparity(p.left, p.right, 80), masks, eo)
            .Find("nonocc");
   EXPECT_GT(peer.bad_percent[1], 24.0);  // the peer as measured: 24.88 %
-  EXPECT_LT(s.bad_percent[1], peer.bad_percent[1] - 9);
-  EXPECT_GT(s.coverage_percent, 94.0);
-  o.detail.enabled = false;
-  const double planes_only = score(o).bad_percent[1];
-  EXPECT_GT(planes_only, s.bad_percent[1] + 2);
-  o.join_small_planes = false;
-  EXPECT_GT(score(o).bad_percent[1], planes_only + 2);
+  EXPECT_LT(s.bad_percent[1], peer.bad_percent[1] - 11);
+  EXPECT_GT(s.coverage_percent, 99.0);
+  PlanesOptions no_detail = o;
+  no_detail.detail.enabled = false;
+  EXPECT_GT(score(no_detail).bad_percent[1], s.bad_percent[1] + 2);
+  PlanesOptions no_fill = o;
+  no_fill.fill_holes = false;
+  EXPECT_GT(score(no_fill).bad_percent[1], s.bad_percent[1] + 1.5);
+  // The planes alone, with and without the small planes joining their neighbours.
+  no_fill.detail.enabled = false;
+  const double planes_only = score(no_fill).bad_percent[1];
+  no_fill.join_small_planes = false;
+  EXPECT_GT(score(no_fill).bad_percent[1], planes_only + 2);
 }
 
 TEST(Planes, GroundFromAttitude) {

@@ -148,6 +148,13 @@ struct PlanesOptions {
   /// infinity (d + doffs), (0, 1]: within about that share of its plane's depth. A few pixels
   /// of disparity are metres on a distant plane.
   double detail_max_relative_offset = 0.2;
+  /// Pixels of no plane (in no planar region, or past a plane's extrapolation limit) are given
+  /// the smaller disparity of the nearest plane pixels left and right along their row, the
+  /// farther surface (PlanesResult::filled marks them; their plane_labels stay -1), and the detail
+  /// searches around it, each hole region as a plane of its own. Measured (docs/BENCHMARKS.md,
+  /// session 38): bad1 on Aloe* 13.9 -> 11.6 %, on the Motorcycle 17.1 -> 13.4 %, on the
+  /// synthetic room 3.7 -> 3.3 %.
+  bool fill_holes = true;
   void Check() const;
 };
 
@@ -185,11 +192,13 @@ struct PlanesResult {
   /// gain_bias came from the regions' first planes, not from the ground.
   bool gain_bias_from_planes = false;
   /// Dense disparity and depth: the planes', with the per-pixel detail (options.detail) where
-  /// it was found; +inf where no plane.
+  /// it was found, and the holes filled (options.fill_holes, `filled`); +inf where no plane and
+  /// none filled.
   cv::Mat1f disparity_px;
   cv::Mat1f depth_m;
   cv::Mat1f plane_disparity_px;  ///< the planes' own disparity, +inf where no plane
   cv::Mat1b detail_moved;        ///< 255 where the detail moved a pixel off its plane
+  cv::Mat1b filled;              ///< 255 where a pixel of no plane was filled (fill_holes)
   std::vector<StageTime> timings;
   int reliable_matches = 0;
 };
