@@ -259,7 +259,7 @@ void PrintStages(std::map<std::string, std::vector<double>>& stage_ms) {
   std::printf("  stages:");
   for (const char* s :
        {"segment", "boundary", "ground", "match", "ground check", "fit", "split", "rematch",
-        "estimate", "refit", "merge", "prior", "refine", "join", "scene", "detail", "describe"}) {
+        "estimate", "refit", "merge", "prior", "refine", "join", "scene", "choice", "detail", "describe"}) {
     std::printf(" %s %.1f", s, Median(stage_ms[s]));
   }
   std::printf(" (ms)\n");

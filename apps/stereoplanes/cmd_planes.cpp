@@ -478,6 +478,17 @@ void AddPlanesCommand(CLI::App& app, std::function<int()>* run) {
                 "a smaller plane's regions take the adjacent kept plane that explains their pixels "
                 "best within --region-cost (else they keep no depth)")
       ->capture_default_str();
+  c->add_option(
+       "--plane-choice", o.plane_choice.enabled,
+       "pixels of a plane of confidence below --plane-choice-confidence may take an "
+       "adjacent plane whose window cost is lower by --plane-choice-gain (dense maps only)")
+      ->capture_default_str();
+  c->add_option("--plane-choice-confidence", o.plane_choice.max_confidence,
+                "planes below this confidence let their pixels choose, (0, 1]")
+      ->capture_default_str();
+  c->add_option("--plane-choice-gain", o.plane_choice.min_improvement,
+                "least fall of a pixel's window cost to take an adjacent plane")
+      ->capture_default_str();
   c->add_option("--fill-holes", o.fill_holes,
                 "pixels of no plane take the farther of the nearest plane pixels along their row "
                 "(marked in filled.png; the detail then searches around it)")

@@ -13,17 +13,21 @@
 
 namespace stereoplanes::match {
 
+void PixelCostOptions::Check() const {
+  CheckOption(gradient_weight >= 0 && gradient_weight <= 1, "PixelCostOptions.gradient_weight",
+              gradient_weight, "must be in [0, 1]");
+  CheckOption(color_truncation > 0, "PixelCostOptions.color_truncation", color_truncation,
+              "must be > 0");
+  CheckOption(gradient_truncation > 0, "PixelCostOptions.gradient_truncation", gradient_truncation,
+              "must be > 0");
+}
+
 void DetailOptions::Check() const {
   CheckOption(radius_px >= 1 && radius_px <= 7, "DetailOptions.radius_px", radius_px,
               "must be in [1, 7]");
   CheckOption(window_px >= 1 && window_px <= 15 && window_px % 2 == 1, "DetailOptions.window_px",
               window_px, "must be odd, in [1, 15]");
-  CheckOption(gradient_weight >= 0 && gradient_weight <= 1, "DetailOptions.gradient_weight",
-              gradient_weight, "must be in [0, 1]");
-  CheckOption(color_truncation > 0, "DetailOptions.color_truncation", color_truncation,
-              "must be > 0");
-  CheckOption(gradient_truncation > 0, "DetailOptions.gradient_truncation", gradient_truncation,
-              "must be > 0");
+  cost.Check();
   CheckOption(p1 >= 0, "DetailOptions.p1", p1, "must be >= 0");
   CheckOption(p2 >= p1, "DetailOptions.p2", p2, "must be >= p1");
   CheckOption(offset_penalty >= 0, "DetailOptions.offset_penalty", offset_penalty, "must be >= 0");
@@ -324,10 +328,10 @@ DetailResult RefineAlongPlanes(const cv::Mat3b& left, const cv::Mat3b& right,
   q.w = w;
   q.n = n;
   q.rad = rad;
-  q.wc = static_cast<float>(1 - o.gradient_weight);
-  q.wg = static_cast<float>(o.gradient_weight);
-  q.tc = static_cast<float>(o.color_truncation);
-  q.tg = static_cast<float>(o.gradient_truncation);
+  q.wc = static_cast<float>(1 - o.cost.gradient_weight);
+  q.wg = static_cast<float>(o.cost.gradient_weight);
+  q.tc = static_cast<float>(o.cost.color_truncation);
+  q.tg = static_cast<float>(o.cost.gradient_truncation);
   q.cmax = q.wc * q.tc + q.wg * q.tg;
   const float p1 = static_cast<float>(o.p1), p2 = static_cast<float>(o.p2);
   const std::size_t row_lanes = static_cast<std::size_t>(w) * kLanes;
@@ -411,6 +415,156 @@ DetailResult RefineAlongPlanes(const cv::Mat3b& left, const cv::Mat3b& right,
   }
   res.moved_pixels = cv::countNonZero(res.moved);
   return res;
+}
+
+void PlaneChoiceOptions::Check() const {
+  CheckOption(max_confidence > 0 && max_confidence <= 1, "PlaneChoiceOptions.max_confidence",
+              max_confidence, "must be in (0, 1]");
+  CheckOption(window_px >= 1 && window_px <= 15 && window_px % 2 == 1,
+              "PlaneChoiceOptions.window_px", window_px, "must be odd, in [1, 15]");
+  CheckOption(min_improvement > 0, "PlaneChoiceOptions.min_improvement", min_improvement,
+              "must be > 0");
+  cost.Check();
+}
+
+cv::Mat1i ChoosePlanePerPixel(const cv::Mat3b& left, const cv::Mat3b& right,
+                              const cv::Mat1i& region_labels, const cv::Mat1i& plane_labels,
+                              const std::vector<DisparityPlane>& planes,
+                              const std::vector<double>& confidence, const PlaneChoiceOptions& o) {
+  o.Check();
+  if (left.empty() || left.size() != right.size() || left.size() != plane_labels.size() ||
+      left.size() != region_labels.size() || planes.size() != confidence.size()) {
+    ThrowBadInput(
+        "ChoosePlanePerPixel: the images and labels must be non-empty and of one size, and the "
+        "planes as many as their confidences");
+  }
+  const int w = left.cols, h = left.rows, np = static_cast<int>(planes.size());
+  cv::Mat1i chosen = plane_labels.clone();
+  if (!o.enabled || np == 0) return chosen;
+  // Each region's bounding box, its plane, and the planes of the pixels 4-adjacent to it.
+  int nr = 0;
+  for (int v : region_labels) {
+    if (v < 0) ThrowBadInput("ChoosePlanePerPixel: a negative region label");
+    nr = std::max(nr, v + 1);
+  }
+  std::vector<cv::Rect> box(nr);
+  std::vector<int> plane_of(nr, -1);
+  std::vector<std::vector<int>> candidates(nr);
+  auto link = [&](int region, int plane) {
+    if (plane < 0 || plane == plane_of[region]) return;
+    std::vector<int>& c = candidates[region];
+    if (std::find(c.begin(), c.end(), plane) == c.end()) c.push_back(plane);
+  };
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const int k = region_labels(y, x), l = plane_labels(y, x);
+      if (l >= np) ThrowBadInput("ChoosePlanePerPixel: a label beyond the planes");
+      box[k] |= cv::Rect(x, y, 1, 1);
+      if (l >= 0) plane_of[k] = l;  // the region's plane (its pixels that have depth)
+    }
+  }
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const int k = region_labels(y, x);
+      if (x + 1 < w && region_labels(y, x + 1) != k) {
+        link(k, plane_labels(y, x + 1));
+        link(region_labels(y, x + 1), plane_labels(y, x));
+      }
+      if (y + 1 < h && region_labels(y + 1, x) != k) {
+        link(k, plane_labels(y + 1, x));
+        link(region_labels(y + 1, x), plane_labels(y, x));
+      }
+    }
+  }
+  for (auto& c : candidates) std::sort(c.begin(), c.end());  // a fixed order: ties to the first
+  const cv::Mat1f gl = [&] {
+    cv::Mat1f g = Grey(left), out(g.size());
+    for (int y = 0; y < h; ++y) GradientRow(g[y], w, out[y]);
+    return out;
+  }();
+  const cv::Mat1f gr = [&] {
+    cv::Mat1f g = Grey(right), out(g.size());
+    for (int y = 0; y < h; ++y) GradientRow(g[y], w, out[y]);
+    return out;
+  }();
+  const float wc = static_cast<float>(1 - o.cost.gradient_weight);
+  const float wg = static_cast<float>(o.cost.gradient_weight);
+  const float tc = static_cast<float>(o.cost.color_truncation);
+  const float tg = static_cast<float>(o.cost.gradient_truncation);
+  const float cmax = wc * tc + wg * tg;
+  const int r = o.window_px / 2;
+  // The window-averaged cost over `roi` with every pixel under plane p, computed where `need`
+  // (the region's pixels and their windows; 0 elsewhere, which no needed average reads).
+  auto costs = [&](const DisparityPlane& p, const cv::Rect& roi, const cv::Mat1b& need) {
+    cv::Mat1f c(roi.size(), 0.0f);
+    for (int y = roi.y; y < roi.y + roi.height; ++y) {
+      const cv::Vec3b* lp = left[y];
+      const cv::Vec3b* rp = right[y];
+      const std::uint8_t* nd = need[y - roi.y];
+      float* out = c[y - roi.y];
+      for (int x = roi.x; x < roi.x + roi.width; ++x) {
+        if (!nd[x - roi.x]) continue;
+        const double xr = x - p.At(x, y);
+        if (!(xr >= 0) || xr > w - 1) {
+          out[x - roi.x] = cmax;
+          continue;
+        }
+        const int x0 = std::min(static_cast<int>(xr), w - 2 < 0 ? 0 : w - 2);
+        const int x1 = std::min(x0 + 1, w - 1);
+        const float f = static_cast<float>(xr - x0);
+        float ad = 0;
+        for (int ch = 0; ch < 3; ++ch) {
+          ad += std::abs(static_cast<float>(lp[x][ch]) - ((1 - f) * rp[x0][ch] + f * rp[x1][ch]));
+        }
+        const float g = (1 - f) * gr(y, x0) + f * gr(y, x1);
+        out[x - roi.x] = wc * std::min(ad, tc) + wg * std::min(std::abs(gl(y, x) - g), tg);
+      }
+    }
+    cv::boxFilter(c, c, -1, cv::Size(o.window_px, o.window_px), cv::Point(-1, -1), true,
+                  cv::BORDER_REPLICATE);
+    return c;
+  };
+  const cv::Rect image(0, 0, w, h);
+  const float gain = static_cast<float>(o.min_improvement);
+  for (int k = 0; k < nr; ++k) {
+    const int i = plane_of[k];
+    if (i < 0 || box[k].empty() || !(confidence[i] < o.max_confidence) || candidates[k].empty()) {
+      continue;
+    }
+    const cv::Rect roi =
+        (box[k] + cv::Point(-r, -r) + cv::Size(2 * r, 2 * r)) & image;  // the windows around
+    cv::Mat1b need = region_labels(roi) == k;
+    cv::dilate(need, need, cv::Mat(o.window_px, o.window_px, CV_8U, cv::Scalar(1)));
+    const cv::Mat1f own = costs(planes[i], roi, need);
+    cv::Mat1f best = own.clone();
+    cv::Mat1i pick(roi.size(), i);
+    for (int j : candidates[k]) {
+      const cv::Mat1f cj = costs(planes[j], roi, need);
+      for (int y = 0; y < roi.height; ++y) {
+        for (int x = 0; x < roi.width; ++x) {
+          if (region_labels(y + roi.y, x + roi.x) != k) continue;
+          if (cj(y, x) < best(y, x)) {
+            best(y, x) = cj(y, x);
+            pick(y, x) = j;
+          }
+        }
+      }
+    }
+    for (int y = 0; y < roi.height; ++y) {
+      for (int x = 0; x < roi.width; ++x) {
+        if (region_labels(y + roi.y, x + roi.x) != k || plane_labels(y + roi.y, x + roi.x) != i ||
+            pick(y, x) == i) {
+          continue;
+        }
+        // Not where its own plane's window reaches past the right image's ends: there the own
+        // cost is unknown (as in the detail).
+        const double xr = x + roi.x - planes[i].At(x + roi.x, y + roi.y);
+        if (!(xr - r >= 0) || xr + r > w - 1) continue;
+        if (own(y, x) - best(y, x) >= gain) chosen(y + roi.y, x + roi.x) = pick(y, x);
+      }
+    }
+  }
+  return chosen;
 }
 
 }  // namespace stereoplanes::match

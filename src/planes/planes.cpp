@@ -85,6 +85,9 @@ void PlanesOptions::Check() const {
   refine.Check();
   line_prior.Check();
   detail.Check();
+  plane_choice.Check();
+  CheckOption(plane_choice_reach >= 0, "PlanesOptions.plane_choice_reach", plane_choice_reach,
+              "must be >= 0");
   CheckOption(detail_max_relative_offset > 0 && detail_max_relative_offset <= 1,
               "PlanesOptions.detail_max_relative_offset", detail_max_relative_offset,
               "must be in (0, 1]");
@@ -1033,6 +1036,54 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
   // region a label of its own for the detail.
   cv::Mat1i detail_labels = scene.plane_labels.clone();
   cv::Mat1f detail_input = res.plane_disparity_px.clone();
+  res.other_plane = cv::Mat1b(left.size(), 0);
+  // The group of each plane id.
+  std::vector<int> group_of_plane(scene.planes.size(), -1);
+  for (std::size_t g = 0; g < plane_of_group.size(); ++g) {
+    if (plane_of_group[g] >= 0) group_of_plane[plane_of_group[g]] = static_cast<int>(g);
+  }
+  // Pixels of a poorly explained plane may take an adjacent plane that explains them better.
+  if (o.plane_choice.enabled && !scene.planes.empty()) {
+    std::vector<DisparityPlane> dplanes(scene.planes.size());
+    std::vector<double> conf(scene.planes.size());
+    for (std::size_t i = 0; i < scene.planes.size(); ++i) {
+      dplanes[i] = group_plane[group_of_plane[i]];
+      conf[i] = scene.planes[i].confidence;
+    }
+    // A pixel takes an adjacent plane only near the disparities of that plane's own pixels
+    // (plane_choice_reach): extrapolated beyond them (the given floor above its horizon) a plane
+    // can reach any depth.
+    std::vector<double> dlo(scene.planes.size(), kInf), dhi(scene.planes.size(), -kInf);
+    for (int y = 0; y < left.rows; ++y) {
+      for (int x = 0; x < left.cols; ++x) {
+        const int l = scene.plane_labels(y, x);
+        if (l < 0) continue;
+        dlo[l] = std::min(dlo[l], static_cast<double>(res.plane_disparity_px(y, x)));
+        dhi[l] = std::max(dhi[l], static_cast<double>(res.plane_disparity_px(y, x)));
+      }
+    }
+    const cv::Mat1i chosen = match::ChoosePlanePerPixel(left, right, seg.labels, scene.plane_labels,
+                                                        dplanes, conf, o.plane_choice);
+    for (int y = 0; y < left.rows; ++y) {
+      for (int x = 0; x < left.cols; ++x) {
+        const int c = chosen(y, x);
+        if (c == scene.plane_labels(y, x) || c < 0) continue;
+        const double d = dplanes[c].At(x, y);
+        if (!(d + calib.doffs_px > 0) || d < min_group_disparity[group_of_plane[c]]) continue;
+        const double m = o.plane_choice_reach;
+        if (d < dlo[c] - m * (dlo[c] + calib.doffs_px) ||
+            d > dhi[c] + m * (dhi[c] + calib.doffs_px)) {
+          continue;
+        }
+        detail_input(y, x) = static_cast<float>(d);
+        detail_labels(y, x) = c;
+        res.disparity_px(y, x) = static_cast<float>(d);
+        res.depth_m(y, x) = static_cast<float>(fb / (d + calib.doffs_px));
+        res.other_plane(y, x) = 255;
+      }
+    }
+  }
+  clock.Lap("choice");
   if (o.fill_holes && !scene.planes.empty()) {
     const int first_hole_label = static_cast<int>(scene.planes.size());
     std::vector<int> before(left.cols), after(left.cols);
@@ -1076,8 +1127,7 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
         if (!(denom > 0)) continue;  // moved to or beyond infinity: the plane's stays
         // ... and so it does beyond the depth its plane's pixels may take (the extrapolation
         // limit above): a few pixels of disparity are far in depth on a distant plane.
-        if (!res.filled(y, x) &&
-            d < min_group_disparity[merged.group_of_region[seg.labels(y, x)]]) {
+        if (!res.filled(y, x) && d < min_group_disparity[group_of_plane[detail_labels(y, x)]]) {
           continue;
         }
         const double plane_d = detail_input(y, x);

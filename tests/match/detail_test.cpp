@@ -194,6 +194,80 @@ TEST(Detail, PixelsWithoutAPlaneAndMovesStayInTheBand) {
   EXPECT_EQ(off.moved_pixels, 0);
 }
 
+// Two textured planes side by side; a strip of the right one's pixels is labelled with the left
+// one's plane (a region across the edge). Its pixels take the right plane back, as long as their
+// window is on it; the left plane's own pixels keep theirs.
+TEST(PlaneChoice, PixelsOfAPoorPlaneTakeTheAdjacentPlaneTheyAreOn) {
+  const int w = 200, h = 100;
+  auto truth = [](float x, float) { return x < 100 ? 30.0f : 22.0f; };
+  const Pair p = MakePair(w, h, truth, 20, 7);
+  cv::Mat1i labels(h, w);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) labels(y, x) = x < 130 ? 0 : 1;
+  }
+  const std::vector<DisparityPlane> planes = {{0, 0, 30}, {0, 0, 22}};
+  const cv::Mat1i chosen =
+      ChoosePlanePerPixel(p.left, p.right, labels, labels, planes, {0.0, 0.8}, {});
+  long strip = 0, strip_back = 0, kept = 0, own = 0;
+  for (int y = 5; y < h - 5; ++y) {
+    for (int x = 0; x < w; ++x) {
+      if (x >= 103 && x < 128) {
+        ++strip;
+        strip_back += chosen(y, x) == 1;
+      } else if (x >= 40 && x < 97) {  // visible in the right image, away from the edge
+        ++own;
+        kept += chosen(y, x) == 0;
+      } else if (x >= 130) {
+        ASSERT_EQ(chosen(y, x), 1);  // a confident plane's pixels do not choose
+      }
+    }
+  }
+  EXPECT_GT(static_cast<double>(strip_back), 0.95 * static_cast<double>(strip));
+  EXPECT_GT(static_cast<double>(kept), 0.99 * static_cast<double>(own));
+  // A confident plane's pixels keep it, and so does everything when the choice is off.
+  EXPECT_EQ(cv::countNonZero(ChoosePlanePerPixel(p.left, p.right, labels, labels, planes,
+                                                 {0.9, 0.8}, {}) != labels),
+            0);
+  PlaneChoiceOptions off;
+  off.enabled = false;
+  EXPECT_EQ(cv::countNonZero(ChoosePlanePerPixel(p.left, p.right, labels, labels, planes,
+                                                 {0.0, 0.8}, off) != labels),
+            0);
+}
+
+TEST(PlaneChoice, ATexturelessStripKeepsItsPlane) {
+  const int w = 160, h = 80;
+  auto truth = [](float x, float) { return x < 80 ? 20.0f : 14.0f; };
+  Pair p = MakePair(w, h, truth, 0, 8);  // uniform grey: nothing tells the planes apart
+  cv::Mat1i labels(h, w);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) labels(y, x) = x < 100 ? 0 : 1;
+  }
+  const cv::Mat1i chosen = ChoosePlanePerPixel(p.left, p.right, labels, labels,
+                                               {{0, 0, 20}, {0, 0, 14}}, {0.0, 0.0}, {});
+  EXPECT_EQ(cv::countNonZero(chosen != labels), 0);
+}
+
+TEST(PlaneChoice, OptionsAndInputsAreChecked) {
+  PlaneChoiceOptions o;
+  EXPECT_NO_THROW(o.Check());
+  o.max_confidence = 0;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.window_px = 6;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.min_improvement = 0;
+  EXPECT_THROW(o.Check(), Error);
+  const cv::Mat3b img(10, 10, cv::Vec3b(1, 2, 3));
+  EXPECT_THROW(ChoosePlanePerPixel(img, img, cv::Mat1i(10, 10, 0), cv::Mat1i(10, 10, 2),
+                                   {{0, 0, 1}}, {0.0}, {}),
+               Error);
+  EXPECT_THROW(ChoosePlanePerPixel(img, img, cv::Mat1i(10, 10, 0), cv::Mat1i(10, 10, 0),
+                                   {{0, 0, 1}}, {}, {}),
+               Error);
+}
+
 TEST(Detail, OptionsAndInputsAreChecked) {
   DetailOptions o;
   EXPECT_NO_THROW(o.Check());
@@ -212,7 +286,7 @@ TEST(Detail, OptionsAndInputsAreChecked) {
   o.min_improvement = 0;
   EXPECT_THROW(o.Check(), Error);
   o = {};
-  o.gradient_weight = 1.5;
+  o.cost.gradient_weight = 1.5;
   EXPECT_THROW(o.Check(), Error);
   o = {};
   o.min_texture = -1;

@@ -129,7 +129,8 @@ TEST(Planes, DetailMovesMarkedPixelsOnlyAndLeavesThePlanesAlone) {
   const auto f = Room();
   const PlanesInput in = WithTheFloor(f);
   PlanesOptions o = Options();
-  o.fill_holes = false;  // the planes' pixels alone (the holes' test is below)
+  o.fill_holes = false;            // the planes' pixels alone (the holes' test is below)
+  o.plane_choice.enabled = false;  // and their own planes
   const PlanesResult with = EstimatePlanes(in, o);
   o.detail.enabled = false;
   const PlanesResult without = EstimatePlanes(in, o);
@@ -1028,13 +1029,14 @@ TEST(Planes, SmallSpotsTakeThePlaneOfTheWallTheyAreOn) {
 // A real scene: Middlebury 2014's Motorcycle at a quarter of its size, as Debian's
 // python3-skimage ships it (`make real-data` puts it in .cache/realdata), without a ground.
 // Scored as mbeval.py scores it without a right ground truth (every pixel with ground truth,
-// invalid counted as bad, 10 px border): bad1 13.4 % with every pixel given a disparity, better
+// invalid counted as bad, 10 px border): bad1 12.7 % with every pixel given a disparity, better
 // than StereoSGBM on the same pair (21.6 %, peer_sgbm.py's settings; the first version of this
-// test, session 35: 25.6 %; session 36 20.7 %, docs/BENCHMARKS.md); 16.1 % without the per-pixel
-// detail, 17.1 % without the holes filled (93 % covered), 19.5 % with neither. With the planes
-// of regions whose own plane explains them less well than max_region_cost dropped, as before
-// session 35, 19.8 % (33.9 % before the detail and the fill); with the shift test for every
-// fallback plane 14.4 % (24.5 % then).
+// test, session 35: 25.6 %; session 36 20.7 %, docs/BENCHMARKS.md); 13.4 % without the pixels'
+// choice of an adjacent plane, 13.7 % without the per-pixel detail, 16.4 % without the holes
+// filled (93 % covered), 19.5 % with none of the three (the planes' own disparity). Before the
+// three, the planes of regions whose own plane explains them less well than max_region_cost
+// dropped (as before session 35) cost 14 points, the shift test for every fallback plane 5; the
+// dense maps' later stages recover part of both.
 TEST(Planes, RealMotorcycleMostPixelsWithinAPixelWhenPresent) {
   const std::string base = std::string(SP_REAL_DATA_DIR) + "/middlebury2014/Motorcycle-quarter/";
   if (!std::filesystem::exists(base + "disp0.pfm")) {
@@ -1061,11 +1063,14 @@ TEST(Planes, RealMotorcycleMostPixelsWithinAPixelWhenPresent) {
   const cv::Mat1f peer = eval::PeerSgbmDisparity(l, r, calib.ndisp);
   const double peer_bad1 = eval::EvaluateDisparity(gt, peer, masks, eo).Find("all")->bad_percent[1];
   EXPECT_GT(peer_bad1, 21.0);  // the peer as measured: 21.63 %
-  EXPECT_LT(s.bad_percent[1], peer_bad1 - 6);
+  EXPECT_LT(s.bad_percent[1], peer_bad1 - 7);
   EXPECT_GT(s.coverage_percent, 99.0);
+  PlanesOptions no_choice = o;
+  no_choice.plane_choice.enabled = false;
+  EXPECT_GT(score(no_choice).bad_percent[1], s.bad_percent[1] + 0.4);
   PlanesOptions no_detail = o;
   no_detail.detail.enabled = false;
-  EXPECT_GT(score(no_detail).bad_percent[1], s.bad_percent[1] + 1.5);
+  EXPECT_GT(score(no_detail).bad_percent[1], s.bad_percent[1] + 0.6);
   PlanesOptions no_fill = o;
   no_fill.fill_holes = false;
   EXPECT_GT(score(no_fill).bad_percent[1], s.bad_percent[1] + 2);
@@ -1081,11 +1086,11 @@ TEST(Planes, RealMotorcycleMostPixelsWithinAPixelWhenPresent) {
 // JPEG pair and left ground truth; `make real-data` puts them in .cache/realdata), brought to the
 // third size of the 2006 scenes, its occlusions from the left ground truth
 // (eval::DownsamplePair), with a nominal calibration and no ground, as bench_planes scores it:
-// bad1 nonocc 11.6 % with every pixel given a disparity, StereoSGBM 24.9 % with 80 %; 14.9 %
-// without the per-pixel detail (the leaves are curved), 13.9 % without the holes filled (95 %
-// covered); with neither, the planes' own disparity, 16.8 %, and 19.9 % without the small planes
-// joining their neighbours (the backdrop's spots). A plant's curved leaves before a patterned
-// backdrop: a scene for a matcher of pixels more than of planes.
+// bad1 nonocc 7.8 % with every pixel given a disparity, StereoSGBM 24.9 % with 80 %; 11.6 %
+// without the pixels' choice of an adjacent plane, 9.7 % without the per-pixel detail (the
+// leaves are curved), 10.1 % without the holes filled (95 % covered); with none of the three, the
+// planes' own disparity, 16.8 %, and 19.9 % without the small planes joining their neighbours
+// (the backdrop's spots). A plant's curved leaves before a patterned backdrop.
 TEST(Planes, RealAloeBetterThanStereoSgbmWhenPresent) {
   const std::string base = std::string(SP_REAL_DATA_DIR) + "/opencv-samples/";
   if (!std::filesystem::exists(base + "aloeGT.png")) {
@@ -1120,11 +1125,14 @@ TEST(Planes, RealAloeBetterThanStereoSgbmWhenPresent) {
       *eval::EvaluateDisparity(p.gt_left, eval::PeerSgbmDisparity(p.left, p.right, 80), masks, eo)
            .Find("nonocc");
   EXPECT_GT(peer.bad_percent[1], 24.0);  // the peer as measured: 24.88 %
-  EXPECT_LT(s.bad_percent[1], peer.bad_percent[1] - 11);
+  EXPECT_LT(s.bad_percent[1], peer.bad_percent[1] - 15);
   EXPECT_GT(s.coverage_percent, 99.0);
+  PlanesOptions no_choice = o;
+  no_choice.plane_choice.enabled = false;
+  EXPECT_GT(score(no_choice).bad_percent[1], s.bad_percent[1] + 2.5);
   PlanesOptions no_detail = o;
   no_detail.detail.enabled = false;
-  EXPECT_GT(score(no_detail).bad_percent[1], s.bad_percent[1] + 2);
+  EXPECT_GT(score(no_detail).bad_percent[1], s.bad_percent[1] + 1.5);
   PlanesOptions no_fill = o;
   no_fill.fill_holes = false;
   EXPECT_GT(score(no_fill).bad_percent[1], s.bad_percent[1] + 1.5);

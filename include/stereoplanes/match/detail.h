@@ -8,9 +8,25 @@
 // clearly (textureless pixels, whose costs are flat, keep their plane's disparity).
 #pragma once
 
+#include <vector>
+
 #include <opencv2/core.hpp>
 
+#include "stereoplanes/core/plane.h"
+
 namespace stereoplanes::match {
+
+/// The per-pixel matching cost of the detail and the plane choice: (1 - w) min(sum over channels
+/// of |left - right|, color_truncation) + w min(|horizontal gradient difference|,
+/// gradient_truncation), the right image sampled linearly; w in [0, 1], truncations in grey
+/// levels, > 0. The gradient term is insensitive to a gain or offset between the cameras.
+struct PixelCostOptions {
+  double gradient_weight = 0.9;
+  double color_truncation = 30;
+  double gradient_truncation = 10;
+
+  void Check() const;
+};
 
 struct DetailOptions {
   /// Off: every pixel keeps its plane's disparity.
@@ -20,12 +36,7 @@ struct DetailOptions {
   /// Side of the square window over which a pixel's costs are averaged (only over pixels of its
   /// own plane), odd, [1, 15].
   int window_px = 5;
-  /// Per-pixel cost: (1 - w) min(sum over channels of |left - right|, color_truncation) +
-  /// w min(|horizontal gradient difference|, gradient_truncation); w in [0, 1], truncations in
-  /// grey levels, > 0. The gradient term is insensitive to a gain or offset between the cameras.
-  double gradient_weight = 0.9;
-  double color_truncation = 30;
-  double gradient_truncation = 10;
+  PixelCostOptions cost;
   /// Semi-global smoothing penalties, for a change of one offset and of more, >= 0, p2 >= p1.
   double p1 = 8;
   double p2 = 32;
@@ -61,5 +72,38 @@ struct DetailResult {
 DetailResult RefineAlongPlanes(const cv::Mat3b& left, const cv::Mat3b& right,
                                const cv::Mat1f& plane_disparity_px, const cv::Mat1i& plane_labels,
                                const DetailOptions& options);
+
+/// Per-pixel choice among a plane and its neighbours: a region's plane is one fit (or a
+/// neighbour's, adopted) for all its pixels, and where segmentation put pixels of two surfaces in
+/// one region, or a curved surface's regions took planes that each fit part of it, a pixel's own
+/// plane may be far off while an adjacent plane passes through it.
+struct PlaneChoiceOptions {
+  bool enabled = true;
+  /// Only the pixels of planes whose confidence (ScenePlane::confidence: how well the plane
+  /// explains its pixels, 0 = a fallback kept on its own matches) is below this choose, (0, 1];
+  /// 1 = all but perfectly explained planes.
+  double max_confidence = 0.5;
+  /// Side of the square window of the costs compared (the detail's per-pixel cost, each window
+  /// pixel under the candidate plane), odd, [1, 15].
+  int window_px = 5;
+  /// A pixel takes an adjacent plane when its window's mean cost under it is at least this
+  /// below that under its own, > 0.
+  double min_improvement = 1.0;
+  PixelCostOptions cost;
+
+  void Check() const;
+};
+
+/// `planes[i]`, `confidence[i]`: plane i's disparity form and confidence; `region_labels`: each
+/// pixel's region (>= 0; a region's pixels with depth are of one plane); `plane_labels`: each
+/// pixel's plane (< 0 none). Candidates of a pixel: its own plane and the planes of the pixels
+/// 4-adjacent to its region. Returns each pixel's chosen plane (the input label where it keeps
+/// its own or has none). Throws Error(kInvalidArgument) for bad options, Error(kBadInput) for
+/// inputs of different sizes, planes and confidences of different counts, or labels beyond them.
+cv::Mat1i ChoosePlanePerPixel(const cv::Mat3b& left, const cv::Mat3b& right,
+                              const cv::Mat1i& region_labels, const cv::Mat1i& plane_labels,
+                              const std::vector<DisparityPlane>& planes,
+                              const std::vector<double>& confidence,
+                              const PlaneChoiceOptions& options);
 
 }  // namespace stereoplanes::match

@@ -143,6 +143,15 @@ struct PlanesOptions {
   double normal_sigma_min_contact_px = 0.5;
   /// Stage 8: per-pixel detail along the planes (match::RefineAlongPlanes) for the dense
   /// disparity and depth; the planes themselves are not changed by it.
+  /// Stage 8a, before the detail: the pixels of a plane that explains them poorly may take an
+  /// adjacent plane that explains them better (match::ChoosePlanePerPixel; the dense maps only:
+  /// plane_labels and the planes keep the regions' planes).
+  match::PlaneChoiceOptions plane_choice;
+  /// ... within the disparities of the adjacent plane's own pixels, widened by this fraction of
+  /// their disparity from infinity, >= 0: a plane extrapolated far from its pixels (the given
+  /// floor above its horizon) reaches any depth (a room's pixel took 50 m without it). At 0 Aloe*
+  /// loses 1.2 points, at 0.1-0.5 nothing (docs/BENCHMARKS.md, session 38).
+  double plane_choice_reach = 0.25;
   match::DetailOptions detail;
   /// ... and a pixel keeps a move only within this fraction of its plane's disparity from
   /// infinity (d + doffs), (0, 1]: within about that share of its plane's depth. A few pixels
@@ -199,6 +208,7 @@ struct PlanesResult {
   cv::Mat1f plane_disparity_px;  ///< the planes' own disparity, +inf where no plane
   cv::Mat1b detail_moved;        ///< 255 where the detail moved a pixel off its plane
   cv::Mat1b filled;              ///< 255 where a pixel of no plane was filled (fill_holes)
+  cv::Mat1b other_plane;         ///< 255 where a pixel took an adjacent plane (plane_choice)
   std::vector<StageTime> timings;
   int reliable_matches = 0;
 };
