@@ -6,7 +6,7 @@
 //   0|1] [--hull-isolation PX] [--level-split 0|1] [--level-unreliable 0|1] [--mask-dilation PX]
 //   [--contact-peak PX] [--contact-weight W]
 //   [--contact-step PX] [--contacts 0|1] [--real-only 1] [--detail 0|1]
-//   [--detail-min-texture T]
+//   [--detail-min-texture T] [--plane-choice 0|1] [--fill-holes 0|1]
 //   [--supersample N] [--ransac-seed N] [--ransac-confidence P] [--boundary-refine PASSES]
 //   [--boundary-refine-difference GREY] [--gravity-snap DEG] [--snap-chi2-per-point C]
 //   [--support-share S] [--ground-check-explained 0|1] [--ground-check-agreeing 0|1]
@@ -85,6 +85,8 @@ int g_split_points = -1;        // --split-min-points: split.min_points
 int g_split_part = -1;          // --split-min-part: split.min_part_px
 int g_detail = -1;              // --detail: detail.enabled (0 = the planes' own disparity)
 double g_detail_texture = -1;   // --detail-min-texture: detail.min_texture
+int g_plane_choice = -1;        // --plane-choice: plane_choice.enabled
+int g_fill_holes = -1;          // --fill-holes: fill_holes
 int g_split_rest = -1;          // --split-rest-to-second: split.rest_to_second
 double g_hull_isolation = -1;   // --hull-isolation: split.hull_isolation_px
 int g_level_split = -1;         // --level-split: split.level_split
@@ -139,6 +141,8 @@ void ApplyFlags(planes::PlanesOptions& o) {
   if (g_split_part >= 0) o.split.min_part_px = g_split_part;
   if (g_detail >= 0) o.detail.enabled = g_detail != 0;
   if (g_detail_texture >= 0) o.detail.min_texture = g_detail_texture;
+  if (g_plane_choice >= 0) o.plane_choice.enabled = g_plane_choice != 0;
+  if (g_fill_holes >= 0) o.fill_holes = g_fill_holes != 0;
   if (g_split_rest >= 0) o.split.rest_to_second = g_split_rest != 0;
   if (g_hull_isolation >= 0) o.split.hull_isolation_px = g_hull_isolation;
   if (g_level_split >= 0) o.split.level_split = g_level_split != 0;
@@ -257,9 +261,9 @@ SceneScore ScoreScene(const synth::RenderedFrame& f, const SceneCase& c, int ref
 // The pipeline's per-stage medians, one line.
 void PrintStages(std::map<std::string, std::vector<double>>& stage_ms) {
   std::printf("  stages:");
-  for (const char* s :
-       {"segment", "boundary", "ground", "match", "ground check", "fit", "split", "rematch",
-        "estimate", "refit", "merge", "prior", "refine", "join", "scene", "choice", "detail", "describe"}) {
+  for (const char* s : {"segment", "boundary", "ground", "match", "ground check", "fit", "split",
+                        "rematch", "estimate", "refit", "merge", "prior", "refine", "join", "scene",
+                        "choice", "detail", "describe"}) {
     std::printf(" %s %.1f", s, Median(stage_ms[s]));
   }
   std::printf(" (ms)\n");
@@ -615,6 +619,8 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--split-min-part")) g_split_part = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--detail")) g_detail = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--detail-min-texture")) g_detail_texture = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--plane-choice")) g_plane_choice = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--fill-holes")) g_fill_holes = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--split-rest-to-second")) g_split_rest = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--hull-isolation")) g_hull_isolation = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--level-split")) g_level_split = std::atoi(argv[i + 1]);
