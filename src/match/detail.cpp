@@ -48,7 +48,7 @@ constexpr int kMaxWindow = 15;  // DetailOptions::window_px's bound
 
 struct CostParams {
   int w, n, rad;
-  float wc, wg, tc, tg, cmax;
+  float wc, wg, tc, tg;
 };
 
 // (-Wpsabi: these functions are inlined within this file; no vector crosses an ABI boundary.)
@@ -104,13 +104,9 @@ SP_SIMD_CLONES void CostRow(const cv::Vec3b* lp, const float* glp, const float* 
       const Half cost = q.wc * Min(ad, Half{} + q.tc) + q.wg * Min(gd, Half{} + q.tg);
       std::memcpy(c + off, &cost, sizeof cost);
     }
-    // Samples outside the image, and the padding lanes.
-    if (base < 0 || base + static_cast<float>(q.n - 1) > static_cast<float>(q.w - 1)) {
-      for (int j = 0; j < q.n; ++j) {
-        const float xr = base + static_cast<float>(j);
-        if (!(xr >= 0) || xr > static_cast<float>(q.w - 1)) c[j] = q.cmax;
-      }
-    }
+    // The padding lanes. (A pixel takes part only when its whole band lies inside the right
+    // image, so no real lane samples outside it; the clamps above only keep the padding lanes'
+    // reads within the padded row.)
     for (int j = q.n; j < kLanes; ++j) c[j] = kPadCost;
   }
 }
@@ -245,23 +241,24 @@ SP_SIMD_CLONES void SelectRow(const float* total, const float* agg, const int* l
   }
 }
 
-cv::Mat1f Grey(const cv::Mat3b& bgr) {
-  cv::Mat1b g;
-  cv::cvtColor(bgr, g, cv::COLOR_BGR2GRAY);
-  cv::Mat1f f;
-  g.convertTo(f, CV_32F);
-  return f;
-}
-
-// Horizontal central differences (one-sided at the ends).
-void GradientRow(const float* g, int w, float* out) {
-  if (w < 2) {
-    std::fill(out, out + w, 0.0f);
-    return;
+// The horizontal gradient of an image's grey levels: central differences, one-sided at the ends.
+void GradientX(const cv::Mat3b& bgr, cv::Mat1f& out) {
+  cv::Mat1b grey;
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  const int w = grey.cols;
+  out.create(grey.size());
+  for (int y = 0; y < grey.rows; ++y) {
+    const std::uint8_t* g = grey[y];
+    float* o = out[y];
+    if (w < 2) {
+      std::fill(o, o + w, 0.0f);
+      continue;
+    }
+    o[0] = static_cast<float>(g[1]) - static_cast<float>(g[0]);
+    for (int x = 1; x + 1 < w; ++x)
+      o[x] = static_cast<float>(g[x + 1]) - static_cast<float>(g[x - 1]);
+    o[w - 1] = static_cast<float>(g[w - 1]) - static_cast<float>(g[w - 2]);
   }
-  out[0] = g[1] - g[0];
-  for (int x = 1; x + 1 < w; ++x) out[x] = g[x + 1] - g[x - 1];
-  out[w - 1] = g[w - 1] - g[w - 2];
 }
 
 // Kept between calls: two cost volumes of kLanes floats a pixel (20 MB each at 640x480), whose
@@ -272,7 +269,7 @@ struct DetailScratch {
   std::vector<int> ring_count;  // and of their counts
   std::vector<float> cost_row, path_a, path_b, path_row, path_row2;
   std::vector<float> right_planes;  // B, G, R, gradient of one padded right row
-  std::vector<float> left_grad;
+  cv::Mat1f grad_l, grad_r;         // the images' horizontal gradients
   cv::Mat1i lab;
   cv::Mat1f texture;
 };
@@ -310,12 +307,13 @@ DetailResult RefineAlongPlanes(const cv::Mat3b& left, const cv::Mat3b& right,
                       : -1;
     }
   }
-  const cv::Mat1f grey_l = Grey(left), grey_r = Grey(right);
+  GradientX(left, sc.grad_l);
+  GradientX(right, sc.grad_r);
+  const cv::Mat1f& grad_l = sc.grad_l;
+  const cv::Mat1f& grad_r = sc.grad_r;
   if (o.min_texture > 0) {
     cv::Mat1f& texture = sc.texture;
-    texture.create(left.size());
-    for (int y = 0; y < h; ++y) GradientRow(grey_l[y], w, texture[y]);
-    texture = cv::abs(texture);
+    texture = cv::abs(grad_l);
     cv::boxFilter(texture, texture, -1, cv::Size(win, win), cv::Point(-1, -1), true,
                   cv::BORDER_REPLICATE);
     for (int y = 0; y < h; ++y) {
@@ -332,7 +330,6 @@ DetailResult RefineAlongPlanes(const cv::Mat3b& left, const cv::Mat3b& right,
   q.wg = static_cast<float>(o.cost.gradient_weight);
   q.tc = static_cast<float>(o.cost.color_truncation);
   q.tg = static_cast<float>(o.cost.gradient_truncation);
-  q.cmax = q.wc * q.tc + q.wg * q.tg;
   const float p1 = static_cast<float>(o.p1), p2 = static_cast<float>(o.p2);
   const std::size_t row_lanes = static_cast<std::size_t>(w) * kLanes;
   sc.agg.resize(row_lanes * h);
@@ -347,8 +344,6 @@ DetailResult RefineAlongPlanes(const cv::Mat3b& left, const cv::Mat3b& right,
   }
   const int padded = w + 2 * kPad;
   sc.right_planes.resize(static_cast<std::size_t>(4) * padded);
-  sc.left_grad.resize(w);
-  std::vector<float> grad_r(w);
   // Sweep 1, down the image: each row's costs and their sums along the row (into the ring of the
   // window's rows); then, once the window below a row is in, that row's window average, its two
   // row paths and the downward path.
@@ -360,16 +355,14 @@ DetailResult RefineAlongPlanes(const cv::Mat3b& left, const cv::Mat3b& right,
       float* rg = rb + padded;
       float* rr = rg + padded;
       float* rgrad = rr + padded;
-      GradientRow(grey_r[y], w, grad_r.data());
       for (int i = 0; i < padded; ++i) {
         const int x = std::clamp(i - kPad, 0, w - 1);
         rb[i] = right(y, x)[0];
         rg[i] = right(y, x)[1];
         rr[i] = right(y, x)[2];
-        rgrad[i] = grad_r[x];
+        rgrad[i] = grad_r(y, x);
       }
-      GradientRow(grey_l[y], w, sc.left_grad.data());
-      CostRow(left[y], sc.left_grad.data(), rb, rg, rr, rgrad, plane_disparity_px[y], lab[y], q,
+      CostRow(left[y], grad_l[y], rb, rg, rr, rgrad, plane_disparity_px[y], lab[y], q,
               sc.cost_row.data());
       SumRow(sc.cost_row.data(), lab[y], w, r, sc.ring.data() + (y % win) * row_lanes,
              sc.ring_count.data() + static_cast<std::size_t>(y % win) * w);
@@ -477,16 +470,9 @@ cv::Mat1i ChoosePlanePerPixel(const cv::Mat3b& left, const cv::Mat3b& right,
     }
   }
   for (auto& c : candidates) std::sort(c.begin(), c.end());  // a fixed order: ties to the first
-  const cv::Mat1f gl = [&] {
-    cv::Mat1f g = Grey(left), out(g.size());
-    for (int y = 0; y < h; ++y) GradientRow(g[y], w, out[y]);
-    return out;
-  }();
-  const cv::Mat1f gr = [&] {
-    cv::Mat1f g = Grey(right), out(g.size());
-    for (int y = 0; y < h; ++y) GradientRow(g[y], w, out[y]);
-    return out;
-  }();
+  cv::Mat1f gl, gr;
+  GradientX(left, gl);
+  GradientX(right, gr);
   const float wc = static_cast<float>(1 - o.cost.gradient_weight);
   const float wg = static_cast<float>(o.cost.gradient_weight);
   const float tc = static_cast<float>(o.cost.color_truncation);

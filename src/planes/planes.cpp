@@ -1028,15 +1028,15 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     }
   }
   clock.Lap("scene");
-  // Stage 8: per-pixel detail along the planes, for the dense maps only.
+  // Stage 8, the dense maps only (the planes and plane_labels stay): each pixel's choice of an
+  // adjacent plane, the holes filled, then the per-pixel detail around the disparity each pixel
+  // was given (detail_input), grouped by detail_labels (its plane, or its hole region).
   res.plane_disparity_px = res.disparity_px.clone();
   res.detail_moved = cv::Mat1b(left.size(), 0);
   res.filled = cv::Mat1b(left.size(), 0);
-  // Holes (pixels of no plane) filled from the nearest plane pixels along the row, each hole
-  // region a label of its own for the detail.
+  res.other_plane = cv::Mat1b(left.size(), 0);
   cv::Mat1i detail_labels = scene.plane_labels.clone();
   cv::Mat1f detail_input = res.plane_disparity_px.clone();
-  res.other_plane = cv::Mat1b(left.size(), 0);
   // The group of each plane id.
   std::vector<int> group_of_plane(scene.planes.size(), -1);
   for (std::size_t g = 0; g < plane_of_group.size(); ++g) {
@@ -1084,6 +1084,8 @@ PlanesResult EstimatePlanes(const PlanesInput& in, const PlanesOptions& o) {
     }
   }
   clock.Lap("choice");
+  // Holes (pixels of no plane) filled from the nearest plane pixels along the row, each hole
+  // region a label of its own for the detail.
   if (o.fill_holes && !scene.planes.empty()) {
     const int first_hole_label = static_cast<int>(scene.planes.size());
     std::vector<int> before(left.cols), after(left.cols);
